@@ -1,0 +1,160 @@
+//! Zenoh setup and request/reply helpers.
+//!
+//! Topology: each cell has one Zenoh router (started by `glint up` or `glint router`)
+//! listening on `zenoh.router`; every node is a Zenoh *client* of it. Multicast
+//! scouting and gossip are off in every session, so nothing is ever sent beyond the
+//! configured endpoints; by default those are loopback only, and [`check_endpoint`]
+//! refuses anything else unless `allow_non_loopback` is set.
+
+use std::time::Duration;
+
+use zenoh::Session;
+
+use crate::codec::{decode, encode};
+use crate::config::ZenohConfig;
+use crate::error::BusError;
+use crate::msg::{ErrorReply, Message};
+
+/// Accepts `tcp/127.x.y.z:port`, `tcp/localhost:port`, `tcp/[::1]:port` and
+/// `unixsock-stream/<path>`; anything else only with `allow_non_loopback`.
+pub fn check_endpoint(endpoint: &str, allow_non_loopback: bool) -> Result<(), BusError> {
+    let bad = || BusError::NotLoopback {
+        endpoint: endpoint.to_string(),
+    };
+    if endpoint.starts_with("unixsock-stream/") {
+        return Ok(());
+    }
+    let Some(addr) = endpoint.strip_prefix("tcp/") else {
+        return Err(BusError::Config(format!(
+            "endpoint {endpoint:?} must be tcp/<host>:<port> or unixsock-stream/<path>"
+        )));
+    };
+    let addr = addr.split('#').next().unwrap_or(addr);
+    let (host, port) = addr
+        .rsplit_once(':')
+        .ok_or_else(|| BusError::Config(format!("endpoint {endpoint:?} has no port")))?;
+    port.parse::<u16>()
+        .map_err(|_| BusError::Config(format!("endpoint {endpoint:?} has a bad port {port:?}")))?;
+    if allow_non_loopback {
+        return Ok(());
+    }
+    let loopback = host == "localhost"
+        || host == "[::1]"
+        || host
+            .parse::<std::net::Ipv4Addr>()
+            .is_ok_and(|ip| ip.is_loopback());
+    if loopback { Ok(()) } else { Err(bad()) }
+}
+
+fn insert(cfg: &mut zenoh::Config, key: &str, value: &str) -> Result<(), BusError> {
+    cfg.insert_json5(key, value)
+        .map_err(|e| BusError::Config(format!("{key} = {value}: {e}")))
+}
+
+fn base_config(mode: &str) -> Result<zenoh::Config, BusError> {
+    let mut cfg = zenoh::Config::default();
+    insert(&mut cfg, "mode", &format!("{mode:?}"))?;
+    insert(&mut cfg, "scouting/multicast/enabled", "false")?;
+    insert(&mut cfg, "scouting/gossip/enabled", "false")?;
+    Ok(cfg)
+}
+
+/// Config of the cell router: listens on `router` only.
+pub fn router_config(z: &ZenohConfig) -> Result<zenoh::Config, BusError> {
+    check_endpoint(&z.router, z.allow_non_loopback)?;
+    let mut cfg = base_config("router")?;
+    insert(
+        &mut cfg,
+        "listen/endpoints",
+        &serde_json::json!([z.router]).to_string(),
+    )?;
+    insert(&mut cfg, "connect/endpoints", "[]")?;
+    Ok(cfg)
+}
+
+/// Config of a node: a client of the router that listens nowhere. It waits up to
+/// `connect_wait` for the router to come up.
+pub fn client_config(z: &ZenohConfig, connect_wait: Duration) -> Result<zenoh::Config, BusError> {
+    check_endpoint(&z.router, z.allow_non_loopback)?;
+    let mut cfg = base_config("client")?;
+    insert(&mut cfg, "listen/endpoints", "[]")?;
+    insert(
+        &mut cfg,
+        "connect/endpoints",
+        &serde_json::json!([z.router]).to_string(),
+    )?;
+    insert(
+        &mut cfg,
+        "connect/timeout_ms",
+        &connect_wait.as_millis().to_string(),
+    )?;
+    Ok(cfg)
+}
+
+pub async fn open(cfg: zenoh::Config) -> Result<Session, BusError> {
+    zenoh::open(cfg)
+        .await
+        .map_err(|e| BusError::Zenoh(e.to_string()))
+}
+
+/// Opens the cell router session.
+pub async fn open_router(z: &ZenohConfig) -> Result<Session, BusError> {
+    open(router_config(z)?).await
+}
+
+/// Opens a node's client session.
+pub async fn open_client(z: &ZenohConfig, connect_wait: Duration) -> Result<Session, BusError> {
+    open(client_config(z, connect_wait)?).await
+}
+
+/// Sends `req` to the queryable at `key` and decodes the reply: a `Rep` on success, or
+/// the [`ErrorReply`] the node sent as [`BusError::Remote`].
+pub async fn request<Req: Message, Rep: Message>(
+    session: &Session,
+    key: &str,
+    req: &Req,
+    timeout: Duration,
+) -> Result<Rep, BusError> {
+    request_raw(session, key, encode(req)?, timeout).await
+}
+
+/// Like [`request`] with a payload that is already bytes (tests send garbage this way).
+pub async fn request_raw<Rep: Message>(
+    session: &Session,
+    key: &str,
+    payload: Vec<u8>,
+    timeout: Duration,
+) -> Result<Rep, BusError> {
+    let replies = session
+        .get(key)
+        .payload(payload)
+        .timeout(timeout)
+        .await
+        .map_err(|e| BusError::Zenoh(e.to_string()))?;
+    let timed_out = || BusError::Timeout {
+        key: key.to_string(),
+        timeout_ms: timeout.as_millis() as u64,
+    };
+    let reply = tokio::time::timeout(timeout + Duration::from_millis(500), replies.recv_async())
+        .await
+        .map_err(|_| timed_out())?
+        .map_err(|_| timed_out())?;
+    match reply.result() {
+        Ok(sample) => Ok(decode::<Rep>(&sample.payload().to_bytes())?),
+        Err(err) => {
+            let bytes = err.payload().to_bytes();
+            match decode::<ErrorReply>(&bytes) {
+                Ok(e) => Err(BusError::Remote {
+                    key: key.to_string(),
+                    kind: format!("{:?}", e.kind),
+                    message: e.message,
+                }),
+                Err(_) => Err(BusError::Remote {
+                    key: key.to_string(),
+                    kind: "undecodable".into(),
+                    message: String::from_utf8_lossy(&bytes).into_owned(),
+                }),
+            }
+        }
+    }
+}

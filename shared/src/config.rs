@@ -1,0 +1,385 @@
+//! The cell configuration (`cell.toml`): typed, with defaults for every field, unknown
+//! fields rejected, and validated as a whole by [`CellConfig::validate`].
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ConfigError;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct CellConfig {
+    pub cell: CellSection,
+    pub zenoh: ZenohConfig,
+    pub workspace: WorkspaceConfig,
+    pub robot: RobotConfig,
+    pub gripper: GripperConfig,
+    pub planner: PlannerConfig,
+    pub sim: SimConfig,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CellSection {
+    /// Key prefix of this cell: `glint/<id>/...`. One key chunk: letters, digits, `-`, `_`.
+    pub id: String,
+}
+
+impl Default for CellSection {
+    fn default() -> Self {
+        Self { id: "cell0".into() }
+    }
+}
+
+/// How nodes reach each other: every node is a Zenoh client of the cell's router.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ZenohConfig {
+    /// The router's endpoint: `glint up` and `glint router` listen here, nodes connect here.
+    pub router: String,
+    /// How long a request waits for its reply, ms.
+    pub query_timeout_ms: u64,
+    /// Must be set to use an endpoint that is not loopback (a multi-machine deployment).
+    pub allow_non_loopback: bool,
+}
+
+impl Default for ZenohConfig {
+    fn default() -> Self {
+        Self {
+            router: "tcp/127.0.0.1:7447".into(),
+            query_timeout_ms: 30_000,
+            allow_non_loopback: false,
+        }
+    }
+}
+
+/// The table and the aluminium walls around the workspace (world frame: origin at the
+/// workspace centre on the table top, x away from the robot).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WorkspaceConfig {
+    /// Inner size of the walled workspace along world x and y, m.
+    pub size_m: [f64; 2],
+    pub wall_height_m: f64,
+    pub wall_thickness_m: f64,
+    pub table_friction: f64,
+}
+
+impl Default for WorkspaceConfig {
+    fn default() -> Self {
+        Self {
+            size_m: [0.38, 0.65],
+            wall_height_m: 0.05,
+            wall_thickness_m: 0.02,
+            table_friction: 0.5,
+        }
+    }
+}
+
+impl WorkspaceConfig {
+    /// Is (x, y) inside the walls, at least `margin` from them?
+    pub fn contains(&self, x: f64, y: f64, margin: f64) -> bool {
+        x.abs() <= self.size_m[0] / 2.0 - margin && y.abs() <= self.size_m[1] / 2.0 - margin
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Position of right_arm_base_link in the world frame, m.
+    pub base_xyz_m: [f64; 3],
+    /// Yaw of right_arm_base_link about world z, rad.
+    pub base_yaw_rad: f64,
+    /// TCP position of the home pose (gripper pointing down), world frame. Held objects
+    /// are released here, so it lies outside the workspace and out of the camera's view.
+    pub home_tcp_m: [f64; 3],
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        Self {
+            base_xyz_m: [-0.65, 0.0, 0.10],
+            base_yaw_rad: 0.0,
+            home_tcp_m: [-0.1, 0.45, 0.30],
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GripperConfig {
+    /// Grip force limit per finger, N (the electric gripper's effort limit is 20 N).
+    pub force_n: f64,
+    /// Finger speed while closing or opening, m/s per finger.
+    pub speed_mps: f64,
+    /// Friction of the finger pads.
+    pub pad_friction: f64,
+}
+
+impl Default for GripperConfig {
+    fn default() -> Self {
+        Self {
+            force_n: 10.0,
+            speed_mps: 0.08,
+            pad_friction: 1.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// Pre-grasp: TCP this far above the grasp point, m.
+    pub approach_height_m: f64,
+    /// Lift after closing, m.
+    pub lift_height_m: f64,
+    /// Fraction of the URDF joint velocity limits that trajectories may use.
+    pub velocity_scale: f64,
+    /// Joint acceleration limits, rad/s^2 (not in the URDF; conservative values).
+    pub acceleration_rad_s2: [f64; 7],
+    /// Cartesian speed of descents and lifts, m/s.
+    pub linear_speed_mps: f64,
+    /// Lowest TCP height a grasp may ask for, m above the table.
+    pub min_tcp_height_m: f64,
+    /// A guarded descent is planned down to this TCP height and stops on contact.
+    pub guarded_floor_m: f64,
+    /// Sample period of planned trajectories, s.
+    pub trajectory_dt_s: f64,
+    /// Shake after the lift: amplitude along the closing axis (m), frequency (Hz), cycles.
+    pub shake_amplitude_m: f64,
+    pub shake_frequency_hz: f64,
+    pub shake_cycles: u32,
+    /// IK acceptance: position (m) and orientation (rad) error.
+    pub ik_position_tol_m: f64,
+    pub ik_angle_tol_rad: f64,
+    /// Clearance that arm links must keep from the table and the walls, m.
+    pub collision_margin_m: f64,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            approach_height_m: 0.15,
+            lift_height_m: 0.2,
+            velocity_scale: 0.6,
+            acceleration_rad_s2: [4.0, 3.0, 5.0, 5.0, 8.0, 8.0, 10.0],
+            linear_speed_mps: 0.1,
+            min_tcp_height_m: 0.006,
+            guarded_floor_m: 0.002,
+            trajectory_dt_s: 1.0 / 120.0,
+            shake_amplitude_m: 0.01,
+            shake_frequency_hz: 2.0,
+            shake_cycles: 2,
+            ik_position_tol_m: 0.001,
+            ik_angle_tol_rad: 0.01,
+            collision_margin_m: 0.005,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimConfig {
+    /// Physics step, s.
+    pub dt_s: f64,
+    pub solver_iterations: u32,
+    /// Contact spring frequency (Hz) and damping ratio (see reference/rapier.md).
+    pub contact_hz: f64,
+    pub contact_damping: f64,
+    /// Objects are dropped from a box this size (x, y) centred over the workspace...
+    pub drop_box_m: [f64; 2],
+    /// ...at heights between these, m above the table.
+    pub drop_height_m: [f64; 2],
+    /// Longest settling time after a drop, s.
+    pub settle_max_s: f64,
+    /// An object counts as held if it is at least this far above the table at the check.
+    pub hold_min_height_m: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            dt_s: 1.0 / 240.0,
+            solver_iterations: 4,
+            contact_hz: 120.0,
+            contact_damping: 2.0,
+            drop_box_m: [0.2, 0.3],
+            drop_height_m: [0.06, 0.2],
+            settle_max_s: 3.0,
+            hold_min_height_m: 0.1,
+        }
+    }
+}
+
+fn invalid(field: &str, reason: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(
+            field,
+            format!("must be a positive number, got {v}"),
+        ))
+    }
+}
+
+fn finite(field: &str, v: &[f64]) -> Result<(), ConfigError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("must be finite, got {v:?}")))
+    }
+}
+
+impl CellConfig {
+    /// Reads, parses and validates a config file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
+            path: p.clone(),
+            reason: e.to_string(),
+        })?;
+        Self::parse(&text, &p)
+    }
+
+    /// Parses and validates config text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let cfg: Self = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: origin.into(),
+            reason: e.to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let id = &self.cell.id;
+        if id.is_empty()
+            || !id
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
+            return Err(invalid(
+                "cell.id",
+                format!("{id:?} must be letters, digits, '-' or '_'"),
+            ));
+        }
+        crate::bus::check_endpoint(&self.zenoh.router, self.zenoh.allow_non_loopback)
+            .map_err(|e| invalid("zenoh.router", e.to_string()))?;
+        if self.zenoh.query_timeout_ms == 0 {
+            return Err(invalid("zenoh.query_timeout_ms", "must be > 0"));
+        }
+        let w = &self.workspace;
+        positive("workspace.size_m[0]", w.size_m[0])?;
+        positive("workspace.size_m[1]", w.size_m[1])?;
+        positive("workspace.wall_height_m", w.wall_height_m)?;
+        positive("workspace.wall_thickness_m", w.wall_thickness_m)?;
+        positive("workspace.table_friction", w.table_friction)?;
+        finite("robot.base_xyz_m", &self.robot.base_xyz_m)?;
+        finite("robot.home_tcp_m", &self.robot.home_tcp_m)?;
+        finite("robot.base_yaw_rad", &[self.robot.base_yaw_rad])?;
+        let g = &self.gripper;
+        positive("gripper.force_n", g.force_n)?;
+        if g.force_n > 20.0 {
+            return Err(invalid(
+                "gripper.force_n",
+                format!("{} N is above the gripper's 20 N effort limit", g.force_n),
+            ));
+        }
+        positive("gripper.speed_mps", g.speed_mps)?;
+        positive("gripper.pad_friction", g.pad_friction)?;
+        let p = &self.planner;
+        for (f, v) in [
+            ("planner.approach_height_m", p.approach_height_m),
+            ("planner.lift_height_m", p.lift_height_m),
+            ("planner.velocity_scale", p.velocity_scale),
+            ("planner.linear_speed_mps", p.linear_speed_mps),
+            ("planner.trajectory_dt_s", p.trajectory_dt_s),
+            ("planner.shake_frequency_hz", p.shake_frequency_hz),
+            ("planner.ik_position_tol_m", p.ik_position_tol_m),
+            ("planner.ik_angle_tol_rad", p.ik_angle_tol_rad),
+        ] {
+            positive(f, v)?;
+        }
+        if p.velocity_scale > 1.0 {
+            return Err(invalid("planner.velocity_scale", "must be at most 1"));
+        }
+        for (i, a) in p.acceleration_rad_s2.iter().enumerate() {
+            positive(&format!("planner.acceleration_rad_s2[{i}]"), *a)?;
+        }
+        finite(
+            "planner.shake_amplitude_m",
+            &[
+                p.shake_amplitude_m,
+                p.min_tcp_height_m,
+                p.guarded_floor_m,
+                p.collision_margin_m,
+            ],
+        )?;
+        let s = &self.sim;
+        positive("sim.dt_s", s.dt_s)?;
+        if s.dt_s > 0.02 {
+            return Err(invalid(
+                "sim.dt_s",
+                format!(
+                    "{} s is too coarse for stable grasps (at most 0.02)",
+                    s.dt_s
+                ),
+            ));
+        }
+        if s.solver_iterations == 0 {
+            return Err(invalid("sim.solver_iterations", "must be > 0"));
+        }
+        positive("sim.contact_hz", s.contact_hz)?;
+        positive("sim.contact_damping", s.contact_damping)?;
+        positive("sim.settle_max_s", s.settle_max_s)?;
+        finite("sim.drop_box_m", &s.drop_box_m)?;
+        if s.drop_height_m[0] > s.drop_height_m[1] || s.drop_height_m[0] < 0.0 {
+            return Err(invalid(
+                "sim.drop_height_m",
+                format!(
+                    "{:?} must be [low, high] with 0 <= low <= high",
+                    s.drop_height_m
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn committed_cell_toml_parses_and_equals_the_defaults() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cell.toml");
+        let cfg = CellConfig::load(&path).expect("cell.toml parses");
+        assert_eq!(
+            cfg,
+            CellConfig::default(),
+            "cell.toml documents the defaults; keep them in step"
+        );
+    }
+
+    #[test]
+    fn unknown_fields_and_bad_values_are_named() {
+        let e = CellConfig::parse("[cell]\nid = \"a\"\ncolour = 3\n", "t").unwrap_err();
+        assert!(e.to_string().contains("colour"), "{e}");
+        let e = CellConfig::parse("[gripper]\nforce_n = -1.0\n", "t").unwrap_err();
+        assert!(e.to_string().contains("gripper.force_n"), "{e}");
+        let e = CellConfig::parse("[cell]\nid = \"a/b\"\n", "t").unwrap_err();
+        assert!(e.to_string().contains("cell.id"), "{e}");
+        let e = CellConfig::parse("[zenoh]\nrouter = \"tcp/0.0.0.0:7447\"\n", "t").unwrap_err();
+        assert!(e.to_string().contains("loopback"), "{e}");
+        let e = CellConfig::load(Path::new("/nonexistent/cell.toml")).unwrap_err();
+        assert!(e.to_string().contains("/nonexistent/cell.toml"), "{e}");
+    }
+}

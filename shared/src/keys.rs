@@ -1,0 +1,128 @@
+//! Every Zenoh key expression Glint uses: `glint/<cell>/<node>/<name>`.
+
+use std::fmt;
+
+/// The nodes of a cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum NodeName {
+    Camera,
+    Perception,
+    Planner,
+    Arm,
+    Runner,
+}
+
+impl NodeName {
+    pub const ALL: [NodeName; 5] = [
+        Self::Camera,
+        Self::Perception,
+        Self::Planner,
+        Self::Arm,
+        Self::Runner,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Camera => "camera",
+            Self::Perception => "perception",
+            Self::Planner => "planner",
+            Self::Arm => "arm",
+            Self::Runner => "runner",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|n| n.as_str() == s)
+    }
+}
+
+impl fmt::Display for NodeName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Key expressions of one cell.
+#[derive(Debug, Clone)]
+pub struct Keys {
+    cell: String,
+}
+
+impl Keys {
+    /// `cell` must be a single key chunk; [`crate::config`] validates it.
+    pub fn new(cell: &str) -> Self {
+        Self {
+            cell: cell.to_string(),
+        }
+    }
+
+    pub fn cell(&self) -> &str {
+        &self.cell
+    }
+
+    fn key(&self, node: NodeName, name: &str) -> String {
+        format!("glint/{}/{}/{}", self.cell, node, name)
+    }
+
+    /// Queryable: [`crate::msg::PlanRequest`] -> [`crate::msg::ArmPlan`].
+    pub fn plan(&self) -> String {
+        self.key(NodeName::Planner, "plan")
+    }
+    /// Topic: every plan the planner made.
+    pub fn plans(&self) -> String {
+        self.key(NodeName::Planner, "plans")
+    }
+    /// Queryable: [`crate::msg::ResetRequest`] -> [`crate::msg::SceneState`].
+    pub fn reset(&self) -> String {
+        self.key(NodeName::Arm, "reset")
+    }
+    /// Queryable: [`crate::msg::ExecuteRequest`] -> [`crate::msg::GraspOutcome`].
+    pub fn execute(&self) -> String {
+        self.key(NodeName::Arm, "execute")
+    }
+    /// Queryable (empty request) -> the current [`crate::msg::SceneState`].
+    pub fn scene_query(&self) -> String {
+        self.key(NodeName::Arm, "scene/get")
+    }
+    /// Topic: [`crate::msg::SceneState`] after every reset and attempt.
+    pub fn scene(&self) -> String {
+        self.key(NodeName::Arm, "scene")
+    }
+    /// Topic: [`crate::msg::JointState`] while executing.
+    pub fn joint_states(&self) -> String {
+        self.key(NodeName::Arm, "joint_states")
+    }
+    /// Topic: [`crate::msg::GraspOutcome`] of every attempt.
+    pub fn outcomes(&self) -> String {
+        self.key(NodeName::Arm, "outcome")
+    }
+    /// Liveliness token of a node.
+    pub fn alive(&self, node: NodeName) -> String {
+        format!("glint/{}/alive/{}", self.cell, node)
+    }
+    /// Every liveliness token of the cell.
+    pub fn alive_all(&self) -> String {
+        format!("glint/{}/alive/*", self.cell)
+    }
+    /// Structured log topic of a node.
+    pub fn log(&self, node: NodeName) -> String {
+        format!("glint/{}/log/{}", self.cell, node)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_follow_the_scheme() {
+        let k = Keys::new("c1");
+        assert_eq!(k.plan(), "glint/c1/planner/plan");
+        assert_eq!(k.execute(), "glint/c1/arm/execute");
+        assert_eq!(k.alive(NodeName::Arm), "glint/c1/alive/arm");
+        assert_eq!(k.log(NodeName::Planner), "glint/c1/log/planner");
+        for n in NodeName::ALL {
+            assert_eq!(NodeName::parse(n.as_str()), Some(n));
+        }
+    }
+}

@@ -1,0 +1,23 @@
+//! `glint-shared`: the vocabulary every Glint node speaks.
+//!
+//! - [`msg`] and [`codec`]: message types and their one codec (CBOR, schema-versioned);
+//! - [`keys`]: every Zenoh key expression;
+//! - [`config`]: the typed `cell.toml`;
+//! - [`bus`]: loopback-only Zenoh sessions and request helpers;
+//! - [`geometry`], [`scene`], [`catalogue`]: frames, objects and the object sets;
+//! - [`robot`]: the Sawyer URDF and its forward kinematics;
+//! - [`rng`]: the portable seeded generator behind every random choice.
+
+pub mod bus;
+pub mod catalogue;
+pub mod codec;
+pub mod config;
+pub mod error;
+pub mod geometry;
+pub mod keys;
+pub mod msg;
+pub mod rng;
+pub mod robot;
+pub mod scene;
+
+pub use error::{BusError, CodecError, ConfigError, ModelError};

@@ -1,0 +1,290 @@
+//! Every message that crosses the bus. Wire format: CBOR (RFC 8949) maps with the field
+//! names below, produced and read by [`crate::codec`]. Every message carries `schema`
+//! ([`SCHEMA_VERSION`]) and a [`Header`]. Units are SI and named in the fields.
+//! The schema is documented for non-Rust clients in `docs/wire.md`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::Pose;
+use crate::robot::DOF;
+use crate::scene::SceneObject;
+
+/// Version of every message schema in this build. Bumped on any incompatible change.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Sequence, time stamp and frame of a message.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Header {
+    /// Per-publisher sequence number.
+    pub seq: u64,
+    /// Nanoseconds since the Unix epoch when the message was made (wall clock).
+    pub stamp_ns: u64,
+    /// Frame the message's geometry is expressed in ("world" = workspace frame).
+    pub frame_id: String,
+}
+
+impl Header {
+    pub fn new(seq: u64, frame_id: &str) -> Self {
+        let stamp_ns = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
+        Self {
+            seq,
+            stamp_ns,
+            frame_id: frame_id.to_string(),
+        }
+    }
+}
+
+/// Implemented by every top-level message type; gives the codec its name.
+pub trait Message: Serialize + serde::de::DeserializeOwned {
+    const NAME: &'static str;
+    fn schema(&self) -> u32;
+}
+
+macro_rules! message {
+    ($t:ident, $name:literal) => {
+        impl Message for $t {
+            const NAME: &'static str = $name;
+            fn schema(&self) -> u32 {
+                self.schema
+            }
+        }
+    };
+}
+
+/// A top-down parallel-jaw grasp in the world (workspace) frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Grasp {
+    pub x_m: f64,
+    pub y_m: f64,
+    /// Angle of the finger-closing axis about world z, measured from world x.
+    pub angle_rad: f64,
+    /// Height of the TCP (the point between the finger tips) above the table; `None`
+    /// means unknown: the planner makes a guarded descent that stops on contact.
+    pub z_m: Option<f64>,
+    /// Quality the proposer gave it, if any (0..1).
+    pub quality: Option<f64>,
+}
+
+/// planner/plan request.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanRequest {
+    pub schema: u32,
+    pub header: Header,
+    pub grasp: Grasp,
+    /// Joint configuration the plan starts from; `None` = the configured home.
+    pub start_rad: Option<[f64; DOF]>,
+}
+message!(PlanRequest, "PlanRequest");
+
+/// A joint trajectory sampled uniformly in time: `points_rad[k]` is the command at
+/// `k * dt_s` from the start of the step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointTrajectory {
+    pub dt_s: f64,
+    pub points_rad: Vec<[f64; DOF]>,
+}
+
+impl JointTrajectory {
+    pub fn duration_s(&self) -> f64 {
+        self.dt_s * self.points_rad.len().saturating_sub(1) as f64
+    }
+}
+
+/// What the gripper does in a gripper step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GripperAction {
+    Open,
+    Close,
+}
+
+/// One step of an arm plan, executed in order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum PlanStep {
+    /// Follow a trajectory. `guarded`: stop at the first contact of the gripper.
+    Move {
+        label: String,
+        trajectory: JointTrajectory,
+        guarded: bool,
+    },
+    /// Open or close the fingers with a force limit per finger.
+    Gripper {
+        action: GripperAction,
+        force_n: f64,
+        speed_mps: f64,
+        duration_s: f64,
+    },
+    /// Judge the grasp here: is an object held between the fingers?
+    CheckHold,
+}
+
+/// planner/plan reply: the whole attempt, ready to execute.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmPlan {
+    pub schema: u32,
+    pub header: Header,
+    pub grasp: Grasp,
+    /// The TCP pose at the grasp (for guarded plans: the lowest pose of the descent).
+    pub grasp_pose: Pose,
+    pub joint_names: Vec<String>,
+    pub steps: Vec<PlanStep>,
+    /// Planner wall time, ms.
+    pub planning_ms: f64,
+}
+message!(ArmPlan, "ArmPlan");
+
+/// Which objects a reset drops into the workspace.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ObjectSelection {
+    /// `count` objects drawn (with the reset's seed) from a named catalogue set.
+    FromSet { set: String, count: u32 },
+    /// These catalogue objects, by name.
+    Named { names: Vec<String> },
+}
+
+/// arm/reset request.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResetRequest {
+    pub schema: u32,
+    pub header: Header,
+    pub seed: u64,
+    pub objects: ObjectSelection,
+}
+message!(ResetRequest, "ResetRequest");
+
+/// A named frame's pose (a robot link).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinkPose {
+    pub name: String,
+    pub pose: Pose,
+}
+
+/// arm/scene topic and the arm/reset reply: everything a renderer needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneState {
+    pub schema: u32,
+    pub header: Header,
+    /// Seed of the reset that made this scene.
+    pub seed: u64,
+    /// Simulated seconds since the reset.
+    pub sim_time_s: f64,
+    pub objects: Vec<SceneObject>,
+    pub links: Vec<LinkPose>,
+    pub joints_rad: [f64; DOF],
+    pub finger_gap_m: f64,
+}
+message!(SceneState, "SceneState");
+
+/// arm/joint_states topic.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    pub schema: u32,
+    pub header: Header,
+    pub sim_time_s: f64,
+    pub names: Vec<String>,
+    pub positions_rad: [f64; DOF],
+    pub finger_gap_m: f64,
+}
+message!(JointState, "JointState");
+
+/// arm/execute request.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExecuteRequest {
+    pub schema: u32,
+    pub header: Header,
+    pub plan: ArmPlan,
+}
+message!(ExecuteRequest, "ExecuteRequest");
+
+/// Where a guarded descent stopped.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GuardedStop {
+    /// TCP height when the gripper first touched something, m above the table.
+    pub contact_z_m: f64,
+    /// TCP height where the arm came to rest.
+    pub stop_z_m: f64,
+    /// What was touched ("table", an object name, "wall").
+    pub touched: String,
+}
+
+/// A contact of the gripper during the attempt.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ContactEvent {
+    pub sim_time_s: f64,
+    pub step: String,
+    /// "left_finger", "right_finger", "palm" or an arm link.
+    pub part: String,
+    pub other: String,
+}
+
+/// arm/execute reply and arm/outcome topic: what happened.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GraspOutcome {
+    pub schema: u32,
+    pub header: Header,
+    /// An object was held between the fingers after the lift and the shake.
+    pub held: bool,
+    /// Instance id and catalogue name of the held object.
+    pub object: Option<u32>,
+    pub object_name: Option<String>,
+    /// The held object was carried out of the workspace and removed from the scene.
+    pub removed: bool,
+    /// Set when the attempt is invalid rather than failed (see the arm docs).
+    pub invalid: Option<String>,
+    pub guarded: Option<GuardedStop>,
+    /// Gripper contacts, first of each (part, other) pair, in time order.
+    pub contacts: Vec<ContactEvent>,
+    pub finger_gap_m: f64,
+    pub sim_time_s: f64,
+    pub wall_ms: f64,
+    /// Object poses at the end of the attempt, same order as the scene's objects.
+    pub final_poses: Vec<(u32, Pose)>,
+}
+message!(GraspOutcome, "GraspOutcome");
+
+/// Kinds of error reply; a client can branch on these without parsing text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorKind {
+    /// The request does not decode, or holds NaN, or is otherwise malformed.
+    BadInput,
+    /// The request speaks another schema version.
+    SchemaVersion,
+    /// No IK solution for a pose of the plan.
+    Unreachable,
+    /// A plan would break a joint limit.
+    JointLimit,
+    /// A plan would hit the table, a wall or the robot itself.
+    Collision,
+    /// The grasp lies outside the workspace.
+    OutsideWorkspace,
+    /// The node is in a state where it cannot do this now (e.g. no scene yet).
+    NotReady,
+    Internal,
+}
+
+/// The payload of every error reply (`reply_err`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ErrorReply {
+    pub schema: u32,
+    pub header: Header,
+    pub kind: ErrorKind,
+    pub message: String,
+}
+message!(ErrorReply, "ErrorReply");
+
+impl ErrorReply {
+    pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
+        Self {
+            schema: SCHEMA_VERSION,
+            header: Header::new(0, ""),
+            kind,
+            message: message.into(),
+        }
+    }
+}

@@ -1,0 +1,442 @@
+//! The Sawyer model: the URDF written by this project (`shared/assets/sawyer.urdf`),
+//! parsed with urdf-rs into a serial chain on nalgebra, with forward kinematics and the
+//! collision primitives of each link.
+//!
+//! Why our own chain rather than the `k` crate: `k` 0.32 pins nalgebra 0.30 and
+//! urdf-rs 0.9, which would put two copies of each in the build; a seven-joint serial
+//! chain is ~150 lines on the nalgebra the rest of Glint uses.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+use crate::error::ModelError;
+
+/// The Sawyer URDF shipped with Glint.
+pub const SAWYER_URDF: &str = include_str!("../assets/sawyer.urdf");
+
+/// Number of arm joints.
+pub const DOF: usize = 7;
+
+/// Names of the arm joints, base to flange.
+pub const ARM_JOINTS: [&str; DOF] = [
+    "right_j0", "right_j1", "right_j2", "right_j3", "right_j4", "right_j5", "right_j6",
+];
+
+/// Links whose poses the arm node publishes and simulates, in chain order: the base,
+/// the seven moving links and the flange.
+pub const ARM_LINKS: [&str; 9] = [
+    "right_arm_base_link",
+    "right_l0",
+    "right_l1",
+    "right_l2",
+    "right_l3",
+    "right_l4",
+    "right_l5",
+    "right_l6",
+    "right_hand",
+];
+
+/// Named configurations from Rethink's named_poses.yaml.
+pub const NEUTRAL: [f64; DOF] = [0.0, -1.18, 0.0, 2.18, 0.0, 0.57, 3.3161];
+pub const SHIPPING: [f64; DOF] = [0.0, -1.57, 0.0, 2.79, 0.0, -2.79, 3.3161];
+
+/// One collision primitive attached to a link, in the link frame.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Primitive {
+    Sphere {
+        radius: f64,
+    },
+    /// Axis along the primitive's local z.
+    Cylinder {
+        radius: f64,
+        length: f64,
+    },
+    Box {
+        size: [f64; 3],
+    },
+}
+
+#[derive(Debug, Clone)]
+pub struct Collider {
+    pub origin: Isometry3<f64>,
+    pub primitive: Primitive,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimit {
+    pub lower: f64,
+    pub upper: f64,
+    pub velocity: f64,
+    pub effort: f64,
+}
+
+/// The seven-joint arm with its tool: everything IK, planning and simulation need.
+#[derive(Debug, Clone)]
+pub struct Sawyer {
+    /// Fixed transform of each arm joint relative to its parent link, base to j6.
+    origins: [Isometry3<f64>; DOF],
+    /// Joint axis of each arm joint in its child frame.
+    axes: [Vector3<f64>; DOF],
+    pub limits: [JointLimit; DOF],
+    /// right_l6 -> right_hand.
+    flange: Isometry3<f64>,
+    /// right_hand -> right_gripper_tip (the TCP).
+    pub hand_to_tcp: Isometry3<f64>,
+    /// Collision primitives of [`ARM_LINKS`], same order.
+    pub link_colliders: Vec<Vec<Collider>>,
+    /// Gripper parts fixed to right_hand (connector plate, body), in the right_hand frame.
+    pub gripper_body: Vec<Collider>,
+    /// Colliders of the left finger in its own frame (the right finger is mirrored in y).
+    pub finger: Vec<Collider>,
+    /// right_hand -> finger joint origin (fingers slide along right_hand y).
+    pub hand_to_finger: Isometry3<f64>,
+    /// Travel of one finger, m (0 = closed).
+    pub finger_travel_m: f64,
+    /// Gap between the inner pad faces when closed, m.
+    pub closed_gap_m: f64,
+}
+
+/// Poses of every link of [`ARM_LINKS`] (in the robot base frame) plus the TCP.
+#[derive(Debug, Clone)]
+pub struct ArmFk {
+    pub links: [Isometry3<f64>; 9],
+    pub tcp: Isometry3<f64>,
+}
+
+fn iso(p: &urdf_rs::Pose) -> Isometry3<f64> {
+    let [x, y, z] = *p.xyz;
+    let [r, pi, yw] = *p.rpy;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(r, pi, yw),
+    )
+}
+
+fn primitive(g: &urdf_rs::Geometry) -> Result<Primitive, ModelError> {
+    Ok(match g {
+        urdf_rs::Geometry::Sphere { radius } => Primitive::Sphere { radius: *radius },
+        urdf_rs::Geometry::Cylinder { radius, length } => Primitive::Cylinder {
+            radius: *radius,
+            length: *length,
+        },
+        urdf_rs::Geometry::Box { size } => Primitive::Box { size: **size },
+        other => {
+            return Err(ModelError::Unsupported(format!(
+                "collision geometry {other:?}"
+            )));
+        }
+    })
+}
+
+impl Sawyer {
+    /// Parses the shipped URDF.
+    pub fn load() -> Result<Self, ModelError> {
+        Self::from_urdf(SAWYER_URDF)
+    }
+
+    pub fn from_urdf(text: &str) -> Result<Self, ModelError> {
+        let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Urdf(e.to_string()))?;
+        let joint = |name: &str| {
+            robot
+                .joints
+                .iter()
+                .find(|j| j.name == name)
+                .ok_or_else(|| ModelError::Missing(format!("joint {name}")))
+        };
+        let colliders = |link: &str| -> Result<Vec<Collider>, ModelError> {
+            let l = robot
+                .links
+                .iter()
+                .find(|l| l.name == link)
+                .ok_or_else(|| ModelError::Missing(format!("link {link}")))?;
+            l.collision
+                .iter()
+                .map(|c| {
+                    Ok(Collider {
+                        origin: iso(&c.origin),
+                        primitive: primitive(&c.geometry)?,
+                    })
+                })
+                .collect()
+        };
+        let mut origins = [Isometry3::identity(); DOF];
+        let mut axes = [Vector3::z(); DOF];
+        let mut limits = [JointLimit {
+            lower: 0.0,
+            upper: 0.0,
+            velocity: 0.0,
+            effort: 0.0,
+        }; DOF];
+        let mut parent = "right_arm_base_link".to_string();
+        for (i, name) in ARM_JOINTS.iter().enumerate() {
+            let j = joint(name)?;
+            if j.parent.link != parent {
+                return Err(ModelError::Chain(format!(
+                    "{name} hangs off {} but the chain expects {parent}",
+                    j.parent.link
+                )));
+            }
+            if !matches!(j.joint_type, urdf_rs::JointType::Revolute) {
+                return Err(ModelError::Chain(format!("{name} is not revolute")));
+            }
+            origins[i] = iso(&j.origin);
+            axes[i] = Vector3::from(*j.axis.xyz).normalize();
+            limits[i] = JointLimit {
+                lower: j.limit.lower,
+                upper: j.limit.upper,
+                velocity: j.limit.velocity,
+                effort: j.limit.effort,
+            };
+            parent = j.child.link.clone();
+        }
+        let flange = iso(&joint("right_hand")?.origin);
+        let gb = iso(&joint("right_gripper_base_joint")?.origin);
+        let egb = gb * iso(&joint("right_electric_gripper_base_joint")?.origin);
+        let hand_to_tcp = egb * iso(&joint("right_gripper_tip_joint")?.origin);
+        let lf = joint("right_gripper_l_finger_joint")?;
+        let hand_to_finger = egb * iso(&lf.origin);
+        let mut gripper_body: Vec<Collider> = colliders("right_gripper_base")?
+            .into_iter()
+            .map(|c| Collider {
+                origin: gb * c.origin,
+                ..c
+            })
+            .collect();
+        gripper_body.extend(
+            colliders("right_electric_gripper_base")?
+                .into_iter()
+                .map(|c| Collider {
+                    origin: egb * c.origin,
+                    ..c
+                }),
+        );
+        let finger = colliders("right_gripper_l_finger")?;
+        // Inner face of the pad (the collider nearest the centre line) when closed.
+        let closed_half_gap = finger
+            .iter()
+            .filter_map(|c| match c.primitive {
+                Primitive::Box { size } => Some(c.origin.translation.vector.y - size[1] / 2.0),
+                _ => None,
+            })
+            .fold(f64::INFINITY, f64::min);
+        let link_colliders = ARM_LINKS
+            .iter()
+            .map(|l| colliders(l))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            origins,
+            axes,
+            limits,
+            flange,
+            hand_to_tcp,
+            link_colliders,
+            gripper_body,
+            finger,
+            hand_to_finger,
+            finger_travel_m: lf.limit.upper - lf.limit.lower,
+            closed_gap_m: 2.0 * closed_half_gap,
+        })
+    }
+
+    /// Gap between the pads when fully open, m.
+    pub fn open_gap_m(&self) -> f64 {
+        self.closed_gap_m + 2.0 * self.finger_travel_m
+    }
+
+    /// Forward kinematics in the robot base frame.
+    pub fn fk(&self, q: &[f64; DOF]) -> ArmFk {
+        let mut links = [Isometry3::identity(); 9];
+        let mut t = Isometry3::identity();
+        for i in 0..DOF {
+            let rot = UnitQuaternion::from_scaled_axis(self.axes[i] * q[i]);
+            t = t * self.origins[i] * rot;
+            links[i + 1] = t;
+        }
+        let hand = t * self.flange;
+        links[8] = hand;
+        ArmFk {
+            links,
+            tcp: hand * self.hand_to_tcp,
+        }
+    }
+
+    /// TCP pose, and each joint's world axis and origin (for the geometric Jacobian).
+    pub fn fk_with_axes(
+        &self,
+        q: &[f64; DOF],
+    ) -> (Isometry3<f64>, [(Vector3<f64>, Vector3<f64>); DOF]) {
+        let mut t = Isometry3::identity();
+        let mut ax = [(Vector3::zeros(), Vector3::zeros()); DOF];
+        for i in 0..DOF {
+            t *= self.origins[i];
+            ax[i] = (t.rotation * self.axes[i], t.translation.vector);
+            t *= UnitQuaternion::from_scaled_axis(self.axes[i] * q[i]);
+        }
+        (t * self.flange * self.hand_to_tcp, ax)
+    }
+
+    /// Checks a configuration: finite and within limits (with `tol` rad slack).
+    pub fn check_limits(&self, q: &[f64; DOF], tol: f64) -> Result<(), ModelError> {
+        for (i, (v, l)) in q.iter().zip(&self.limits).enumerate() {
+            if !v.is_finite() {
+                return Err(ModelError::NotFinite {
+                    joint: ARM_JOINTS[i],
+                });
+            }
+            if *v < l.lower - tol || *v > l.upper + tol {
+                return Err(ModelError::OutOfLimits {
+                    joint: ARM_JOINTS[i],
+                    value: *v,
+                    lower: l.lower,
+                    upper: l.upper,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quat(q: &UnitQuaternion<f64>) -> [f64; 4] {
+        [q.i, q.j, q.k, q.w]
+    }
+
+    /// Compares a FK result with a sawyer.md test vector (position within 1e-4 m,
+    /// orientation within 1e-3 rad).
+    fn check(name: &str, got: &Isometry3<f64>, p: [f64; 3], q: Option<[f64; 4]>) {
+        let dp = (got.translation.vector - Vector3::from(p)).norm();
+        assert!(
+            dp < 1e-4,
+            "{name}: position {:?} vs {p:?} ({dp} m)",
+            got.translation.vector
+        );
+        if let Some([x, y, z, w]) = q {
+            let want = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+            let da = got.rotation.angle_to(&want);
+            assert!(
+                da < 1e-3,
+                "{name}: orientation {:?} vs {:?} ({da} rad)",
+                quat(&got.rotation),
+                [x, y, z, w]
+            );
+        }
+    }
+
+    #[test]
+    fn fk_reproduces_sawyer_md_section_5() {
+        let s = Sawyer::load().expect("shipped URDF parses");
+        let zero = s.fk(&[0.0; DOF]);
+        check("zero l6", &zero.links[7], [0.991, 0.1603, 0.317], None);
+        check(
+            "zero hand",
+            &zero.links[8],
+            [1.0155, 0.1603, 0.317],
+            Some([-0.541677, 0.454522, -0.541673, 0.454519]),
+        );
+        check("zero tcp", &zero.tcp, [1.15112, 0.1603, 0.317], None);
+        let n = s.fk(&NEUTRAL);
+        check(
+            "neutral l6",
+            &n.links[7],
+            [0.449578, 0.1603, 0.240254],
+            None,
+        );
+        check(
+            "neutral hand",
+            &n.links[8],
+            [0.449598, 0.1603, 0.215754],
+            Some([0.707099, 0.707115, 0.000279, 0.000279]),
+        );
+        check("neutral tcp", &n.tcp, [0.449705, 0.1603, 0.080134], None);
+        let sh = s.fk(&SHIPPING);
+        check(
+            "shipping l6",
+            &sh.links[7],
+            [0.218864, 0.1603, 0.45136],
+            None,
+        );
+        check(
+            "shipping hand",
+            &sh.links[8],
+            [0.218884, 0.1603, 0.47586],
+            Some([0.000284, 0.000284, 0.707099, 0.707115]),
+        );
+        check("shipping tcp", &sh.tcp, [0.218993, 0.1603, 0.61148], None);
+        let extra: [([f64; 7], [f64; 3], [f64; 4]); 3] = [
+            (
+                [0.5, -0.5, 0.5, 1.0, -0.5, 0.5, 1.0],
+                [0.54301, 0.71033, 0.17374],
+                [-0.71457, 0.61713, 0.02470, 0.32853],
+            ),
+            (
+                [-1.0, 0.3, -0.7, 1.2, 0.9, -1.1, 2.0],
+                [0.24781, -0.71517, -0.05712],
+                [0.48963, 0.47659, -0.59255, 0.42662],
+            ),
+            (
+                [0.2, -1.0, 0.0, 1.5, 0.0, 1.0, 0.0],
+                [0.61271, 0.28776, 0.32766],
+                [-0.82587, 0.56275, -0.02470, 0.02534],
+            ),
+        ];
+        for (i, (q, p, o)) in extra.iter().enumerate() {
+            check(&format!("extra {i}"), &s.fk(q).links[8], *p, Some(*o));
+        }
+        // Joint origins at zero (sawyer.md §5).
+        let origins = [
+            [0.081, 0.05, 0.317],
+            [0.221, 0.1925, 0.317],
+            [0.481, 0.1505, 0.317],
+            [0.606, 0.024, 0.317],
+            [0.881, 0.055, 0.317],
+            [0.991, 0.1603, 0.317],
+        ];
+        for (i, p) in origins.iter().enumerate() {
+            check(&format!("zero j{}", i + 1), &zero.links[i + 2], *p, None);
+        }
+    }
+
+    #[test]
+    fn gripper_geometry_matches_sawyer_md() {
+        let s = Sawyer::load().expect("URDF");
+        assert!((s.hand_to_tcp.translation.vector.z - 0.13562).abs() < 1e-9);
+        assert!((s.closed_gap_m - 0.0155).abs() < 1e-9, "{}", s.closed_gap_m);
+        assert!(
+            (s.open_gap_m() - 0.057166).abs() < 1e-5,
+            "{}",
+            s.open_gap_m()
+        );
+        assert_eq!(s.link_colliders.len(), ARM_LINKS.len());
+    }
+
+    #[test]
+    fn fk_with_axes_agrees_with_fk() {
+        let s = Sawyer::load().expect("URDF");
+        let q = [0.3, -0.7, 0.2, 1.1, -0.4, 0.9, 1.5];
+        let (tcp, _) = s.fk_with_axes(&q);
+        let fk = s.fk(&q);
+        assert!((tcp.translation.vector - fk.tcp.translation.vector).norm() < 1e-12);
+    }
+
+    #[test]
+    fn limits_are_checked() {
+        let s = Sawyer::load().expect("URDF");
+        assert!(s.check_limits(&NEUTRAL, 0.0).is_ok());
+        let mut q = NEUTRAL;
+        q[3] = 3.5;
+        assert!(matches!(
+            s.check_limits(&q, 0.0),
+            Err(ModelError::OutOfLimits {
+                joint: "right_j3",
+                ..
+            })
+        ));
+        q[3] = f64::NAN;
+        assert!(matches!(
+            s.check_limits(&q, 0.0),
+            Err(ModelError::NotFinite { .. })
+        ));
+    }
+}

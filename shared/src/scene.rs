@@ -1,0 +1,156 @@
+//! The scene: objects with shapes, materials and poses. Shared by the arm (which
+//! simulates it), the camera (which renders it) and the label metric.
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::Pose;
+
+/// Collision and render shape of an object, in the object's frame (origin at its
+/// centre of mass for primitives).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Shape {
+    Box {
+        half_extents_m: [f64; 3],
+    },
+    /// Axis along the object's z.
+    Cylinder {
+        radius_m: f64,
+        half_height_m: f64,
+    },
+    /// Axis along the object's z.
+    Capsule {
+        radius_m: f64,
+        half_height_m: f64,
+    },
+    ConvexHull {
+        points_m: Vec<[f64; 3]>,
+    },
+    /// Rigid union of parts, each with its pose in the object frame.
+    Compound {
+        parts: Vec<(Pose, Shape)>,
+    },
+}
+
+impl Shape {
+    /// Axis-aligned half extents of the shape in its own frame.
+    pub fn half_extents(&self) -> [f64; 3] {
+        match self {
+            Shape::Box { half_extents_m } => *half_extents_m,
+            Shape::Cylinder {
+                radius_m,
+                half_height_m,
+            } => [*radius_m, *radius_m, *half_height_m],
+            Shape::Capsule {
+                radius_m,
+                half_height_m,
+            } => [*radius_m, *radius_m, half_height_m + radius_m],
+            Shape::ConvexHull { points_m } => {
+                let mut e = [0.0f64; 3];
+                for p in points_m {
+                    for k in 0..3 {
+                        e[k] = e[k].max(p[k].abs());
+                    }
+                }
+                e
+            }
+            Shape::Compound { parts } => {
+                let mut e = [0.0f64; 3];
+                for (pose, s) in parts {
+                    let h = s.half_extents();
+                    let r = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+                    for k in 0..3 {
+                        e[k] = e[k].max(pose.position_m[k].abs() + r);
+                    }
+                }
+                e
+            }
+        }
+    }
+
+    /// Volume, m^3 (compound parts are assumed not to overlap).
+    pub fn volume(&self) -> f64 {
+        match self {
+            Shape::Box { half_extents_m: h } => 8.0 * h[0] * h[1] * h[2],
+            Shape::Cylinder {
+                radius_m,
+                half_height_m,
+            } => std::f64::consts::PI * radius_m * radius_m * 2.0 * half_height_m,
+            Shape::Capsule {
+                radius_m: r,
+                half_height_m: h,
+            } => std::f64::consts::PI * r * r * (2.0 * h + 4.0 / 3.0 * r),
+            Shape::ConvexHull { points_m } => hull_volume_estimate(points_m),
+            Shape::Compound { parts } => parts.iter().map(|(_, s)| s.volume()).sum(),
+        }
+    }
+}
+
+/// Volume of the bounding box scaled by 0.6: good enough for a mass from a density.
+fn hull_volume_estimate(points: &[[f64; 3]]) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    0.6 * (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2])
+}
+
+/// What the object is made of, as far as sensing goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Category {
+    Opaque,
+    Transparent,
+    Specular,
+}
+
+impl Category {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Category::Opaque => "opaque",
+            Category::Transparent => "transparent",
+            Category::Specular => "specular",
+        }
+    }
+}
+
+/// Optical and contact properties of an object's surface.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Material {
+    pub category: Category,
+    /// Linear RGB: diffuse albedo (opaque), tint (transparent) or reflectance (metal).
+    pub color_rgb: [f64; 3],
+    /// Index of refraction (transparent materials).
+    pub ior: f64,
+    /// Microfacet roughness, 0 = mirror.
+    pub roughness: f64,
+    /// Coulomb friction coefficient.
+    pub friction: f64,
+}
+
+/// A catalogue object: what it is, before it is placed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObjectSpec {
+    /// Unique catalogue name, e.g. `opaque-test-03-cylinder`.
+    pub name: String,
+    /// Shape family, e.g. `box`, `cylinder`, `hull`.
+    pub family: String,
+    pub shape: Shape,
+    pub material: Material,
+    pub mass_kg: f64,
+}
+
+/// An object placed in the scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneObject {
+    /// Instance id, unique within a scene.
+    pub id: u32,
+    pub spec: ObjectSpec,
+    pub pose: Pose,
+    /// False once the object has been carried out of (or fell out of) the workspace.
+    pub in_workspace: bool,
+}
