@@ -158,3 +158,122 @@ pub async fn request_raw<Rep: Message>(
         }
     }
 }
+
+/// Serves the queryable at `key` until the session closes: decodes each request as
+/// `Req`, runs `handler` on a blocking thread, and replies with the encoded `Rep`, or
+/// with an [`ErrorReply`] (via `reply_err`) naming the problem. Undecodable requests
+/// and panics inside the handler become error replies; the loop keeps serving.
+pub async fn serve<Req, Rep, F>(
+    session: &Session,
+    key: &str,
+    mut handler: F,
+) -> Result<(), BusError>
+where
+    Req: Message,
+    Rep: Message,
+    F: FnMut(Req) -> Result<Rep, ErrorReply>,
+{
+    use crate::msg::ErrorKind;
+    let queryable = session
+        .declare_queryable(key)
+        .await
+        .map_err(|e| BusError::Zenoh(e.to_string()))?;
+    tracing::debug!(key, "serving");
+    while let Ok(query) = queryable.recv_async().await {
+        let result = match query.payload() {
+            None => Err(ErrorReply::new(
+                ErrorKind::BadInput,
+                format!("empty request to {key}: expected a CBOR {}", Req::NAME),
+            )),
+            Some(p) => match decode::<Req>(&p.to_bytes()) {
+                Err(e) => {
+                    let kind = if matches!(e, crate::error::CodecError::SchemaVersion { .. }) {
+                        ErrorKind::SchemaVersion
+                    } else {
+                        ErrorKind::BadInput
+                    };
+                    Err(ErrorReply::new(kind, e.to_string()))
+                }
+                Ok(req) => {
+                    let run = std::panic::AssertUnwindSafe(|| handler(req));
+                    tokio::task::block_in_place(|| std::panic::catch_unwind(run)).unwrap_or_else(
+                        |panic| {
+                            let what = panic
+                                .downcast_ref::<&str>()
+                                .map(|s| s.to_string())
+                                .or_else(|| panic.downcast_ref::<String>().cloned())
+                                .unwrap_or_default();
+                            Err(ErrorReply::new(
+                                ErrorKind::Internal,
+                                format!("{key} failed internally: {what}"),
+                            ))
+                        },
+                    )
+                }
+            },
+        };
+        let sent = match result {
+            Ok(rep) => match encode(&rep) {
+                Ok(bytes) => query.reply(query.key_expr().clone(), bytes).await,
+                Err(e) => {
+                    query
+                        .reply_err(encode(&ErrorReply::new(
+                            ErrorKind::Internal,
+                            e.to_string(),
+                        ))?)
+                        .await
+                }
+            },
+            Err(err) => {
+                tracing::warn!(key, kind = ?err.kind, message = %err.message, "request refused");
+                query.reply_err(encode(&err)?).await
+            }
+        };
+        if let Err(e) = sent {
+            tracing::warn!(key, error = %e, "could not send reply");
+        }
+    }
+    Ok(())
+}
+
+/// Declares the node's liveliness token; presence lasts as long as the token lives.
+pub async fn declare_alive(
+    session: &Session,
+    key: &str,
+) -> Result<zenoh::liveliness::LivelinessToken, BusError> {
+    session
+        .liveliness()
+        .declare_token(key.to_string())
+        .await
+        .map_err(|e| BusError::Zenoh(e.to_string()))
+}
+
+/// Names of the nodes whose liveliness tokens are visible under `glint/<cell>/alive/*`.
+pub async fn live_nodes(
+    session: &Session,
+    pattern: &str,
+    timeout: Duration,
+) -> Result<Vec<String>, BusError> {
+    let replies = session
+        .liveliness()
+        .get(pattern)
+        .timeout(timeout)
+        .await
+        .map_err(|e| BusError::Zenoh(e.to_string()))?;
+    let mut out = Vec::new();
+    while let Ok(r) = replies.recv_async().await {
+        if let Ok(s) = r.result() {
+            out.push(
+                s.key_expr()
+                    .as_str()
+                    .rsplit('/')
+                    .next()
+                    .unwrap_or_default()
+                    .to_string(),
+            );
+        }
+    }
+    out.sort();
+    out.dedup();
+    Ok(out)
+}

@@ -10,6 +10,7 @@
 
 pub mod bus;
 pub mod catalogue;
+pub mod cell;
 pub mod codec;
 pub mod config;
 pub mod error;
