@@ -1,1 +1,3 @@
+//! `glint-experiments`: the `glint` command line and the experiment machinery.
 
+pub mod trials;

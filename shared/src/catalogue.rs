@@ -5,7 +5,7 @@
 //! families, so that across the test sets the category is the material, not the shape.
 //! Every object can be held by the Sawyer gripper (57 mm open gap) across at least one
 //! horizontal extent in any resting pose: at least two of its three dimensions are at
-//! most 50 mm.
+//! most 45 mm, leaving at least 6 mm of clearance per finger.
 
 use crate::geometry::Pose;
 use crate::rng::Rng;
@@ -84,8 +84,9 @@ fn make_set(prefix: &str, category: Category, n: usize, seed: u64) -> Vec<Object
             let mut rng = Rng::fork(seed, i as u64);
             let shape = make_shape(family, &mut rng);
             let material = make_material(category, &mut rng);
-            let density = rng.uniform(350.0, 900.0);
-            let mass_kg = (shape.volume() * density).clamp(0.03, 0.4);
+            // Solid plastic, wood and filled containers: 700-1800 kg/m^3.
+            let density = rng.uniform(700.0, 1800.0);
+            let mass_kg = (shape.volume() * density).clamp(0.04, 0.4);
             ObjectSpec {
                 name: format!("{prefix}-{i:03}-{family}"),
                 family: family.to_string(),
@@ -117,7 +118,7 @@ fn make_shape(family: &str, r: &mut Rng) -> Shape {
         "prism" => {
             // A regular n-gon prism (hexagonal nut, triangular bar, ...).
             let sides = 3 + r.below(4) as usize;
-            let rad = r.uniform(0.013, 0.024);
+            let rad = r.uniform(0.013, 0.022);
             let hh = r.uniform(0.015, 0.045);
             let phase = r.uniform(0.0, std::f64::consts::TAU);
             let mut pts = Vec::with_capacity(2 * sides);

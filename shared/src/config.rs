@@ -184,6 +184,9 @@ pub struct SimConfig {
     /// Physics step, s.
     pub dt_s: f64,
     pub solver_iterations: u32,
+    /// Inner PGS iterations per solver iteration. Two are needed for the finger servo
+    /// and friction to converge (measured: 1 lets heavier objects slip out).
+    pub pgs_iterations: u32,
     /// Contact spring frequency (Hz) and damping ratio (see reference/rapier.md).
     pub contact_hz: f64,
     pub contact_damping: f64,
@@ -202,6 +205,7 @@ impl Default for SimConfig {
         Self {
             dt_s: 1.0 / 240.0,
             solver_iterations: 4,
+            pgs_iterations: 2,
             contact_hz: 120.0,
             contact_damping: 2.0,
             drop_box_m: [0.2, 0.3],
@@ -334,8 +338,11 @@ impl CellConfig {
                 ),
             ));
         }
-        if s.solver_iterations == 0 {
-            return Err(invalid("sim.solver_iterations", "must be > 0"));
+        if s.solver_iterations == 0 || s.pgs_iterations == 0 {
+            return Err(invalid(
+                "sim.solver_iterations",
+                "solver_iterations and pgs_iterations must be > 0",
+            ));
         }
         positive("sim.contact_hz", s.contact_hz)?;
         positive("sim.contact_damping", s.contact_damping)?;

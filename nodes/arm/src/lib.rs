@@ -1,1 +1,18 @@
+//! `glint-arm`: the simulated Sawyer cell in rapier3d.
+//!
+//! - [`world`]: table, walls, kinematic arm links, force-limited fingers, objects;
+//! - [`sim`]: scene reset (drop and settle) and plan execution with guarded descent
+//!   and the held / not-held judgement;
+//! - [`node`]: the Zenoh adapter (reset, execute, scene; scene and joint-state topics);
+//! - [`convert`]: the one nalgebra <-> glam boundary.
+//!
+//! Known limitations: the arm's links replay the plan kinematically (no arm dynamics),
+//! so a link pushing an object cannot be stopped by it; contact before closing that
+//! flings an object faster than 1 m/s marks the attempt invalid.
 
+pub mod convert;
+pub mod node;
+pub mod sim;
+pub mod world;
+
+pub use sim::{ArmError, ArmSim, Execution};

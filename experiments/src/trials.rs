@@ -1,0 +1,173 @@
+//! In-process attempts: the planner and arm cores driven directly (no Zenoh), for the
+//! `glint check` figures and for benchmarks. The whole-cell path over Zenoh is in
+//! [`crate::cell`].
+
+use glint_arm::ArmSim;
+use glint_planner::Planner;
+use glint_shared::config::CellConfig;
+use glint_shared::grasp_truth::truth_grasps;
+use glint_shared::msg::{Grasp, GraspOutcome, ObjectSelection};
+use glint_shared::rng::Rng;
+
+/// How a scripted grasp is chosen from the true scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GraspKind {
+    /// Across the object's narrowest width, at a height that fits the pads.
+    Truth,
+    /// The truth grasp shifted 3 cm along the finger-pad axis.
+    OffsetAlongPad,
+    /// A point of the empty table at least 8 cm from every object.
+    EmptyTable,
+    /// The truth grasp without a depth: a guarded descent.
+    TruthGuarded,
+}
+
+/// Result of one scripted attempt.
+#[derive(Debug, Clone)]
+pub struct Trial {
+    pub seed: u64,
+    pub object: String,
+    pub grasp: Option<Grasp>,
+    /// `Err` holds the planner's refusal.
+    pub outcome: Result<GraspOutcome, String>,
+}
+
+impl Trial {
+    pub fn success(&self) -> bool {
+        matches!(&self.outcome, Ok(o) if o.held && o.invalid.is_none())
+    }
+}
+
+/// One isolated-object attempt: reset with `object` dropped at random (seeded), pick a
+/// grasp of `kind` from the true scene, plan it and execute it.
+pub fn scripted_attempt(
+    cfg: &CellConfig,
+    planner: &Planner,
+    object: &str,
+    seed: u64,
+    kind: GraspKind,
+) -> Trial {
+    let mut arm = ArmSim::new(cfg, planner.home);
+    let sel = ObjectSelection::Named {
+        names: vec![object.to_string()],
+    };
+    let fail = |grasp, e: String| Trial {
+        seed,
+        object: object.to_string(),
+        grasp,
+        outcome: Err(e),
+    };
+    let scene = match arm.reset(seed, &sel) {
+        Ok(s) => s,
+        Err(e) => return fail(None, format!("reset: {e}")),
+    };
+    let Some(obj) = scene.objects.iter().find(|o| o.in_workspace) else {
+        return fail(None, "the object fell out of the workspace".into());
+    };
+    let max_w = planner.robot.open_gap_m() - 0.004;
+    let candidates = truth_grasps(obj, max_w, cfg.planner.min_tcp_height_m);
+    if candidates.is_empty() {
+        return fail(None, "no width of the object fits the gripper".into());
+    }
+    let start = arm.world().map(|w| w.q).unwrap_or(planner.home);
+    // The first candidate the planner accepts (a wall may block the narrowest).
+    let mut chosen = None;
+    let mut refusal = String::new();
+    for c in candidates.iter().take(8) {
+        let mut g = c.grasp.clone();
+        shape_grasp(&mut g, kind, seed, planner, &scene, cfg);
+        match planner.plan(&g, Some(start)) {
+            Ok(p) => {
+                chosen = Some((g, p));
+                break;
+            }
+            Err(e) => refusal = format!("plan: {e}"),
+        }
+        if kind == GraspKind::EmptyTable {
+            break;
+        }
+    }
+    let Some((g, plan)) = chosen else {
+        return fail(None, refusal);
+    };
+    match arm.execute(&plan) {
+        Ok(ex) => Trial {
+            seed,
+            object: object.to_string(),
+            grasp: Some(g),
+            outcome: Ok(ex.outcome),
+        },
+        Err(e) => fail(Some(g), format!("execute: {e}")),
+    }
+}
+
+fn shape_grasp(
+    g: &mut Grasp,
+    kind: GraspKind,
+    seed: u64,
+    planner: &Planner,
+    scene: &glint_shared::msg::SceneState,
+    cfg: &CellConfig,
+) {
+    match kind {
+        GraspKind::Truth => {}
+        GraspKind::TruthGuarded => g.z_m = None,
+        GraspKind::OffsetAlongPad => {
+            let (s, c) = g.angle_rad.sin_cos();
+            g.x_m += -s * 0.03;
+            g.y_m += c * 0.03;
+        }
+        GraspKind::EmptyTable => {
+            let mut r = Rng::fork(seed, 99);
+            let [hx, hy] = planner.cell.half_size;
+            let mut found = None;
+            for _ in 0..200 {
+                let (x, y) = (
+                    r.uniform(-hx + 0.06, hx - 0.06),
+                    r.uniform(-hy + 0.06, hy - 0.06),
+                );
+                let clear = scene.objects.iter().all(|o| {
+                    let p = o.pose.position_m;
+                    ((p[0] - x).powi(2) + (p[1] - y).powi(2)).sqrt() > 0.08
+                });
+                if clear {
+                    found = Some((x, y));
+                    break;
+                }
+            }
+            let (x, y) = found.unwrap_or((0.0, hy - 0.06));
+            *g = Grasp {
+                x_m: x,
+                y_m: y,
+                angle_rad: r.uniform(0.0, std::f64::consts::PI),
+                z_m: Some(cfg.planner.min_tcp_height_m),
+                quality: None,
+            };
+        }
+    }
+}
+
+/// Runs `f(i)` for i in 0..n on up to `threads` threads; results in index order.
+pub fn parallel<T: Send>(n: usize, threads: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    let threads = threads.max(1).min(n.max(1));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut out: Vec<Option<T>> = (0..n).map(|_| None).collect();
+    let slots = std::sync::Mutex::new(&mut out);
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    if i >= n {
+                        break;
+                    }
+                    let r = f(i);
+                    if let Ok(mut g) = slots.lock() {
+                        g[i] = Some(r);
+                    }
+                }
+            });
+        }
+    });
+    out.into_iter().flatten().collect()
+}

@@ -1,0 +1,569 @@
+//! The arm core: reset a scene (drop objects, let them settle) and execute a plan,
+//! judging the outcome from the physics. No Zenoh, no wall clock in the results that
+//! matter: the same seed gives bit-identical outcomes.
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use thiserror::Error;
+
+use glint_shared::catalogue::Catalogue;
+use glint_shared::config::CellConfig;
+use glint_shared::geometry::Pose;
+use glint_shared::msg::{
+    ArmPlan, ContactEvent, ErrorKind, GraspOutcome, GripperAction, GuardedStop, Header, JointState,
+    LinkPose, ObjectSelection, PlanStep, SCHEMA_VERSION, SceneState,
+};
+use glint_shared::rng::Rng;
+use glint_shared::robot::{ARM_JOINTS, ARM_LINKS, DOF, Sawyer};
+
+use crate::world::{CellWorld, Part};
+
+/// Why the arm refused a request.
+#[derive(Debug, Clone, Error, PartialEq)]
+#[non_exhaustive]
+pub enum ArmError {
+    #[error("bad input: {0}")]
+    BadInput(String),
+    #[error("unknown catalogue {what}: {name:?}")]
+    Unknown { what: &'static str, name: String },
+    #[error("the plan starts at {plan:?} but the arm is at {arm:?} (max difference {diff:.4} rad)")]
+    WrongStart {
+        plan: [f64; DOF],
+        arm: [f64; DOF],
+        diff: f64,
+    },
+    #[error("no scene: reset first")]
+    NoScene,
+}
+
+impl ArmError {
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            ArmError::NoScene => ErrorKind::NotReady,
+            _ => ErrorKind::BadInput,
+        }
+    }
+}
+
+/// Stop a guarded descent over this time once contact is made, s.
+const GUARD_STOP_S: f64 = 0.04;
+/// Joint states are recorded at this rate, Hz.
+const JOINT_STATE_HZ: f64 = 30.0;
+/// An object moving faster than this before the fingers close was squirted away by the
+/// infinite-mass arm: the attempt is invalid, not failed (reference/rapier.md).
+const EJECT_SPEED_MPS: f64 = 1.0;
+
+/// Everything one execution produced.
+#[derive(Debug, Clone)]
+pub struct Execution {
+    pub outcome: GraspOutcome,
+    pub joint_states: Vec<JointState>,
+}
+
+/// The simulated arm and its scene.
+#[derive(Debug)]
+pub struct ArmSim {
+    cfg: CellConfig,
+    catalogue: Catalogue,
+    home: [f64; DOF],
+    world: Option<CellWorld>,
+    seed: u64,
+    seq: u64,
+}
+
+fn quat(q: [f64; 4]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]))
+}
+
+impl ArmSim {
+    /// `home` is the configuration the arm rests in between attempts.
+    pub fn new(cfg: &CellConfig, home: [f64; DOF]) -> Self {
+        Self {
+            cfg: cfg.clone(),
+            catalogue: Catalogue::standard(),
+            home,
+            world: None,
+            seed: 0,
+            seq: 0,
+        }
+    }
+
+    pub fn world(&self) -> Option<&CellWorld> {
+        self.world.as_ref()
+    }
+
+    fn fresh_world(&self) -> Result<CellWorld, ArmError> {
+        let robot = Sawyer::load().map_err(|e| ArmError::BadInput(e.to_string()))?;
+        let mut w = CellWorld::new(&self.cfg, robot, self.home);
+        w.command_fingers(w.robot.finger_travel_m, self.cfg.gripper.force_n);
+        Ok(w)
+    }
+
+    /// Empties the workspace and drops the selected objects into it from a box above,
+    /// with random orientations, then lets them settle ("shaken and emptied").
+    pub fn reset(
+        &mut self,
+        seed: u64,
+        selection: &ObjectSelection,
+    ) -> Result<SceneState, ArmError> {
+        let specs = match selection {
+            ObjectSelection::FromSet { set, count } => {
+                let all = self.catalogue.set(set).ok_or_else(|| ArmError::Unknown {
+                    what: "set",
+                    name: set.clone(),
+                })?;
+                if *count == 0 || *count as usize > all.len() {
+                    return Err(ArmError::BadInput(format!(
+                        "count {count} must be in 1..={} for set {set}",
+                        all.len()
+                    )));
+                }
+                let mut idx: Vec<usize> = (0..all.len()).collect();
+                let mut r = Rng::fork(seed, 1);
+                for i in 0..*count as usize {
+                    let j = i + r.below((idx.len() - i) as u64) as usize;
+                    idx.swap(i, j);
+                }
+                idx[..*count as usize]
+                    .iter()
+                    .map(|i| all[*i].clone())
+                    .collect::<Vec<_>>()
+            }
+            ObjectSelection::Named { names } => {
+                if names.is_empty() || names.len() > 20 {
+                    return Err(ArmError::BadInput(format!(
+                        "{} names: between 1 and 20 objects per scene",
+                        names.len()
+                    )));
+                }
+                names
+                    .iter()
+                    .map(|n| {
+                        self.catalogue
+                            .get(n)
+                            .cloned()
+                            .ok_or_else(|| ArmError::Unknown {
+                                what: "object",
+                                name: n.clone(),
+                            })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?
+            }
+        };
+        let mut w = self.fresh_world()?;
+        let s = &self.cfg.sim;
+        let mut r = Rng::fork(seed, 2);
+        for (i, spec) in specs.iter().enumerate() {
+            // Stagger heights so that objects do not start inside each other.
+            let z = s.drop_height_m[0]
+                + r.uniform(0.0, s.drop_height_m[1] - s.drop_height_m[0])
+                + 0.07 * i as f64;
+            let x = r.uniform(-s.drop_box_m[0] / 2.0, s.drop_box_m[0] / 2.0);
+            let y = r.uniform(-s.drop_box_m[1] / 2.0, s.drop_box_m[1] / 2.0);
+            let pose = Isometry3::from_parts(Translation3::new(x, y, z), quat(r.unit_quaternion()));
+            w.add_object(i as u32, spec, &pose)
+                .map_err(ArmError::BadInput)?;
+        }
+        // Settle: until everything is still for 0.25 s, or settle_max_s.
+        let mut still = 0.0;
+        while w.time_s < s.settle_max_s {
+            w.step();
+            if w.max_object_speed() < 0.005 && w.max_object_spin() < 0.05 {
+                still += w.dt;
+                if still > 0.25 {
+                    break;
+                }
+            } else {
+                still = 0.0;
+            }
+        }
+        w.sync_poses();
+        self.mark_outside(&mut w);
+        self.world = Some(w);
+        self.seed = seed;
+        self.scene_state().ok_or(ArmError::NoScene)
+    }
+
+    fn mark_outside(&self, w: &mut CellWorld) {
+        for i in 0..w.objects.len() {
+            let p = w.objects[i].object.pose.position_m;
+            if w.objects[i].handle.is_some() && (!w.cell.inside(p[0], p[1]) || p[2] < -0.02) {
+                w.remove_object(i);
+            }
+        }
+    }
+
+    /// The current scene, or `None` before the first reset.
+    pub fn scene_state(&self) -> Option<SceneState> {
+        let w = self.world.as_ref()?;
+        let mut links = vec![LinkPose {
+            name: ARM_LINKS[0].into(),
+            pose: Pose::from_isometry(&w.cell.base),
+        }];
+        for (i, name) in ARM_LINKS.iter().enumerate().skip(1) {
+            links.push(LinkPose {
+                name: (*name).into(),
+                pose: Pose::from_isometry(&w.link_pose(i)),
+            });
+        }
+        Some(SceneState {
+            schema: SCHEMA_VERSION,
+            header: Header::new(self.seq, "world"),
+            seed: self.seed,
+            sim_time_s: w.time_s,
+            objects: w.objects.iter().map(|o| o.object.clone()).collect(),
+            links,
+            joints_rad: w.q,
+            finger_gap_m: w.finger_gap(),
+        })
+    }
+
+    /// Executes a plan and judges it.
+    pub fn execute(&mut self, plan: &ArmPlan) -> Result<Execution, ArmError> {
+        validate_plan(plan)?;
+        let cfg = self.cfg.clone();
+        let w = self.world.as_mut().ok_or(ArmError::NoScene)?;
+        if let Some(PlanStep::Move { trajectory, .. }) = plan
+            .steps
+            .iter()
+            .find(|s| matches!(s, PlanStep::Move { .. }))
+        {
+            let first = trajectory.points_rad[0];
+            let diff = first
+                .iter()
+                .zip(&w.q)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            if diff > 0.01 {
+                return Err(ArmError::WrongStart {
+                    plan: first,
+                    arm: w.q,
+                    diff,
+                });
+            }
+        }
+        self.seq += 1;
+        let wall = std::time::Instant::now();
+        let mut run = Run::new(w, cfg.clone());
+        for step in &plan.steps {
+            run.step(step);
+        }
+        let w = run.w;
+        let mut rec = run.rec;
+        w.sync_poses();
+        let held_index = rec
+            .held
+            .and_then(|id| w.objects.iter().position(|o| o.object.id == id));
+        let mut removed = false;
+        for i in 0..w.objects.len() {
+            let p = w.objects[i].object.pose.position_m;
+            if w.objects[i].handle.is_some() && !w.cell.inside(p[0], p[1]) {
+                w.remove_object(i);
+                removed |= Some(i) == held_index;
+            }
+        }
+        let held_name = held_index.map(|i| w.objects[i].object.spec.name.clone());
+        rec.contacts
+            .sort_by(|a, b| a.sim_time_s.total_cmp(&b.sim_time_s));
+        let outcome = GraspOutcome {
+            schema: SCHEMA_VERSION,
+            header: Header::new(self.seq, "world"),
+            held: rec.held.is_some(),
+            object: rec.held,
+            object_name: held_name,
+            removed,
+            invalid: rec.invalid,
+            guarded: rec.guarded,
+            contacts: rec.contacts,
+            finger_gap_m: rec.gap_at_check,
+            sim_time_s: rec.sim_time,
+            wall_ms: wall.elapsed().as_secs_f64() * 1e3,
+            final_poses: w
+                .objects
+                .iter()
+                .map(|o| (o.object.id, o.object.pose))
+                .collect(),
+        };
+        Ok(Execution {
+            outcome,
+            joint_states: rec.joint_states,
+        })
+    }
+}
+
+fn validate_plan(plan: &ArmPlan) -> Result<(), ArmError> {
+    if plan.steps.is_empty() {
+        return Err(ArmError::BadInput("plan has no steps".into()));
+    }
+    for s in &plan.steps {
+        match s {
+            PlanStep::Move {
+                label, trajectory, ..
+            } => {
+                if trajectory.points_rad.is_empty() {
+                    return Err(ArmError::BadInput(format!("move {label:?} has no points")));
+                }
+                if !(trajectory.dt_s.is_finite() && trajectory.dt_s > 1e-4 && trajectory.dt_s < 1.0)
+                {
+                    return Err(ArmError::BadInput(format!(
+                        "move {label:?} has sample period {} s",
+                        trajectory.dt_s
+                    )));
+                }
+                if trajectory.points_rad.len() > 200_000 {
+                    return Err(ArmError::BadInput(format!(
+                        "move {label:?} has {} points",
+                        trajectory.points_rad.len()
+                    )));
+                }
+                if trajectory
+                    .points_rad
+                    .iter()
+                    .flatten()
+                    .any(|v| !v.is_finite())
+                {
+                    return Err(ArmError::BadInput(format!(
+                        "move {label:?} has a non-finite joint value"
+                    )));
+                }
+            }
+            PlanStep::Gripper {
+                force_n,
+                speed_mps,
+                duration_s,
+                ..
+            } => {
+                for (n, v, hi) in [
+                    ("force_n", *force_n, 20.0),
+                    ("speed_mps", *speed_mps, 3.0),
+                    ("duration_s", *duration_s, 10.0),
+                ] {
+                    if !(v.is_finite() && v > 0.0 && v <= hi) {
+                        return Err(ArmError::BadInput(format!(
+                            "gripper {n} = {v} must be in (0, {hi}]"
+                        )));
+                    }
+                }
+            }
+            PlanStep::CheckHold => {}
+        }
+    }
+    Ok(())
+}
+
+#[derive(Debug, Default)]
+struct Record {
+    held: Option<u32>,
+    invalid: Option<String>,
+    guarded: Option<GuardedStop>,
+    contacts: Vec<ContactEvent>,
+    seen: Vec<(Part, Part)>,
+    joint_states: Vec<JointState>,
+    next_state_t: f64,
+    gap_at_check: f64,
+    sim_time: f64,
+    closed: bool,
+}
+
+/// One execution in progress.
+struct Run<'a> {
+    w: &'a mut CellWorld,
+    cfg: CellConfig,
+    rec: Record,
+    t0: f64,
+}
+
+fn part_name(w: &CellWorld, p: Part) -> String {
+    match p {
+        Part::Table => "table".into(),
+        Part::Wall => "wall".into(),
+        Part::Link(i) => ARM_LINKS[i].into(),
+        Part::Palm => "palm".into(),
+        Part::LeftFinger => "left_finger".into(),
+        Part::RightFinger => "right_finger".into(),
+        Part::Object(id) => w
+            .objects
+            .iter()
+            .find(|o| o.object.id == id)
+            .map(|o| o.object.spec.name.clone())
+            .unwrap_or_else(|| format!("object {id}")),
+    }
+}
+
+impl<'a> Run<'a> {
+    fn new(w: &'a mut CellWorld, cfg: CellConfig) -> Self {
+        let t0 = w.time_s;
+        Self {
+            w,
+            cfg,
+            rec: Record::default(),
+            t0,
+        }
+    }
+
+    /// One physics step with bookkeeping: contacts, ejection check, joint states.
+    fn tick(&mut self, label: &str) -> Vec<(Part, Part)> {
+        self.w.step();
+        let contacts = self.w.gripper_contacts();
+        for &(a, b) in &contacts {
+            if !self.rec.seen.contains(&(a, b)) {
+                self.rec.seen.push((a, b));
+                self.rec.contacts.push(ContactEvent {
+                    sim_time_s: self.w.time_s - self.t0,
+                    step: label.into(),
+                    part: part_name(self.w, a),
+                    other: part_name(self.w, b),
+                });
+            }
+        }
+        if !self.rec.closed && self.rec.invalid.is_none() {
+            let v = self.w.max_object_speed();
+            if v > EJECT_SPEED_MPS {
+                self.rec.invalid = Some(format!(
+                    "an object was knocked away at {v:.2} m/s before the fingers closed ({label})"
+                ));
+            }
+        }
+        let t = self.w.time_s - self.t0;
+        if t >= self.rec.next_state_t {
+            self.rec.next_state_t += 1.0 / JOINT_STATE_HZ;
+            self.rec.joint_states.push(JointState {
+                schema: SCHEMA_VERSION,
+                header: Header {
+                    seq: self.rec.joint_states.len() as u64,
+                    stamp_ns: 0,
+                    frame_id: "world".into(),
+                },
+                sim_time_s: t,
+                names: ARM_JOINTS.iter().map(|s| s.to_string()).collect(),
+                positions_rad: self.w.q,
+                finger_gap_m: self.w.finger_gap(),
+            });
+        }
+        self.rec.sim_time = t;
+        contacts
+    }
+
+    fn step(&mut self, step: &PlanStep) {
+        match step {
+            PlanStep::Gripper {
+                action,
+                force_n,
+                speed_mps,
+                duration_s,
+            } => {
+                let closing = *action == GripperAction::Close;
+                self.rec.closed |= closing;
+                let travel = self.w.robot.finger_travel_m;
+                let mut target = (self.w.finger_opening(0) + self.w.finger_opening(1)) / 2.0;
+                let q = self.w.q;
+                let n = (duration_s / self.w.dt).ceil() as usize;
+                for _ in 0..n {
+                    // The servo target moves at the finger speed, as a real gripper's does.
+                    let d = speed_mps * self.w.dt;
+                    target = if closing {
+                        (target - d).max(0.0)
+                    } else {
+                        (target + d).min(travel)
+                    };
+                    self.w.command_fingers(target, *force_n);
+                    self.w.command_arm(&q);
+                    self.tick(if closing { "close" } else { "open" });
+                }
+            }
+            PlanStep::CheckHold => self.check_hold(),
+            PlanStep::Move {
+                label,
+                trajectory,
+                guarded,
+            } => self.follow(label, trajectory, *guarded),
+        }
+    }
+
+    fn follow(&mut self, label: &str, traj: &glint_shared::msg::JointTrajectory, guarded: bool) {
+        let pts = &traj.points_rad;
+        // Join the trajectory at the sample nearest the arm (after an early guarded stop
+        // the lift retraces the descent from where the arm actually is).
+        let dist = |p: &[f64; DOF]| {
+            p.iter()
+                .zip(&self.w.q)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        };
+        let start = (0..pts.len())
+            .min_by(|a, b| dist(&pts[*a]).total_cmp(&dist(&pts[*b])))
+            .unwrap_or(0);
+        let start = if dist(&pts[0]) < 1e-6 { 0 } else { start };
+        let mut tau = start as f64 * traj.dt_s;
+        let end = traj.duration_s();
+        let mut rate = 1.0;
+        let mut stopping = false;
+        let dt = self.w.dt;
+        while tau < end - 1e-12 && rate > 0.0 {
+            tau = (tau + rate * dt).min(end);
+            let q = sample(traj, tau);
+            self.w.command_arm(&q);
+            let contacts = self.tick(label);
+            if guarded && !stopping {
+                if let Some(&(_, other)) = contacts.first() {
+                    stopping = true;
+                    let z = self.w.tcp().translation.vector.z;
+                    self.rec.guarded = Some(GuardedStop {
+                        contact_z_m: z,
+                        stop_z_m: z,
+                        touched: part_name(self.w, other),
+                    });
+                }
+            }
+            if stopping {
+                rate -= dt / GUARD_STOP_S;
+            }
+        }
+        if let Some(g) = &mut self.rec.guarded {
+            if guarded {
+                g.stop_z_m = self.w.tcp().translation.vector.z;
+            }
+        }
+    }
+
+    fn check_hold(&mut self) {
+        self.w.sync_poses();
+        let contacts = self.w.gripper_contacts();
+        let min_h = self.cfg.sim.hold_min_height_m;
+        let touching = |id: u32, f: Part| {
+            contacts
+                .iter()
+                .any(|&(a, b)| a == f && b == Part::Object(id))
+        };
+        self.rec.gap_at_check = self.w.finger_gap();
+        self.rec.held = self
+            .w
+            .objects
+            .iter()
+            .filter(|o| o.handle.is_some())
+            .find_map(|o| {
+                let id = o.object.id;
+                let high = o.object.pose.position_m[2] >= min_h;
+                (high && touching(id, Part::LeftFinger) && touching(id, Part::RightFinger))
+                    .then_some(id)
+            });
+    }
+}
+
+/// Linear interpolation of a uniformly sampled trajectory at time `t`.
+fn sample(traj: &glint_shared::msg::JointTrajectory, t: f64) -> [f64; DOF] {
+    let p = &traj.points_rad;
+    let x = (t / traj.dt_s).max(0.0);
+    let k = (x.floor() as usize).min(p.len() - 1);
+    if k + 1 >= p.len() {
+        return p[p.len() - 1];
+    }
+    let f = x - k as f64;
+    let mut q = [0.0; DOF];
+    for j in 0..DOF {
+        q[j] = p[k][j] + f * (p[k + 1][j] - p[k][j]);
+    }
+    q
+}
+
+#[allow(dead_code)]
+fn unused(_: Vector3<f64>) {}
