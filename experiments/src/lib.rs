@@ -1,3 +1,12 @@
 //! `glint-experiments`: the `glint` command line and the experiment machinery.
+//!
+//! - [`cli`]: commands; [`cell`]: running the router and nodes; [`client`]: a typed
+//!   client of a running cell; [`run`]: the main job; [`checks`]: `glint check ...`;
+//!   [`trials`]: in-process scripted attempts.
 
+pub mod cell;
+pub mod checks;
+pub mod cli;
+pub mod client;
+pub mod run;
 pub mod trials;

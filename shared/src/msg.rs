@@ -157,6 +157,14 @@ pub struct ResetRequest {
 }
 message!(ResetRequest, "ResetRequest");
 
+/// arm/scene/get request: asks for the current scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneRequest {
+    pub schema: u32,
+    pub header: Header,
+}
+message!(SceneRequest, "SceneRequest");
+
 /// A named frame's pose (a robot link).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LinkPose {

@@ -295,106 +295,182 @@ impl Sawyer {
     }
 }
 
+/// One forward-kinematics reference value from `reference/sawyer.md` §5.
+#[derive(Debug, Clone, Copy)]
+pub struct FkVector {
+    pub name: &'static str,
+    pub q: [f64; DOF],
+    /// Index into [`ArmFk::links`] (7 = right_l6, 8 = right_hand), or 9 for the TCP.
+    pub frame: usize,
+    pub position: [f64; 3],
+    /// (x, y, z, w), where the data sheet gives one.
+    pub orientation: Option<[f64; 4]>,
+}
+
+const Z: [f64; DOF] = [0.0; DOF];
+
+/// Every test vector of sawyer.md §5: zero, neutral and shipping (l6, flange, TCP), the
+/// joint origins at zero, and the three extra configurations.
+pub const FK_VECTORS: [FkVector; 18] = [
+    FkVector {
+        name: "zero right_l6",
+        q: Z,
+        frame: 7,
+        position: [0.991, 0.1603, 0.317],
+        orientation: None,
+    },
+    FkVector {
+        name: "zero right_hand",
+        q: Z,
+        frame: 8,
+        position: [1.0155, 0.1603, 0.317],
+        orientation: Some([-0.541677, 0.454522, -0.541673, 0.454519]),
+    },
+    FkVector {
+        name: "zero tcp",
+        q: Z,
+        frame: 9,
+        position: [1.15112, 0.1603, 0.317],
+        orientation: None,
+    },
+    FkVector {
+        name: "neutral right_l6",
+        q: NEUTRAL,
+        frame: 7,
+        position: [0.449578, 0.1603, 0.240254],
+        orientation: None,
+    },
+    FkVector {
+        name: "neutral right_hand",
+        q: NEUTRAL,
+        frame: 8,
+        position: [0.449598, 0.1603, 0.215754],
+        orientation: Some([0.707099, 0.707115, 0.000279, 0.000279]),
+    },
+    FkVector {
+        name: "neutral tcp",
+        q: NEUTRAL,
+        frame: 9,
+        position: [0.449705, 0.1603, 0.080134],
+        orientation: None,
+    },
+    FkVector {
+        name: "shipping right_l6",
+        q: SHIPPING,
+        frame: 7,
+        position: [0.218864, 0.1603, 0.45136],
+        orientation: None,
+    },
+    FkVector {
+        name: "shipping right_hand",
+        q: SHIPPING,
+        frame: 8,
+        position: [0.218884, 0.1603, 0.47586],
+        orientation: Some([0.000284, 0.000284, 0.707099, 0.707115]),
+    },
+    FkVector {
+        name: "shipping tcp",
+        q: SHIPPING,
+        frame: 9,
+        position: [0.218993, 0.1603, 0.61148],
+        orientation: None,
+    },
+    FkVector {
+        name: "zero j1 origin",
+        q: Z,
+        frame: 2,
+        position: [0.081, 0.05, 0.317],
+        orientation: None,
+    },
+    FkVector {
+        name: "zero j2 origin",
+        q: Z,
+        frame: 3,
+        position: [0.221, 0.1925, 0.317],
+        orientation: None,
+    },
+    FkVector {
+        name: "zero j3 origin",
+        q: Z,
+        frame: 4,
+        position: [0.481, 0.1505, 0.317],
+        orientation: None,
+    },
+    FkVector {
+        name: "zero j4 origin",
+        q: Z,
+        frame: 5,
+        position: [0.606, 0.024, 0.317],
+        orientation: None,
+    },
+    FkVector {
+        name: "zero j5 origin",
+        q: Z,
+        frame: 6,
+        position: [0.881, 0.055, 0.317],
+        orientation: None,
+    },
+    FkVector {
+        name: "zero j6 origin",
+        q: Z,
+        frame: 7,
+        position: [0.991, 0.1603, 0.317],
+        orientation: None,
+    },
+    FkVector {
+        name: "extra 1 right_hand",
+        q: [0.5, -0.5, 0.5, 1.0, -0.5, 0.5, 1.0],
+        frame: 8,
+        position: [0.54301, 0.71033, 0.17374],
+        orientation: Some([-0.71457, 0.61713, 0.02470, 0.32853]),
+    },
+    FkVector {
+        name: "extra 2 right_hand",
+        q: [-1.0, 0.3, -0.7, 1.2, 0.9, -1.1, 2.0],
+        frame: 8,
+        position: [0.24781, -0.71517, -0.05712],
+        orientation: Some([0.48963, 0.47659, -0.59255, 0.42662]),
+    },
+    FkVector {
+        name: "extra 3 right_hand",
+        q: [0.2, -1.0, 0.0, 1.5, 0.0, 1.0, 0.0],
+        frame: 8,
+        position: [0.61271, 0.28776, 0.32766],
+        orientation: Some([-0.82587, 0.56275, -0.02470, 0.02534]),
+    },
+];
+
+impl FkVector {
+    /// Position (m) and orientation (rad, 0 when the sheet gives none) errors of `robot`.
+    pub fn errors(&self, robot: &Sawyer) -> (f64, f64) {
+        let fk = robot.fk(&self.q);
+        let got = if self.frame == 9 {
+            fk.tcp
+        } else {
+            fk.links[self.frame]
+        };
+        let dp = (got.translation.vector - Vector3::from(self.position)).norm();
+        let da = self.orientation.map_or(0.0, |[x, y, z, w]| {
+            got.rotation
+                .angle_to(&UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    w, x, y, z,
+                )))
+        });
+        (dp, da)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn quat(q: &UnitQuaternion<f64>) -> [f64; 4] {
-        [q.i, q.j, q.k, q.w]
-    }
-
-    /// Compares a FK result with a sawyer.md test vector (position within 1e-4 m,
-    /// orientation within 1e-3 rad).
-    fn check(name: &str, got: &Isometry3<f64>, p: [f64; 3], q: Option<[f64; 4]>) {
-        let dp = (got.translation.vector - Vector3::from(p)).norm();
-        assert!(
-            dp < 1e-4,
-            "{name}: position {:?} vs {p:?} ({dp} m)",
-            got.translation.vector
-        );
-        if let Some([x, y, z, w]) = q {
-            let want = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-            let da = got.rotation.angle_to(&want);
-            assert!(
-                da < 1e-3,
-                "{name}: orientation {:?} vs {:?} ({da} rad)",
-                quat(&got.rotation),
-                [x, y, z, w]
-            );
-        }
-    }
-
     #[test]
     fn fk_reproduces_sawyer_md_section_5() {
         let s = Sawyer::load().expect("shipped URDF parses");
-        let zero = s.fk(&[0.0; DOF]);
-        check("zero l6", &zero.links[7], [0.991, 0.1603, 0.317], None);
-        check(
-            "zero hand",
-            &zero.links[8],
-            [1.0155, 0.1603, 0.317],
-            Some([-0.541677, 0.454522, -0.541673, 0.454519]),
-        );
-        check("zero tcp", &zero.tcp, [1.15112, 0.1603, 0.317], None);
-        let n = s.fk(&NEUTRAL);
-        check(
-            "neutral l6",
-            &n.links[7],
-            [0.449578, 0.1603, 0.240254],
-            None,
-        );
-        check(
-            "neutral hand",
-            &n.links[8],
-            [0.449598, 0.1603, 0.215754],
-            Some([0.707099, 0.707115, 0.000279, 0.000279]),
-        );
-        check("neutral tcp", &n.tcp, [0.449705, 0.1603, 0.080134], None);
-        let sh = s.fk(&SHIPPING);
-        check(
-            "shipping l6",
-            &sh.links[7],
-            [0.218864, 0.1603, 0.45136],
-            None,
-        );
-        check(
-            "shipping hand",
-            &sh.links[8],
-            [0.218884, 0.1603, 0.47586],
-            Some([0.000284, 0.000284, 0.707099, 0.707115]),
-        );
-        check("shipping tcp", &sh.tcp, [0.218993, 0.1603, 0.61148], None);
-        let extra: [([f64; 7], [f64; 3], [f64; 4]); 3] = [
-            (
-                [0.5, -0.5, 0.5, 1.0, -0.5, 0.5, 1.0],
-                [0.54301, 0.71033, 0.17374],
-                [-0.71457, 0.61713, 0.02470, 0.32853],
-            ),
-            (
-                [-1.0, 0.3, -0.7, 1.2, 0.9, -1.1, 2.0],
-                [0.24781, -0.71517, -0.05712],
-                [0.48963, 0.47659, -0.59255, 0.42662],
-            ),
-            (
-                [0.2, -1.0, 0.0, 1.5, 0.0, 1.0, 0.0],
-                [0.61271, 0.28776, 0.32766],
-                [-0.82587, 0.56275, -0.02470, 0.02534],
-            ),
-        ];
-        for (i, (q, p, o)) in extra.iter().enumerate() {
-            check(&format!("extra {i}"), &s.fk(q).links[8], *p, Some(*o));
-        }
-        // Joint origins at zero (sawyer.md §5).
-        let origins = [
-            [0.081, 0.05, 0.317],
-            [0.221, 0.1925, 0.317],
-            [0.481, 0.1505, 0.317],
-            [0.606, 0.024, 0.317],
-            [0.881, 0.055, 0.317],
-            [0.991, 0.1603, 0.317],
-        ];
-        for (i, p) in origins.iter().enumerate() {
-            check(&format!("zero j{}", i + 1), &zero.links[i + 2], *p, None);
+        for v in &FK_VECTORS {
+            let (dp, da) = v.errors(&s);
+            assert!(dp < 1e-4, "{}: position off by {dp} m", v.name);
+            assert!(da < 1e-3, "{}: orientation off by {da} rad", v.name);
         }
     }
 

@@ -1,8 +1,6 @@
 //! The planner's Zenoh adapter: `glint/<cell>/planner/plan` (PlanRequest -> ArmPlan),
 //! every plan also published on `glint/<cell>/planner/plans`.
 
-use std::time::Duration;
-
 use anyhow::Context;
 use zenoh::Wait;
 
@@ -43,6 +41,5 @@ pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()>
         },
     )
     .await?;
-    let _ = Duration::ZERO;
     Ok(())
 }

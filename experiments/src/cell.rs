@@ -1,0 +1,102 @@
+//! Running nodes: the router, one node, or the whole simulated cell in one process
+//! (each node with its own Zenoh session, as if they were separate processes).
+
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use tokio::task::JoinSet;
+
+use glint_planner::Planner;
+use glint_shared::bus;
+use glint_shared::config::CellConfig;
+use glint_shared::keys::NodeName;
+
+/// How long a node waits for the router at start-up.
+pub const CONNECT_WAIT: Duration = Duration::from_secs(10);
+
+/// The nodes `glint up` can run in this build.
+pub const SIM_NODES: [NodeName; 2] = [NodeName::Planner, NodeName::Arm];
+
+/// Opens the cell's router session, with a clear message when its port is taken.
+pub async fn open_router(cfg: &CellConfig) -> anyhow::Result<zenoh::Session> {
+    bus::open_router(&cfg.zenoh).await.with_context(|| {
+        format!("cannot start the cell router on {} (is another cell running there? pass --router tcp/127.0.0.1:<port>)", cfg.zenoh.router)
+    })
+}
+
+/// Runs one node until its session closes.
+pub async fn run_node(node: NodeName, cfg: CellConfig) -> anyhow::Result<()> {
+    let session = bus::open_client(&cfg.zenoh, CONNECT_WAIT)
+        .await
+        .with_context(|| {
+            format!(
+                "{node}: cannot reach the cell router at {}",
+                cfg.zenoh.router
+            )
+        })?;
+    let span = tracing::info_span!("node", cell = %cfg.cell.id, node = %node);
+    let _g = span.enter();
+    match node {
+        NodeName::Planner => glint_planner::node::run(session, cfg).await,
+        NodeName::Arm => {
+            let home = Planner::new(&cfg).context("home pose")?.home;
+            glint_arm::node::run(session, cfg, home).await
+        }
+        other => bail!("node {other} is not part of this build yet (available: planner, arm)"),
+    }
+}
+
+/// A running cell: router session plus node tasks. Dropping it stops everything.
+#[derive(Debug)]
+pub struct RunningCell {
+    pub router: zenoh::Session,
+    pub nodes: JoinSet<anyhow::Result<()>>,
+}
+
+impl RunningCell {
+    /// Starts the router and `nodes` in this process.
+    pub async fn start(cfg: &CellConfig, nodes: &[NodeName]) -> anyhow::Result<Self> {
+        let router = open_router(cfg).await?;
+        let mut set = JoinSet::new();
+        for &n in nodes {
+            let c = cfg.clone();
+            set.spawn(async move { run_node(n, c).await.with_context(|| format!("node {n}")) });
+        }
+        Ok(Self { router, nodes: set })
+    }
+
+    /// Waits until every node's liveliness token is visible, or fails after `wait`.
+    pub async fn wait_ready(
+        &self,
+        cfg: &CellConfig,
+        nodes: &[NodeName],
+        wait: Duration,
+    ) -> anyhow::Result<()> {
+        let keys = glint_shared::keys::Keys::new(&cfg.cell.id);
+        let t0 = std::time::Instant::now();
+        loop {
+            let live = bus::live_nodes(&self.router, &keys.alive_all(), Duration::from_millis(500))
+                .await?;
+            if nodes.iter().all(|n| live.iter().any(|l| l == n.as_str())) {
+                return Ok(());
+            }
+            if t0.elapsed() > wait {
+                bail!("nodes not ready after {:?}: live = {live:?}", wait);
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+
+    /// Stops the nodes and closes the router.
+    pub async fn stop(mut self) {
+        self.nodes.abort_all();
+        while self.nodes.join_next().await.is_some() {}
+        let _ = self.router.close().await;
+    }
+}
+
+/// A free loopback TCP port (for self-contained runs and tests).
+pub fn free_loopback_port() -> anyhow::Result<u16> {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").context("no free loopback port")?;
+    Ok(l.local_addr()?.port())
+}

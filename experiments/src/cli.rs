@@ -1,0 +1,367 @@
+//! The `glint` command line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use clap::{Args, Parser, Subcommand};
+
+use glint_shared::config::CellConfig;
+use glint_shared::grasp_truth::truth_grasps;
+use glint_shared::keys::NodeName;
+use glint_shared::msg::{Grasp, ObjectSelection};
+
+use crate::cell::{self, RunningCell, SIM_NODES};
+use crate::client::CellClient;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "glint",
+    version,
+    about = "Glint: a simulated Sawyer cell that learns to grasp transparent and specular objects"
+)]
+pub struct Cli {
+    #[command(flatten)]
+    pub common: Common,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Options every command shares.
+#[derive(Debug, Args)]
+pub struct Common {
+    /// Cell config file (default: ./cell.toml if present, else the built-in defaults).
+    #[arg(long, global = true)]
+    pub config: Option<PathBuf>,
+    /// Override the router endpoint, e.g. tcp/127.0.0.1:7448.
+    #[arg(long, global = true)]
+    pub router: Option<String>,
+    /// Override the cell id.
+    #[arg(long, global = true)]
+    pub cell: Option<String>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the whole simulated cell (router, planner, arm) in this process until Ctrl-C.
+    Up,
+    /// Run only the cell's Zenoh router.
+    Router,
+    /// Run one node as its own process (a client of the router).
+    Node { name: String },
+    /// List the live nodes of the cell.
+    Status,
+    /// Ask the running cell for one grasp attempt and print the outcome.
+    Grasp(GraspArgs),
+    /// Start a cell in this process and run ground-truth grasp trials over Zenoh.
+    Run {
+        #[arg(long, default_value_t = 15)]
+        attempts: usize,
+        #[arg(long, default_value = "test-opaque")]
+        set: String,
+        /// Objects per scene.
+        #[arg(long, default_value_t = 1)]
+        objects: u32,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Use the configured router endpoint instead of a free loopback port.
+        #[arg(long)]
+        fixed_port: bool,
+    },
+    /// Print figures and check them against what the issues require.
+    #[command(subcommand)]
+    Check(Check),
+}
+
+#[derive(Debug, Args)]
+pub struct GraspArgs {
+    /// Reset the scene first with this seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Catalogue set to draw objects from on reset.
+    #[arg(long, default_value = "test-opaque")]
+    pub set: String,
+    #[arg(long, default_value_t = 1)]
+    pub objects: u32,
+    /// Grasp the first object in the workspace at its ground-truth grasp.
+    #[arg(long, conflicts_with_all = ["x", "y"])]
+    pub truth: bool,
+    #[arg(long, allow_hyphen_values = true)]
+    pub x: Option<f64>,
+    #[arg(long, allow_hyphen_values = true)]
+    pub y: Option<f64>,
+    /// Closing-axis angle about vertical, rad.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub angle: f64,
+    /// TCP height above the table, m; omit for a guarded descent.
+    #[arg(long)]
+    pub z: Option<f64>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Check {
+    /// FK test vectors and IK coverage of the workspace.
+    Kinematics {
+        #[arg(long, default_value_t = 11)]
+        nx: usize,
+        #[arg(long, default_value_t = 20)]
+        ny: usize,
+        #[arg(long, default_value_t = 16)]
+        angles: usize,
+    },
+    /// Ground-truth and deliberately bad grasps in physics.
+    Grasps {
+        #[arg(long, default_value_t = 150)]
+        attempts: usize,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        #[arg(long, default_value_t = 1000)]
+        seed: u64,
+        #[arg(long)]
+        verbose: bool,
+    },
+}
+
+/// Loads the config named on the command line (or ./cell.toml, or the defaults) and
+/// applies the overrides.
+pub fn load_config(c: &Common) -> anyhow::Result<CellConfig> {
+    let mut cfg = match &c.config {
+        Some(p) => CellConfig::load(p)?,
+        None if std::path::Path::new("cell.toml").exists() => {
+            CellConfig::load(std::path::Path::new("cell.toml"))?
+        }
+        None => CellConfig::default(),
+    };
+    if let Some(r) = &c.router {
+        cfg.zenoh.router = r.clone();
+    }
+    if let Some(id) = &c.cell {
+        cfg.cell.id = id.clone();
+    }
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+async fn wait_for_ctrl_c() {
+    if let Err(e) = tokio::signal::ctrl_c().await {
+        tracing::warn!(error = %e, "no Ctrl-C handler; running until killed");
+        std::future::pending::<()>().await;
+    }
+}
+
+async fn grasp(cfg: &CellConfig, a: &GraspArgs) -> anyhow::Result<bool> {
+    let mut client = CellClient::connect(cfg, Duration::from_secs(5)).await?;
+    let scene = match a.seed {
+        Some(seed) => {
+            client
+                .reset(
+                    seed,
+                    ObjectSelection::FromSet {
+                        set: a.set.clone(),
+                        count: a.objects,
+                    },
+                )
+                .await?
+        }
+        None => client
+            .scene()
+            .await
+            .context("no scene: pass --seed to reset one")?,
+    };
+    println!(
+        "scene seed {}: {} objects",
+        scene.seed,
+        scene.objects.iter().filter(|o| o.in_workspace).count()
+    );
+    let grasps: Vec<Grasp> = if a.truth {
+        let target = scene
+            .objects
+            .iter()
+            .find(|o| o.in_workspace)
+            .context("no object in the workspace")?;
+        let max_w = glint_shared::robot::Sawyer::load()?.open_gap_m() - 0.004;
+        println!(
+            "target {} at {:?}",
+            target.spec.name, target.pose.position_m
+        );
+        truth_grasps(target, max_w, cfg.planner.min_tcp_height_m)
+            .into_iter()
+            .take(8)
+            .map(|t| t.grasp)
+            .collect()
+    } else {
+        let (Some(x), Some(y)) = (a.x, a.y) else {
+            bail!("give --x and --y, or --truth")
+        };
+        vec![Grasp {
+            x_m: x,
+            y_m: y,
+            angle_rad: a.angle,
+            z_m: a.z,
+            quality: None,
+        }]
+    };
+    let mut last = None;
+    for g in grasps {
+        match client.plan(g.clone(), Some(scene.joints_rad)).await {
+            Ok(plan) => {
+                println!(
+                    "grasp x {:.3} y {:.3} angle {:.3} z {}: planned in {:.1} ms",
+                    g.x_m,
+                    g.y_m,
+                    g.angle_rad,
+                    g.z_m.map_or("guarded".into(), |z| format!("{z:.3}")),
+                    plan.planning_ms
+                );
+                let o = client.execute(plan).await?;
+                println!(
+                    "outcome: {}",
+                    serde_json::to_string_pretty(&o).unwrap_or_default()
+                );
+                let ok = o.held && o.invalid.is_none();
+                println!(
+                    "summary: {}",
+                    if ok {
+                        format!("held {}", o.object_name.unwrap_or_default())
+                    } else {
+                        "not held".into()
+                    }
+                );
+                return Ok(ok);
+            }
+            Err(e) => last = Some(e),
+        }
+    }
+    bail!(
+        "no grasp could be planned: {}",
+        last.map(|e| e.to_string()).unwrap_or_default()
+    )
+}
+
+/// Runs the command line; the exit code is non-zero on error or a failed check.
+pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    let mut cfg = load_config(&cli.common)?;
+    let ok = match cli.command {
+        Command::Up => {
+            let cell = RunningCell::start(&cfg, &SIM_NODES).await?;
+            cell.wait_ready(&cfg, &SIM_NODES, Duration::from_secs(20))
+                .await?;
+            println!(
+                "cell {} up: router on {}, nodes planner and arm; Ctrl-C to stop",
+                cfg.cell.id, cfg.zenoh.router
+            );
+            wait_for_ctrl_c().await;
+            cell.stop().await;
+            true
+        }
+        Command::Router => {
+            let s = cell::open_router(&cfg).await?;
+            println!(
+                "router for cell {} listening on {}; Ctrl-C to stop",
+                cfg.cell.id, cfg.zenoh.router
+            );
+            wait_for_ctrl_c().await;
+            let _ = s.close().await;
+            true
+        }
+        Command::Node { name } => {
+            let node = NodeName::parse(&name)
+                .with_context(|| format!("unknown node {name:?} (planner, arm)"))?;
+            tokio::select! {
+                r = cell::run_node(node, cfg.clone()) => r?,
+                _ = wait_for_ctrl_c() => {}
+            }
+            true
+        }
+        Command::Status => {
+            let client = CellClient::connect(&cfg, Duration::from_secs(3)).await?;
+            let live = client.live_nodes().await?;
+            for n in NodeName::ALL {
+                println!(
+                    "{:<11} {}",
+                    n.as_str(),
+                    if live.iter().any(|l| l == n.as_str()) {
+                        "alive"
+                    } else {
+                        "-"
+                    }
+                );
+            }
+            println!(
+                "summary: {} live node(s) in cell {}",
+                live.len(),
+                cfg.cell.id
+            );
+            !live.is_empty()
+        }
+        Command::Grasp(a) => grasp(&cfg, &a).await?,
+        Command::Run {
+            attempts,
+            set,
+            objects,
+            seed,
+            fixed_port,
+        } => {
+            if !fixed_port && cli.common.router.is_none() {
+                cfg.zenoh.router = format!("tcp/127.0.0.1:{}", cell::free_loopback_port()?);
+            }
+            crate::run::run(
+                &cfg,
+                &crate::run::RunOptions {
+                    attempts,
+                    set,
+                    objects,
+                    seed,
+                },
+            )
+            .await?;
+            true
+        }
+        Command::Check(Check::Kinematics { nx, ny, angles }) => {
+            crate::checks::kinematics(&cfg, nx, ny, angles)?
+        }
+        Command::Check(Check::Grasps {
+            attempts,
+            threads,
+            seed,
+            verbose,
+        }) => crate::checks::grasps(&cfg, attempts, threads, seed, verbose)?,
+    };
+    Ok(if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+/// The whole binary: logging, runtime, command line. Shared by `glint` and the test
+/// harness's copy of it.
+pub fn main_entry() -> ExitCode {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("GLINT_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,glint=info"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let rt = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("error: cannot start the async runtime: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match rt.block_on(run(cli)) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,98 @@
+//! A typed client of a running cell: what the runner, `glint grasp` and the tests use.
+
+use std::time::Duration;
+
+use glint_shared::bus::{self, request};
+use glint_shared::config::CellConfig;
+use glint_shared::error::BusError;
+use glint_shared::keys::Keys;
+use glint_shared::msg::{
+    ArmPlan, ExecuteRequest, Grasp, GraspOutcome, Header, ObjectSelection, PlanRequest,
+    ResetRequest, SCHEMA_VERSION, SceneRequest, SceneState,
+};
+
+/// A Zenoh client session plus the cell's keys.
+#[derive(Debug, Clone)]
+pub struct CellClient {
+    pub session: zenoh::Session,
+    pub keys: Keys,
+    pub timeout: Duration,
+    seq: u64,
+}
+
+impl CellClient {
+    /// Connects to the cell's router, waiting up to `connect_wait` for it.
+    pub async fn connect(cfg: &CellConfig, connect_wait: Duration) -> Result<Self, BusError> {
+        let session = bus::open_client(&cfg.zenoh, connect_wait).await?;
+        Ok(Self::with_session(session, cfg))
+    }
+
+    pub fn with_session(session: zenoh::Session, cfg: &CellConfig) -> Self {
+        Self {
+            session,
+            keys: Keys::new(&cfg.cell.id),
+            timeout: Duration::from_millis(cfg.zenoh.query_timeout_ms),
+            seq: 0,
+        }
+    }
+
+    fn header(&mut self) -> Header {
+        self.seq += 1;
+        Header::new(self.seq, "world")
+    }
+
+    pub async fn reset(
+        &mut self,
+        seed: u64,
+        objects: ObjectSelection,
+    ) -> Result<SceneState, BusError> {
+        let req = ResetRequest {
+            schema: SCHEMA_VERSION,
+            header: self.header(),
+            seed,
+            objects,
+        };
+        request(&self.session, &self.keys.reset(), &req, self.timeout).await
+    }
+
+    pub async fn scene(&mut self) -> Result<SceneState, BusError> {
+        let req = SceneRequest {
+            schema: SCHEMA_VERSION,
+            header: self.header(),
+        };
+        request(&self.session, &self.keys.scene_query(), &req, self.timeout).await
+    }
+
+    pub async fn plan(
+        &mut self,
+        grasp: Grasp,
+        start_rad: Option<[f64; 7]>,
+    ) -> Result<ArmPlan, BusError> {
+        let req = PlanRequest {
+            schema: SCHEMA_VERSION,
+            header: self.header(),
+            grasp,
+            start_rad,
+        };
+        request(&self.session, &self.keys.plan(), &req, self.timeout).await
+    }
+
+    pub async fn execute(&mut self, plan: ArmPlan) -> Result<GraspOutcome, BusError> {
+        let req = ExecuteRequest {
+            schema: SCHEMA_VERSION,
+            header: self.header(),
+            plan,
+        };
+        request(&self.session, &self.keys.execute(), &req, self.timeout).await
+    }
+
+    /// Live nodes of this cell.
+    pub async fn live_nodes(&self) -> Result<Vec<String>, BusError> {
+        bus::live_nodes(
+            &self.session,
+            &self.keys.alive_all(),
+            Duration::from_secs(2),
+        )
+        .await
+    }
+}
