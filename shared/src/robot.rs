@@ -95,6 +95,9 @@ pub struct Sawyer {
     pub closed_gap_m: f64,
 }
 
+/// Axis direction and origin of each joint, in the base frame.
+pub type JointAxes = [(Vector3<f64>, Vector3<f64>); DOF];
+
 /// Poses of every link of [`ARM_LINKS`] (in the robot base frame) plus the TCP.
 #[derive(Debug, Clone)]
 pub struct ArmFk {
@@ -260,10 +263,7 @@ impl Sawyer {
     }
 
     /// TCP pose, and each joint's world axis and origin (for the geometric Jacobian).
-    pub fn fk_with_axes(
-        &self,
-        q: &[f64; DOF],
-    ) -> (Isometry3<f64>, [(Vector3<f64>, Vector3<f64>); DOF]) {
+    pub fn fk_with_axes(&self, q: &[f64; DOF]) -> (Isometry3<f64>, JointAxes) {
         let mut t = Isometry3::identity();
         let mut ax = [(Vector3::zeros(), Vector3::zeros()); DOF];
         for i in 0..DOF {

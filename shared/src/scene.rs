@@ -48,8 +48,8 @@ impl Shape {
             Shape::ConvexHull { points_m } => {
                 let mut e = [0.0f64; 3];
                 for p in points_m {
-                    for k in 0..3 {
-                        e[k] = e[k].max(p[k].abs());
+                    for (ek, pk) in e.iter_mut().zip(p) {
+                        *ek = ek.max(pk.abs());
                     }
                 }
                 e
@@ -59,8 +59,8 @@ impl Shape {
                 for (pose, s) in parts {
                     let h = s.half_extents();
                     let r = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
-                    for k in 0..3 {
-                        e[k] = e[k].max(pose.position_m[k].abs() + r);
+                    for (ek, pk) in e.iter_mut().zip(pose.position_m) {
+                        *ek = ek.max(pk.abs() + r);
                     }
                 }
                 e

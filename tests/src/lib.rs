@@ -1,1 +1,92 @@
+//! Helpers for whole-cell tests: start Glint nodes as child processes on a free
+//! loopback port, and kill them when the test ends.
 
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use glint_shared::config::CellConfig;
+
+/// Every await in these tests is bounded by this.
+pub const STEP: Duration = Duration::from_secs(30);
+
+/// Child processes that are killed on drop.
+#[derive(Debug, Default)]
+pub struct Procs(pub Vec<Child>);
+
+impl Drop for Procs {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// The repository's committed `cell.toml`.
+pub fn cell_toml() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../cell.toml")
+}
+
+/// The default config on a fresh loopback port, with a unique cell id.
+pub fn test_config(cell: &str) -> CellConfig {
+    let mut cfg = CellConfig::load(&cell_toml()).expect("cell.toml");
+    let port = glint_experiments::cell::free_loopback_port().expect("free port");
+    cfg.zenoh.router = format!("tcp/127.0.0.1:{port}");
+    cfg.cell.id = cell.to_string();
+    cfg.zenoh.query_timeout_ms = 20_000;
+    cfg
+}
+
+/// Spawns `glint-cell <args>` for `cfg` (its router and cell id on the command line).
+pub fn spawn(bin: &str, cfg: &CellConfig, args: &[&str]) -> Child {
+    Command::new(bin)
+        .arg("--config")
+        .arg(cell_toml())
+        .args(["--router", &cfg.zenoh.router, "--cell", &cfg.cell.id])
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("spawn glint-cell")
+}
+
+/// Local addresses of the TCP sockets a process is listening on (Linux: /proc).
+pub fn listening_addresses(pid: u32) -> Vec<String> {
+    let mut inodes = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(format!("/proc/{pid}/fd")) {
+        for e in rd.flatten() {
+            if let Ok(t) = std::fs::read_link(e.path()) {
+                let t = t.to_string_lossy().to_string();
+                if let Some(i) = t.strip_prefix("socket:[").and_then(|s| s.strip_suffix(']')) {
+                    inodes.push(i.to_string());
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (file, v6) in [("tcp", false), ("tcp6", true)] {
+        let Ok(text) = std::fs::read_to_string(format!("/proc/{pid}/net/{file}")) else {
+            continue;
+        };
+        for line in text.lines().skip(1) {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            if f.len() > 9 && f[3] == "0A" && inodes.iter().any(|i| i == f[9]) {
+                out.push(decode_addr(f[1], v6));
+            }
+        }
+    }
+    out
+}
+
+fn decode_addr(hex: &str, v6: bool) -> String {
+    let (ip, port) = hex.split_once(':').unwrap_or((hex, "0"));
+    let port = u16::from_str_radix(port, 16).unwrap_or(0);
+    if !v6 {
+        let n = u32::from_str_radix(ip, 16).unwrap_or(0).to_le_bytes();
+        format!("{}.{}.{}.{}:{port}", n[0], n[1], n[2], n[3])
+    } else {
+        format!("[{ip}]:{port}")
+    }
+}

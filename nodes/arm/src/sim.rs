@@ -2,7 +2,7 @@
 //! judging the outcome from the physics. No Zenoh, no wall clock in the results that
 //! matter: the same seed gives bit-identical outcomes.
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use thiserror::Error;
 
 use glint_shared::catalogue::Catalogue;
@@ -503,25 +503,24 @@ impl<'a> Run<'a> {
             let q = sample(traj, tau);
             self.w.command_arm(&q);
             let contacts = self.tick(label);
-            if guarded && !stopping {
-                if let Some(&(_, other)) = contacts.first() {
-                    stopping = true;
-                    let z = self.w.tcp().translation.vector.z;
-                    self.rec.guarded = Some(GuardedStop {
-                        contact_z_m: z,
-                        stop_z_m: z,
-                        touched: part_name(self.w, other),
-                    });
-                }
+            if guarded
+                && !stopping
+                && let Some(&(_, other)) = contacts.first()
+            {
+                stopping = true;
+                let z = self.w.tcp().translation.vector.z;
+                self.rec.guarded = Some(GuardedStop {
+                    contact_z_m: z,
+                    stop_z_m: z,
+                    touched: part_name(self.w, other),
+                });
             }
             if stopping {
                 rate -= dt / GUARD_STOP_S;
             }
         }
-        if let Some(g) = &mut self.rec.guarded {
-            if guarded {
-                g.stop_z_m = self.w.tcp().translation.vector.z;
-            }
+        if guarded && let Some(g) = &mut self.rec.guarded {
+            g.stop_z_m = self.w.tcp().translation.vector.z;
         }
     }
 
@@ -564,6 +563,3 @@ fn sample(traj: &glint_shared::msg::JointTrajectory, t: f64) -> [f64; DOF] {
     }
     q
 }
-
-#[allow(dead_code)]
-fn unused(_: Vector3<f64>) {}

@@ -107,8 +107,10 @@ fn with_part(b: ColliderBuilder, p: Part) -> ColliderBuilder {
 
 impl CellWorld {
     pub fn new(cfg: &CellConfig, robot: Sawyer, q: [f64; DOF]) -> Self {
-        let mut world = PhysicsWorld::default();
-        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        let mut world = PhysicsWorld {
+            gravity: Vector::new(0.0, 0.0, -9.81),
+            ..Default::default()
+        };
         let s = &cfg.sim;
         let ip = &mut world.integration_parameters;
         ip.dt = s.dt_s as f32;
@@ -358,10 +360,8 @@ impl CellWorld {
     /// Refreshes each object's pose from the physics.
     pub fn sync_poses(&mut self) {
         for o in &mut self.objects {
-            if let Some(h) = o.handle {
-                if let Some(b) = self.world.bodies.get(h) {
-                    o.object.pose = pose_of(b.position());
-                }
+            if let Some(b) = o.handle.and_then(|h| self.world.bodies.get(h)) {
+                o.object.pose = pose_of(b.position());
             }
         }
     }

@@ -32,10 +32,10 @@ pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()>
                 .plan(&req.grasp, req.start_rad)
                 .map_err(|e| ErrorReply::new(e.kind(), e.to_string()))?;
             plan.header = Header::new(seq, "world");
-            if let Ok(bytes) = encode(&plan) {
-                if let Err(e) = publisher.put(bytes).wait() {
-                    tracing::warn!(error = %e, "could not publish plan");
-                }
+            if let Ok(bytes) = encode(&plan)
+                && let Err(e) = publisher.put(bytes).wait()
+            {
+                tracing::warn!(error = %e, "could not publish plan");
             }
             Ok(plan)
         },

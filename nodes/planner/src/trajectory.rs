@@ -27,8 +27,8 @@ pub fn parameterise(waypoints: &[[f64; DOF]], limits: &Limits, dt: f64) -> Joint
     let mut sdot_max = f64::INFINITY;
     let mut sddot_max = f64::INFINITY;
     for w in waypoints.windows(2) {
-        for j in 0..DOF {
-            let d = (w[1][j] - w[0][j]).abs();
+        for (j, (a, b)) in w[0].iter().zip(&w[1]).enumerate() {
+            let d = (b - a).abs();
             if d > 1e-12 {
                 sdot_max = sdot_max.min(limits.velocity[j] / d);
                 sddot_max = sddot_max.min(limits.acceleration[j] / d);
