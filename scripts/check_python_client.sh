@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# A real outside client: Python's eclipse-zenoh + cbor2 run one attempt against a cell.
+# Usage: scripts/check_python_client.sh PATH_TO_GLINT_BINARY
+set -euo pipefail
+glint="$1"
+venv="${GLINT_PY_VENV:-$HOME/.cache/glint/pyenv}"
+if [ ! -x "$venv/bin/python" ]; then
+  python3 -m venv "$venv"
+  "$venv/bin/pip" install --quiet eclipse-zenoh==1.10.2 cbor2
+fi
+port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
+"$glint" --router "tcp/127.0.0.1:$port" --cell pycheck up > /dev/null 2>&1 &
+pid=$!
+trap 'kill -INT $pid 2>/dev/null || true; wait $pid 2>/dev/null || true' EXIT
+sleep 3
+timeout 120 "$venv/bin/python" "$(dirname "$0")/python_client.py" --router "tcp/127.0.0.1:$port" --cell pycheck
