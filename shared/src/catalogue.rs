@@ -9,7 +9,7 @@
 
 use crate::geometry::Pose;
 use crate::rng::Rng;
-use crate::scene::{Category, Material, ObjectSpec, Shape};
+use crate::scene::{Category, Material, ObjectSpec, Pattern, Shape};
 
 /// Shape families, in the order every set cycles through them.
 pub const FAMILIES: [&str; 5] = ["box", "cylinder", "hull", "capsule", "prism"];
@@ -153,17 +153,18 @@ fn make_shape(family: &str, r: &mut Rng) -> Shape {
 
 fn make_material(category: Category, r: &mut Rng) -> Material {
     match category {
-        Category::Opaque => Material {
-            category,
-            color_rgb: [
-                r.uniform(0.05, 0.9),
-                r.uniform(0.05, 0.9),
-                r.uniform(0.05, 0.9),
-            ],
-            ior: 1.5,
-            roughness: r.uniform(0.4, 1.0),
-            friction: 0.5,
-        },
+        Category::Opaque => {
+            let color_rgb = [r.uniform(0.05, 0.9), r.uniform(0.05, 0.9), r.uniform(0.05, 0.9)];
+            let roughness = r.uniform(0.4, 1.0);
+            let second = [r.uniform(0.05, 0.9), r.uniform(0.05, 0.9), r.uniform(0.05, 0.9)];
+            // A third of the opaque objects carry a printed pattern.
+            let pattern = match r.below(6) {
+                0 => Pattern::Stripes { period_m: r.uniform(0.008, 0.02), color_rgb: second },
+                1 => Pattern::Checker { period_m: r.uniform(0.008, 0.02), color_rgb: second },
+                _ => Pattern::Plain,
+            };
+            Material { category, color_rgb, ior: 1.5, roughness, friction: 0.5, pattern }
+        }
         Category::Transparent => {
             let t = r.uniform(0.0, 0.06);
             Material {
@@ -172,6 +173,7 @@ fn make_material(category: Category, r: &mut Rng) -> Material {
                 ior: r.uniform(1.45, 1.55),
                 roughness: r.uniform(0.0, 0.05),
                 friction: 0.5,
+                pattern: Pattern::Plain,
             }
         }
         Category::Specular => {
@@ -188,6 +190,7 @@ fn make_material(category: Category, r: &mut Rng) -> Material {
                 ior: 1.5,
                 roughness: r.uniform(0.02, 0.25),
                 friction: 0.5,
+                pattern: Pattern::Plain,
             }
         }
     }

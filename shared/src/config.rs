@@ -17,6 +17,8 @@ pub struct CellConfig {
     pub gripper: GripperConfig,
     pub planner: PlannerConfig,
     pub sim: SimConfig,
+    pub camera: CameraConfig,
+    pub lighting: LightingConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -216,6 +218,131 @@ impl Default for SimConfig {
     }
 }
 
+/// The overhead RGB-D camera (an ASUS Xtion Pro Live by default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraConfig {
+    pub width_px: u32,
+    pub height_px: u32,
+    /// Focal lengths and principal point, px. The defaults follow from 58 x 45 degrees.
+    pub fx_px: f64,
+    pub fy_px: f64,
+    pub cx_px: f64,
+    pub cy_px: f64,
+    /// Optical centre in the world frame, m.
+    pub position_m: [f64; 3],
+    /// The point the optical axis goes through.
+    pub look_at_m: [f64; 3],
+    /// World direction that appears toward the top of the image.
+    pub image_up: [f64; 3],
+    /// IR projector offset along the image x axis, m (PrimeSense: 75 mm).
+    pub projector_baseline_m: f64,
+    /// Depth outside this range reads 0, m.
+    pub min_range_m: f64,
+    pub max_range_m: f64,
+    /// "fixed" (brightness follows the light) or "auto" (mean brightness held constant).
+    pub exposure: Exposure,
+    /// Fixed exposure: illuminance at which a white (0.8) surface reads 0.8 linear, lux.
+    pub reference_lux: f64,
+    /// Sensor full-well capacity at code 1.0, electrons (sets the shot noise).
+    pub full_well_e: f64,
+}
+
+/// Exposure mode of the colour camera.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Exposure {
+    Fixed,
+    Auto,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        let (w, h) = (640.0f64, 480.0f64);
+        Self {
+            width_px: 640,
+            height_px: 480,
+            fx_px: (w / 2.0) / (29.0f64).to_radians().tan(),
+            fy_px: (h / 2.0) / (22.5f64).to_radians().tan(),
+            cx_px: w / 2.0 - 0.5,
+            cy_px: h / 2.0 - 0.5,
+            position_m: [0.0, 0.0, 0.7],
+            look_at_m: [0.0, 0.0, 0.0],
+            image_up: [-1.0, 0.0, 0.0],
+            projector_baseline_m: 0.075,
+            min_range_m: 0.4,
+            max_range_m: 3.5,
+            exposure: Exposure::Fixed,
+            reference_lux: 500.0,
+            full_well_e: 6000.0,
+        }
+    }
+}
+
+/// Lighting: named scenarios, each overhead lights plus an optional floor lamp.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LightingConfig {
+    /// Share of the direct illuminance that arrives again as shadowless ambient light
+    /// (interreflection from the room).
+    pub ambient_fraction: f64,
+    /// Height of the ceiling (overhead panels), m above the table.
+    pub ceiling_height_m: f64,
+    pub scenarios: std::collections::BTreeMap<String, LightingScenario>,
+}
+
+/// One lighting condition. Illuminances are at the workspace centre on the table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LightingScenario {
+    /// Direct illuminance from the overhead panels, lux.
+    pub overhead_lux: f64,
+    /// Direct illuminance from the floor lamp, lux (0 = no lamp).
+    pub lamp_lux: f64,
+    /// Lamp height above the table and horizontal distance from the workspace centre, m.
+    pub lamp_height_m: f64,
+    pub lamp_distance_m: f64,
+    /// Lamp azimuth about the workspace centre, degrees from world x; `None` = drawn from
+    /// the capture seed (a lamp "moved around the workspace").
+    pub lamp_azimuth_deg: Option<f64>,
+    /// Range the lamp illuminance is drawn from when `lamp_lux_max` > `lamp_lux`.
+    pub lamp_lux_max: f64,
+}
+
+impl Default for LightingScenario {
+    fn default() -> Self {
+        Self { overhead_lux: 500.0, lamp_lux: 0.0, lamp_height_m: 1.2, lamp_distance_m: 1.0, lamp_azimuth_deg: Some(0.0), lamp_lux_max: 0.0 }
+    }
+}
+
+impl Default for LightingConfig {
+    fn default() -> Self {
+        let mut s = std::collections::BTreeMap::new();
+        let base = LightingScenario::default();
+        s.insert("standard".to_string(), LightingScenario { overhead_lux: 435.0, ..base.clone() });
+        s.insert("dim".to_string(), LightingScenario { overhead_lux: 152.0, ..base.clone() });
+        s.insert(
+            "bright".to_string(),
+            LightingScenario { overhead_lux: 435.0, lamp_lux: 217.0, lamp_lux_max: 391.0, lamp_height_m: 1.3, lamp_distance_m: 0.9, lamp_azimuth_deg: None },
+        );
+        s.insert(
+            "extreme".to_string(),
+            LightingScenario { overhead_lux: 0.0, lamp_lux: 152.0, lamp_lux_max: 0.0, lamp_height_m: 0.45, lamp_distance_m: 1.1, lamp_azimuth_deg: Some(60.0) },
+        );
+        Self { ambient_fraction: 0.15, ceiling_height_m: 2.3, scenarios: s }
+    }
+}
+
+impl LightingConfig {
+    /// Looks a scenario up by name, with the list of names in the error.
+    pub fn scenario(&self, name: &str) -> Result<&LightingScenario, ConfigError> {
+        self.scenarios.get(name).ok_or_else(|| ConfigError::Invalid {
+            field: "lighting scenario".into(),
+            reason: format!("{name:?} is not one of {:?}", self.scenarios.keys().collect::<Vec<_>>()),
+        })
+    }
+}
+
 fn invalid(field: &str, reason: impl Into<String>) -> ConfigError {
     ConfigError::Invalid {
         field: field.into(),
@@ -356,6 +483,50 @@ impl CellConfig {
                     s.drop_height_m
                 ),
             ));
+        }
+        let c = &self.camera;
+        if c.width_px == 0 || c.height_px == 0 || c.width_px > 4096 || c.height_px > 4096 {
+            return Err(invalid("camera.width_px/height_px", format!("{} x {} must be between 1 and 4096", c.width_px, c.height_px)));
+        }
+        for (f, v) in [("camera.fx_px", c.fx_px), ("camera.fy_px", c.fy_px), ("camera.reference_lux", c.reference_lux), ("camera.full_well_e", c.full_well_e), ("camera.max_range_m", c.max_range_m)] {
+            positive(f, v)?;
+        }
+        finite("camera.cx_px/cy_px", &[c.cx_px, c.cy_px, c.projector_baseline_m, c.min_range_m])?;
+        finite("camera.position_m", &c.position_m)?;
+        finite("camera.look_at_m", &c.look_at_m)?;
+        finite("camera.image_up", &c.image_up)?;
+        if c.position_m[2] <= 0.0 {
+            return Err(invalid("camera.position_m", format!("the camera is at z = {} m, at or below the table top", c.position_m[2])));
+        }
+        let d: Vec<f64> = (0..3).map(|k| c.look_at_m[k] - c.position_m[k]).collect();
+        let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let u = c.image_up;
+        let dot = (d[0] * u[0] + d[1] * u[1] + d[2] * u[2]) / n.max(1e-12) / (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt().max(1e-12);
+        if n < 1e-6 || dot.abs() > 0.999 {
+            return Err(invalid("camera.look_at_m/image_up", "the optical axis must have a length and must not be parallel to image_up"));
+        }
+        let l = &self.lighting;
+        if !(0.0..=1.0).contains(&l.ambient_fraction) {
+            return Err(invalid("lighting.ambient_fraction", "must be in [0, 1]"));
+        }
+        positive("lighting.ceiling_height_m", l.ceiling_height_m)?;
+        if l.scenarios.is_empty() {
+            return Err(invalid("lighting.scenarios", "at least one scenario is needed"));
+        }
+        for (name, sc) in &l.scenarios {
+            let f = |k: &str| format!("lighting.scenarios.{name}.{k}");
+            for (k, v) in [("overhead_lux", sc.overhead_lux), ("lamp_lux", sc.lamp_lux), ("lamp_lux_max", sc.lamp_lux_max)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(invalid(&f(k), format!("must be >= 0, got {v}")));
+                }
+            }
+            if sc.lamp_lux > 0.0 {
+                positive(&f("lamp_height_m"), sc.lamp_height_m)?;
+                positive(&f("lamp_distance_m"), sc.lamp_distance_m)?;
+            }
+            if sc.overhead_lux + sc.lamp_lux <= 0.0 {
+                return Err(invalid(&f("overhead_lux"), "a scenario needs some light"));
+            }
         }
         Ok(())
     }

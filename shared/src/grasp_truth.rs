@@ -183,6 +183,7 @@ mod tests {
                     ior: 1.5,
                     roughness: 0.5,
                     friction: 0.5,
+                    pattern: Default::default(),
                 },
                 mass_kg: 0.1,
             },

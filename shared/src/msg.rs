@@ -255,6 +255,72 @@ pub struct GraspOutcome {
 }
 message!(GraspOutcome, "GraspOutcome");
 
+/// camera/capture request.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaptureRequest {
+    pub schema: u32,
+    pub header: Header,
+    /// A lighting scenario of the cell config (`standard`, `dim`, `bright`, `extreme`).
+    pub scenario: String,
+    /// Seed of the sensor noise (and of a moving lamp); `None` = the camera's own count.
+    pub seed: Option<u64>,
+}
+message!(CaptureRequest, "CaptureRequest");
+
+/// Pinhole intrinsics of an image, px.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Intrinsics {
+    pub width: u32,
+    pub height: u32,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+}
+
+/// camera/capture reply and camera/frames topic: one RGB-D frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RgbdFrame {
+    pub schema: u32,
+    /// `frame_id` is "camera_optical": x right, y down, z forward.
+    pub header: Header,
+    pub intrinsics: Intrinsics,
+    /// World-from-optical-frame pose of the camera.
+    pub camera_pose: Pose,
+    /// Colour, 8-bit sRGB, row-major, 3 bytes per pixel (R, G, B).
+    #[serde(with = "serde_bytes")]
+    pub rgb: Vec<u8>,
+    /// Depth along the optical axis in metres, little-endian f32, row-major; 0 = no reading.
+    #[serde(with = "serde_bytes")]
+    pub depth_m: Vec<u8>,
+    pub scenario: String,
+    /// Seed the frame was rendered with, and the seed of the scene it shows.
+    pub seed: u64,
+    pub scene_seed: u64,
+    /// Illuminance at the workspace centre, lux.
+    pub lux: f64,
+}
+message!(RgbdFrame, "RgbdFrame");
+
+impl RgbdFrame {
+    /// Depth values as f32 (metres, 0 = no reading).
+    pub fn depth_values(&self) -> Vec<f32> {
+        self.depth_m.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+    }
+
+    /// Checks that the buffers match the intrinsics.
+    pub fn validate(&self) -> Result<(), String> {
+        let n = self.intrinsics.width as usize * self.intrinsics.height as usize;
+        if self.rgb.len() != 3 * n {
+            return Err(format!("rgb has {} bytes, {}x{} needs {}", self.rgb.len(), self.intrinsics.width, self.intrinsics.height, 3 * n));
+        }
+        if self.depth_m.len() != 4 * n {
+            return Err(format!("depth_m has {} bytes, {}x{} needs {}", self.depth_m.len(), self.intrinsics.width, self.intrinsics.height, 4 * n));
+        }
+        Ok(())
+    }
+}
+
 /// Kinds of error reply; a client can branch on these without parsing text.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -130,6 +130,20 @@ pub struct Material {
     pub roughness: f64,
     /// Coulomb friction coefficient.
     pub friction: f64,
+    /// Printed pattern on opaque objects.
+    #[serde(default)]
+    pub pattern: Pattern,
+}
+
+/// A procedural surface pattern (object frame), mixing `color_rgb` with a second colour.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Pattern {
+    #[default]
+    Plain,
+    /// Stripes across the object's z axis.
+    Stripes { period_m: f64, color_rgb: [f64; 3] },
+    Checker { period_m: f64, color_rgb: [f64; 3] },
 }
 
 /// A catalogue object: what it is, before it is placed.

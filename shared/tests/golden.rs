@@ -80,6 +80,7 @@ fn object() -> SceneObject {
                 ior: 1.5,
                 roughness: 0.5,
                 friction: 0.5,
+                pattern: glint_shared::scene::Pattern::Stripes { period_m: 0.01, color_rgb: [1.0, 1.0, 0.0] },
             },
             mass_kg: 0.125,
         },
