@@ -20,7 +20,10 @@ pub const SIM_NODES: [NodeName; 2] = [NodeName::Planner, NodeName::Arm];
 /// Opens the cell's router session, with a clear message when its port is taken.
 pub async fn open_router(cfg: &CellConfig) -> anyhow::Result<zenoh::Session> {
     bus::open_router(&cfg.zenoh).await.with_context(|| {
-        format!("cannot start the cell router on {} (is another cell running there? pass --router tcp/127.0.0.1:<port>)", cfg.zenoh.router)
+        format!(
+            "cannot start the cell router on {} (is another cell running there? pass --router tcp/127.0.0.1:<port>)",
+            cfg.zenoh.router
+        )
     })
 }
 
@@ -28,12 +31,7 @@ pub async fn open_router(cfg: &CellConfig) -> anyhow::Result<zenoh::Session> {
 pub async fn run_node(node: NodeName, cfg: CellConfig) -> anyhow::Result<()> {
     let session = bus::open_client(&cfg.zenoh, CONNECT_WAIT)
         .await
-        .with_context(|| {
-            format!(
-                "{node}: cannot reach the cell router at {}",
-                cfg.zenoh.router
-            )
-        })?;
+        .with_context(|| format!("{node}: cannot reach the cell router at {}", cfg.zenoh.router))?;
     let span = tracing::info_span!("node", cell = %cfg.cell.id, node = %node);
     let _g = span.enter();
     match node {
@@ -66,17 +64,11 @@ impl RunningCell {
     }
 
     /// Waits until every node's liveliness token is visible, or fails after `wait`.
-    pub async fn wait_ready(
-        &self,
-        cfg: &CellConfig,
-        nodes: &[NodeName],
-        wait: Duration,
-    ) -> anyhow::Result<()> {
+    pub async fn wait_ready(&self, cfg: &CellConfig, nodes: &[NodeName], wait: Duration) -> anyhow::Result<()> {
         let keys = glint_shared::keys::Keys::new(&cfg.cell.id);
         let t0 = std::time::Instant::now();
         loop {
-            let live = bus::live_nodes(&self.router, &keys.alive_all(), Duration::from_millis(500))
-                .await?;
+            let live = bus::live_nodes(&self.router, &keys.alive_all(), Duration::from_millis(500)).await?;
             if nodes.iter().all(|n| live.iter().any(|l| l == n.as_str())) {
                 return Ok(());
             }

@@ -47,10 +47,7 @@ pub fn kinematics(cfg: &CellConfig, nx: usize, ny: usize, angles: usize) -> anyh
         c.median_us
     );
     for f in &c.failures {
-        println!(
-            "  unsolved: x {:.3} y {:.3} z {:.3} angle {:.3}",
-            f[0], f[1], f[2], f[3]
-        );
+        println!("  unsolved: x {:.3} y {:.3} z {:.3} angle {:.3}", f[0], f[1], f[2], f[3]);
     }
     let ik_ok = c.rate() >= 0.99 && c.positions >= 200;
     println!(
@@ -82,30 +79,13 @@ fn describe(t: &Trial) -> String {
 }
 
 /// Ground-truth and deliberately bad grasps on isolated opaque test objects.
-pub fn grasps(
-    cfg: &CellConfig,
-    attempts: usize,
-    threads: usize,
-    seed: u64,
-    verbose: bool,
-) -> anyhow::Result<bool> {
+pub fn grasps(cfg: &CellConfig, attempts: usize, threads: usize, seed: u64, verbose: bool) -> anyhow::Result<bool> {
     let planner = Planner::new(cfg)?;
     let cat = Catalogue::standard();
-    let objects: Vec<String> = cat
-        .set("test-opaque")
-        .unwrap_or_default()
-        .iter()
-        .map(|o| o.name.clone())
-        .collect();
+    let objects: Vec<String> = cat.set("test-opaque").unwrap_or_default().iter().map(|o| o.name.clone()).collect();
     let run = |kind: GraspKind| {
         parallel(attempts, threads, |i| {
-            scripted_attempt(
-                cfg,
-                &planner,
-                &objects[i % objects.len()],
-                seed + i as u64,
-                kind,
-            )
+            scripted_attempt(cfg, &planner, &objects[i % objects.len()], seed + i as u64, kind)
         })
     };
     let t0 = std::time::Instant::now();
@@ -126,12 +106,7 @@ pub fn grasps(
         ("empty table", &table),
     ] {
         let fails: Vec<&Trial> = set.iter().filter(|t| !t.success()).collect();
-        println!(
-            "  {name:<32} {:>3}/{} succeeded ({:.1}%)",
-            set.len() - fails.len(),
-            set.len(),
-            100.0 * rate(set)
-        );
+        println!("  {name:<32} {:>3}/{} succeeded ({:.1}%)", set.len() - fails.len(), set.len(), 100.0 * rate(set));
         if verbose || name.starts_with("ground") {
             for t in fails.iter().take(if verbose { usize::MAX } else { 5 }) {
                 println!("      seed {} {}: {}", t.seed, t.object, describe(t));
@@ -139,10 +114,8 @@ pub fn grasps(
         }
     }
     // The pad offset stays on long objects: report it for compact ones separately.
-    let compact: Vec<&Trial> = pad
-        .iter()
-        .filter(|t| cat.get(&t.object).is_some_and(|o| longest_extent(o) < 0.06))
-        .collect();
+    let compact: Vec<&Trial> =
+        pad.iter().filter(|t| cat.get(&t.object).is_some_and(|o| longest_extent(o) < 0.06)).collect();
     if !compact.is_empty() {
         let ok = compact.iter().filter(|t| t.success()).count();
         println!(

@@ -128,9 +128,7 @@ pub enum Check {
 pub fn load_config(c: &Common) -> anyhow::Result<CellConfig> {
     let mut cfg = match &c.config {
         Some(p) => CellConfig::load(p)?,
-        None if std::path::Path::new("cell.toml").exists() => {
-            CellConfig::load(std::path::Path::new("cell.toml"))?
-        }
+        None if std::path::Path::new("cell.toml").exists() => CellConfig::load(std::path::Path::new("cell.toml"))?,
         None => CellConfig::default(),
     };
     if let Some(r) = &c.router {
@@ -153,54 +151,18 @@ async fn wait_for_ctrl_c() {
 async fn grasp(cfg: &CellConfig, a: &GraspArgs) -> anyhow::Result<bool> {
     let mut client = CellClient::connect(cfg, Duration::from_secs(5)).await?;
     let scene = match a.seed {
-        Some(seed) => {
-            client
-                .reset(
-                    seed,
-                    ObjectSelection::FromSet {
-                        set: a.set.clone(),
-                        count: a.objects,
-                    },
-                )
-                .await?
-        }
-        None => client
-            .scene()
-            .await
-            .context("no scene: pass --seed to reset one")?,
+        Some(seed) => client.reset(seed, ObjectSelection::FromSet { set: a.set.clone(), count: a.objects }).await?,
+        None => client.scene().await.context("no scene: pass --seed to reset one")?,
     };
-    println!(
-        "scene seed {}: {} objects",
-        scene.seed,
-        scene.objects.iter().filter(|o| o.in_workspace).count()
-    );
+    println!("scene seed {}: {} objects", scene.seed, scene.objects.iter().filter(|o| o.in_workspace).count());
     let grasps: Vec<Grasp> = if a.truth {
-        let target = scene
-            .objects
-            .iter()
-            .find(|o| o.in_workspace)
-            .context("no object in the workspace")?;
+        let target = scene.objects.iter().find(|o| o.in_workspace).context("no object in the workspace")?;
         let max_w = glint_shared::robot::Sawyer::load()?.open_gap_m() - 0.004;
-        println!(
-            "target {} at {:?}",
-            target.spec.name, target.pose.position_m
-        );
-        truth_grasps(target, max_w, cfg.planner.min_tcp_height_m)
-            .into_iter()
-            .take(8)
-            .map(|t| t.grasp)
-            .collect()
+        println!("target {} at {:?}", target.spec.name, target.pose.position_m);
+        truth_grasps(target, max_w, cfg.planner.min_tcp_height_m).into_iter().take(8).map(|t| t.grasp).collect()
     } else {
-        let (Some(x), Some(y)) = (a.x, a.y) else {
-            bail!("give --x and --y, or --truth")
-        };
-        vec![Grasp {
-            x_m: x,
-            y_m: y,
-            angle_rad: a.angle,
-            z_m: a.z,
-            quality: None,
-        }]
+        let (Some(x), Some(y)) = (a.x, a.y) else { bail!("give --x and --y, or --truth") };
+        vec![Grasp { x_m: x, y_m: y, angle_rad: a.angle, z_m: a.z, quality: None }]
     };
     let mut last = None;
     for g in grasps {
@@ -215,28 +177,18 @@ async fn grasp(cfg: &CellConfig, a: &GraspArgs) -> anyhow::Result<bool> {
                     plan.planning_ms
                 );
                 let o = client.execute(plan).await?;
-                println!(
-                    "outcome: {}",
-                    serde_json::to_string_pretty(&o).unwrap_or_default()
-                );
+                println!("outcome: {}", serde_json::to_string_pretty(&o).unwrap_or_default());
                 let ok = o.held && o.invalid.is_none();
                 println!(
                     "summary: {}",
-                    if ok {
-                        format!("held {}", o.object_name.unwrap_or_default())
-                    } else {
-                        "not held".into()
-                    }
+                    if ok { format!("held {}", o.object_name.unwrap_or_default()) } else { "not held".into() }
                 );
                 return Ok(ok);
             }
             Err(e) => last = Some(e),
         }
     }
-    bail!(
-        "no grasp could be planned: {}",
-        last.map(|e| e.to_string()).unwrap_or_default()
-    )
+    bail!("no grasp could be planned: {}", last.map(|e| e.to_string()).unwrap_or_default())
 }
 
 /// Runs the command line; the exit code is non-zero on error or a failed check.
@@ -245,29 +197,21 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let ok = match cli.command {
         Command::Up => {
             let cell = RunningCell::start(&cfg, &SIM_NODES).await?;
-            cell.wait_ready(&cfg, &SIM_NODES, Duration::from_secs(20))
-                .await?;
-            println!(
-                "cell {} up: router on {}, nodes planner and arm; Ctrl-C to stop",
-                cfg.cell.id, cfg.zenoh.router
-            );
+            cell.wait_ready(&cfg, &SIM_NODES, Duration::from_secs(20)).await?;
+            println!("cell {} up: router on {}, nodes planner and arm; Ctrl-C to stop", cfg.cell.id, cfg.zenoh.router);
             wait_for_ctrl_c().await;
             cell.stop().await;
             true
         }
         Command::Router => {
             let s = cell::open_router(&cfg).await?;
-            println!(
-                "router for cell {} listening on {}; Ctrl-C to stop",
-                cfg.cell.id, cfg.zenoh.router
-            );
+            println!("router for cell {} listening on {}; Ctrl-C to stop", cfg.cell.id, cfg.zenoh.router);
             wait_for_ctrl_c().await;
             let _ = s.close().await;
             true
         }
         Command::Node { name } => {
-            let node = NodeName::parse(&name)
-                .with_context(|| format!("unknown node {name:?} (planner, arm)"))?;
+            let node = NodeName::parse(&name).with_context(|| format!("unknown node {name:?} (planner, arm)"))?;
             tokio::select! {
                 r = cell::run_node(node, cfg.clone()) => r?,
                 _ = wait_for_ctrl_c() => {}
@@ -278,61 +222,25 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             let client = CellClient::connect(&cfg, Duration::from_secs(3)).await?;
             let live = client.live_nodes().await?;
             for n in NodeName::ALL {
-                println!(
-                    "{:<11} {}",
-                    n.as_str(),
-                    if live.iter().any(|l| l == n.as_str()) {
-                        "alive"
-                    } else {
-                        "-"
-                    }
-                );
+                println!("{:<11} {}", n.as_str(), if live.iter().any(|l| l == n.as_str()) { "alive" } else { "-" });
             }
-            println!(
-                "summary: {} live node(s) in cell {}",
-                live.len(),
-                cfg.cell.id
-            );
+            println!("summary: {} live node(s) in cell {}", live.len(), cfg.cell.id);
             !live.is_empty()
         }
         Command::Grasp(a) => grasp(&cfg, &a).await?,
-        Command::Run {
-            attempts,
-            set,
-            objects,
-            seed,
-            fixed_port,
-        } => {
+        Command::Run { attempts, set, objects, seed, fixed_port } => {
             if !fixed_port && cli.common.router.is_none() {
                 cfg.zenoh.router = format!("tcp/127.0.0.1:{}", cell::free_loopback_port()?);
             }
-            crate::run::run(
-                &cfg,
-                &crate::run::RunOptions {
-                    attempts,
-                    set,
-                    objects,
-                    seed,
-                },
-            )
-            .await?;
+            crate::run::run(&cfg, &crate::run::RunOptions { attempts, set, objects, seed }).await?;
             true
         }
-        Command::Check(Check::Kinematics { nx, ny, angles }) => {
-            crate::checks::kinematics(&cfg, nx, ny, angles)?
+        Command::Check(Check::Kinematics { nx, ny, angles }) => crate::checks::kinematics(&cfg, nx, ny, angles)?,
+        Command::Check(Check::Grasps { attempts, threads, seed, verbose }) => {
+            crate::checks::grasps(&cfg, attempts, threads, seed, verbose)?
         }
-        Command::Check(Check::Grasps {
-            attempts,
-            threads,
-            seed,
-            verbose,
-        }) => crate::checks::grasps(&cfg, attempts, threads, seed, verbose)?,
     };
-    Ok(if ok {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    })
+    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
 
 /// The whole binary: logging, runtime, command line. Shared by `glint` and the test
@@ -346,11 +254,7 @@ pub fn main_entry() -> ExitCode {
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
-    let rt = match tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-    {
+    let rt = match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
         Ok(rt) => rt,
         Err(e) => {
             eprintln!("error: cannot start the async runtime: {e}");

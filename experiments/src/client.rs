@@ -7,8 +7,8 @@ use glint_shared::config::CellConfig;
 use glint_shared::error::BusError;
 use glint_shared::keys::Keys;
 use glint_shared::msg::{
-    ArmPlan, ExecuteRequest, Grasp, GraspOutcome, Header, ObjectSelection, PlanRequest,
-    ResetRequest, SCHEMA_VERSION, SceneRequest, SceneState,
+    ArmPlan, ExecuteRequest, Grasp, GraspOutcome, Header, ObjectSelection, PlanRequest, ResetRequest, SCHEMA_VERSION,
+    SceneRequest, SceneState,
 };
 
 /// A Zenoh client session plus the cell's keys.
@@ -41,58 +41,28 @@ impl CellClient {
         Header::new(self.seq, "world")
     }
 
-    pub async fn reset(
-        &mut self,
-        seed: u64,
-        objects: ObjectSelection,
-    ) -> Result<SceneState, BusError> {
-        let req = ResetRequest {
-            schema: SCHEMA_VERSION,
-            header: self.header(),
-            seed,
-            objects,
-        };
+    pub async fn reset(&mut self, seed: u64, objects: ObjectSelection) -> Result<SceneState, BusError> {
+        let req = ResetRequest { schema: SCHEMA_VERSION, header: self.header(), seed, objects };
         request(&self.session, &self.keys.reset(), &req, self.timeout).await
     }
 
     pub async fn scene(&mut self) -> Result<SceneState, BusError> {
-        let req = SceneRequest {
-            schema: SCHEMA_VERSION,
-            header: self.header(),
-        };
+        let req = SceneRequest { schema: SCHEMA_VERSION, header: self.header() };
         request(&self.session, &self.keys.scene_query(), &req, self.timeout).await
     }
 
-    pub async fn plan(
-        &mut self,
-        grasp: Grasp,
-        start_rad: Option<[f64; 7]>,
-    ) -> Result<ArmPlan, BusError> {
-        let req = PlanRequest {
-            schema: SCHEMA_VERSION,
-            header: self.header(),
-            grasp,
-            start_rad,
-        };
+    pub async fn plan(&mut self, grasp: Grasp, start_rad: Option<[f64; 7]>) -> Result<ArmPlan, BusError> {
+        let req = PlanRequest { schema: SCHEMA_VERSION, header: self.header(), grasp, start_rad };
         request(&self.session, &self.keys.plan(), &req, self.timeout).await
     }
 
     pub async fn execute(&mut self, plan: ArmPlan) -> Result<GraspOutcome, BusError> {
-        let req = ExecuteRequest {
-            schema: SCHEMA_VERSION,
-            header: self.header(),
-            plan,
-        };
+        let req = ExecuteRequest { schema: SCHEMA_VERSION, header: self.header(), plan };
         request(&self.session, &self.keys.execute(), &req, self.timeout).await
     }
 
     /// Live nodes of this cell.
     pub async fn live_nodes(&self) -> Result<Vec<String>, BusError> {
-        bus::live_nodes(
-            &self.session,
-            &self.keys.alive_all(),
-            Duration::from_secs(2),
-        )
-        .await
+        bus::live_nodes(&self.session, &self.keys.alive_all(), Duration::from_secs(2)).await
     }
 }

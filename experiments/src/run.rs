@@ -26,28 +26,16 @@ pub struct RunOptions {
 
 pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<()> {
     let cell = RunningCell::start(cfg, &SIM_NODES).await?;
-    cell.wait_ready(cfg, &SIM_NODES, Duration::from_secs(20))
-        .await?;
+    cell.wait_ready(cfg, &SIM_NODES, Duration::from_secs(20)).await?;
     let mut client = CellClient::connect(cfg, Duration::from_secs(5)).await?;
-    println!(
-        "cell {} up on {}: nodes {:?}",
-        cfg.cell.id,
-        cfg.zenoh.router,
-        client.live_nodes().await?
-    );
+    println!("cell {} up on {}: nodes {:?}", cfg.cell.id, cfg.zenoh.router, client.live_nodes().await?);
     let max_w = glint_shared::robot::Sawyer::load()?.open_gap_m() - 0.004;
     let (mut held, mut tried) = (0usize, 0usize);
     let t0 = std::time::Instant::now();
     for i in 0..opts.attempts {
         let seed = opts.seed + i as u64;
         let scene = client
-            .reset(
-                seed,
-                ObjectSelection::FromSet {
-                    set: opts.set.clone(),
-                    count: opts.objects,
-                },
-            )
+            .reset(seed, ObjectSelection::FromSet { set: opts.set.clone(), count: opts.objects })
             .await
             .with_context(|| format!("reset seed {seed}"))?;
         let Some(target) = scene.objects.iter().find(|o| o.in_workspace) else {
@@ -56,10 +44,7 @@ pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<()> {
         };
         let mut outcome = None;
         let mut refusal = String::from("no width of the object fits the gripper");
-        for c in truth_grasps(target, max_w, cfg.planner.min_tcp_height_m)
-            .into_iter()
-            .take(8)
-        {
+        for c in truth_grasps(target, max_w, cfg.planner.min_tcp_height_m).into_iter().take(8) {
             match client.plan(c.grasp.clone(), Some(scene.joints_rad)).await {
                 Ok(plan) => {
                     outcome = Some(client.execute(plan).await.context("execute")?);
@@ -85,10 +70,7 @@ pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<()> {
                     o.wall_ms
                 );
             }
-            None => println!(
-                "trial {i:>3} seed {seed}: {:<28} not planned: {refusal}",
-                target.spec.name
-            ),
+            None => println!("trial {i:>3} seed {seed}: {:<28} not planned: {refusal}", target.spec.name),
         }
     }
     let secs = t0.elapsed().as_secs_f64();

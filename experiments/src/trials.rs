@@ -40,23 +40,10 @@ impl Trial {
 
 /// One isolated-object attempt: reset with `object` dropped at random (seeded), pick a
 /// grasp of `kind` from the true scene, plan it and execute it.
-pub fn scripted_attempt(
-    cfg: &CellConfig,
-    planner: &Planner,
-    object: &str,
-    seed: u64,
-    kind: GraspKind,
-) -> Trial {
+pub fn scripted_attempt(cfg: &CellConfig, planner: &Planner, object: &str, seed: u64, kind: GraspKind) -> Trial {
     let mut arm = ArmSim::new(cfg, planner.home);
-    let sel = ObjectSelection::Named {
-        names: vec![object.to_string()],
-    };
-    let fail = |grasp, e: String| Trial {
-        seed,
-        object: object.to_string(),
-        grasp,
-        outcome: Err(e),
-    };
+    let sel = ObjectSelection::Named { names: vec![object.to_string()] };
+    let fail = |grasp, e: String| Trial { seed, object: object.to_string(), grasp, outcome: Err(e) };
     let scene = match arm.reset(seed, &sel) {
         Ok(s) => s,
         Err(e) => return fail(None, format!("reset: {e}")),
@@ -91,12 +78,7 @@ pub fn scripted_attempt(
         return fail(None, refusal);
     };
     match arm.execute(&plan) {
-        Ok(ex) => Trial {
-            seed,
-            object: object.to_string(),
-            grasp: Some(g),
-            outcome: Ok(ex.outcome),
-        },
+        Ok(ex) => Trial { seed, object: object.to_string(), grasp: Some(g), outcome: Ok(ex.outcome) },
         Err(e) => fail(Some(g), format!("execute: {e}")),
     }
 }
@@ -122,10 +104,7 @@ fn shape_grasp(
             let [hx, hy] = planner.cell.half_size;
             let mut found = None;
             for _ in 0..200 {
-                let (x, y) = (
-                    r.uniform(-hx + 0.06, hx - 0.06),
-                    r.uniform(-hy + 0.06, hy - 0.06),
-                );
+                let (x, y) = (r.uniform(-hx + 0.06, hx - 0.06), r.uniform(-hy + 0.06, hy - 0.06));
                 let clear = scene.objects.iter().all(|o| {
                     let p = o.pose.position_m;
                     ((p[0] - x).powi(2) + (p[1] - y).powi(2)).sqrt() > 0.08

@@ -18,9 +18,7 @@ use crate::msg::{ErrorReply, Message};
 /// Accepts `tcp/127.x.y.z:port`, `tcp/localhost:port`, `tcp/[::1]:port` and
 /// `unixsock-stream/<path>`; anything else only with `allow_non_loopback`.
 pub fn check_endpoint(endpoint: &str, allow_non_loopback: bool) -> Result<(), BusError> {
-    let bad = || BusError::NotLoopback {
-        endpoint: endpoint.to_string(),
-    };
+    let bad = || BusError::NotLoopback { endpoint: endpoint.to_string() };
     if endpoint.starts_with("unixsock-stream/") {
         return Ok(());
     }
@@ -30,25 +28,19 @@ pub fn check_endpoint(endpoint: &str, allow_non_loopback: bool) -> Result<(), Bu
         )));
     };
     let addr = addr.split('#').next().unwrap_or(addr);
-    let (host, port) = addr
-        .rsplit_once(':')
-        .ok_or_else(|| BusError::Config(format!("endpoint {endpoint:?} has no port")))?;
-    port.parse::<u16>()
-        .map_err(|_| BusError::Config(format!("endpoint {endpoint:?} has a bad port {port:?}")))?;
+    let (host, port) =
+        addr.rsplit_once(':').ok_or_else(|| BusError::Config(format!("endpoint {endpoint:?} has no port")))?;
+    port.parse::<u16>().map_err(|_| BusError::Config(format!("endpoint {endpoint:?} has a bad port {port:?}")))?;
     if allow_non_loopback {
         return Ok(());
     }
-    let loopback = host == "localhost"
-        || host == "[::1]"
-        || host
-            .parse::<std::net::Ipv4Addr>()
-            .is_ok_and(|ip| ip.is_loopback());
+    let loopback =
+        host == "localhost" || host == "[::1]" || host.parse::<std::net::Ipv4Addr>().is_ok_and(|ip| ip.is_loopback());
     if loopback { Ok(()) } else { Err(bad()) }
 }
 
 fn insert(cfg: &mut zenoh::Config, key: &str, value: &str) -> Result<(), BusError> {
-    cfg.insert_json5(key, value)
-        .map_err(|e| BusError::Config(format!("{key} = {value}: {e}")))
+    cfg.insert_json5(key, value).map_err(|e| BusError::Config(format!("{key} = {value}: {e}")))
 }
 
 fn base_config(mode: &str) -> Result<zenoh::Config, BusError> {
@@ -63,11 +55,7 @@ fn base_config(mode: &str) -> Result<zenoh::Config, BusError> {
 pub fn router_config(z: &ZenohConfig) -> Result<zenoh::Config, BusError> {
     check_endpoint(&z.router, z.allow_non_loopback)?;
     let mut cfg = base_config("router")?;
-    insert(
-        &mut cfg,
-        "listen/endpoints",
-        &serde_json::json!([z.router]).to_string(),
-    )?;
+    insert(&mut cfg, "listen/endpoints", &serde_json::json!([z.router]).to_string())?;
     insert(&mut cfg, "connect/endpoints", "[]")?;
     Ok(cfg)
 }
@@ -78,23 +66,13 @@ pub fn client_config(z: &ZenohConfig, connect_wait: Duration) -> Result<zenoh::C
     check_endpoint(&z.router, z.allow_non_loopback)?;
     let mut cfg = base_config("client")?;
     insert(&mut cfg, "listen/endpoints", "[]")?;
-    insert(
-        &mut cfg,
-        "connect/endpoints",
-        &serde_json::json!([z.router]).to_string(),
-    )?;
-    insert(
-        &mut cfg,
-        "connect/timeout_ms",
-        &connect_wait.as_millis().to_string(),
-    )?;
+    insert(&mut cfg, "connect/endpoints", &serde_json::json!([z.router]).to_string())?;
+    insert(&mut cfg, "connect/timeout_ms", &connect_wait.as_millis().to_string())?;
     Ok(cfg)
 }
 
 pub async fn open(cfg: zenoh::Config) -> Result<Session, BusError> {
-    zenoh::open(cfg)
-        .await
-        .map_err(|e| BusError::Zenoh(e.to_string()))
+    zenoh::open(cfg).await.map_err(|e| BusError::Zenoh(e.to_string()))
 }
 
 /// Opens the cell router session.
@@ -125,16 +103,9 @@ pub async fn request_raw<Rep: Message>(
     payload: Vec<u8>,
     timeout: Duration,
 ) -> Result<Rep, BusError> {
-    let replies = session
-        .get(key)
-        .payload(payload)
-        .timeout(timeout)
-        .await
-        .map_err(|e| BusError::Zenoh(e.to_string()))?;
-    let timed_out = || BusError::Timeout {
-        key: key.to_string(),
-        timeout_ms: timeout.as_millis() as u64,
-    };
+    let replies =
+        session.get(key).payload(payload).timeout(timeout).await.map_err(|e| BusError::Zenoh(e.to_string()))?;
+    let timed_out = || BusError::Timeout { key: key.to_string(), timeout_ms: timeout.as_millis() as u64 };
     let reply = tokio::time::timeout(timeout + Duration::from_millis(500), replies.recv_async())
         .await
         .map_err(|_| timed_out())?
@@ -144,11 +115,9 @@ pub async fn request_raw<Rep: Message>(
         Err(err) => {
             let bytes = err.payload().to_bytes();
             match decode::<ErrorReply>(&bytes) {
-                Ok(e) => Err(BusError::Remote {
-                    key: key.to_string(),
-                    kind: format!("{:?}", e.kind),
-                    message: e.message,
-                }),
+                Ok(e) => {
+                    Err(BusError::Remote { key: key.to_string(), kind: format!("{:?}", e.kind), message: e.message })
+                }
                 Err(_) => Err(BusError::Remote {
                     key: key.to_string(),
                     kind: "undecodable".into(),
@@ -163,21 +132,14 @@ pub async fn request_raw<Rep: Message>(
 /// `Req`, runs `handler` on a blocking thread, and replies with the encoded `Rep`, or
 /// with an [`ErrorReply`] (via `reply_err`) naming the problem. Undecodable requests
 /// and panics inside the handler become error replies; the loop keeps serving.
-pub async fn serve<Req, Rep, F>(
-    session: &Session,
-    key: &str,
-    mut handler: F,
-) -> Result<(), BusError>
+pub async fn serve<Req, Rep, F>(session: &Session, key: &str, mut handler: F) -> Result<(), BusError>
 where
     Req: Message,
     Rep: Message,
     F: FnMut(Req) -> Result<Rep, ErrorReply>,
 {
     use crate::msg::ErrorKind;
-    let queryable = session
-        .declare_queryable(key)
-        .await
-        .map_err(|e| BusError::Zenoh(e.to_string()))?;
+    let queryable = session.declare_queryable(key).await.map_err(|e| BusError::Zenoh(e.to_string()))?;
     tracing::debug!(key, "serving");
     while let Ok(query) = queryable.recv_async().await {
         let result = match query.payload() {
@@ -196,33 +158,21 @@ where
                 }
                 Ok(req) => {
                     let run = std::panic::AssertUnwindSafe(|| handler(req));
-                    tokio::task::block_in_place(|| std::panic::catch_unwind(run)).unwrap_or_else(
-                        |panic| {
-                            let what = panic
-                                .downcast_ref::<&str>()
-                                .map(|s| s.to_string())
-                                .or_else(|| panic.downcast_ref::<String>().cloned())
-                                .unwrap_or_default();
-                            Err(ErrorReply::new(
-                                ErrorKind::Internal,
-                                format!("{key} failed internally: {what}"),
-                            ))
-                        },
-                    )
+                    tokio::task::block_in_place(|| std::panic::catch_unwind(run)).unwrap_or_else(|panic| {
+                        let what = panic
+                            .downcast_ref::<&str>()
+                            .map(|s| s.to_string())
+                            .or_else(|| panic.downcast_ref::<String>().cloned())
+                            .unwrap_or_default();
+                        Err(ErrorReply::new(ErrorKind::Internal, format!("{key} failed internally: {what}")))
+                    })
                 }
             },
         };
         let sent = match result {
             Ok(rep) => match encode(&rep) {
                 Ok(bytes) => query.reply(query.key_expr().clone(), bytes).await,
-                Err(e) => {
-                    query
-                        .reply_err(encode(&ErrorReply::new(
-                            ErrorKind::Internal,
-                            e.to_string(),
-                        ))?)
-                        .await
-                }
+                Err(e) => query.reply_err(encode(&ErrorReply::new(ErrorKind::Internal, e.to_string()))?).await,
             },
             Err(err) => {
                 tracing::warn!(key, kind = ?err.kind, message = %err.message, "request refused");
@@ -237,40 +187,18 @@ where
 }
 
 /// Declares the node's liveliness token; presence lasts as long as the token lives.
-pub async fn declare_alive(
-    session: &Session,
-    key: &str,
-) -> Result<zenoh::liveliness::LivelinessToken, BusError> {
-    session
-        .liveliness()
-        .declare_token(key.to_string())
-        .await
-        .map_err(|e| BusError::Zenoh(e.to_string()))
+pub async fn declare_alive(session: &Session, key: &str) -> Result<zenoh::liveliness::LivelinessToken, BusError> {
+    session.liveliness().declare_token(key.to_string()).await.map_err(|e| BusError::Zenoh(e.to_string()))
 }
 
 /// Names of the nodes whose liveliness tokens are visible under `glint/<cell>/alive/*`.
-pub async fn live_nodes(
-    session: &Session,
-    pattern: &str,
-    timeout: Duration,
-) -> Result<Vec<String>, BusError> {
-    let replies = session
-        .liveliness()
-        .get(pattern)
-        .timeout(timeout)
-        .await
-        .map_err(|e| BusError::Zenoh(e.to_string()))?;
+pub async fn live_nodes(session: &Session, pattern: &str, timeout: Duration) -> Result<Vec<String>, BusError> {
+    let replies =
+        session.liveliness().get(pattern).timeout(timeout).await.map_err(|e| BusError::Zenoh(e.to_string()))?;
     let mut out = Vec::new();
     while let Ok(r) = replies.recv_async().await {
         if let Ok(s) = r.result() {
-            out.push(
-                s.key_expr()
-                    .as_str()
-                    .rsplit('/')
-                    .next()
-                    .unwrap_or_default()
-                    .to_string(),
-            );
+            out.push(s.key_expr().as_str().rsplit('/').next().unwrap_or_default().to_string());
         }
     }
     out.sort();

@@ -36,32 +36,17 @@ impl Catalogue {
     /// The standard catalogue; the same on every machine.
     pub fn standard() -> Self {
         let sets = vec![
-            (
-                "train".to_string(),
-                make_set("train", Category::Opaque, TRAIN_SIZE, 0x7A11),
-            ),
-            (
-                "test-opaque".to_string(),
-                make_set("opaque", Category::Opaque, TEST_SIZE, 0x0E01),
-            ),
-            (
-                "test-transparent".to_string(),
-                make_set("transparent", Category::Transparent, TEST_SIZE, 0x0E02),
-            ),
-            (
-                "test-specular".to_string(),
-                make_set("specular", Category::Specular, TEST_SIZE, 0x0E03),
-            ),
+            ("train".to_string(), make_set("train", Category::Opaque, TRAIN_SIZE, 0x7A11)),
+            ("test-opaque".to_string(), make_set("opaque", Category::Opaque, TEST_SIZE, 0x0E01)),
+            ("test-transparent".to_string(), make_set("transparent", Category::Transparent, TEST_SIZE, 0x0E02)),
+            ("test-specular".to_string(), make_set("specular", Category::Specular, TEST_SIZE, 0x0E03)),
         ];
         Self { sets }
     }
 
     /// A named set, or `None`.
     pub fn set(&self, name: &str) -> Option<&[ObjectSpec]> {
-        self.sets
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| v.as_slice())
+        self.sets.iter().find(|(n, _)| n == name).map(|(_, v)| v.as_slice())
     }
 
     pub fn set_names(&self) -> impl Iterator<Item = &str> {
@@ -70,10 +55,7 @@ impl Catalogue {
 
     /// Looks an object up by name in every set.
     pub fn get(&self, name: &str) -> Option<&ObjectSpec> {
-        self.sets
-            .iter()
-            .flat_map(|(_, v)| v)
-            .find(|o| o.name == name)
+        self.sets.iter().flat_map(|(_, v)| v).find(|o| o.name == name)
     }
 }
 
@@ -100,21 +82,11 @@ fn make_set(prefix: &str, category: Category, n: usize, seed: u64) -> Vec<Object
 
 fn make_shape(family: &str, r: &mut Rng) -> Shape {
     match family {
-        "box" => Shape::Box {
-            half_extents_m: [
-                r.uniform(0.011, 0.024),
-                r.uniform(0.011, 0.024),
-                r.uniform(0.02, 0.05),
-            ],
-        },
-        "cylinder" => Shape::Cylinder {
-            radius_m: r.uniform(0.012, 0.024),
-            half_height_m: r.uniform(0.02, 0.055),
-        },
-        "capsule" => Shape::Capsule {
-            radius_m: r.uniform(0.012, 0.021),
-            half_height_m: r.uniform(0.01, 0.035),
-        },
+        "box" => {
+            Shape::Box { half_extents_m: [r.uniform(0.011, 0.024), r.uniform(0.011, 0.024), r.uniform(0.02, 0.05)] }
+        }
+        "cylinder" => Shape::Cylinder { radius_m: r.uniform(0.012, 0.024), half_height_m: r.uniform(0.02, 0.055) },
+        "capsule" => Shape::Capsule { radius_m: r.uniform(0.012, 0.021), half_height_m: r.uniform(0.01, 0.035) },
         "prism" => {
             // A regular n-gon prism (hexagonal nut, triangular bar, ...).
             let sides = 3 + r.below(4) as usize;
@@ -131,17 +103,13 @@ fn make_shape(family: &str, r: &mut Rng) -> Shape {
         }
         _ => {
             // Random convex blob: points on a jittered ellipsoid.
-            let ax = [
-                r.uniform(0.013, 0.023),
-                r.uniform(0.013, 0.023),
-                r.uniform(0.018, 0.045),
-            ];
+            let ax = [r.uniform(0.013, 0.023), r.uniform(0.013, 0.023), r.uniform(0.018, 0.045)];
             let pts = (0..24)
                 .map(|_| {
                     let q = r.unit_quaternion();
-                    let v = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                        q[3], q[0], q[1], q[2],
-                    )) * nalgebra::Vector3::x();
+                    let v =
+                        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]))
+                            * nalgebra::Vector3::x();
                     let s = r.uniform(0.85, 1.0);
                     [v.x * ax[0] * s, v.y * ax[1] * s, v.z * ax[2] * s]
                 })
@@ -178,12 +146,7 @@ fn make_material(category: Category, r: &mut Rng) -> Material {
         }
         Category::Specular => {
             // Steel, aluminium, brass, copper-ish reflectances.
-            let metals = [
-                [0.56, 0.57, 0.58],
-                [0.91, 0.92, 0.92],
-                [0.91, 0.78, 0.42],
-                [0.95, 0.64, 0.54],
-            ];
+            let metals = [[0.56, 0.57, 0.58], [0.91, 0.92, 0.92], [0.91, 0.78, 0.42], [0.95, 0.64, 0.54]];
             Material {
                 category,
                 color_rgb: metals[r.below(metals.len() as u64) as usize],
@@ -199,10 +162,7 @@ fn make_material(category: Category, r: &mut Rng) -> Material {
 /// The pose that puts an object at rest on its largest face, centred at (x, y).
 pub fn resting_pose(spec: &ObjectSpec, x: f64, y: f64, yaw: f64) -> Pose {
     let h = spec.shape.half_extents();
-    let iso = nalgebra::Isometry3::new(
-        nalgebra::Vector3::new(x, y, h[2]),
-        nalgebra::Vector3::z() * yaw,
-    );
+    let iso = nalgebra::Isometry3::new(nalgebra::Vector3::new(x, y, h[2]), nalgebra::Vector3::z() * yaw);
     Pose::from_isometry(&iso)
 }
 
@@ -218,19 +178,10 @@ mod tests {
             let set = c.set(s).expect("set exists");
             assert_eq!(set.len(), 15);
             let fam: Vec<_> = set.iter().map(|o| o.family.clone()).collect();
-            let opaque: Vec<_> = c
-                .set("test-opaque")
-                .expect("set")
-                .iter()
-                .map(|o| o.family.clone())
-                .collect();
+            let opaque: Vec<_> = c.set("test-opaque").expect("set").iter().map(|o| o.family.clone()).collect();
             assert_eq!(fam, opaque);
         }
-        let mut names: Vec<_> = SETS
-            .iter()
-            .flat_map(|s| c.set(s).expect("set"))
-            .map(|o| o.name.clone())
-            .collect();
+        let mut names: Vec<_> = SETS.iter().flat_map(|s| c.set(s).expect("set")).map(|o| o.name.clone()).collect();
         let n = names.len();
         names.sort();
         names.dedup();
@@ -244,27 +195,14 @@ mod tests {
             for o in c.set(s).expect("set") {
                 let mut h = o.shape.half_extents();
                 h.sort_by(f64::total_cmp);
-                assert!(
-                    2.0 * h[1] <= 0.05,
-                    "{}: second dimension {} m",
-                    o.name,
-                    2.0 * h[1]
-                );
-                assert!(
-                    (0.03..=0.4).contains(&o.mass_kg),
-                    "{}: {}",
-                    o.name,
-                    o.mass_kg
-                );
+                assert!(2.0 * h[1] <= 0.05, "{}: second dimension {} m", o.name, 2.0 * h[1]);
+                assert!((0.03..=0.4).contains(&o.mass_kg), "{}: {}", o.name, o.mass_kg);
             }
         }
     }
 
     #[test]
     fn deterministic() {
-        assert_eq!(
-            Catalogue::standard().set("train"),
-            Catalogue::standard().set("train")
-        );
+        assert_eq!(Catalogue::standard().set("train"), Catalogue::standard().set("train"));
     }
 }

@@ -60,18 +60,9 @@ impl CellGeometry {
         ];
         let table = Aabb {
             center: Vector3::new(0.0, 0.0, -TABLE_THICKNESS_M / 2.0),
-            half: Vector3::new(
-                hx + TABLE_MARGIN_M,
-                hy + TABLE_MARGIN_M,
-                TABLE_THICKNESS_M / 2.0,
-            ),
+            half: Vector3::new(hx + TABLE_MARGIN_M, hy + TABLE_MARGIN_M, TABLE_THICKNESS_M / 2.0),
         };
-        Self {
-            base,
-            table,
-            walls,
-            half_size: [hx, hy],
-        }
+        Self { base, table, walls, half_size: [hx, hy] }
     }
 
     /// Is the world point (x, y) inside the walls?
@@ -92,9 +83,6 @@ mod tests {
             assert!(w.distance(&Vector3::zeros()) > 0.18);
         }
         assert!((g.walls[1].distance(&Vector3::new(0.19, 0.0, 0.02))).abs() < 1e-12);
-        assert!(
-            (g.table.center.z + g.table.half.z).abs() < 1e-12,
-            "table top at z = 0"
-        );
+        assert!((g.table.center.z + g.table.half.z).abs() < 1e-12, "table top at z = 0");
     }
 }

@@ -12,10 +12,7 @@ use crate::msg::{Message, SCHEMA_VERSION};
 /// Encodes a message.
 pub fn encode<T: Message>(msg: &T) -> Result<Vec<u8>, CodecError> {
     let mut out = Vec::with_capacity(256);
-    ciborium::into_writer(msg, &mut out).map_err(|e| CodecError::Encode {
-        what: T::NAME,
-        reason: e.to_string(),
-    })?;
+    ciborium::into_writer(msg, &mut out).map_err(|e| CodecError::Encode { what: T::NAME, reason: e.to_string() })?;
     Ok(out)
 }
 
@@ -30,19 +27,12 @@ pub fn decode<T: Message>(bytes: &[u8]) -> Result<T, CodecError> {
     if bytes.is_empty() {
         return Err(CodecError::Empty { expected: T::NAME });
     }
-    let malformed = |e: String| CodecError::Malformed {
-        expected: T::NAME,
-        reason: e,
-    };
+    let malformed = |e: String| CodecError::Malformed { expected: T::NAME, reason: e };
     let probe: Probe = ciborium::from_reader(bytes).map_err(|e| malformed(e.to_string()))?;
     match probe.schema {
         Some(v) if v == SCHEMA_VERSION => {}
         Some(v) => {
-            return Err(CodecError::SchemaVersion {
-                expected: T::NAME,
-                got: v,
-                want: SCHEMA_VERSION,
-            });
+            return Err(CodecError::SchemaVersion { expected: T::NAME, got: v, want: SCHEMA_VERSION });
         }
         None => return Err(malformed("no `schema` field".into())),
     }
@@ -57,18 +47,8 @@ mod tests {
     fn plan_request() -> PlanRequest {
         PlanRequest {
             schema: SCHEMA_VERSION,
-            header: Header {
-                seq: 3,
-                stamp_ns: 1_700_000_000_000_000_000,
-                frame_id: "world".into(),
-            },
-            grasp: Grasp {
-                x_m: 0.05,
-                y_m: -0.1,
-                angle_rad: 0.5,
-                z_m: Some(0.02),
-                quality: None,
-            },
+            header: Header { seq: 3, stamp_ns: 1_700_000_000_000_000_000, frame_id: "world".into() },
+            grasp: Grasp { x_m: 0.05, y_m: -0.1, angle_rad: 0.5, z_m: Some(0.02), quality: None },
             start_rad: None,
         }
     }
@@ -84,10 +64,7 @@ mod tests {
     #[test]
     fn empty_truncated_garbage_and_wrong_version_are_named() {
         let bytes = encode(&plan_request()).expect("encodes");
-        assert!(matches!(
-            decode::<PlanRequest>(&[]),
-            Err(CodecError::Empty { .. })
-        ));
+        assert!(matches!(decode::<PlanRequest>(&[]), Err(CodecError::Empty { .. })));
         let e = decode::<PlanRequest>(&bytes[..bytes.len() / 2]).unwrap_err();
         assert!(matches!(e, CodecError::Malformed { .. }), "{e}");
         let e = decode::<PlanRequest>(b"\xff\x00garbage").unwrap_err();
@@ -95,15 +72,9 @@ mod tests {
         let mut old = plan_request();
         old.schema = 99;
         let e = decode::<PlanRequest>(&encode(&old).expect("encodes")).unwrap_err();
-        assert!(
-            matches!(e, CodecError::SchemaVersion { got: 99, .. }),
-            "{e}"
-        );
+        assert!(matches!(e, CodecError::SchemaVersion { got: 99, .. }), "{e}");
         // A valid message of another type is malformed as this type.
         let other = encode(&ErrorReply::new(ErrorKind::Internal, "x")).expect("encodes");
-        assert!(matches!(
-            decode::<PlanRequest>(&other),
-            Err(CodecError::Malformed { .. })
-        ));
+        assert!(matches!(decode::<PlanRequest>(&other), Err(CodecError::Malformed { .. })));
     }
 }

@@ -48,11 +48,7 @@ pub struct ZenohConfig {
 
 impl Default for ZenohConfig {
     fn default() -> Self {
-        Self {
-            router: "tcp/127.0.0.1:7447".into(),
-            query_timeout_ms: 30_000,
-            allow_non_loopback: false,
-        }
+        Self { router: "tcp/127.0.0.1:7447".into(), query_timeout_ms: 30_000, allow_non_loopback: false }
     }
 }
 
@@ -70,12 +66,7 @@ pub struct WorkspaceConfig {
 
 impl Default for WorkspaceConfig {
     fn default() -> Self {
-        Self {
-            size_m: [0.38, 0.65],
-            wall_height_m: 0.05,
-            wall_thickness_m: 0.02,
-            table_friction: 0.5,
-        }
+        Self { size_m: [0.38, 0.65], wall_height_m: 0.05, wall_thickness_m: 0.02, table_friction: 0.5 }
     }
 }
 
@@ -100,11 +91,7 @@ pub struct RobotConfig {
 
 impl Default for RobotConfig {
     fn default() -> Self {
-        Self {
-            base_xyz_m: [-0.65, 0.0, 0.10],
-            base_yaw_rad: 0.0,
-            home_tcp_m: [-0.1, 0.45, 0.30],
-        }
+        Self { base_xyz_m: [-0.65, 0.0, 0.10], base_yaw_rad: 0.0, home_tcp_m: [-0.1, 0.45, 0.30] }
     }
 }
 
@@ -121,11 +108,7 @@ pub struct GripperConfig {
 
 impl Default for GripperConfig {
     fn default() -> Self {
-        Self {
-            force_n: 10.0,
-            speed_mps: 0.08,
-            pad_friction: 1.0,
-        }
+        Self { force_n: 10.0, speed_mps: 0.08, pad_friction: 1.0 }
     }
 }
 
@@ -311,7 +294,14 @@ pub struct LightingScenario {
 
 impl Default for LightingScenario {
     fn default() -> Self {
-        Self { overhead_lux: 500.0, lamp_lux: 0.0, lamp_height_m: 1.2, lamp_distance_m: 1.0, lamp_azimuth_deg: Some(0.0), lamp_lux_max: 0.0 }
+        Self {
+            overhead_lux: 500.0,
+            lamp_lux: 0.0,
+            lamp_height_m: 1.2,
+            lamp_distance_m: 1.0,
+            lamp_azimuth_deg: Some(0.0),
+            lamp_lux_max: 0.0,
+        }
     }
 }
 
@@ -323,11 +313,25 @@ impl Default for LightingConfig {
         s.insert("dim".to_string(), LightingScenario { overhead_lux: 152.0, ..base.clone() });
         s.insert(
             "bright".to_string(),
-            LightingScenario { overhead_lux: 435.0, lamp_lux: 217.0, lamp_lux_max: 391.0, lamp_height_m: 1.3, lamp_distance_m: 0.9, lamp_azimuth_deg: None },
+            LightingScenario {
+                overhead_lux: 435.0,
+                lamp_lux: 217.0,
+                lamp_lux_max: 391.0,
+                lamp_height_m: 1.3,
+                lamp_distance_m: 0.9,
+                lamp_azimuth_deg: None,
+            },
         );
         s.insert(
             "extreme".to_string(),
-            LightingScenario { overhead_lux: 0.0, lamp_lux: 152.0, lamp_lux_max: 0.0, lamp_height_m: 0.45, lamp_distance_m: 1.1, lamp_azimuth_deg: Some(60.0) },
+            LightingScenario {
+                overhead_lux: 0.0,
+                lamp_lux: 152.0,
+                lamp_lux_max: 0.0,
+                lamp_height_m: 0.45,
+                lamp_distance_m: 1.1,
+                lamp_azimuth_deg: Some(60.0),
+            },
         );
         Self { ambient_fraction: 0.15, ceiling_height_m: 2.3, scenarios: s }
     }
@@ -344,63 +348,38 @@ impl LightingConfig {
 }
 
 fn invalid(field: &str, reason: impl Into<String>) -> ConfigError {
-    ConfigError::Invalid {
-        field: field.into(),
-        reason: reason.into(),
-    }
+    ConfigError::Invalid { field: field.into(), reason: reason.into() }
 }
 
 fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(
-            field,
-            format!("must be a positive number, got {v}"),
-        ))
-    }
+    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(invalid(field, format!("must be a positive number, got {v}"))) }
 }
 
 fn finite(field: &str, v: &[f64]) -> Result<(), ConfigError> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err(invalid(field, format!("must be finite, got {v:?}")))
-    }
+    if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(invalid(field, format!("must be finite, got {v:?}"))) }
 }
 
 impl CellConfig {
     /// Reads, parses and validates a config file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
-            path: p.clone(),
-            reason: e.to_string(),
-        })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| ConfigError::Read { path: p.clone(), reason: e.to_string() })?;
         Self::parse(&text, &p)
     }
 
     /// Parses and validates config text; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: Self = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            path: origin.into(),
-            reason: e.to_string(),
-        })?;
+        let cfg: Self =
+            toml::from_str(text).map_err(|e| ConfigError::Parse { path: origin.into(), reason: e.to_string() })?;
         cfg.validate()?;
         Ok(cfg)
     }
 
     pub fn validate(&self) -> Result<(), ConfigError> {
         let id = &self.cell.id;
-        if id.is_empty()
-            || !id
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-        {
-            return Err(invalid(
-                "cell.id",
-                format!("{id:?} must be letters, digits, '-' or '_'"),
-            ));
+        if id.is_empty() || !id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
+            return Err(invalid("cell.id", format!("{id:?} must be letters, digits, '-' or '_'")));
         }
         crate::bus::check_endpoint(&self.zenoh.router, self.zenoh.allow_non_loopback)
             .map_err(|e| invalid("zenoh.router", e.to_string()))?;
@@ -447,29 +426,15 @@ impl CellConfig {
         }
         finite(
             "planner.shake_amplitude_m",
-            &[
-                p.shake_amplitude_m,
-                p.min_tcp_height_m,
-                p.guarded_floor_m,
-                p.collision_margin_m,
-            ],
+            &[p.shake_amplitude_m, p.min_tcp_height_m, p.guarded_floor_m, p.collision_margin_m],
         )?;
         let s = &self.sim;
         positive("sim.dt_s", s.dt_s)?;
         if s.dt_s > 0.02 {
-            return Err(invalid(
-                "sim.dt_s",
-                format!(
-                    "{} s is too coarse for stable grasps (at most 0.02)",
-                    s.dt_s
-                ),
-            ));
+            return Err(invalid("sim.dt_s", format!("{} s is too coarse for stable grasps (at most 0.02)", s.dt_s)));
         }
         if s.solver_iterations == 0 || s.pgs_iterations == 0 {
-            return Err(invalid(
-                "sim.solver_iterations",
-                "solver_iterations and pgs_iterations must be > 0",
-            ));
+            return Err(invalid("sim.solver_iterations", "solver_iterations and pgs_iterations must be > 0"));
         }
         positive("sim.contact_hz", s.contact_hz)?;
         positive("sim.contact_damping", s.contact_damping)?;
@@ -478,17 +443,23 @@ impl CellConfig {
         if s.drop_height_m[0] > s.drop_height_m[1] || s.drop_height_m[0] < 0.0 {
             return Err(invalid(
                 "sim.drop_height_m",
-                format!(
-                    "{:?} must be [low, high] with 0 <= low <= high",
-                    s.drop_height_m
-                ),
+                format!("{:?} must be [low, high] with 0 <= low <= high", s.drop_height_m),
             ));
         }
         let c = &self.camera;
         if c.width_px == 0 || c.height_px == 0 || c.width_px > 4096 || c.height_px > 4096 {
-            return Err(invalid("camera.width_px/height_px", format!("{} x {} must be between 1 and 4096", c.width_px, c.height_px)));
+            return Err(invalid(
+                "camera.width_px/height_px",
+                format!("{} x {} must be between 1 and 4096", c.width_px, c.height_px),
+            ));
         }
-        for (f, v) in [("camera.fx_px", c.fx_px), ("camera.fy_px", c.fy_px), ("camera.reference_lux", c.reference_lux), ("camera.full_well_e", c.full_well_e), ("camera.max_range_m", c.max_range_m)] {
+        for (f, v) in [
+            ("camera.fx_px", c.fx_px),
+            ("camera.fy_px", c.fy_px),
+            ("camera.reference_lux", c.reference_lux),
+            ("camera.full_well_e", c.full_well_e),
+            ("camera.max_range_m", c.max_range_m),
+        ] {
             positive(f, v)?;
         }
         finite("camera.cx_px/cy_px", &[c.cx_px, c.cy_px, c.projector_baseline_m, c.min_range_m])?;
@@ -496,14 +467,22 @@ impl CellConfig {
         finite("camera.look_at_m", &c.look_at_m)?;
         finite("camera.image_up", &c.image_up)?;
         if c.position_m[2] <= 0.0 {
-            return Err(invalid("camera.position_m", format!("the camera is at z = {} m, at or below the table top", c.position_m[2])));
+            return Err(invalid(
+                "camera.position_m",
+                format!("the camera is at z = {} m, at or below the table top", c.position_m[2]),
+            ));
         }
         let d: Vec<f64> = (0..3).map(|k| c.look_at_m[k] - c.position_m[k]).collect();
         let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
         let u = c.image_up;
-        let dot = (d[0] * u[0] + d[1] * u[1] + d[2] * u[2]) / n.max(1e-12) / (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt().max(1e-12);
+        let dot = (d[0] * u[0] + d[1] * u[1] + d[2] * u[2])
+            / n.max(1e-12)
+            / (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt().max(1e-12);
         if n < 1e-6 || dot.abs() > 0.999 {
-            return Err(invalid("camera.look_at_m/image_up", "the optical axis must have a length and must not be parallel to image_up"));
+            return Err(invalid(
+                "camera.look_at_m/image_up",
+                "the optical axis must have a length and must not be parallel to image_up",
+            ));
         }
         let l = &self.lighting;
         if !(0.0..=1.0).contains(&l.ambient_fraction) {
@@ -515,7 +494,9 @@ impl CellConfig {
         }
         for (name, sc) in &l.scenarios {
             let f = |k: &str| format!("lighting.scenarios.{name}.{k}");
-            for (k, v) in [("overhead_lux", sc.overhead_lux), ("lamp_lux", sc.lamp_lux), ("lamp_lux_max", sc.lamp_lux_max)] {
+            for (k, v) in
+                [("overhead_lux", sc.overhead_lux), ("lamp_lux", sc.lamp_lux), ("lamp_lux_max", sc.lamp_lux_max)]
+            {
                 if !(v.is_finite() && v >= 0.0) {
                     return Err(invalid(&f(k), format!("must be >= 0, got {v}")));
                 }
@@ -540,11 +521,7 @@ mod tests {
     fn committed_cell_toml_parses_and_equals_the_defaults() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cell.toml");
         let cfg = CellConfig::load(&path).expect("cell.toml parses");
-        assert_eq!(
-            cfg,
-            CellConfig::default(),
-            "cell.toml documents the defaults; keep them in step"
-        );
+        assert_eq!(cfg, CellConfig::default(), "cell.toml documents the defaults; keep them in step");
     }
 
     #[test]
@@ -557,8 +534,7 @@ mod tests {
         assert!(e.to_string().contains("cell.id"), "{e}");
         // Every interface (built at run time so no config file ever contains it).
         let any = ["0"; 4].join(".");
-        let e =
-            CellConfig::parse(&format!("[zenoh]\nrouter = \"tcp/{any}:7447\"\n"), "t").unwrap_err();
+        let e = CellConfig::parse(&format!("[zenoh]\nrouter = \"tcp/{any}:7447\"\n"), "t").unwrap_err();
         assert!(e.to_string().contains("loopback"), "{e}");
         let e = CellConfig::load(Path::new("/nonexistent/cell.toml")).unwrap_err();
         assert!(e.to_string().contains("/nonexistent/cell.toml"), "{e}");

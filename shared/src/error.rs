@@ -17,12 +17,7 @@ pub enum ModelError {
     #[error("joint {joint} is not finite")]
     NotFinite { joint: &'static str },
     #[error("joint {joint} = {value:.4} rad is outside its limits [{lower:.4}, {upper:.4}]")]
-    OutOfLimits {
-        joint: &'static str,
-        value: f64,
-        lower: f64,
-        upper: f64,
-    },
+    OutOfLimits { joint: &'static str, value: f64, lower: f64, upper: f64 },
 }
 
 /// Problems decoding or encoding a message.
@@ -32,16 +27,9 @@ pub enum CodecError {
     #[error("empty payload (expected a CBOR-encoded {expected})")]
     Empty { expected: &'static str },
     #[error("payload is not a valid CBOR {expected}: {reason}")]
-    Malformed {
-        expected: &'static str,
-        reason: String,
-    },
+    Malformed { expected: &'static str, reason: String },
     #[error("{expected} has schema version {got}, this build speaks version {want}")]
-    SchemaVersion {
-        expected: &'static str,
-        got: u32,
-        want: u32,
-    },
+    SchemaVersion { expected: &'static str, got: u32, want: u32 },
     #[error("could not encode {what}: {reason}")]
     Encode { what: &'static str, reason: String },
 }
@@ -73,11 +61,7 @@ pub enum BusError {
     #[error("no reply from {key} within {timeout_ms} ms")]
     Timeout { key: String, timeout_ms: u64 },
     #[error("{key} replied with an error: {kind}: {message}")]
-    Remote {
-        key: String,
-        kind: String,
-        message: String,
-    },
+    Remote { key: String, kind: String, message: String },
     #[error(transparent)]
     Codec(#[from] CodecError),
 }

@@ -19,18 +19,12 @@ impl Default for Pose {
 }
 
 impl Pose {
-    pub const IDENTITY: Pose = Pose {
-        position_m: [0.0; 3],
-        orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
-    };
+    pub const IDENTITY: Pose = Pose { position_m: [0.0; 3], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
 
     pub fn from_isometry(iso: &Isometry3<f64>) -> Self {
         let t = iso.translation.vector;
         let q = iso.rotation.quaternion();
-        Self {
-            position_m: [t.x, t.y, t.z],
-            orientation_xyzw: [q.i, q.j, q.k, q.w],
-        }
+        Self { position_m: [t.x, t.y, t.z], orientation_xyzw: [q.i, q.j, q.k, q.w] }
     }
 
     /// Converts to an isometry; the quaternion is normalised. Call [`Pose::validate`]
@@ -47,23 +41,12 @@ impl Pose {
     /// Checks that every number is finite and the quaternion is not degenerate.
     pub fn validate(&self) -> Result<(), String> {
         if self.position_m.iter().any(|v| !v.is_finite()) {
-            return Err(format!(
-                "pose position is not finite: {:?}",
-                self.position_m
-            ));
+            return Err(format!("pose position is not finite: {:?}", self.position_m));
         }
         if self.orientation_xyzw.iter().any(|v| !v.is_finite()) {
-            return Err(format!(
-                "pose orientation is not finite: {:?}",
-                self.orientation_xyzw
-            ));
+            return Err(format!("pose orientation is not finite: {:?}", self.orientation_xyzw));
         }
-        let n: f64 = self
-            .orientation_xyzw
-            .iter()
-            .map(|v| v * v)
-            .sum::<f64>()
-            .sqrt();
+        let n: f64 = self.orientation_xyzw.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !(0.5..=1.5).contains(&n) {
             return Err(format!("pose quaternion norm {n} is far from 1"));
         }
@@ -114,10 +97,7 @@ mod tests {
         assert!(p.validate().is_ok());
         p.position_m[1] = f64::NAN;
         assert!(p.validate().unwrap_err().contains("position"));
-        let q = Pose {
-            orientation_xyzw: [0.0; 4],
-            ..Pose::IDENTITY
-        };
+        let q = Pose { orientation_xyzw: [0.0; 4], ..Pose::IDENTITY };
         assert!(q.validate().unwrap_err().contains("norm"));
     }
 

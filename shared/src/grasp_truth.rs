@@ -32,23 +32,14 @@ pub fn surface_points(s: &Shape) -> Vec<Point3<f64>> {
             }
             v
         }
-        Shape::Cylinder {
-            radius_m,
-            half_height_m,
-        } => {
+        Shape::Cylinder { radius_m, half_height_m } => {
             let mut v = ring(*radius_m, -half_height_m, 32);
             v.extend(ring(*radius_m, *half_height_m, 32));
             v
         }
-        Shape::Capsule {
-            radius_m: r,
-            half_height_m: h,
-        } => {
+        Shape::Capsule { radius_m: r, half_height_m: h } => {
             let mut v = Vec::new();
-            for (k, lat) in [-1.0f64, -0.7, -0.35, 0.0, 0.35, 0.7, 1.0]
-                .iter()
-                .enumerate()
-            {
+            for (k, lat) in [-1.0f64, -0.7, -0.35, 0.0, 0.35, 0.7, 1.0].iter().enumerate() {
                 let phi = lat * std::f64::consts::FRAC_PI_2;
                 let z0 = if *lat < 0.0 {
                     -h
@@ -68,10 +59,7 @@ pub fn surface_points(s: &Shape) -> Vec<Point3<f64>> {
             }
             v
         }
-        Shape::ConvexHull { points_m } => points_m
-            .iter()
-            .map(|p| Point3::new(p[0], p[1], p[2]))
-            .collect(),
+        Shape::ConvexHull { points_m } => points_m.iter().map(|p| Point3::new(p[0], p[1], p[2])).collect(),
         Shape::Compound { parts } => parts
             .iter()
             .flat_map(|(pose, s)| {
@@ -102,27 +90,16 @@ pub fn truth_grasp(obj: &SceneObject, max_width_m: f64, min_tcp_m: f64) -> Optio
 /// cannot plan the first (a wall in the way) tries the next.
 pub fn truth_grasps(obj: &SceneObject, max_width_m: f64, min_tcp_m: f64) -> Vec<TruthGrasp> {
     let iso = obj.pose.to_isometry();
-    let pts: Vec<Point3<f64>> = surface_points(&obj.spec.shape)
-        .into_iter()
-        .map(|p| iso * p)
-        .collect();
+    let pts: Vec<Point3<f64>> = surface_points(&obj.spec.shape).into_iter().map(|p| iso * p).collect();
     let top = pts.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
     let bottom = pts.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
     let mid = 0.5 * (top + bottom);
-    let z = (top - 0.03)
-        .min(mid)
-        .max(top - TCP_TO_PALM_M + 0.008)
-        .max(min_tcp_m);
+    let z = (top - 0.03).min(mid).max(top - TCP_TO_PALM_M + 0.008).max(min_tcp_m);
     let mut all = Vec::with_capacity(180);
     for k in 0..180 {
         let theta = std::f64::consts::PI * k as f64 / 180.0;
         let (s, c) = theta.sin_cos();
-        let (mut lo, mut hi, mut plo, mut phi) = (
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        );
+        let (mut lo, mut hi, mut plo, mut phi) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         for p in &pts {
             let a = p.x * c + p.y * s;
             let b = -p.x * s + p.y * c;
@@ -136,13 +113,7 @@ pub fn truth_grasps(obj: &SceneObject, max_width_m: f64, min_tcp_m: f64) -> Vec<
             let (ca, cb) = ((lo + hi) / 2.0, (plo + phi) / 2.0);
             let center = Vector2::new(ca * c - cb * s, ca * s + cb * c);
             all.push(TruthGrasp {
-                grasp: Grasp {
-                    x_m: center.x,
-                    y_m: center.y,
-                    angle_rad: theta,
-                    z_m: Some(z),
-                    quality: None,
-                },
+                grasp: Grasp { x_m: center.x, y_m: center.y, angle_rad: theta, z_m: Some(z), quality: None },
                 width_m: width,
                 top_m: top,
             });
@@ -152,9 +123,7 @@ pub fn truth_grasps(obj: &SceneObject, max_width_m: f64, min_tcp_m: f64) -> Vec<
     let mut kept: Vec<TruthGrasp> = Vec::new();
     for g in all {
         let far = kept.iter().all(|k| {
-            let d = crate::geometry::wrap_angle(2.0 * (k.grasp.angle_rad - g.grasp.angle_rad))
-                .abs()
-                / 2.0;
+            let d = crate::geometry::wrap_angle(2.0 * (k.grasp.angle_rad - g.grasp.angle_rad)).abs() / 2.0;
             d >= 15f64.to_radians()
         });
         if far {
@@ -194,22 +163,12 @@ mod tests {
 
     #[test]
     fn box_is_grasped_across_its_narrow_side() {
-        let iso = nalgebra::Isometry3::new(
-            nalgebra::Vector3::new(0.05, -0.02, 0.03),
-            nalgebra::Vector3::z() * 0.4,
-        );
-        let o = obj(
-            Shape::Box {
-                half_extents_m: [0.04, 0.015, 0.03],
-            },
-            Pose::from_isometry(&iso),
-        );
+        let iso = nalgebra::Isometry3::new(nalgebra::Vector3::new(0.05, -0.02, 0.03), nalgebra::Vector3::z() * 0.4);
+        let o = obj(Shape::Box { half_extents_m: [0.04, 0.015, 0.03] }, Pose::from_isometry(&iso));
         let t = truth_grasp(&o, 0.055, 0.006).expect("fits");
         assert!((t.width_m - 0.03).abs() < 1e-3, "{}", t.width_m);
         // Closing axis along the box's local y, which is rotated by 0.4 rad.
-        let d = crate::geometry::wrap_angle(
-            2.0 * (t.grasp.angle_rad - (0.4 + std::f64::consts::FRAC_PI_2)),
-        ) / 2.0;
+        let d = crate::geometry::wrap_angle(2.0 * (t.grasp.angle_rad - (0.4 + std::f64::consts::FRAC_PI_2))) / 2.0;
         assert!(d.abs() < 0.02, "{}", t.grasp.angle_rad);
         assert!((t.grasp.x_m - 0.05).abs() < 1e-3 && (t.grasp.y_m + 0.02).abs() < 1e-3);
         assert!((t.top_m - 0.06).abs() < 1e-9);
@@ -217,12 +176,7 @@ mod tests {
 
     #[test]
     fn too_wide_gives_none() {
-        let o = obj(
-            Shape::Box {
-                half_extents_m: [0.05, 0.05, 0.02],
-            },
-            Pose::IDENTITY,
-        );
+        let o = obj(Shape::Box { half_extents_m: [0.05, 0.05, 0.02] }, Pose::IDENTITY);
         assert!(truth_grasp(&o, 0.055, 0.006).is_none());
     }
 }

@@ -13,13 +13,7 @@ pub enum NodeName {
 }
 
 impl NodeName {
-    pub const ALL: [NodeName; 5] = [
-        Self::Camera,
-        Self::Perception,
-        Self::Planner,
-        Self::Arm,
-        Self::Runner,
-    ];
+    pub const ALL: [NodeName; 5] = [Self::Camera, Self::Perception, Self::Planner, Self::Arm, Self::Runner];
 
     pub fn as_str(self) -> &'static str {
         match self {
@@ -51,9 +45,7 @@ pub struct Keys {
 impl Keys {
     /// `cell` must be a single key chunk; [`crate::config`] validates it.
     pub fn new(cell: &str) -> Self {
-        Self {
-            cell: cell.to_string(),
-        }
+        Self { cell: cell.to_string() }
     }
 
     pub fn cell(&self) -> &str {

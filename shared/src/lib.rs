@@ -21,5 +21,6 @@ pub mod msg;
 pub mod rng;
 pub mod robot;
 pub mod scene;
+pub mod shapes;
 
 pub use error::{BusError, CodecError, ConfigError, ModelError};

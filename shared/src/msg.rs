@@ -29,11 +29,7 @@ impl Header {
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)
             .unwrap_or(0);
-        Self {
-            seq,
-            stamp_ns,
-            frame_id: frame_id.to_string(),
-        }
+        Self { seq, stamp_ns, frame_id: frame_id.to_string() }
     }
 }
 
@@ -106,18 +102,9 @@ pub enum GripperAction {
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum PlanStep {
     /// Follow a trajectory. `guarded`: stop at the first contact of the gripper.
-    Move {
-        label: String,
-        trajectory: JointTrajectory,
-        guarded: bool,
-    },
+    Move { label: String, trajectory: JointTrajectory, guarded: bool },
     /// Open or close the fingers with a force limit per finger.
-    Gripper {
-        action: GripperAction,
-        force_n: f64,
-        speed_mps: f64,
-        duration_s: f64,
-    },
+    Gripper { action: GripperAction, force_n: f64, speed_mps: f64, duration_s: f64 },
     /// Judge the grasp here: is an object held between the fingers?
     CheckHold,
 }
@@ -312,10 +299,22 @@ impl RgbdFrame {
     pub fn validate(&self) -> Result<(), String> {
         let n = self.intrinsics.width as usize * self.intrinsics.height as usize;
         if self.rgb.len() != 3 * n {
-            return Err(format!("rgb has {} bytes, {}x{} needs {}", self.rgb.len(), self.intrinsics.width, self.intrinsics.height, 3 * n));
+            return Err(format!(
+                "rgb has {} bytes, {}x{} needs {}",
+                self.rgb.len(),
+                self.intrinsics.width,
+                self.intrinsics.height,
+                3 * n
+            ));
         }
         if self.depth_m.len() != 4 * n {
-            return Err(format!("depth_m has {} bytes, {}x{} needs {}", self.depth_m.len(), self.intrinsics.width, self.intrinsics.height, 4 * n));
+            return Err(format!(
+                "depth_m has {} bytes, {}x{} needs {}",
+                self.depth_m.len(),
+                self.intrinsics.width,
+                self.intrinsics.height,
+                4 * n
+            ));
         }
         Ok(())
     }
@@ -354,11 +353,6 @@ message!(ErrorReply, "ErrorReply");
 
 impl ErrorReply {
     pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
-        Self {
-            schema: SCHEMA_VERSION,
-            header: Header::new(0, ""),
-            kind,
-            message: message.into(),
-        }
+        Self { schema: SCHEMA_VERSION, header: Header::new(0, ""), kind, message: message.into() }
     }
 }

@@ -17,9 +17,8 @@ pub const SAWYER_URDF: &str = include_str!("../assets/sawyer.urdf");
 pub const DOF: usize = 7;
 
 /// Names of the arm joints, base to flange.
-pub const ARM_JOINTS: [&str; DOF] = [
-    "right_j0", "right_j1", "right_j2", "right_j3", "right_j4", "right_j5", "right_j6",
-];
+pub const ARM_JOINTS: [&str; DOF] =
+    ["right_j0", "right_j1", "right_j2", "right_j3", "right_j4", "right_j5", "right_j6"];
 
 /// Links whose poses the arm node publishes and simulates, in chain order: the base,
 /// the seven moving links and the flange.
@@ -108,24 +107,16 @@ pub struct ArmFk {
 fn iso(p: &urdf_rs::Pose) -> Isometry3<f64> {
     let [x, y, z] = *p.xyz;
     let [r, pi, yw] = *p.rpy;
-    Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_euler_angles(r, pi, yw),
-    )
+    Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_euler_angles(r, pi, yw))
 }
 
 fn primitive(g: &urdf_rs::Geometry) -> Result<Primitive, ModelError> {
     Ok(match g {
         urdf_rs::Geometry::Sphere { radius } => Primitive::Sphere { radius: *radius },
-        urdf_rs::Geometry::Cylinder { radius, length } => Primitive::Cylinder {
-            radius: *radius,
-            length: *length,
-        },
+        urdf_rs::Geometry::Cylinder { radius, length } => Primitive::Cylinder { radius: *radius, length: *length },
         urdf_rs::Geometry::Box { size } => Primitive::Box { size: **size },
         other => {
-            return Err(ModelError::Unsupported(format!(
-                "collision geometry {other:?}"
-            )));
+            return Err(ModelError::Unsupported(format!("collision geometry {other:?}")));
         }
     })
 }
@@ -139,11 +130,7 @@ impl Sawyer {
     pub fn from_urdf(text: &str) -> Result<Self, ModelError> {
         let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Urdf(e.to_string()))?;
         let joint = |name: &str| {
-            robot
-                .joints
-                .iter()
-                .find(|j| j.name == name)
-                .ok_or_else(|| ModelError::Missing(format!("joint {name}")))
+            robot.joints.iter().find(|j| j.name == name).ok_or_else(|| ModelError::Missing(format!("joint {name}")))
         };
         let colliders = |link: &str| -> Result<Vec<Collider>, ModelError> {
             let l = robot
@@ -153,22 +140,12 @@ impl Sawyer {
                 .ok_or_else(|| ModelError::Missing(format!("link {link}")))?;
             l.collision
                 .iter()
-                .map(|c| {
-                    Ok(Collider {
-                        origin: iso(&c.origin),
-                        primitive: primitive(&c.geometry)?,
-                    })
-                })
+                .map(|c| Ok(Collider { origin: iso(&c.origin), primitive: primitive(&c.geometry)? }))
                 .collect()
         };
         let mut origins = [Isometry3::identity(); DOF];
         let mut axes = [Vector3::z(); DOF];
-        let mut limits = [JointLimit {
-            lower: 0.0,
-            upper: 0.0,
-            velocity: 0.0,
-            effort: 0.0,
-        }; DOF];
+        let mut limits = [JointLimit { lower: 0.0, upper: 0.0, velocity: 0.0, effort: 0.0 }; DOF];
         let mut parent = "right_arm_base_link".to_string();
         for (i, name) in ARM_JOINTS.iter().enumerate() {
             let j = joint(name)?;
@@ -197,20 +174,10 @@ impl Sawyer {
         let hand_to_tcp = egb * iso(&joint("right_gripper_tip_joint")?.origin);
         let lf = joint("right_gripper_l_finger_joint")?;
         let hand_to_finger = egb * iso(&lf.origin);
-        let mut gripper_body: Vec<Collider> = colliders("right_gripper_base")?
-            .into_iter()
-            .map(|c| Collider {
-                origin: gb * c.origin,
-                ..c
-            })
-            .collect();
+        let mut gripper_body: Vec<Collider> =
+            colliders("right_gripper_base")?.into_iter().map(|c| Collider { origin: gb * c.origin, ..c }).collect();
         gripper_body.extend(
-            colliders("right_electric_gripper_base")?
-                .into_iter()
-                .map(|c| Collider {
-                    origin: egb * c.origin,
-                    ..c
-                }),
+            colliders("right_electric_gripper_base")?.into_iter().map(|c| Collider { origin: egb * c.origin, ..c }),
         );
         let finger = colliders("right_gripper_l_finger")?;
         // Inner face of the pad (the collider nearest the centre line) when closed.
@@ -221,10 +188,7 @@ impl Sawyer {
                 _ => None,
             })
             .fold(f64::INFINITY, f64::min);
-        let link_colliders = ARM_LINKS
-            .iter()
-            .map(|l| colliders(l))
-            .collect::<Result<Vec<_>, _>>()?;
+        let link_colliders = ARM_LINKS.iter().map(|l| colliders(l)).collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
             origins,
             axes,
@@ -256,10 +220,7 @@ impl Sawyer {
         }
         let hand = t * self.flange;
         links[8] = hand;
-        ArmFk {
-            links,
-            tcp: hand * self.hand_to_tcp,
-        }
+        ArmFk { links, tcp: hand * self.hand_to_tcp }
     }
 
     /// TCP pose, and each joint's world axis and origin (for the geometric Jacobian).
@@ -278,9 +239,7 @@ impl Sawyer {
     pub fn check_limits(&self, q: &[f64; DOF], tol: f64) -> Result<(), ModelError> {
         for (i, (v, l)) in q.iter().zip(&self.limits).enumerate() {
             if !v.is_finite() {
-                return Err(ModelError::NotFinite {
-                    joint: ARM_JOINTS[i],
-                });
+                return Err(ModelError::NotFinite { joint: ARM_JOINTS[i] });
             }
             if *v < l.lower - tol || *v > l.upper + tol {
                 return Err(ModelError::OutOfLimits {
@@ -312,13 +271,7 @@ const Z: [f64; DOF] = [0.0; DOF];
 /// Every test vector of sawyer.md §5: zero, neutral and shipping (l6, flange, TCP), the
 /// joint origins at zero, and the three extra configurations.
 pub const FK_VECTORS: [FkVector; 18] = [
-    FkVector {
-        name: "zero right_l6",
-        q: Z,
-        frame: 7,
-        position: [0.991, 0.1603, 0.317],
-        orientation: None,
-    },
+    FkVector { name: "zero right_l6", q: Z, frame: 7, position: [0.991, 0.1603, 0.317], orientation: None },
     FkVector {
         name: "zero right_hand",
         q: Z,
@@ -326,13 +279,7 @@ pub const FK_VECTORS: [FkVector; 18] = [
         position: [1.0155, 0.1603, 0.317],
         orientation: Some([-0.541677, 0.454522, -0.541673, 0.454519]),
     },
-    FkVector {
-        name: "zero tcp",
-        q: Z,
-        frame: 9,
-        position: [1.15112, 0.1603, 0.317],
-        orientation: None,
-    },
+    FkVector { name: "zero tcp", q: Z, frame: 9, position: [1.15112, 0.1603, 0.317], orientation: None },
     FkVector {
         name: "neutral right_l6",
         q: NEUTRAL,
@@ -347,13 +294,7 @@ pub const FK_VECTORS: [FkVector; 18] = [
         position: [0.449598, 0.1603, 0.215754],
         orientation: Some([0.707099, 0.707115, 0.000279, 0.000279]),
     },
-    FkVector {
-        name: "neutral tcp",
-        q: NEUTRAL,
-        frame: 9,
-        position: [0.449705, 0.1603, 0.080134],
-        orientation: None,
-    },
+    FkVector { name: "neutral tcp", q: NEUTRAL, frame: 9, position: [0.449705, 0.1603, 0.080134], orientation: None },
     FkVector {
         name: "shipping right_l6",
         q: SHIPPING,
@@ -368,55 +309,13 @@ pub const FK_VECTORS: [FkVector; 18] = [
         position: [0.218884, 0.1603, 0.47586],
         orientation: Some([0.000284, 0.000284, 0.707099, 0.707115]),
     },
-    FkVector {
-        name: "shipping tcp",
-        q: SHIPPING,
-        frame: 9,
-        position: [0.218993, 0.1603, 0.61148],
-        orientation: None,
-    },
-    FkVector {
-        name: "zero j1 origin",
-        q: Z,
-        frame: 2,
-        position: [0.081, 0.05, 0.317],
-        orientation: None,
-    },
-    FkVector {
-        name: "zero j2 origin",
-        q: Z,
-        frame: 3,
-        position: [0.221, 0.1925, 0.317],
-        orientation: None,
-    },
-    FkVector {
-        name: "zero j3 origin",
-        q: Z,
-        frame: 4,
-        position: [0.481, 0.1505, 0.317],
-        orientation: None,
-    },
-    FkVector {
-        name: "zero j4 origin",
-        q: Z,
-        frame: 5,
-        position: [0.606, 0.024, 0.317],
-        orientation: None,
-    },
-    FkVector {
-        name: "zero j5 origin",
-        q: Z,
-        frame: 6,
-        position: [0.881, 0.055, 0.317],
-        orientation: None,
-    },
-    FkVector {
-        name: "zero j6 origin",
-        q: Z,
-        frame: 7,
-        position: [0.991, 0.1603, 0.317],
-        orientation: None,
-    },
+    FkVector { name: "shipping tcp", q: SHIPPING, frame: 9, position: [0.218993, 0.1603, 0.61148], orientation: None },
+    FkVector { name: "zero j1 origin", q: Z, frame: 2, position: [0.081, 0.05, 0.317], orientation: None },
+    FkVector { name: "zero j2 origin", q: Z, frame: 3, position: [0.221, 0.1925, 0.317], orientation: None },
+    FkVector { name: "zero j3 origin", q: Z, frame: 4, position: [0.481, 0.1505, 0.317], orientation: None },
+    FkVector { name: "zero j4 origin", q: Z, frame: 5, position: [0.606, 0.024, 0.317], orientation: None },
+    FkVector { name: "zero j5 origin", q: Z, frame: 6, position: [0.881, 0.055, 0.317], orientation: None },
+    FkVector { name: "zero j6 origin", q: Z, frame: 7, position: [0.991, 0.1603, 0.317], orientation: None },
     FkVector {
         name: "extra 1 right_hand",
         q: [0.5, -0.5, 0.5, 1.0, -0.5, 0.5, 1.0],
@@ -444,17 +343,10 @@ impl FkVector {
     /// Position (m) and orientation (rad, 0 when the sheet gives none) errors of `robot`.
     pub fn errors(&self, robot: &Sawyer) -> (f64, f64) {
         let fk = robot.fk(&self.q);
-        let got = if self.frame == 9 {
-            fk.tcp
-        } else {
-            fk.links[self.frame]
-        };
+        let got = if self.frame == 9 { fk.tcp } else { fk.links[self.frame] };
         let dp = (got.translation.vector - Vector3::from(self.position)).norm();
         let da = self.orientation.map_or(0.0, |[x, y, z, w]| {
-            got.rotation
-                .angle_to(&UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                    w, x, y, z,
-                )))
+            got.rotation.angle_to(&UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)))
         });
         (dp, da)
     }
@@ -479,11 +371,7 @@ mod tests {
         let s = Sawyer::load().expect("URDF");
         assert!((s.hand_to_tcp.translation.vector.z - 0.13562).abs() < 1e-9);
         assert!((s.closed_gap_m - 0.0155).abs() < 1e-9, "{}", s.closed_gap_m);
-        assert!(
-            (s.open_gap_m() - 0.057166).abs() < 1e-5,
-            "{}",
-            s.open_gap_m()
-        );
+        assert!((s.open_gap_m() - 0.057166).abs() < 1e-5, "{}", s.open_gap_m());
         assert_eq!(s.link_colliders.len(), ARM_LINKS.len());
     }
 
@@ -502,17 +390,8 @@ mod tests {
         assert!(s.check_limits(&NEUTRAL, 0.0).is_ok());
         let mut q = NEUTRAL;
         q[3] = 3.5;
-        assert!(matches!(
-            s.check_limits(&q, 0.0),
-            Err(ModelError::OutOfLimits {
-                joint: "right_j3",
-                ..
-            })
-        ));
+        assert!(matches!(s.check_limits(&q, 0.0), Err(ModelError::OutOfLimits { joint: "right_j3", .. })));
         q[3] = f64::NAN;
-        assert!(matches!(
-            s.check_limits(&q, 0.0),
-            Err(ModelError::NotFinite { .. })
-        ));
+        assert!(matches!(s.check_limits(&q, 0.0), Err(ModelError::NotFinite { .. })));
     }
 }

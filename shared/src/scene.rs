@@ -37,14 +37,8 @@ impl Shape {
     pub fn half_extents(&self) -> [f64; 3] {
         match self {
             Shape::Box { half_extents_m } => *half_extents_m,
-            Shape::Cylinder {
-                radius_m,
-                half_height_m,
-            } => [*radius_m, *radius_m, *half_height_m],
-            Shape::Capsule {
-                radius_m,
-                half_height_m,
-            } => [*radius_m, *radius_m, half_height_m + radius_m],
+            Shape::Cylinder { radius_m, half_height_m } => [*radius_m, *radius_m, *half_height_m],
+            Shape::Capsule { radius_m, half_height_m } => [*radius_m, *radius_m, half_height_m + radius_m],
             Shape::ConvexHull { points_m } => {
                 let mut e = [0.0f64; 3];
                 for p in points_m {
@@ -72,14 +66,12 @@ impl Shape {
     pub fn volume(&self) -> f64 {
         match self {
             Shape::Box { half_extents_m: h } => 8.0 * h[0] * h[1] * h[2],
-            Shape::Cylinder {
-                radius_m,
-                half_height_m,
-            } => std::f64::consts::PI * radius_m * radius_m * 2.0 * half_height_m,
-            Shape::Capsule {
-                radius_m: r,
-                half_height_m: h,
-            } => std::f64::consts::PI * r * r * (2.0 * h + 4.0 / 3.0 * r),
+            Shape::Cylinder { radius_m, half_height_m } => {
+                std::f64::consts::PI * radius_m * radius_m * 2.0 * half_height_m
+            }
+            Shape::Capsule { radius_m: r, half_height_m: h } => {
+                std::f64::consts::PI * r * r * (2.0 * h + 4.0 / 3.0 * r)
+            }
             Shape::ConvexHull { points_m } => hull_volume_estimate(points_m),
             Shape::Compound { parts } => parts.iter().map(|(_, s)| s.volume()).sum(),
         }
@@ -142,8 +134,14 @@ pub enum Pattern {
     #[default]
     Plain,
     /// Stripes across the object's z axis.
-    Stripes { period_m: f64, color_rgb: [f64; 3] },
-    Checker { period_m: f64, color_rgb: [f64; 3] },
+    Stripes {
+        period_m: f64,
+        color_rgb: [f64; 3],
+    },
+    Checker {
+        period_m: f64,
+        color_rgb: [f64; 3],
+    },
 }
 
 /// A catalogue object: what it is, before it is placed.

@@ -10,28 +10,15 @@ use glint_shared::msg::*;
 use glint_shared::scene::{Category, Material, ObjectSpec, SceneObject, Shape};
 
 fn header() -> Header {
-    Header {
-        seq: 7,
-        stamp_ns: 1_765_000_000_123_456_789,
-        frame_id: "world".into(),
-    }
+    Header { seq: 7, stamp_ns: 1_765_000_000_123_456_789, frame_id: "world".into() }
 }
 
 fn grasp() -> Grasp {
-    Grasp {
-        x_m: 0.05,
-        y_m: -0.125,
-        angle_rad: 0.75,
-        z_m: Some(0.02),
-        quality: Some(0.5),
-    }
+    Grasp { x_m: 0.05, y_m: -0.125, angle_rad: 0.75, z_m: Some(0.02), quality: Some(0.5) }
 }
 
 fn pose() -> Pose {
-    Pose {
-        position_m: [0.1, -0.2, 0.015],
-        orientation_xyzw: [0.0, 0.0, 0.5, 0.8660254037844386],
-    }
+    Pose { position_m: [0.1, -0.2, 0.015], orientation_xyzw: [0.0, 0.0, 0.5, 0.8660254037844386] }
 }
 
 fn plan() -> ArmPlan {
@@ -42,20 +29,12 @@ fn plan() -> ArmPlan {
         grasp_pose: pose(),
         joint_names: vec!["right_j0".into(), "right_j1".into()],
         steps: vec![
-            PlanStep::Gripper {
-                action: GripperAction::Open,
-                force_n: 10.0,
-                speed_mps: 0.08,
-                duration_s: 0.3,
-            },
+            PlanStep::Gripper { action: GripperAction::Open, force_n: 10.0, speed_mps: 0.08, duration_s: 0.3 },
             PlanStep::Move {
                 label: "approach".into(),
                 trajectory: JointTrajectory {
                     dt_s: 0.25,
-                    points_rad: vec![
-                        [0.0, -1.0, 0.0, 2.0, 0.0, 0.5, 3.0],
-                        [0.25, -1.0, 0.0, 2.0, 0.0, 0.5, 3.0],
-                    ],
+                    points_rad: vec![[0.0, -1.0, 0.0, 2.0, 0.0, 0.5, 3.0], [0.25, -1.0, 0.0, 2.0, 0.0, 0.5, 3.0]],
                 },
                 guarded: true,
             },
@@ -71,9 +50,7 @@ fn object() -> SceneObject {
         spec: ObjectSpec {
             name: "opaque-000-box".into(),
             family: "box".into(),
-            shape: Shape::Box {
-                half_extents_m: [0.02, 0.015, 0.04],
-            },
+            shape: Shape::Box { half_extents_m: [0.02, 0.015, 0.04] },
             material: Material {
                 category: Category::Opaque,
                 color_rgb: [0.5, 0.25, 0.125],
@@ -94,20 +71,14 @@ fn check<T: Message + PartialEq + std::fmt::Debug>(name: &str, msg: &T) {
     let back: T = decode(&bytes).expect("decodes");
     assert_eq!(&back, msg, "{name} round trip");
     let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/golden")
-        .join(format!("{name}.hex"));
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(format!("{name}.hex"));
     if std::env::var_os("GLINT_BLESS").is_some() {
         std::fs::write(&path, format!("{hex}\n")).expect("write golden file");
         return;
     }
     let want = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("{}: {e} (run with GLINT_BLESS=1 to create)", path.display()));
-    assert_eq!(
-        hex,
-        want.trim(),
-        "{name}: wire format changed; bump SCHEMA_VERSION and re-bless deliberately"
-    );
+    assert_eq!(hex, want.trim(), "{name}: wire format changed; bump SCHEMA_VERSION and re-bless deliberately");
 }
 
 #[test]
@@ -128,10 +99,7 @@ fn every_message_type_has_pinned_bytes() {
             schema: SCHEMA_VERSION,
             header: header(),
             seed: 42,
-            objects: ObjectSelection::FromSet {
-                set: "test-opaque".into(),
-                count: 2,
-            },
+            objects: ObjectSelection::FromSet { set: "test-opaque".into(), count: 2 },
         },
     );
     check(
@@ -140,18 +108,10 @@ fn every_message_type_has_pinned_bytes() {
             schema: SCHEMA_VERSION,
             header: header(),
             seed: 42,
-            objects: ObjectSelection::Named {
-                names: vec!["opaque-000-box".into()],
-            },
+            objects: ObjectSelection::Named { names: vec!["opaque-000-box".into()] },
         },
     );
-    check(
-        "SceneRequest",
-        &SceneRequest {
-            schema: SCHEMA_VERSION,
-            header: header(),
-        },
-    );
+    check("SceneRequest", &SceneRequest { schema: SCHEMA_VERSION, header: header() });
     check(
         "SceneState",
         &SceneState {
@@ -160,10 +120,7 @@ fn every_message_type_has_pinned_bytes() {
             seed: 42,
             sim_time_s: 1.25,
             objects: vec![object()],
-            links: vec![LinkPose {
-                name: "right_hand".into(),
-                pose: pose(),
-            }],
+            links: vec![LinkPose { name: "right_hand".into(), pose: pose() }],
             joints_rad: [0.0, -1.18, 0.0, 2.18, 0.0, 0.57, 3.3161],
             finger_gap_m: 0.0572,
         },
@@ -179,14 +136,7 @@ fn every_message_type_has_pinned_bytes() {
             finger_gap_m: 0.02,
         },
     );
-    check(
-        "ExecuteRequest",
-        &ExecuteRequest {
-            schema: SCHEMA_VERSION,
-            header: header(),
-            plan: plan(),
-        },
-    );
+    check("ExecuteRequest", &ExecuteRequest { schema: SCHEMA_VERSION, header: header(), plan: plan() });
     check(
         "GraspOutcome",
         &GraspOutcome {
@@ -197,11 +147,7 @@ fn every_message_type_has_pinned_bytes() {
             object_name: Some("opaque-000-box".into()),
             removed: true,
             invalid: None,
-            guarded: Some(GuardedStop {
-                contact_z_m: 0.0028,
-                stop_z_m: 0.0015,
-                touched: "table".into(),
-            }),
+            guarded: Some(GuardedStop { contact_z_m: 0.0028, stop_z_m: 0.0015, touched: "table".into() }),
             contacts: vec![ContactEvent {
                 sim_time_s: 2.5,
                 step: "close".into(),

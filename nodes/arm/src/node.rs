@@ -13,8 +13,7 @@ use glint_shared::codec::encode;
 use glint_shared::config::CellConfig;
 use glint_shared::keys::{Keys, NodeName};
 use glint_shared::msg::{
-    ErrorKind, ErrorReply, ExecuteRequest, GraspOutcome, Message, ResetRequest, SceneRequest,
-    SceneState,
+    ErrorKind, ErrorReply, ExecuteRequest, GraspOutcome, Message, ResetRequest, SceneRequest, SceneState,
 };
 
 use crate::sim::ArmSim;
@@ -31,12 +30,7 @@ fn publish<T: Message>(p: &Publisher<'_>, msg: &T) {
 }
 
 fn lock(sim: &Mutex<ArmSim>) -> Result<std::sync::MutexGuard<'_, ArmSim>, ErrorReply> {
-    sim.lock().map_err(|_| {
-        ErrorReply::new(
-            ErrorKind::Internal,
-            "arm state poisoned by an earlier failure",
-        )
-    })
+    sim.lock().map_err(|_| ErrorReply::new(ErrorKind::Internal, "arm state poisoned by an earlier failure"))
 }
 
 /// Runs the simulated arm node on `session` until the session closes. `home` is the
@@ -46,82 +40,53 @@ pub async fn run(session: zenoh::Session, cfg: CellConfig, home: [f64; 7]) -> an
     let sim = Arc::new(Mutex::new(ArmSim::new(&cfg, home)));
     let decl = |k: String| {
         let s = session.clone();
-        async move {
-            s.declare_publisher(k)
-                .await
-                .map_err(|e| anyhow::anyhow!("{e}"))
-        }
+        async move { s.declare_publisher(k).await.map_err(|e| anyhow::anyhow!("{e}")) }
     };
     let scene_pub = Arc::new(decl(keys.scene()).await.context("scene topic")?);
-    let joints_pub = Arc::new(
-        decl(keys.joint_states())
-            .await
-            .context("joint_states topic")?,
-    );
+    let joints_pub = Arc::new(decl(keys.joint_states()).await.context("joint_states topic")?);
     let outcome_pub = Arc::new(decl(keys.outcomes()).await.context("outcome topic")?);
     let _alive = bus::declare_alive(&session, &keys.alive(NodeName::Arm)).await?;
     tracing::info!(cell = %cfg.cell.id, "arm ready");
 
     let reset = {
-        let (sim, scene_pub, session, key) = (
-            sim.clone(),
-            scene_pub.clone(),
-            session.clone(),
-            keys.reset(),
-        );
+        let (sim, scene_pub, session, key) = (sim.clone(), scene_pub.clone(), session.clone(), keys.reset());
         async move {
-            bus::serve(
-                &session,
-                &key,
-                |req: ResetRequest| -> Result<SceneState, ErrorReply> {
-                    let scene = lock(&sim)?
-                        .reset(req.seed, &req.objects)
-                        .map_err(|e| ErrorReply::new(e.kind(), e.to_string()))?;
-                    publish(&scene_pub, &scene);
-                    Ok(scene)
-                },
-            )
+            bus::serve(&session, &key, |req: ResetRequest| -> Result<SceneState, ErrorReply> {
+                let scene =
+                    lock(&sim)?.reset(req.seed, &req.objects).map_err(|e| ErrorReply::new(e.kind(), e.to_string()))?;
+                publish(&scene_pub, &scene);
+                Ok(scene)
+            })
             .await
         }
     };
     let execute = {
         let (sim, session, key) = (sim.clone(), session.clone(), keys.execute());
-        let (scene_pub, joints_pub, outcome_pub) =
-            (scene_pub.clone(), joints_pub.clone(), outcome_pub.clone());
+        let (scene_pub, joints_pub, outcome_pub) = (scene_pub.clone(), joints_pub.clone(), outcome_pub.clone());
         async move {
-            bus::serve(
-                &session,
-                &key,
-                |req: ExecuteRequest| -> Result<GraspOutcome, ErrorReply> {
-                    let mut sim = lock(&sim)?;
-                    let ex = sim
-                        .execute(&req.plan)
-                        .map_err(|e| ErrorReply::new(e.kind(), e.to_string()))?;
-                    for js in &ex.joint_states {
-                        publish(&joints_pub, js);
-                    }
-                    publish(&outcome_pub, &ex.outcome);
-                    if let Some(scene) = sim.scene_state() {
-                        publish(&scene_pub, &scene);
-                    }
-                    Ok(ex.outcome)
-                },
-            )
+            bus::serve(&session, &key, |req: ExecuteRequest| -> Result<GraspOutcome, ErrorReply> {
+                let mut sim = lock(&sim)?;
+                let ex = sim.execute(&req.plan).map_err(|e| ErrorReply::new(e.kind(), e.to_string()))?;
+                for js in &ex.joint_states {
+                    publish(&joints_pub, js);
+                }
+                publish(&outcome_pub, &ex.outcome);
+                if let Some(scene) = sim.scene_state() {
+                    publish(&scene_pub, &scene);
+                }
+                Ok(ex.outcome)
+            })
             .await
         }
     };
     let scene = {
         let (sim, session, key) = (sim.clone(), session.clone(), keys.scene_query());
         async move {
-            bus::serve(
-                &session,
-                &key,
-                |_: SceneRequest| -> Result<SceneState, ErrorReply> {
-                    lock(&sim)?.scene_state().ok_or_else(|| {
-                        ErrorReply::new(ErrorKind::NotReady, "no scene yet: send arm/reset first")
-                    })
-                },
-            )
+            bus::serve(&session, &key, |_: SceneRequest| -> Result<SceneState, ErrorReply> {
+                lock(&sim)?
+                    .scene_state()
+                    .ok_or_else(|| ErrorReply::new(ErrorKind::NotReady, "no scene yet: send arm/reset first"))
+            })
             .await
         }
     };

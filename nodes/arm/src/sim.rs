@@ -9,8 +9,8 @@ use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
 use glint_shared::geometry::Pose;
 use glint_shared::msg::{
-    ArmPlan, ContactEvent, ErrorKind, GraspOutcome, GripperAction, GuardedStop, Header, JointState,
-    LinkPose, ObjectSelection, PlanStep, SCHEMA_VERSION, SceneState,
+    ArmPlan, ContactEvent, ErrorKind, GraspOutcome, GripperAction, GuardedStop, Header, JointState, LinkPose,
+    ObjectSelection, PlanStep, SCHEMA_VERSION, SceneState,
 };
 use glint_shared::rng::Rng;
 use glint_shared::robot::{ARM_JOINTS, ARM_LINKS, DOF, Sawyer};
@@ -26,11 +26,7 @@ pub enum ArmError {
     #[error("unknown catalogue {what}: {name:?}")]
     Unknown { what: &'static str, name: String },
     #[error("the plan starts at {plan:?} but the arm is at {arm:?} (max difference {diff:.4} rad)")]
-    WrongStart {
-        plan: [f64; DOF],
-        arm: [f64; DOF],
-        diff: f64,
-    },
+    WrongStart { plan: [f64; DOF], arm: [f64; DOF], diff: f64 },
     #[error("no scene: reset first")]
     NoScene,
 }
@@ -77,14 +73,7 @@ fn quat(q: [f64; 4]) -> UnitQuaternion<f64> {
 impl ArmSim {
     /// `home` is the configuration the arm rests in between attempts.
     pub fn new(cfg: &CellConfig, home: [f64; DOF]) -> Self {
-        Self {
-            cfg: cfg.clone(),
-            catalogue: Catalogue::standard(),
-            home,
-            world: None,
-            seed: 0,
-            seq: 0,
-        }
+        Self { cfg: cfg.clone(), catalogue: Catalogue::standard(), home, world: None, seed: 0, seq: 0 }
     }
 
     pub fn world(&self) -> Option<&CellWorld> {
@@ -100,17 +89,11 @@ impl ArmSim {
 
     /// Empties the workspace and drops the selected objects into it from a box above,
     /// with random orientations, then lets them settle ("shaken and emptied").
-    pub fn reset(
-        &mut self,
-        seed: u64,
-        selection: &ObjectSelection,
-    ) -> Result<SceneState, ArmError> {
+    pub fn reset(&mut self, seed: u64, selection: &ObjectSelection) -> Result<SceneState, ArmError> {
         let specs = match selection {
             ObjectSelection::FromSet { set, count } => {
-                let all = self.catalogue.set(set).ok_or_else(|| ArmError::Unknown {
-                    what: "set",
-                    name: set.clone(),
-                })?;
+                let all =
+                    self.catalogue.set(set).ok_or_else(|| ArmError::Unknown { what: "set", name: set.clone() })?;
                 if *count == 0 || *count as usize > all.len() {
                     return Err(ArmError::BadInput(format!(
                         "count {count} must be in 1..={} for set {set}",
@@ -123,10 +106,7 @@ impl ArmSim {
                     let j = i + r.below((idx.len() - i) as u64) as usize;
                     idx.swap(i, j);
                 }
-                idx[..*count as usize]
-                    .iter()
-                    .map(|i| all[*i].clone())
-                    .collect::<Vec<_>>()
+                idx[..*count as usize].iter().map(|i| all[*i].clone()).collect::<Vec<_>>()
             }
             ObjectSelection::Named { names } => {
                 if names.is_empty() || names.len() > 20 {
@@ -141,10 +121,7 @@ impl ArmSim {
                         self.catalogue
                             .get(n)
                             .cloned()
-                            .ok_or_else(|| ArmError::Unknown {
-                                what: "object",
-                                name: n.clone(),
-                            })
+                            .ok_or_else(|| ArmError::Unknown { what: "object", name: n.clone() })
                     })
                     .collect::<Result<Vec<_>, _>>()?
             }
@@ -154,14 +131,11 @@ impl ArmSim {
         let mut r = Rng::fork(seed, 2);
         for (i, spec) in specs.iter().enumerate() {
             // Stagger heights so that objects do not start inside each other.
-            let z = s.drop_height_m[0]
-                + r.uniform(0.0, s.drop_height_m[1] - s.drop_height_m[0])
-                + 0.07 * i as f64;
+            let z = s.drop_height_m[0] + r.uniform(0.0, s.drop_height_m[1] - s.drop_height_m[0]) + 0.07 * i as f64;
             let x = r.uniform(-s.drop_box_m[0] / 2.0, s.drop_box_m[0] / 2.0);
             let y = r.uniform(-s.drop_box_m[1] / 2.0, s.drop_box_m[1] / 2.0);
             let pose = Isometry3::from_parts(Translation3::new(x, y, z), quat(r.unit_quaternion()));
-            w.add_object(i as u32, spec, &pose)
-                .map_err(ArmError::BadInput)?;
+            w.add_object(i as u32, spec, &pose).map_err(ArmError::BadInput)?;
         }
         // Settle: until everything is still for 0.25 s, or settle_max_s.
         let mut still = 0.0;
@@ -195,15 +169,9 @@ impl ArmSim {
     /// The current scene, or `None` before the first reset.
     pub fn scene_state(&self) -> Option<SceneState> {
         let w = self.world.as_ref()?;
-        let mut links = vec![LinkPose {
-            name: ARM_LINKS[0].into(),
-            pose: Pose::from_isometry(&w.cell.base),
-        }];
+        let mut links = vec![LinkPose { name: ARM_LINKS[0].into(), pose: Pose::from_isometry(&w.cell.base) }];
         for (i, name) in ARM_LINKS.iter().enumerate().skip(1) {
-            links.push(LinkPose {
-                name: (*name).into(),
-                pose: Pose::from_isometry(&w.link_pose(i)),
-            });
+            links.push(LinkPose { name: (*name).into(), pose: Pose::from_isometry(&w.link_pose(i)) });
         }
         Some(SceneState {
             schema: SCHEMA_VERSION,
@@ -222,23 +190,12 @@ impl ArmSim {
         validate_plan(plan)?;
         let cfg = self.cfg.clone();
         let w = self.world.as_mut().ok_or(ArmError::NoScene)?;
-        if let Some(PlanStep::Move { trajectory, .. }) = plan
-            .steps
-            .iter()
-            .find(|s| matches!(s, PlanStep::Move { .. }))
+        if let Some(PlanStep::Move { trajectory, .. }) = plan.steps.iter().find(|s| matches!(s, PlanStep::Move { .. }))
         {
             let first = trajectory.points_rad[0];
-            let diff = first
-                .iter()
-                .zip(&w.q)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
+            let diff = first.iter().zip(&w.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             if diff > 0.01 {
-                return Err(ArmError::WrongStart {
-                    plan: first,
-                    arm: w.q,
-                    diff,
-                });
+                return Err(ArmError::WrongStart { plan: first, arm: w.q, diff });
             }
         }
         self.seq += 1;
@@ -250,9 +207,7 @@ impl ArmSim {
         let w = run.w;
         let mut rec = run.rec;
         w.sync_poses();
-        let held_index = rec
-            .held
-            .and_then(|id| w.objects.iter().position(|o| o.object.id == id));
+        let held_index = rec.held.and_then(|id| w.objects.iter().position(|o| o.object.id == id));
         let mut removed = false;
         for i in 0..w.objects.len() {
             let p = w.objects[i].object.pose.position_m;
@@ -262,8 +217,7 @@ impl ArmSim {
             }
         }
         let held_name = held_index.map(|i| w.objects[i].object.spec.name.clone());
-        rec.contacts
-            .sort_by(|a, b| a.sim_time_s.total_cmp(&b.sim_time_s));
+        rec.contacts.sort_by(|a, b| a.sim_time_s.total_cmp(&b.sim_time_s));
         let outcome = GraspOutcome {
             schema: SCHEMA_VERSION,
             header: Header::new(self.seq, "world"),
@@ -277,16 +231,9 @@ impl ArmSim {
             finger_gap_m: rec.gap_at_check,
             sim_time_s: rec.sim_time,
             wall_ms: wall.elapsed().as_secs_f64() * 1e3,
-            final_poses: w
-                .objects
-                .iter()
-                .map(|o| (o.object.id, o.object.pose))
-                .collect(),
+            final_poses: w.objects.iter().map(|o| (o.object.id, o.object.pose)).collect(),
         };
-        Ok(Execution {
-            outcome,
-            joint_states: rec.joint_states,
-        })
+        Ok(Execution { outcome, joint_states: rec.joint_states })
     }
 }
 
@@ -296,18 +243,12 @@ fn validate_plan(plan: &ArmPlan) -> Result<(), ArmError> {
     }
     for s in &plan.steps {
         match s {
-            PlanStep::Move {
-                label, trajectory, ..
-            } => {
+            PlanStep::Move { label, trajectory, .. } => {
                 if trajectory.points_rad.is_empty() {
                     return Err(ArmError::BadInput(format!("move {label:?} has no points")));
                 }
-                if !(trajectory.dt_s.is_finite() && trajectory.dt_s > 1e-4 && trajectory.dt_s < 1.0)
-                {
-                    return Err(ArmError::BadInput(format!(
-                        "move {label:?} has sample period {} s",
-                        trajectory.dt_s
-                    )));
+                if !(trajectory.dt_s.is_finite() && trajectory.dt_s > 1e-4 && trajectory.dt_s < 1.0) {
+                    return Err(ArmError::BadInput(format!("move {label:?} has sample period {} s", trajectory.dt_s)));
                 }
                 if trajectory.points_rad.len() > 200_000 {
                     return Err(ArmError::BadInput(format!(
@@ -315,32 +256,16 @@ fn validate_plan(plan: &ArmPlan) -> Result<(), ArmError> {
                         trajectory.points_rad.len()
                     )));
                 }
-                if trajectory
-                    .points_rad
-                    .iter()
-                    .flatten()
-                    .any(|v| !v.is_finite())
-                {
-                    return Err(ArmError::BadInput(format!(
-                        "move {label:?} has a non-finite joint value"
-                    )));
+                if trajectory.points_rad.iter().flatten().any(|v| !v.is_finite()) {
+                    return Err(ArmError::BadInput(format!("move {label:?} has a non-finite joint value")));
                 }
             }
-            PlanStep::Gripper {
-                force_n,
-                speed_mps,
-                duration_s,
-                ..
-            } => {
-                for (n, v, hi) in [
-                    ("force_n", *force_n, 20.0),
-                    ("speed_mps", *speed_mps, 3.0),
-                    ("duration_s", *duration_s, 10.0),
-                ] {
+            PlanStep::Gripper { force_n, speed_mps, duration_s, .. } => {
+                for (n, v, hi) in
+                    [("force_n", *force_n, 20.0), ("speed_mps", *speed_mps, 3.0), ("duration_s", *duration_s, 10.0)]
+                {
                     if !(v.is_finite() && v > 0.0 && v <= hi) {
-                        return Err(ArmError::BadInput(format!(
-                            "gripper {n} = {v} must be in (0, {hi}]"
-                        )));
+                        return Err(ArmError::BadInput(format!("gripper {n} = {v} must be in (0, {hi}]")));
                     }
                 }
             }
@@ -392,12 +317,7 @@ fn part_name(w: &CellWorld, p: Part) -> String {
 impl<'a> Run<'a> {
     fn new(w: &'a mut CellWorld, cfg: CellConfig) -> Self {
         let t0 = w.time_s;
-        Self {
-            w,
-            cfg,
-            rec: Record::default(),
-            t0,
-        }
+        Self { w, cfg, rec: Record::default(), t0 }
     }
 
     /// One physics step with bookkeeping: contacts, ejection check, joint states.
@@ -418,9 +338,8 @@ impl<'a> Run<'a> {
         if !self.rec.closed && self.rec.invalid.is_none() {
             let v = self.w.max_object_speed();
             if v > EJECT_SPEED_MPS {
-                self.rec.invalid = Some(format!(
-                    "an object was knocked away at {v:.2} m/s before the fingers closed ({label})"
-                ));
+                self.rec.invalid =
+                    Some(format!("an object was knocked away at {v:.2} m/s before the fingers closed ({label})"));
             }
         }
         let t = self.w.time_s - self.t0;
@@ -428,11 +347,7 @@ impl<'a> Run<'a> {
             self.rec.next_state_t += 1.0 / JOINT_STATE_HZ;
             self.rec.joint_states.push(JointState {
                 schema: SCHEMA_VERSION,
-                header: Header {
-                    seq: self.rec.joint_states.len() as u64,
-                    stamp_ns: 0,
-                    frame_id: "world".into(),
-                },
+                header: Header { seq: self.rec.joint_states.len() as u64, stamp_ns: 0, frame_id: "world".into() },
                 sim_time_s: t,
                 names: ARM_JOINTS.iter().map(|s| s.to_string()).collect(),
                 positions_rad: self.w.q,
@@ -445,12 +360,7 @@ impl<'a> Run<'a> {
 
     fn step(&mut self, step: &PlanStep) {
         match step {
-            PlanStep::Gripper {
-                action,
-                force_n,
-                speed_mps,
-                duration_s,
-            } => {
+            PlanStep::Gripper { action, force_n, speed_mps, duration_s } => {
                 let closing = *action == GripperAction::Close;
                 self.rec.closed |= closing;
                 let travel = self.w.robot.finger_travel_m;
@@ -460,22 +370,14 @@ impl<'a> Run<'a> {
                 for _ in 0..n {
                     // The servo target moves at the finger speed, as a real gripper's does.
                     let d = speed_mps * self.w.dt;
-                    target = if closing {
-                        (target - d).max(0.0)
-                    } else {
-                        (target + d).min(travel)
-                    };
+                    target = if closing { (target - d).max(0.0) } else { (target + d).min(travel) };
                     self.w.command_fingers(target, *force_n);
                     self.w.command_arm(&q);
                     self.tick(if closing { "close" } else { "open" });
                 }
             }
             PlanStep::CheckHold => self.check_hold(),
-            PlanStep::Move {
-                label,
-                trajectory,
-                guarded,
-            } => self.follow(label, trajectory, *guarded),
+            PlanStep::Move { label, trajectory, guarded } => self.follow(label, trajectory, *guarded),
         }
     }
 
@@ -483,15 +385,8 @@ impl<'a> Run<'a> {
         let pts = &traj.points_rad;
         // Join the trajectory at the sample nearest the arm (after an early guarded stop
         // the lift retraces the descent from where the arm actually is).
-        let dist = |p: &[f64; DOF]| {
-            p.iter()
-                .zip(&self.w.q)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max)
-        };
-        let start = (0..pts.len())
-            .min_by(|a, b| dist(&pts[*a]).total_cmp(&dist(&pts[*b])))
-            .unwrap_or(0);
+        let dist = |p: &[f64; DOF]| p.iter().zip(&self.w.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let start = (0..pts.len()).min_by(|a, b| dist(&pts[*a]).total_cmp(&dist(&pts[*b]))).unwrap_or(0);
         let start = if dist(&pts[0]) < 1e-6 { 0 } else { start };
         let mut tau = start as f64 * traj.dt_s;
         let end = traj.duration_s();
@@ -509,11 +404,7 @@ impl<'a> Run<'a> {
             {
                 stopping = true;
                 let z = self.w.tcp().translation.vector.z;
-                self.rec.guarded = Some(GuardedStop {
-                    contact_z_m: z,
-                    stop_z_m: z,
-                    touched: part_name(self.w, other),
-                });
+                self.rec.guarded = Some(GuardedStop { contact_z_m: z, stop_z_m: z, touched: part_name(self.w, other) });
             }
             if stopping {
                 rate -= dt / GUARD_STOP_S;
@@ -528,23 +419,13 @@ impl<'a> Run<'a> {
         self.w.sync_poses();
         let contacts = self.w.gripper_contacts();
         let min_h = self.cfg.sim.hold_min_height_m;
-        let touching = |id: u32, f: Part| {
-            contacts
-                .iter()
-                .any(|&(a, b)| a == f && b == Part::Object(id))
-        };
+        let touching = |id: u32, f: Part| contacts.iter().any(|&(a, b)| a == f && b == Part::Object(id));
         self.rec.gap_at_check = self.w.finger_gap();
-        self.rec.held = self
-            .w
-            .objects
-            .iter()
-            .filter(|o| o.handle.is_some())
-            .find_map(|o| {
-                let id = o.object.id;
-                let high = o.object.pose.position_m[2] >= min_h;
-                (high && touching(id, Part::LeftFinger) && touching(id, Part::RightFinger))
-                    .then_some(id)
-            });
+        self.rec.held = self.w.objects.iter().filter(|o| o.handle.is_some()).find_map(|o| {
+            let id = o.object.id;
+            let high = o.object.pose.position_m[2] >= min_h;
+            (high && touching(id, Part::LeftFinger) && touching(id, Part::RightFinger)).then_some(id)
+        });
     }
 }
 

@@ -94,10 +94,7 @@ pub struct CellWorld {
 
 impl std::fmt::Debug for CellWorld {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("CellWorld")
-            .field("time_s", &self.time_s)
-            .field("objects", &self.objects.len())
-            .finish()
+        f.debug_struct("CellWorld").field("time_s", &self.time_s).field("objects", &self.objects.len()).finish()
     }
 }
 
@@ -107,43 +104,25 @@ fn with_part(b: ColliderBuilder, p: Part) -> ColliderBuilder {
 
 impl CellWorld {
     pub fn new(cfg: &CellConfig, robot: Sawyer, q: [f64; DOF]) -> Self {
-        let mut world = PhysicsWorld {
-            gravity: Vector::new(0.0, 0.0, -9.81),
-            ..Default::default()
-        };
+        let mut world = PhysicsWorld { gravity: Vector::new(0.0, 0.0, -9.81), ..Default::default() };
         let s = &cfg.sim;
         let ip = &mut world.integration_parameters;
         ip.dt = s.dt_s as f32;
         ip.num_solver_iterations = s.solver_iterations as usize;
-        ip.contact_softness =
-            SpringCoefficients::new(s.contact_hz as f32, s.contact_damping as f32);
+        ip.contact_softness = SpringCoefficients::new(s.contact_hz as f32, s.contact_damping as f32);
         ip.contact_recycling = false;
         ip.num_internal_pgs_iterations = s.pgs_iterations as usize;
         ip.friction_model = FrictionModel::Simplified;
         let cell = CellGeometry::new(cfg);
         // Robot colliders never interact with each other (the planner keeps the arm
         // clear of itself); they do touch the table, walls and objects.
-        let robot_group = InteractionGroups::new(
-            Group::GROUP_1,
-            Group::ALL ^ Group::GROUP_1,
-            InteractionTestMode::And,
-        );
+        let robot_group = InteractionGroups::new(Group::GROUP_1, Group::ALL ^ Group::GROUP_1, InteractionTestMode::And);
         let fixed = |b: &glint_shared::cell::Aabb, p: Part, mu: f64| {
-            with_part(
-                ColliderBuilder::cuboid(b.half.x as f32, b.half.y as f32, b.half.z as f32),
-                p,
-            )
-            .translation(Vector::new(
-                b.center.x as f32,
-                b.center.y as f32,
-                b.center.z as f32,
-            ))
-            .friction(mu as f32)
+            with_part(ColliderBuilder::cuboid(b.half.x as f32, b.half.y as f32, b.half.z as f32), p)
+                .translation(Vector::new(b.center.x as f32, b.center.y as f32, b.center.z as f32))
+                .friction(mu as f32)
         };
-        world.insert_collider(
-            fixed(&cell.table, Part::Table, cfg.workspace.table_friction),
-            None,
-        );
+        world.insert_collider(fixed(&cell.table, Part::Table, cfg.workspace.table_friction), None);
         for w in &cell.walls {
             world.insert_collider(fixed(w, Part::Wall, 0.3), None);
         }
@@ -151,11 +130,7 @@ impl CellWorld {
         let mut links = Vec::with_capacity(8);
         for li in 1..=8 {
             let pose = to_rapier(&(cell.base * fk.links[li]));
-            let h = world.insert_body(
-                RigidBodyBuilder::kinematic_position_based()
-                    .pose(pose)
-                    .can_sleep(false),
-            );
+            let h = world.insert_body(RigidBodyBuilder::kinematic_position_based().pose(pose).can_sleep(false));
             let part = if li == 8 { Part::Palm } else { Part::Link(li) };
             let mut cols: Vec<_> = robot.link_colliders[li].clone();
             if li == 8 {
@@ -177,16 +152,9 @@ impl CellWorld {
         let mut joints = Vec::new();
         let mut finger_colliders: [Vec<ColliderHandle>; 2] = [Vec::new(), Vec::new()];
         let travel = robot.finger_travel_m;
-        for (k, (part, sign)) in [(Part::LeftFinger, 1.0), (Part::RightFinger, -1.0)]
-            .into_iter()
-            .enumerate()
-        {
+        for (k, (part, sign)) in [(Part::LeftFinger, 1.0), (Part::RightFinger, -1.0)].into_iter().enumerate() {
             let at = hand_pose * robot.hand_to_finger * Translation3::new(0.0, sign * travel, 0.0);
-            let h = world.insert_body(
-                RigidBodyBuilder::dynamic()
-                    .pose(to_rapier(&at))
-                    .can_sleep(false),
-            );
+            let h = world.insert_body(RigidBodyBuilder::dynamic().pose(to_rapier(&at)).can_sleep(false));
             for c in &robot.finger {
                 let mut o = c.origin;
                 o.translation.vector.y *= sign;
@@ -226,12 +194,7 @@ impl CellWorld {
     }
 
     /// Adds an object as a dynamic body.
-    pub fn add_object(
-        &mut self,
-        id: u32,
-        spec: &ObjectSpec,
-        pose: &Isometry3<f64>,
-    ) -> Result<(), String> {
+    pub fn add_object(&mut self, id: u32, spec: &ObjectSpec, pose: &Isometry3<f64>) -> Result<(), String> {
         // Angular damping stands in for rolling resistance, which rapier does not model:
         // without it a dropped cylinder rolls until it meets a wall.
         let body = RigidBodyBuilder::dynamic()
@@ -309,15 +272,8 @@ impl CellWorld {
     pub fn command_fingers(&mut self, opening_m: f64, force_n: f64) {
         for j in self.finger_joints {
             if let Some(joint) = self.world.impulse_joints.get_mut(j, true) {
-                joint.data.set_motor_position(
-                    JointAxis::LinX,
-                    opening_m as f32,
-                    FINGER_STIFFNESS,
-                    FINGER_DAMPING,
-                );
-                joint
-                    .data
-                    .set_motor_max_force(JointAxis::LinX, force_n as f32);
+                joint.data.set_motor_position(JointAxis::LinX, opening_m as f32, FINGER_STIFFNESS, FINGER_DAMPING);
+                joint.data.set_motor_max_force(JointAxis::LinX, force_n as f32);
             }
         }
     }
@@ -340,11 +296,7 @@ impl CellWorld {
 
     /// World pose of link `i` of ARM_LINKS (1..=8) as simulated.
     pub fn link_pose(&self, i: usize) -> Isometry3<f64> {
-        self.world
-            .bodies
-            .get(self.links[i - 1])
-            .map(|b| from_rapier(b.position()))
-            .unwrap_or_else(Isometry3::identity)
+        self.world.bodies.get(self.links[i - 1]).map(|b| from_rapier(b.position())).unwrap_or_else(Isometry3::identity)
     }
 
     /// World pose of the TCP as commanded.
@@ -390,19 +342,10 @@ impl CellWorld {
         for pair in self.world.narrow_phase.contact_pairs() {
             // Speculative contacts (within the prediction distance) do not count: the
             // surfaces must be within 1 mm.
-            if !pair.has_any_active_contact()
-                || pair
-                    .find_deepest_contact()
-                    .is_none_or(|(_, c)| c.dist > 1e-3)
-            {
+            if !pair.has_any_active_contact() || pair.find_deepest_contact().is_none_or(|(_, c)| c.dist > 1e-3) {
                 continue;
             }
-            let part = |h: ColliderHandle| {
-                self.world
-                    .colliders
-                    .get(h)
-                    .and_then(|c| Part::decode(c.user_data))
-            };
+            let part = |h: ColliderHandle| self.world.colliders.get(h).and_then(|c| Part::decode(c.user_data));
             let (Some(a), Some(b)) = (part(pair.collider1), part(pair.collider2)) else {
                 continue;
             };

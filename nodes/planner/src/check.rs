@@ -31,13 +31,7 @@ impl IkCoverage {
 /// Solves IK over an `nx` x `ny` grid covering the workspace (1 cm inside the walls),
 /// `angles` closing-axis angles over a full turn, at each of `heights` (TCP above the
 /// table). Every solve starts from the home configuration, as a first plan would.
-pub fn ik_coverage(
-    p: &Planner,
-    nx: usize,
-    ny: usize,
-    angles: usize,
-    heights: &[f64],
-) -> IkCoverage {
+pub fn ik_coverage(p: &Planner, nx: usize, ny: usize, angles: usize, heights: &[f64]) -> IkCoverage {
     let [hx, hy] = p.cell.half_size;
     let inset = 0.01;
     let opts = IkOptions {
@@ -58,11 +52,7 @@ pub fn ik_coverage(
         failures: Vec::new(),
     };
     let lerp = |lo: f64, hi: f64, i: usize, n: usize| {
-        if n == 1 {
-            0.0
-        } else {
-            lo + (hi - lo) * i as f64 / (n - 1) as f64
-        }
+        if n == 1 { 0.0 } else { lo + (hi - lo) * i as f64 / (n - 1) as f64 }
     };
     for &z in heights {
         for i in 0..nx {

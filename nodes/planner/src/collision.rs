@@ -44,9 +44,7 @@ fn cover(c: &Collider) -> Vec<(Point3<f64>, f64)> {
         }
         Primitive::Cylinder { radius, length } => (length, radius, Vector3::z()),
         Primitive::Box { size } => {
-            let k = (0..3)
-                .max_by(|a, b| size[*a].total_cmp(&size[*b]))
-                .unwrap_or(2);
+            let k = (0..3).max_by(|a, b| size[*a].total_cmp(&size[*b])).unwrap_or(2);
             let others: Vec<f64> = (0..3).filter(|i| *i != k).map(|i| size[i] / 2.0).collect();
             let r = (others[0] * others[0] + others[1] * others[1]).sqrt();
             let mut a = Vector3::zeros();
@@ -71,25 +69,13 @@ impl SphereModel {
         for (li, cols) in robot.link_colliders.iter().enumerate().skip(1) {
             for c in cols {
                 for (center, radius) in cover(c) {
-                    spheres.push(Sphere {
-                        link: li,
-                        center,
-                        radius,
-                        finger: false,
-                        part: ARM_LINKS[li],
-                    });
+                    spheres.push(Sphere { link: li, center, radius, finger: false, part: ARM_LINKS[li] });
                 }
             }
         }
         for c in &robot.gripper_body {
             for (center, radius) in cover(c) {
-                spheres.push(Sphere {
-                    link: 8,
-                    center,
-                    radius,
-                    finger: false,
-                    part: "gripper",
-                });
+                spheres.push(Sphere { link: 8, center, radius, finger: false, part: "gripper" });
             }
         }
         // Fingers fully open (the widest they get), right finger mirrored in y.
@@ -105,13 +91,7 @@ impl SphereModel {
                     primitive: c.primitive.clone(),
                 };
                 for (center, radius) in cover(&placed) {
-                    spheres.push(Sphere {
-                        link: 8,
-                        center,
-                        radius,
-                        finger: true,
-                        part: side,
-                    });
+                    spheres.push(Sphere { link: 8, center, radius, finger: true, part: side });
                 }
             }
         }
@@ -119,44 +99,25 @@ impl SphereModel {
     }
 
     /// Checks one configuration against the table (top at z = 0) and the walls.
-    pub fn check(
-        &self,
-        robot: &Sawyer,
-        cell: &CellGeometry,
-        q: &[f64; DOF],
-        margin: f64,
-    ) -> Result<(), Hit> {
+    pub fn check(&self, robot: &Sawyer, cell: &CellGeometry, q: &[f64; DOF], margin: f64) -> Result<(), Hit> {
         let fk = robot.fk(q);
         let mut world = [Isometry3::identity(); 9];
         for (w, l) in world.iter_mut().zip(fk.links.iter()) {
             *w = cell.base * l;
         }
-        let walls = [
-            ("wall -x", 0),
-            ("wall +x", 1),
-            ("wall -y", 2),
-            ("wall +y", 3),
-        ];
+        let walls = [("wall -x", 0), ("wall +x", 1), ("wall -y", 2), ("wall +y", 3)];
         for s in &self.spheres {
             let c = (world[s.link] * s.center).coords;
             if !s.finger {
                 let clearance = c.z - s.radius;
                 if clearance < margin {
-                    return Err(Hit {
-                        part: s.part,
-                        obstacle: "table",
-                        depth_m: margin - clearance,
-                    });
+                    return Err(Hit { part: s.part, obstacle: "table", depth_m: margin - clearance });
                 }
             }
             for (name, i) in walls {
                 let d = cell.walls[i].distance(&c) - s.radius;
                 if d < margin {
-                    return Err(Hit {
-                        part: s.part,
-                        obstacle: name,
-                        depth_m: margin - d,
-                    });
+                    return Err(Hit { part: s.part, obstacle: name, depth_m: margin - d });
                 }
             }
         }
@@ -184,8 +145,7 @@ mod tests {
         let cell = CellGeometry::new(&CellConfig::default());
         let m = SphereModel::new(&robot);
         assert!(m.len() > 20);
-        m.check(&robot, &cell, &NEUTRAL, 0.005)
-            .expect("neutral is above the table");
+        m.check(&robot, &cell, &NEUTRAL, 0.005).expect("neutral is above the table");
         // Shoulder pitched down hard: the forearm goes through the table.
         let mut q = NEUTRAL;
         q[1] = 0.6;

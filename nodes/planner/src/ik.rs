@@ -21,12 +21,7 @@ pub struct IkOptions {
 
 impl Default for IkOptions {
     fn default() -> Self {
-        Self {
-            position_tol_m: 1e-3,
-            angle_tol_rad: 1e-2,
-            max_iterations: 150,
-            restarts: 12,
-        }
+        Self { position_tol_m: 1e-3, angle_tol_rad: 1e-2, max_iterations: 150, restarts: 12 }
     }
 }
 
@@ -62,10 +57,7 @@ pub fn solve(
     seed: &[f64; DOF],
     opts: &IkOptions,
 ) -> Result<IkSolution, IkFailure> {
-    let mut best = IkFailure {
-        position_err_m: f64::INFINITY,
-        angle_err_rad: f64::INFINITY,
-    };
+    let mut best = IkFailure { position_err_m: f64::INFINITY, angle_err_rad: f64::INFINITY };
     let mut rng = Rng::new(0x1C0FFEE);
     for attempt in 0..=opts.restarts {
         let mut start = *seed;
@@ -80,9 +72,7 @@ pub fn solve(
         match descend(robot, target, &start, seed, opts) {
             Ok(sol) => return Ok(sol),
             Err(f) => {
-                if f.position_err_m + 0.1 * f.angle_err_rad
-                    < best.position_err_m + 0.1 * best.angle_err_rad
-                {
+                if f.position_err_m + 0.1 * f.angle_err_rad < best.position_err_m + 0.1 * best.angle_err_rad {
                     best = f;
                 }
             }
@@ -109,12 +99,7 @@ fn descend(
         pe = ep.norm();
         ae = er.norm();
         if pe < pt && ae < at {
-            return Ok(IkSolution {
-                q,
-                position_err_m: pe,
-                angle_err_rad: ae,
-                iterations: it,
-            });
+            return Ok(IkSolution { q, position_err_m: pe, angle_err_rad: ae, iterations: it });
         }
         let mut j = SMatrix::<f64, 6, DOF>::zeros();
         for (i, (axis, origin)) in axes.iter().enumerate() {
@@ -146,17 +131,9 @@ fn descend(
     }
     let (pe2, ae2) = pose_error(robot, &q, target);
     if pe2 <= opts.position_tol_m && ae2 <= opts.angle_tol_rad {
-        return Ok(IkSolution {
-            q,
-            position_err_m: pe2,
-            angle_err_rad: ae2,
-            iterations: opts.max_iterations,
-        });
+        return Ok(IkSolution { q, position_err_m: pe2, angle_err_rad: ae2, iterations: opts.max_iterations });
     }
-    Err(IkFailure {
-        position_err_m: pe.min(pe2),
-        angle_err_rad: ae.min(ae2),
-    })
+    Err(IkFailure { position_err_m: pe.min(pe2), angle_err_rad: ae.min(ae2) })
 }
 
 #[cfg(test)]
@@ -179,10 +156,7 @@ mod tests {
     fn unreachable_target_fails_with_its_error() {
         let s = Sawyer::load().expect("URDF");
         let far = Isometry3::translation(2.5, 0.0, 0.3);
-        let opts = IkOptions {
-            restarts: 2,
-            ..Default::default()
-        };
+        let opts = IkOptions { restarts: 2, ..Default::default() };
         let f = solve(&s, &far, &NEUTRAL, &opts).unwrap_err();
         assert!(f.position_err_m > 1.0, "{f:?}");
     }

@@ -16,30 +16,21 @@ use crate::plan::Planner;
 pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()> {
     let keys = Keys::new(&cfg.cell.id);
     let planner = Planner::new(&cfg).context("planner setup")?;
-    let publisher = session
-        .declare_publisher(keys.plans())
-        .await
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let publisher = session.declare_publisher(keys.plans()).await.map_err(|e| anyhow::anyhow!("{e}"))?;
     let _alive = bus::declare_alive(&session, &keys.alive(NodeName::Planner)).await?;
     tracing::info!(cell = %cfg.cell.id, "planner ready");
     let mut seq = 0u64;
-    bus::serve(
-        &session,
-        &keys.plan(),
-        |req: PlanRequest| -> Result<ArmPlan, ErrorReply> {
-            seq += 1;
-            let mut plan = planner
-                .plan(&req.grasp, req.start_rad)
-                .map_err(|e| ErrorReply::new(e.kind(), e.to_string()))?;
-            plan.header = Header::new(seq, "world");
-            if let Ok(bytes) = encode(&plan)
-                && let Err(e) = publisher.put(bytes).wait()
-            {
-                tracing::warn!(error = %e, "could not publish plan");
-            }
-            Ok(plan)
-        },
-    )
+    bus::serve(&session, &keys.plan(), |req: PlanRequest| -> Result<ArmPlan, ErrorReply> {
+        seq += 1;
+        let mut plan = planner.plan(&req.grasp, req.start_rad).map_err(|e| ErrorReply::new(e.kind(), e.to_string()))?;
+        plan.header = Header::new(seq, "world");
+        if let Ok(bytes) = encode(&plan)
+            && let Err(e) = publisher.put(bytes).wait()
+        {
+            tracing::warn!(error = %e, "could not publish plan");
+        }
+        Ok(plan)
+    })
     .await?;
     Ok(())
 }

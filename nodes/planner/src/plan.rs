@@ -7,9 +7,7 @@ use thiserror::Error;
 use glint_shared::cell::CellGeometry;
 use glint_shared::config::{CellConfig, GripperConfig, PlannerConfig};
 use glint_shared::geometry::{Pose, top_down_rotation};
-use glint_shared::msg::{
-    ArmPlan, ErrorKind, Grasp, GripperAction, Header, JointTrajectory, PlanStep, SCHEMA_VERSION,
-};
+use glint_shared::msg::{ArmPlan, ErrorKind, Grasp, GripperAction, Header, JointTrajectory, PlanStep, SCHEMA_VERSION};
 use glint_shared::robot::{ARM_JOINTS, DOF, NEUTRAL, Sawyer};
 
 use crate::collision::{Hit, SphereModel};
@@ -22,25 +20,14 @@ use crate::trajectory::{self, Limits};
 pub enum PlanError {
     #[error("bad input: {0}")]
     BadInput(String),
-    #[error(
-        "grasp at ({x:.3}, {y:.3}) m lies outside the workspace (|x| <= {hx:.3}, |y| <= {hy:.3})"
-    )]
+    #[error("grasp at ({x:.3}, {y:.3}) m lies outside the workspace (|x| <= {hx:.3}, |y| <= {hy:.3})")]
     OutsideWorkspace { x: f64, y: f64, hx: f64, hy: f64 },
     #[error("{what} is unreachable: best IK error {position_err_m:.4} m, {angle_err_rad:.4} rad")]
-    Unreachable {
-        what: String,
-        position_err_m: f64,
-        angle_err_rad: f64,
-    },
+    Unreachable { what: String, position_err_m: f64, angle_err_rad: f64 },
     #[error("{what}: {detail}")]
     JointLimit { what: String, detail: String },
     #[error("{what}: {part} would hit the {obstacle} ({depth_mm:.1} mm inside the safety margin)")]
-    Collision {
-        what: String,
-        part: String,
-        obstacle: String,
-        depth_mm: f64,
-    },
+    Collision { what: String, part: String, obstacle: String, depth_mm: f64 },
 }
 
 impl PlanError {
@@ -83,27 +70,12 @@ impl Planner {
         for (v, l) in velocity.iter_mut().zip(&robot.limits) {
             *v = l.velocity * p.velocity_scale;
         }
-        let limits = Limits {
-            velocity,
-            acceleration: p.acceleration_rad_s2,
-            max_segments_per_s: None,
-        };
-        let ik = IkOptions {
-            position_tol_m: p.ik_position_tol_m,
-            angle_tol_rad: p.ik_angle_tol_rad,
-            ..Default::default()
-        };
+        let limits = Limits { velocity, acceleration: p.acceleration_rad_s2, max_segments_per_s: None };
+        let ik =
+            IkOptions { position_tol_m: p.ik_position_tol_m, angle_tol_rad: p.ik_angle_tol_rad, ..Default::default() };
         let spheres = SphereModel::new(&robot);
-        let mut planner = Self {
-            robot,
-            cell,
-            cfg: p,
-            gripper: cfg.gripper.clone(),
-            spheres,
-            ik,
-            limits,
-            home: NEUTRAL,
-        };
+        let mut planner =
+            Self { robot, cell, cfg: p, gripper: cfg.gripper.clone(), spheres, ik, limits, home: NEUTRAL };
         let h = cfg.robot.home_tcp_m;
         let home_pose = planner.tcp_target(h[0], h[1], h[2], std::f64::consts::FRAC_PI_2);
         planner.home = planner.solve("home pose", &home_pose, &NEUTRAL)?;
@@ -116,19 +88,12 @@ impl Planner {
         self.cell.base.inverse() * world
     }
 
-    fn solve(
-        &self,
-        what: &str,
-        target: &Isometry3<f64>,
-        seed: &[f64; DOF],
-    ) -> Result<[f64; DOF], PlanError> {
-        ik::solve(&self.robot, target, seed, &self.ik)
-            .map(|s| s.q)
-            .map_err(|f| PlanError::Unreachable {
-                what: what.to_string(),
-                position_err_m: f.position_err_m,
-                angle_err_rad: f.angle_err_rad,
-            })
+    fn solve(&self, what: &str, target: &Isometry3<f64>, seed: &[f64; DOF]) -> Result<[f64; DOF], PlanError> {
+        ik::solve(&self.robot, target, seed, &self.ik).map(|s| s.q).map_err(|f| PlanError::Unreachable {
+            what: what.to_string(),
+            position_err_m: f.position_err_m,
+            angle_err_rad: f.angle_err_rad,
+        })
     }
 
     /// IK along a straight vertical or horizontal line, chained from `seed`.
@@ -156,24 +121,15 @@ impl Planner {
         for q in &traj.points_rad {
             self.robot
                 .check_limits(q, 1e-9)
-                .map_err(|e| PlanError::JointLimit {
+                .map_err(|e| PlanError::JointLimit { what: what.into(), detail: e.to_string() })?;
+            self.spheres.check(&self.robot, &self.cell, q, self.cfg.collision_margin_m).map_err(
+                |Hit { part, obstacle, depth_m }| PlanError::Collision {
                     what: what.into(),
-                    detail: e.to_string(),
-                })?;
-            self.spheres
-                .check(&self.robot, &self.cell, q, self.cfg.collision_margin_m)
-                .map_err(
-                    |Hit {
-                         part,
-                         obstacle,
-                         depth_m,
-                     }| PlanError::Collision {
-                        what: what.into(),
-                        part: part.into(),
-                        obstacle: obstacle.into(),
-                        depth_mm: depth_m * 1e3,
-                    },
-                )?;
+                    part: part.into(),
+                    obstacle: obstacle.into(),
+                    depth_mm: depth_m * 1e3,
+                },
+            )?;
         }
         Ok(())
     }
@@ -191,11 +147,7 @@ impl Planner {
         }
         let trajectory = trajectory::parameterise(waypoints, &lim, self.cfg.trajectory_dt_s);
         self.check_path(label, &trajectory)?;
-        Ok(PlanStep::Move {
-            label: label.into(),
-            trajectory,
-            guarded,
-        })
+        Ok(PlanStep::Move { label: label.into(), trajectory, guarded })
     }
 
     fn validate(&self, g: &Grasp, start: &[f64; DOF]) -> Result<(), PlanError> {
@@ -216,16 +168,9 @@ impl Planner {
         }
         let [hx, hy] = self.cell.half_size;
         if !self.cell.inside(g.x_m, g.y_m) {
-            return Err(PlanError::OutsideWorkspace {
-                x: g.x_m,
-                y: g.y_m,
-                hx,
-                hy,
-            });
+            return Err(PlanError::OutsideWorkspace { x: g.x_m, y: g.y_m, hx, hy });
         }
-        self.robot
-            .check_limits(start, 1e-6)
-            .map_err(|e| PlanError::BadInput(format!("start configuration: {e}")))
+        self.robot.check_limits(start, 1e-6).map_err(|e| PlanError::BadInput(format!("start configuration: {e}")))
     }
 
     /// Plans one whole attempt from `start` (or home).
@@ -237,17 +182,8 @@ impl Planner {
             Some(z) => z.max(self.cfg.min_tcp_height_m),
             None => self.cfg.guarded_floor_m,
         };
-        let pre_z = if guarded {
-            self.cfg.approach_height_m
-        } else {
-            bottom + self.cfg.approach_height_m
-        };
-        let top_z = pre_z + self.cfg.lift_height_m
-            - if guarded {
-                0.0
-            } else {
-                self.cfg.approach_height_m
-            };
+        let pre_z = if guarded { self.cfg.approach_height_m } else { bottom + self.cfg.approach_height_m };
+        let top_z = pre_z + self.cfg.lift_height_m - if guarded { 0.0 } else { self.cfg.approach_height_m };
         // A parallel jaw is symmetric: try the angle and its flip, nearest first.
         let pi = std::f64::consts::PI;
         let mut candidates = Vec::new();
@@ -292,11 +228,7 @@ impl Planner {
         // stopped), then goes on up.
         let mut lift: Vec<_> = descent.iter().rev().copied().collect();
         if top_z > pre_z + 1e-6 {
-            lift.extend(
-                self.line("lift", [x, y, pre_z], [x, y, top_z], theta, &pre_q)?
-                    .into_iter()
-                    .skip(1),
-            );
+            lift.extend(self.line("lift", [x, y, pre_z], [x, y, top_z], theta, &pre_q)?.into_iter().skip(1));
         }
         let top_q = *lift.last().unwrap_or(&pre_q);
         let gap_time = self.robot.finger_travel_m / self.gripper.speed_mps;
@@ -353,15 +285,7 @@ impl Planner {
 
     /// Shake along the closing axis: a sinusoid sampled at the trajectory period, IK at
     /// each sample, then checked against the limits like every other move.
-    fn shake(
-        &self,
-        x: f64,
-        y: f64,
-        z: f64,
-        theta: f64,
-        seed: &[f64; DOF],
-        scale: f64,
-    ) -> Result<PlanStep, PlanError> {
+    fn shake(&self, x: f64, y: f64, z: f64, theta: f64, seed: &[f64; DOF], scale: f64) -> Result<PlanStep, PlanError> {
         let c = &self.cfg;
         let dt = c.trajectory_dt_s;
         let dur = c.shake_cycles as f64 / c.shake_frequency_hz;
@@ -373,27 +297,13 @@ impl Planner {
             let t = (k as f64 * dt).min(dur);
             // Smooth start and end: the amplitude ramps with sin^2 over the first and last cycle.
             let ramp = (std::f64::consts::PI * t / dur).sin().powi(2);
-            let a = scale
-                * c.shake_amplitude_m
-                * ramp
-                * (std::f64::consts::TAU * c.shake_frequency_hz * t).sin();
-            q = self.solve(
-                "shake",
-                &self.tcp_target(x + a * co, y + a * s, z, theta),
-                &q,
-            )?;
+            let a = scale * c.shake_amplitude_m * ramp * (std::f64::consts::TAU * c.shake_frequency_hz * t).sin();
+            q = self.solve("shake", &self.tcp_target(x + a * co, y + a * s, z, theta), &q)?;
             points.push(q);
         }
-        let trajectory = JointTrajectory {
-            dt_s: dt,
-            points_rad: points,
-        };
+        let trajectory = JointTrajectory { dt_s: dt, points_rad: points };
         self.check_path("shake", &trajectory)?;
-        let (vu, au) = trajectory::limit_usage(
-            &trajectory,
-            &self.limits.velocity,
-            &self.limits.acceleration,
-        );
+        let (vu, au) = trajectory::limit_usage(&trajectory, &self.limits.velocity, &self.limits.acceleration);
         if vu > 1.0 || au > 1.0 {
             return Err(PlanError::JointLimit {
                 what: "shake".into(),
@@ -404,11 +314,7 @@ impl Planner {
                 ),
             });
         }
-        Ok(PlanStep::Move {
-            label: "shake".into(),
-            trajectory,
-            guarded: false,
-        })
+        Ok(PlanStep::Move { label: "shake".into(), trajectory, guarded: false })
     }
 }
 
@@ -421,34 +327,19 @@ mod tests {
     }
 
     fn grasp(x: f64, y: f64, a: f64, z: Option<f64>) -> Grasp {
-        Grasp {
-            x_m: x,
-            y_m: y,
-            angle_rad: a,
-            z_m: z,
-            quality: None,
-        }
+        Grasp { x_m: x, y_m: y, angle_rad: a, z_m: z, quality: None }
     }
 
     #[test]
     fn plans_a_central_grasp_within_limits() {
         let p = planner();
-        let plan = p
-            .plan(&grasp(0.0, 0.0, 0.3, Some(0.02)), None)
-            .expect("plans");
+        let plan = p.plan(&grasp(0.0, 0.0, 0.3, Some(0.02)), None).expect("plans");
         assert_eq!(plan.steps.len(), 9);
         let tcp = plan.grasp_pose.position_m;
-        assert!(
-            (tcp[0]).abs() < 1e-3 && tcp[1].abs() < 1e-3 && (tcp[2] - 0.02).abs() < 1e-3,
-            "{tcp:?}"
-        );
+        assert!((tcp[0]).abs() < 1e-3 && tcp[1].abs() < 1e-3 && (tcp[2] - 0.02).abs() < 1e-3, "{tcp:?}");
         for s in &plan.steps {
-            if let PlanStep::Move {
-                label, trajectory, ..
-            } = s
-            {
-                let (vu, au) =
-                    trajectory::limit_usage(trajectory, &p.limits.velocity, &p.limits.acceleration);
+            if let PlanStep::Move { label, trajectory, .. } = s {
+                let (vu, au) = trajectory::limit_usage(trajectory, &p.limits.velocity, &p.limits.acceleration);
                 assert!(vu <= 1.0 + 1e-6, "{label}: velocity at {vu}");
                 assert!(au <= 1.1, "{label}: acceleration at {au}");
             }
@@ -465,15 +356,11 @@ mod tests {
         let e = p.plan(&grasp(0.0, 0.0, 0.0, Some(1.0)), None).unwrap_err();
         assert_eq!(e.kind(), ErrorKind::BadInput, "{e}");
         // Close to the +x wall with the fingers opening toward it.
-        let e = p
-            .plan(&grasp(0.175, 0.0, 0.0, Some(0.02)), None)
-            .unwrap_err();
+        let e = p.plan(&grasp(0.175, 0.0, 0.0, Some(0.02)), None).unwrap_err();
         assert_eq!(e.kind(), ErrorKind::Collision, "{e}");
         let mut bad = p.home;
         bad[1] = 10.0;
-        let e = p
-            .plan(&grasp(0.0, 0.0, 0.0, Some(0.02)), Some(bad))
-            .unwrap_err();
+        let e = p.plan(&grasp(0.0, 0.0, 0.0, Some(0.02)), Some(bad)).unwrap_err();
         assert_eq!(e.kind(), ErrorKind::BadInput, "{e}");
     }
 
@@ -481,10 +368,7 @@ mod tests {
     fn guarded_plan_descends_to_the_floor() {
         let p = planner();
         let plan = p.plan(&grasp(0.05, 0.1, 1.0, None), None).expect("plans");
-        let guarded = plan
-            .steps
-            .iter()
-            .any(|s| matches!(s, PlanStep::Move { guarded: true, .. }));
+        let guarded = plan.steps.iter().any(|s| matches!(s, PlanStep::Move { guarded: true, .. }));
         assert!(guarded);
         assert!((plan.grasp_pose.position_m[2] - p.cfg.guarded_floor_m).abs() < 1e-3);
     }

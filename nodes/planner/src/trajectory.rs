@@ -18,10 +18,7 @@ pub struct Limits {
 pub fn parameterise(waypoints: &[[f64; DOF]], limits: &Limits, dt: f64) -> JointTrajectory {
     let segs = waypoints.len().saturating_sub(1);
     if segs == 0 {
-        return JointTrajectory {
-            dt_s: dt,
-            points_rad: waypoints.to_vec(),
-        };
+        return JointTrajectory { dt_s: dt, points_rad: waypoints.to_vec() };
     }
     // Path parameter s in [0, segs]; dq/ds on segment k is w[k+1] - w[k].
     let mut sdot_max = f64::INFINITY;
@@ -40,10 +37,7 @@ pub fn parameterise(waypoints: &[[f64; DOF]], limits: &Limits, dt: f64) -> Joint
     }
     if !sdot_max.is_finite() {
         // Every waypoint is the same configuration.
-        return JointTrajectory {
-            dt_s: dt,
-            points_rad: vec![waypoints[0]],
-        };
+        return JointTrajectory { dt_s: dt, points_rad: vec![waypoints[0]] };
     }
     let total = segs as f64;
     // Trapezoid, or triangle when the path is too short to reach full speed.
@@ -73,10 +67,7 @@ pub fn parameterise(waypoints: &[[f64; DOF]], limits: &Limits, dt: f64) -> Joint
         let t = (k as f64 * dt).min(t_total);
         points.push(interpolate(waypoints, s_at(t).clamp(0.0, total)));
     }
-    JointTrajectory {
-        dt_s: dt,
-        points_rad: points,
-    }
+    JointTrajectory { dt_s: dt, points_rad: points }
 }
 
 /// Joint configuration at path parameter `s` (segment index + fraction).
@@ -96,11 +87,7 @@ pub fn interpolate(waypoints: &[[f64; DOF]], s: f64) -> [f64; DOF] {
 
 /// Largest finite-difference joint velocity and acceleration of a sampled trajectory,
 /// each as a fraction of its limit (so 1.0 = at the limit).
-pub fn limit_usage(
-    traj: &JointTrajectory,
-    velocity: &[f64; DOF],
-    acceleration: &[f64; DOF],
-) -> (f64, f64) {
+pub fn limit_usage(traj: &JointTrajectory, velocity: &[f64; DOF], acceleration: &[f64; DOF]) -> (f64, f64) {
     let p = &traj.points_rad;
     let dt = traj.dt_s;
     let (mut vu, mut au) = (0.0f64, 0.0f64);
@@ -120,11 +107,7 @@ pub fn limit_usage(
 mod tests {
     use super::*;
 
-    const LIM: Limits = Limits {
-        velocity: [1.0; DOF],
-        acceleration: [2.0; DOF],
-        max_segments_per_s: None,
-    };
+    const LIM: Limits = Limits { velocity: [1.0; DOF], acceleration: [2.0; DOF], max_segments_per_s: None };
 
     #[test]
     fn long_move_reaches_the_limits_but_not_beyond() {
@@ -149,11 +132,7 @@ mod tests {
         b[2] = 0.1;
         let t = parameterise(&[a, b], &LIM, 1.0 / 240.0);
         // Triangle: t = 2 sqrt(0.1/2).
-        assert!(
-            (t.duration_s() - 2.0 * 0.05f64.sqrt()).abs() < 0.01,
-            "{}",
-            t.duration_s()
-        );
+        assert!((t.duration_s() - 2.0 * 0.05f64.sqrt()).abs() < 0.01, "{}", t.duration_s());
         let (vu, au) = limit_usage(&t, &LIM.velocity, &LIM.acceleration);
         assert!(vu < 1.0 && au <= 1.05, "{vu} {au}");
     }
