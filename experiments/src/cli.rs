@@ -69,6 +69,16 @@ pub enum Command {
         #[arg(long)]
         fixed_port: bool,
     },
+    /// Render one RGB-D frame and save it as PNG files (colour, 16-bit depth in mm,
+    /// depth preview) plus the intrinsics as JSON.
+    Capture(CaptureArgs),
+    /// Write a contact sheet of every test object, colour beside depth.
+    Catalogue {
+        #[arg(long, default_value = "catalogue.png")]
+        out: PathBuf,
+        #[arg(long, default_value = "standard")]
+        scenario: String,
+    },
     /// Print figures and check them against what the issues require.
     #[command(subcommand)]
     Check(Check),
@@ -99,6 +109,31 @@ pub struct GraspArgs {
     pub z: Option<f64>,
 }
 
+#[derive(Debug, Args)]
+pub struct CaptureArgs {
+    /// Lighting scenario (standard, dim, bright, extreme).
+    #[arg(long, default_value = "standard")]
+    pub scenario: String,
+    /// Sensor-noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Scene seed (objects dropped with it) when rendering in this process.
+    #[arg(long, default_value_t = 1)]
+    pub scene_seed: u64,
+    #[arg(long, default_value = "test-opaque")]
+    pub set: String,
+    #[arg(long, default_value_t = 5)]
+    pub objects: u32,
+    /// Capture from the running cell over Zenoh instead of rendering here.
+    #[arg(long)]
+    pub live: bool,
+    #[arg(long, default_value = "capture")]
+    pub out: PathBuf,
+    /// File name stem (default: the scenario).
+    #[arg(long)]
+    pub name: Option<String>,
+}
+
 #[derive(Debug, Subcommand)]
 pub enum Check {
     /// FK test vectors and IK coverage of the workspace.
@@ -109,6 +144,11 @@ pub enum Check {
         ny: usize,
         #[arg(long, default_value_t = 16)]
         angles: usize,
+    },
+    /// Depth and colour figures of the camera per object category.
+    Sensor {
+        #[arg(long, default_value_t = 20)]
+        scenes: usize,
     },
     /// Ground-truth and deliberately bad grasps in physics.
     Grasps {
@@ -235,7 +275,10 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             crate::run::run(&cfg, &crate::run::RunOptions { attempts, set, objects, seed }).await?;
             true
         }
+        Command::Capture(a) => crate::camera::capture(&cfg, &a).await?,
+        Command::Catalogue { out, scenario } => crate::camera::catalogue(&cfg, &out, &scenario)?,
         Command::Check(Check::Kinematics { nx, ny, angles }) => crate::checks::kinematics(&cfg, nx, ny, angles)?,
+        Command::Check(Check::Sensor { scenes }) => crate::checks::sensor(&cfg, scenes)?,
         Command::Check(Check::Grasps { attempts, threads, seed, verbose }) => {
             crate::checks::grasps(&cfg, attempts, threads, seed, verbose)?
         }

@@ -61,6 +61,20 @@ impl CellClient {
         request(&self.session, &self.keys.execute(), &req, self.timeout).await
     }
 
+    pub async fn capture(
+        &mut self,
+        scenario: &str,
+        seed: Option<u64>,
+    ) -> Result<glint_shared::msg::RgbdFrame, BusError> {
+        let req = glint_shared::msg::CaptureRequest {
+            schema: SCHEMA_VERSION,
+            header: self.header(),
+            scenario: scenario.into(),
+            seed,
+        };
+        request(&self.session, &self.keys.capture(), &req, self.timeout).await
+    }
+
     /// Live nodes of this cell.
     pub async fn live_nodes(&self) -> Result<Vec<String>, BusError> {
         bus::live_nodes(&self.session, &self.keys.alive_all(), Duration::from_secs(2)).await

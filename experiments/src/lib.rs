@@ -4,6 +4,7 @@
 //!   client of a running cell; [`run`]: the main job; [`checks`]: `glint check ...`;
 //!   [`trials`]: in-process scripted attempts.
 
+pub mod camera;
 pub mod cell;
 pub mod checks;
 pub mod cli;

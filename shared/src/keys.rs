@@ -88,6 +88,14 @@ impl Keys {
     pub fn outcomes(&self) -> String {
         self.key(NodeName::Arm, "outcome")
     }
+    /// Queryable: [`crate::msg::CaptureRequest`] -> [`crate::msg::RgbdFrame`].
+    pub fn capture(&self) -> String {
+        self.key(NodeName::Camera, "capture")
+    }
+    /// Topic: every [`crate::msg::RgbdFrame`] captured.
+    pub fn frames(&self) -> String {
+        self.key(NodeName::Camera, "frames")
+    }
     /// Liveliness token of a node.
     pub fn alive(&self, node: NodeName) -> String {
         format!("glint/{}/alive/{}", self.cell, node)

@@ -1,8 +1,37 @@
-//! placeholder
-#[derive(Debug, thiserror::Error)]
+//! `glint-camera`: the simulated overhead RGB-D camera.
+//!
+//! - [`model`]: the pinhole camera and its IR projector;
+//! - [`scene`]: the scene state as ray-castable surfaces with optics;
+//! - [`light`]: lighting scenarios as calibrated point lights;
+//! - [`shade`]: colour (diffuse with shadows, glass, metal);
+//! - [`sensor`]: the structured-light depth model and its failures;
+//! - [`render`]: the per-pixel renderer, exposure and noise;
+//! - [`output`]: PNG and JSON files people can open;
+//! - [`node`]: the Zenoh adapter (`camera/capture`).
+
+pub mod light;
+pub mod model;
+pub mod node;
+pub mod output;
+pub mod render;
+pub mod scene;
+pub mod sensor;
+pub mod shade;
+
+pub use render::{Render, Renderer};
+
+/// Why a frame could not be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum CameraError {
-    #[error("intrinsics: {0}")]
+    #[error("bad intrinsics: {0}")]
     Intrinsics(String),
-    #[error("pose: {0}")]
+    #[error("bad camera pose: {0}")]
     Pose(String),
+    #[error("unknown lighting scenario: {0}")]
+    Scenario(String),
+    #[error("bad scene: {0}")]
+    Scene(String),
+    #[error("cannot write {path}: {reason}")]
+    Write { path: String, reason: String },
 }

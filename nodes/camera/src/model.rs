@@ -21,22 +21,29 @@ pub struct CameraModel {
 impl CameraModel {
     /// Builds the camera, refusing intrinsics or poses that cannot image the table.
     pub fn from_config(c: &CameraConfig) -> Result<Self, CameraError> {
-        let intr = Intrinsics { width: c.width_px, height: c.height_px, fx: c.fx_px, fy: c.fy_px, cx: c.cx_px, cy: c.cy_px };
+        let intr =
+            Intrinsics { width: c.width_px, height: c.height_px, fx: c.fx_px, fy: c.fy_px, cx: c.cx_px, cy: c.cy_px };
         check_intrinsics(&intr)?;
         let pos = Vector3::from(c.position_m);
         if !(pos.iter().all(|v| v.is_finite())) || pos.z <= 0.0 {
-            return Err(CameraError::Pose(format!("camera at {:?} is at or below the table top (z = 0)", c.position_m)));
+            return Err(CameraError::Pose(format!(
+                "camera at {:?} is at or below the table top (z = 0)",
+                c.position_m
+            )));
         }
         let z = Vector3::from(c.look_at_m) - pos;
         let up = Vector3::from(c.image_up);
         if z.norm() < 1e-9 || up.norm() < 1e-9 || z.normalize().cross(&up.normalize()).norm() < 1e-3 {
-            return Err(CameraError::Pose("look_at must differ from the position and not be parallel to image_up".into()));
+            return Err(CameraError::Pose(
+                "look_at must differ from the position and not be parallel to image_up".into(),
+            ));
         }
         let z = z.normalize();
         // Image y points down, i.e. away from `up`.
         let y = (-(up - z * up.dot(&z))).normalize();
         let x = y.cross(&z);
-        let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])));
+        let rot =
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])));
         let pose = Isometry3::from_parts(pos.into(), rot);
         let projector = pose * Point3::new(c.projector_baseline_m, 0.0, 0.0);
         Ok(Self { intrinsics: intr, pose, projector, min_range_m: c.min_range_m, max_range_m: c.max_range_m })
@@ -68,7 +75,10 @@ impl CameraModel {
 /// Intrinsics must be positive, finite and of a sane size.
 pub fn check_intrinsics(i: &Intrinsics) -> Result<(), CameraError> {
     if i.width == 0 || i.height == 0 || i.width > 4096 || i.height > 4096 {
-        return Err(CameraError::Intrinsics(format!("image size {} x {} must be between 1 and 4096", i.width, i.height)));
+        return Err(CameraError::Intrinsics(format!(
+            "image size {} x {} must be between 1 and 4096",
+            i.width, i.height
+        )));
     }
     for (n, v) in [("fx", i.fx), ("fy", i.fy)] {
         if !(v.is_finite() && v > 0.0) {

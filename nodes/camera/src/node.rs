@@ -1,0 +1,78 @@
+//! The camera's Zenoh adapter: `camera/capture` (CaptureRequest -> RgbdFrame), every
+//! frame also published on `camera/frames`. The scene comes from the arm node
+//! (`arm/scene/get`), so what is captured is always the current scene.
+
+use std::sync::Mutex;
+use std::time::Duration;
+
+use anyhow::Context;
+use zenoh::Wait;
+
+use glint_shared::bus;
+use glint_shared::codec::{decode, encode};
+use glint_shared::config::CellConfig;
+use glint_shared::keys::{Keys, NodeName};
+use glint_shared::msg::{
+    CaptureRequest, ErrorKind, ErrorReply, Header, RgbdFrame, SCHEMA_VERSION, SceneRequest, SceneState,
+};
+
+use crate::render::Renderer;
+
+/// Runs the camera node until the session closes.
+pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()> {
+    let keys = Keys::new(&cfg.cell.id);
+    let renderer = Renderer::new(&cfg).context("camera setup")?;
+    let publisher = session.declare_publisher(keys.frames()).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+    let _alive = bus::declare_alive(&session, &keys.alive(NodeName::Camera)).await?;
+    tracing::info!(cell = %cfg.cell.id, "camera ready");
+    let seq = Mutex::new(0u64);
+    let timeout = Duration::from_millis(cfg.zenoh.query_timeout_ms);
+    let scene_key = keys.scene_query();
+    bus::serve(&session, &keys.capture(), |req: CaptureRequest| -> Result<RgbdFrame, ErrorReply> {
+        let scene = fetch_scene(&session, &scene_key, timeout)?;
+        let n = {
+            let mut s = seq.lock().map_err(|_| ErrorReply::new(ErrorKind::Internal, "poisoned"))?;
+            *s += 1;
+            *s
+        };
+        let seed = req.seed.unwrap_or(n);
+        let render = renderer.render(&scene, &req.scenario, seed, None).map_err(|e| {
+            let kind =
+                if matches!(e, crate::CameraError::Scenario(_)) { ErrorKind::BadInput } else { ErrorKind::Internal };
+            ErrorReply::new(kind, e.to_string())
+        })?;
+        let frame = renderer.frame(&render, &req.scenario, seed, scene.seed, n);
+        if let Ok(bytes) = encode(&frame)
+            && let Err(e) = publisher.put(bytes).wait()
+        {
+            tracing::warn!(error = %e, "could not publish frame");
+        }
+        Ok(frame)
+    })
+    .await?;
+    Ok(())
+}
+
+/// Asks the arm for the current scene (blocking; called from the request handler).
+fn fetch_scene(session: &zenoh::Session, key: &str, timeout: Duration) -> Result<SceneState, ErrorReply> {
+    let req = SceneRequest { schema: SCHEMA_VERSION, header: Header::new(0, "world") };
+    let bytes = encode(&req).map_err(|e| ErrorReply::new(ErrorKind::Internal, e.to_string()))?;
+    let replies = session
+        .get(key)
+        .payload(bytes)
+        .timeout(timeout)
+        .wait()
+        .map_err(|e| ErrorReply::new(ErrorKind::Internal, format!("scene query: {e}")))?;
+    let reply = replies.recv_timeout(timeout + Duration::from_millis(200)).ok().flatten();
+    let reply = reply.ok_or_else(|| {
+        ErrorReply::new(ErrorKind::NotReady, format!("no scene from {key}: is the arm node running?"))
+    })?;
+    match reply.result() {
+        Ok(s) => decode::<SceneState>(&s.payload().to_bytes())
+            .map_err(|e| ErrorReply::new(ErrorKind::Internal, e.to_string())),
+        Err(e) => {
+            let msg = decode::<ErrorReply>(&e.payload().to_bytes()).map(|r| r.message).unwrap_or_default();
+            Err(ErrorReply::new(ErrorKind::NotReady, format!("the arm has no scene: {msg}")))
+        }
+    }
+}

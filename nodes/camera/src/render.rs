@@ -1,0 +1,189 @@
+//! The frame renderer: one camera ray per pixel, parallel over rows, each pixel's
+//! randomness from its own stream of the frame seed (so frames are byte-identical for
+//! a seed, whatever the thread count).
+
+use parry3d::math::Vector;
+use rayon::prelude::*;
+
+use glint_shared::cell::CellGeometry;
+use glint_shared::config::{CameraConfig, CellConfig, Exposure, LightingConfig};
+use glint_shared::geometry::Pose;
+use glint_shared::msg::{Header, RgbdFrame, SCHEMA_VERSION, SceneState};
+use glint_shared::rng::Rng;
+use glint_shared::robot::Sawyer;
+
+use crate::CameraError;
+use crate::light::Lights;
+use crate::model::CameraModel;
+use crate::scene::RenderScene;
+use crate::sensor::DepthModel;
+use crate::shade;
+
+/// Everything one render produced, including ground truth for metrics.
+#[derive(Debug, Clone)]
+pub struct Render {
+    pub width: u32,
+    pub height: u32,
+    /// 8-bit sRGB, row-major RGB.
+    pub rgb: Vec<u8>,
+    /// Measured depth (m, 0 = no reading).
+    pub depth: Vec<f32>,
+    /// Noise-free depth of the first surface along each ray (m, 0 = nothing).
+    pub truth_depth: Vec<f32>,
+    /// What each pixel sees first (see [`crate::scene::Surface::code`]).
+    pub mask: Vec<u16>,
+    /// Linear colour before exposure noise and gamma, for photometric checks.
+    pub linear: Vec<[f32; 3]>,
+    pub lux: f32,
+    /// Names of the objects, by mask code - 10.
+    pub objects: Vec<String>,
+}
+
+/// The camera core.
+#[derive(Debug, Clone)]
+pub struct Renderer {
+    pub model: CameraModel,
+    pub camera: CameraConfig,
+    pub lighting: LightingConfig,
+    pub depth_model: DepthModel,
+    robot: Sawyer,
+    cell: CellGeometry,
+}
+
+/// sRGB transfer function.
+fn srgb(x: f32) -> f32 {
+    if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 }
+}
+
+/// Inverse sRGB transfer function (8-bit value to linear).
+pub fn linear_of(code: u8) -> f32 {
+    let c = code as f32 / 255.0;
+    if c <= 0.040_45 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+}
+
+impl Renderer {
+    pub fn new(cfg: &CellConfig) -> Result<Self, CameraError> {
+        let model = CameraModel::from_config(&cfg.camera)?;
+        let robot = Sawyer::load().map_err(|e| CameraError::Scene(e.to_string()))?;
+        Ok(Self {
+            model,
+            camera: cfg.camera.clone(),
+            lighting: cfg.lighting.clone(),
+            depth_model: DepthModel::default(),
+            robot,
+            cell: CellGeometry::new(cfg),
+        })
+    }
+
+    /// Renders `state` under lighting `scenario` with noise seed `seed`; `skip` leaves
+    /// out one object (by instance id).
+    pub fn render(
+        &self,
+        state: &SceneState,
+        scenario: &str,
+        seed: u64,
+        skip: Option<u32>,
+    ) -> Result<Render, CameraError> {
+        let sc = self.lighting.scenario(scenario).map_err(|e| CameraError::Scenario(e.to_string()))?;
+        let lights = Lights::new(&self.lighting, sc, seed);
+        let scene = RenderScene::new(state, &self.cell, &self.robot, skip).map_err(CameraError::Scene)?;
+        let (w, h) = (self.model.intrinsics.width as usize, self.model.intrinsics.height as usize);
+        let rows: Vec<Vec<([f32; 3], f32, f32, u16)>> = (0..h)
+            .into_par_iter()
+            .map(|y| {
+                (0..w)
+                    .map(|x| {
+                        let mut rng = Rng::fork(seed, (y * w + x) as u64);
+                        self.pixel(&scene, &lights, x as f64, y as f64, &mut rng)
+                    })
+                    .collect()
+            })
+            .collect();
+        let n = w * h;
+        let mut linear = Vec::with_capacity(n);
+        let mut depth = Vec::with_capacity(n);
+        let mut truth = Vec::with_capacity(n);
+        let mut mask = Vec::with_capacity(n);
+        for (c, d, t, m) in rows.into_iter().flatten() {
+            linear.push(c);
+            depth.push(d);
+            truth.push(t);
+            mask.push(m);
+        }
+        let rgb = self.expose(&linear, seed);
+        Ok(Render {
+            width: w as u32,
+            height: h as u32,
+            rgb,
+            depth,
+            truth_depth: truth,
+            mask,
+            linear,
+            lux: lights.centre_lux,
+            objects: scene.objects.iter().map(|o| o.1.clone()).collect(),
+        })
+    }
+
+    fn pixel(&self, scene: &RenderScene, lights: &Lights, u: f64, v: f64, rng: &mut Rng) -> ([f32; 3], f32, f32, u16) {
+        let (o, d) = self.model.ray(u, v);
+        let o = Vector::new(o.x as f32, o.y as f32, o.z as f32);
+        let d = Vector::new(d.x as f32, d.y as f32, d.z as f32);
+        let hit = scene.cast(o, d, 10.0, None);
+        let colour = match &hit {
+            Some(h) => shade::shade_hit(scene, lights, h, d, 0, rng),
+            None => shade::environment(lights, o, d),
+        };
+        let measured = self.depth_model.measure(scene, &self.model, o, d, hit.as_ref(), rng) as f32;
+        let (truth, code) = match &hit {
+            Some(h) => {
+                let p = nalgebra::Point3::new(h.point.x as f64, h.point.y as f64, h.point.z as f64);
+                (self.model.depth_of(&p) as f32, h.surface.code())
+            }
+            None => (0.0, 0),
+        };
+        // Colour in linear units: lux-albedo over the reference illuminance.
+        let k = 1.0 / self.camera.reference_lux as f32;
+        ([colour[0] * k, colour[1] * k, colour[2] * k], measured, truth, code)
+    }
+
+    /// Exposure, shot and read noise, sRGB encoding.
+    fn expose(&self, linear: &[[f32; 3]], seed: u64) -> Vec<u8> {
+        let gain = match self.camera.exposure {
+            Exposure::Fixed => 1.0,
+            Exposure::Auto => {
+                let mean = linear.iter().map(|c| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]).sum::<f32>()
+                    / linear.len().max(1) as f32;
+                // Hold the mean near 18% grey, within a 16x gain range.
+                (0.18 / mean.max(1e-6)).clamp(1.0 / 16.0, 16.0)
+            }
+        };
+        let well = self.camera.full_well_e as f32;
+        let read_e = 5.0f32;
+        let mut out = vec![0u8; linear.len() * 3];
+        out.par_chunks_mut(3).zip(linear.par_iter()).enumerate().for_each(|(i, (px, c))| {
+            let mut rng = Rng::fork(seed ^ 0x5EED_C010, i as u64);
+            for k in 0..3 {
+                let e = c[k].max(0.0) * well;
+                let noisy = (e + (e + read_e * read_e).sqrt() * rng.normal() as f32) / well;
+                px[k] = (srgb((noisy * gain).clamp(0.0, 1.0)) * 255.0).round() as u8;
+            }
+        });
+        out
+    }
+
+    /// Packs a render as a wire frame.
+    pub fn frame(&self, r: &Render, scenario: &str, seed: u64, scene_seed: u64, seq: u64) -> RgbdFrame {
+        RgbdFrame {
+            schema: SCHEMA_VERSION,
+            header: Header::new(seq, "camera_optical"),
+            intrinsics: self.model.intrinsics,
+            camera_pose: Pose::from_isometry(&self.model.pose),
+            rgb: r.rgb.clone(),
+            depth_m: r.depth.iter().flat_map(|v| v.to_le_bytes()).collect(),
+            scenario: scenario.to_string(),
+            seed,
+            scene_seed,
+            lux: r.lux as f64,
+        }
+    }
+}

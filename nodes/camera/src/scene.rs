@@ -1,0 +1,359 @@
+//! What the camera sees: the scene state turned into ray-castable surfaces with
+//! materials. The table and the walls are analytic; objects and robot links are parry
+//! shapes behind bounding-sphere tests.
+
+use parry3d::math::{Pose, Vector};
+use parry3d::query::Ray;
+use parry3d::shape::SharedShape;
+
+use glint_shared::cell::CellGeometry;
+use glint_shared::msg::SceneState;
+use glint_shared::robot::{ARM_LINKS, Sawyer};
+use glint_shared::scene::{Category, Pattern};
+use glint_shared::shapes::{object_shape, primitive_shape, to_parry};
+
+/// Optical behaviour of a surface.
+#[derive(Debug, Clone)]
+pub enum Optics {
+    /// Lambertian with a printed pattern (object frame coordinates).
+    Diffuse { albedo: [f32; 3], pattern: Pattern },
+    /// Glass or clear plastic.
+    Glass { ior: f32, tint: [f32; 3] },
+    /// Metal: reflectance at normal incidence and roughness.
+    Metal { f0: [f32; 3], roughness: f32 },
+}
+
+/// Which kind of thing a surface belongs to (for masks and metrics).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Surface {
+    Table,
+    Wall,
+    Robot,
+    /// Index into [`RenderScene::objects`].
+    Object(usize),
+}
+
+impl Surface {
+    /// Mask code: 0 table (or nothing), 1 wall, 2 robot, 10 + i object i.
+    pub fn code(self) -> u16 {
+        match self {
+            Surface::Table => 0,
+            Surface::Wall => 1,
+            Surface::Robot => 2,
+            Surface::Object(i) => 10 + i as u16,
+        }
+    }
+}
+
+/// One ray-castable item.
+#[derive(Debug, Clone)]
+pub struct Item {
+    pub shape: SharedShape,
+    /// World from shape.
+    pub pose: Pose,
+    /// World from object frame (patterns are printed in it).
+    pub frame: Pose,
+    pub center: Vector,
+    pub radius: f32,
+    pub optics: Optics,
+    pub surface: Surface,
+}
+
+/// A ray hit.
+#[derive(Debug, Clone, Copy)]
+pub struct Hit {
+    pub t: f32,
+    pub point: Vector,
+    /// Unit normal facing the incoming ray.
+    pub normal: Vector,
+    pub surface: Surface,
+    /// Index into `items` (None for the table and walls).
+    pub item: Option<usize>,
+}
+
+/// Axis-aligned box (walls).
+#[derive(Debug, Clone, Copy)]
+struct Slab {
+    lo: Vector,
+    hi: Vector,
+}
+
+#[derive(Debug, Clone)]
+pub struct RenderScene {
+    pub items: Vec<Item>,
+    /// Object indices of `items` (object i is `items[objects[i]]`), with names.
+    pub objects: Vec<(usize, String, Category)>,
+    walls: Vec<Slab>,
+    /// Table top half extents (z = 0).
+    table_half: [f32; 2],
+    pub table_albedo: [f32; 3],
+    pub wall_albedo: [f32; 3],
+}
+
+const EPS: f32 = 1e-4;
+
+fn sphere_hit(c: Vector, r: f32, o: Vector, d: Vector, max_t: f32) -> bool {
+    let oc = c - o;
+    let tc = oc.dot(d);
+    let d2 = oc.length_squared() - tc * tc;
+    d2 <= r * r && tc + r >= 0.0 && tc - r <= max_t
+}
+
+impl RenderScene {
+    /// Builds the scene a camera sees from a published scene state. `skip` leaves out
+    /// the object with that instance id (for with/without comparisons).
+    pub fn new(state: &SceneState, cell: &CellGeometry, robot: &Sawyer, skip: Option<u32>) -> Result<Self, String> {
+        let mut items = Vec::new();
+        let mut objects = Vec::new();
+        for o in state.objects.iter().filter(|o| o.in_workspace && Some(o.id) != skip) {
+            o.pose.validate().map_err(|e| format!("object {}: {e}", o.spec.name))?;
+            let (shape, local) = object_shape(&o.spec.shape).map_err(|e| format!("object {}: {e}", o.spec.name))?;
+            let frame = to_parry(&o.pose.to_isometry());
+            let m = &o.spec.material;
+            let c = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32];
+            let optics = match m.category {
+                Category::Opaque => Optics::Diffuse { albedo: c(m.color_rgb), pattern: m.pattern.clone() },
+                Category::Transparent => Optics::Glass { ior: m.ior as f32, tint: c(m.color_rgb) },
+                Category::Specular => Optics::Metal { f0: c(m.color_rgb), roughness: m.roughness as f32 },
+            };
+            objects.push((items.len(), o.spec.name.clone(), m.category));
+            let surface = Surface::Object(objects.len() - 1);
+            items.push(item(shape, frame * local, frame, optics, surface));
+        }
+        // The robot, as far as the scene state tells its pose (links and hand).
+        let robot_optics = Optics::Diffuse { albedo: [0.45, 0.06, 0.05], pattern: Pattern::Plain };
+        for (li, cols) in robot.link_colliders.iter().enumerate() {
+            let Some(lp) = state.links.iter().find(|l| l.name == ARM_LINKS[li]) else { continue };
+            lp.pose.validate().map_err(|e| format!("link {}: {e}", lp.name))?;
+            let link = lp.pose.to_isometry();
+            let mut all: Vec<_> = cols.iter().map(|c| (link * c.origin, c.primitive.clone())).collect();
+            if li == 8 {
+                all.extend(robot.gripper_body.iter().map(|c| (link * c.origin, c.primitive.clone())));
+                let open = ((state.finger_gap_m - robot.closed_gap_m) / 2.0).clamp(0.0, robot.finger_travel_m);
+                for sign in [1.0, -1.0] {
+                    let slide = nalgebra::Translation3::new(0.0, sign * open, 0.0);
+                    for c in &robot.finger {
+                        let mut o = c.origin;
+                        o.translation.vector.y *= sign;
+                        all.push((link * robot.hand_to_finger * slide * o, c.primitive.clone()));
+                    }
+                }
+            }
+            for (iso, prim) in all {
+                let (shape, pose) = primitive_shape(&iso, &prim);
+                let gray = Optics::Diffuse { albedo: [0.2, 0.2, 0.22], pattern: Pattern::Plain };
+                let optics = if li >= 7 { gray } else { robot_optics.clone() };
+                items.push(item(shape, pose, pose, optics, Surface::Robot));
+            }
+        }
+        let walls = cell
+            .walls
+            .iter()
+            .map(|w| {
+                let lo = w.center - w.half;
+                let hi = w.center + w.half;
+                Slab {
+                    lo: Vector::new(lo.x as f32, lo.y as f32, lo.z as f32),
+                    hi: Vector::new(hi.x as f32, hi.y as f32, hi.z as f32),
+                }
+            })
+            .collect();
+        Ok(Self {
+            items,
+            objects,
+            walls,
+            table_half: [cell.table.half.x as f32, cell.table.half.y as f32],
+            table_albedo: [0.56, 0.52, 0.46],
+            wall_albedo: [0.62, 0.63, 0.65],
+        })
+    }
+
+    /// First hit along o + t d, t in (0, max_t]; `skip` ignores one item.
+    pub fn cast(&self, o: Vector, d: Vector, max_t: f32, skip: Option<usize>) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        let mut max_t = max_t;
+        // Table top.
+        if d.z < -1e-6 && o.z > 0.0 {
+            let t = -o.z / d.z;
+            let p = o + d * t;
+            if t <= max_t && p.x.abs() <= self.table_half[0] && p.y.abs() <= self.table_half[1] {
+                max_t = t;
+                best = Some(Hit { t, point: p, normal: Vector::Z, surface: Surface::Table, item: None });
+            }
+        }
+        for w in &self.walls {
+            if let Some((t, n)) = slab_hit(w, o, d, max_t) {
+                max_t = t;
+                best = Some(Hit { t, point: o + d * t, normal: n, surface: Surface::Wall, item: None });
+            }
+        }
+        let ray = Ray::new(o, d);
+        for (i, it) in self.items.iter().enumerate() {
+            if Some(i) == skip || !sphere_hit(it.center, it.radius, o, d, max_t) {
+                continue;
+            }
+            if let Some(h) = it.shape.cast_ray_and_get_normal(&it.pose, &ray, max_t, true) {
+                if h.time_of_impact > EPS {
+                    max_t = h.time_of_impact;
+                    let n = if h.normal.dot(d) > 0.0 { -h.normal } else { h.normal };
+                    best = Some(Hit { t: max_t, point: o + d * max_t, normal: n, surface: it.surface, item: Some(i) });
+                }
+            }
+        }
+        best
+    }
+
+    /// Where a ray that starts inside item `i` leaves it: distance and outward normal.
+    pub fn exit(&self, i: usize, o: Vector, d: Vector) -> Option<(f32, Vector)> {
+        let it = &self.items[i];
+        let h = it.shape.cast_ray_and_get_normal(&it.pose, &Ray::new(o, d), 1.0, false)?;
+        let n = if h.normal.dot(d) < 0.0 { -h.normal } else { h.normal };
+        Some((h.time_of_impact, n))
+    }
+
+    /// Light transmission from p to q (1 = clear, 0 = blocked): glass passes 85% of
+    /// its tint, everything else blocks.
+    pub fn transmission(&self, p: Vector, q: Vector) -> [f32; 3] {
+        self.transmission_with(p, q, false)
+    }
+
+    fn transmission_with(&self, p: Vector, q: Vector, clear_glass: bool) -> [f32; 3] {
+        let d = q - p;
+        let len = d.length();
+        if len < EPS {
+            return [1.0; 3];
+        }
+        let d = d / len;
+        let mut t = [1.0f32; 3];
+        if d.z < 0.0 && p.z > 0.0 && -p.z / d.z < len {
+            let h = p + d * (-p.z / d.z);
+            if h.x.abs() <= self.table_half[0] && h.y.abs() <= self.table_half[1] {
+                return [0.0; 3];
+            }
+        }
+        for w in &self.walls {
+            if slab_hit(w, p, d, len).is_some() {
+                return [0.0; 3];
+            }
+        }
+        let ray = Ray::new(p, d);
+        for it in &self.items {
+            if !sphere_hit(it.center, it.radius, p, d, len) {
+                continue;
+            }
+            if it.shape.cast_ray(&it.pose, &ray, len, true).is_some_and(|toi| toi > EPS) {
+                match &it.optics {
+                    Optics::Glass { .. } if clear_glass => {}
+                    Optics::Glass { tint, .. } => {
+                        for k in 0..3 {
+                            t[k] *= 0.85 * tint[k];
+                        }
+                    }
+                    _ => return [0.0; 3],
+                }
+            }
+        }
+        t
+    }
+
+    /// Whether IR light gets from p to q: glass passes, everything else blocks (1 or 0).
+    pub fn transmission_ir(&self, p: Vector, q: Vector) -> f32 {
+        let t = self.transmission_with(p, q, true);
+        if t[0] > 0.0 { 1.0 } else { 0.0 }
+    }
+
+    /// Albedo of a diffuse surface at a world point.
+    pub fn albedo(&self, h: &Hit) -> [f32; 3] {
+        match h.surface {
+            Surface::Table => {
+                let n = table_texture(h.point.x, h.point.y);
+                self.table_albedo.map(|a| a * n)
+            }
+            Surface::Wall => self.wall_albedo,
+            _ => match h.item.map(|i| &self.items[i]) {
+                Some(Item { optics: Optics::Diffuse { albedo, pattern }, frame, .. }) => {
+                    let l = frame.inverse_transform_point(h.point);
+                    let second = |c: &[f64; 3]| [c[0] as f32, c[1] as f32, c[2] as f32];
+                    match pattern {
+                        Pattern::Plain => *albedo,
+                        Pattern::Stripes { period_m, color_rgb } => {
+                            if ((l.z / *period_m as f32).floor() as i64).rem_euclid(2) == 0 {
+                                *albedo
+                            } else {
+                                second(color_rgb)
+                            }
+                        }
+                        Pattern::Checker { period_m, color_rgb } => {
+                            let p = *period_m as f32;
+                            let s = (l.x / p).floor() as i64 + (l.y / p).floor() as i64 + (l.z / p).floor() as i64;
+                            if s.rem_euclid(2) == 0 { *albedo } else { second(color_rgb) }
+                        }
+                    }
+                }
+                _ => [0.5; 3],
+            },
+        }
+    }
+}
+
+fn item(shape: SharedShape, pose: Pose, frame: Pose, optics: Optics, surface: Surface) -> Item {
+    let bs = shape.compute_bounding_sphere(&pose);
+    Item { shape, pose, frame, center: bs.center(), radius: bs.radius() + 1e-4, optics, surface }
+}
+
+/// Ray vs axis-aligned box: entry distance and face normal.
+fn slab_hit(s: &Slab, o: Vector, d: Vector, max_t: f32) -> Option<(f32, Vector)> {
+    let (mut t0, mut t1) = (0.0f32, max_t);
+    let mut axis = 0;
+    for k in 0..3 {
+        let (ok, dk, lo, hi) = (o[k], d[k], s.lo[k], s.hi[k]);
+        if dk.abs() < 1e-9 {
+            if ok < lo || ok > hi {
+                return None;
+            }
+            continue;
+        }
+        let (mut a, mut b) = ((lo - ok) / dk, (hi - ok) / dk);
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        if a > t0 {
+            t0 = a;
+            axis = k;
+        }
+        t1 = t1.min(b);
+        if t0 > t1 {
+            return None;
+        }
+    }
+    if t0 <= EPS {
+        return None;
+    }
+    let mut n = Vector::ZERO;
+    n[axis] = -d[axis].signum();
+    Some((t0, n))
+}
+
+/// Low-contrast wood-like texture of the table, around 1.
+pub fn table_texture(x: f32, y: f32) -> f32 {
+    let grain = (x * 180.0 + (y * 23.0).sin() * 2.5).sin() * 0.04;
+    let blotch = value_noise(x * 40.0, y * 40.0) * 0.10 + value_noise(x * 160.0, y * 160.0) * 0.06;
+    0.92 + grain + blotch
+}
+
+fn hash(ix: i32, iy: i32) -> f32 {
+    let mut h = (ix as u32).wrapping_mul(0x27d4_eb2d) ^ (iy as u32).wrapping_mul(0x1656_67b1);
+    h ^= h >> 15;
+    h = h.wrapping_mul(0x2c1b_3c6d);
+    h ^= h >> 12;
+    (h & 0xFFFF) as f32 / 65535.0
+}
+
+fn value_noise(x: f32, y: f32) -> f32 {
+    let (ix, iy) = (x.floor() as i32, y.floor() as i32);
+    let (fx, fy) = (x - ix as f32, y - iy as f32);
+    let s = |t: f32| t * t * (3.0 - 2.0 * t);
+    let (a, b, c, d) = (hash(ix, iy), hash(ix + 1, iy), hash(ix, iy + 1), hash(ix + 1, iy + 1));
+    let (u, v) = (s(fx), s(fy));
+    a + (b - a) * u + (c - a) * v + (a - b - c + d) * u * v
+}
