@@ -1,0 +1,199 @@
+//! Photometric and sensor tests of the camera core on hand-built scenes.
+
+use glint_camera::render::linear_of;
+use glint_camera::{CameraError, Renderer};
+use glint_shared::catalogue::Catalogue;
+use glint_shared::config::CellConfig;
+use glint_shared::geometry::Pose;
+use glint_shared::msg::{Header, SCHEMA_VERSION, SceneState};
+use glint_shared::scene::{Category, Material, ObjectSpec, Pattern, SceneObject, Shape};
+
+fn scene(objects: Vec<SceneObject>) -> SceneState {
+    SceneState {
+        schema: SCHEMA_VERSION,
+        header: Header::new(0, "world"),
+        seed: 0,
+        sim_time_s: 0.0,
+        objects,
+        links: vec![],
+        joints_rad: [0.0; 7],
+        finger_gap_m: 0.0,
+    }
+}
+
+fn box_at(x: f64, y: f64, half: [f64; 3], category: Category) -> SceneObject {
+    SceneObject {
+        id: 0,
+        spec: ObjectSpec {
+            name: "box".into(),
+            family: "box".into(),
+            shape: Shape::Box { half_extents_m: half },
+            material: Material {
+                category,
+                color_rgb: [0.5; 3],
+                ior: 1.5,
+                roughness: 0.5,
+                friction: 0.5,
+                pattern: Pattern::Plain,
+            },
+            mass_kg: 0.1,
+        },
+        pose: Pose { position_m: [x, y, half[2]], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] },
+        in_workspace: true,
+    }
+}
+
+/// Table pixels in the central part of the image (away from walls).
+fn central_table(r: &glint_camera::Render) -> Vec<usize> {
+    let (w, h) = (r.width as usize, r.height as usize);
+    (0..w * h).filter(|i| r.mask[*i] == 0 && (i % w).abs_diff(w / 2) < 150 && (i / w).abs_diff(h / 2) < 80).collect()
+}
+
+#[test]
+fn table_depth_noise_at_0_7_m_is_between_1_and_2_mm() {
+    let r = Renderer::new(&CellConfig::default())
+        .expect("renderer")
+        .render(&scene(vec![]), "standard", 3, None)
+        .expect("render");
+    let px = central_table(&r);
+    let errs: Vec<f64> =
+        px.iter().filter(|i| r.depth[**i] > 0.0).map(|i| (r.depth[*i] - r.truth_depth[*i]) as f64).collect();
+    assert!(errs.len() as f64 > 0.95 * px.len() as f64, "most table pixels have depth");
+    let mean = errs.iter().sum::<f64>() / errs.len() as f64;
+    let sd = (errs.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / errs.len() as f64).sqrt();
+    println!(
+        "table depth noise at 0.7 m: sd {:.3} mm over {} pixels, mean error {:.3} mm",
+        sd * 1e3,
+        errs.len(),
+        mean * 1e3
+    );
+    assert!((1e-3..=2e-3).contains(&sd), "table depth noise {sd} m");
+    assert!(mean.abs() < 3e-4, "unbiased: {mean}");
+}
+
+#[test]
+fn fixed_exposure_brightness_follows_illuminance() {
+    let cfg = CellConfig::default();
+    let r = Renderer::new(&cfg).expect("renderer");
+    let mean = |scenario: &str| {
+        let f = r.render(&scene(vec![]), scenario, 4, None).expect("render");
+        let px = central_table(&f);
+        px.iter().map(|i| (0..3).map(|k| linear_of(f.rgb[3 * i + k]) as f64).sum::<f64>() / 3.0).sum::<f64>()
+            / px.len() as f64
+    };
+    let ratio = mean("dim") / mean("standard");
+    println!("fixed exposure: mean linear table brightness 175 lux / 500 lux = {ratio:.3}");
+    assert!((ratio - 0.35).abs() <= 0.035, "175 / 500 lux brightness ratio {ratio}");
+}
+
+#[test]
+fn extreme_lamp_shadow_length_matches_its_elevation() {
+    let cfg = CellConfig::default();
+    let sc = cfg.lighting.scenario("extreme").expect("scenario").clone();
+    let r = Renderer::new(&cfg).expect("renderer");
+    let (hw, h) = (0.02, 0.1);
+    // The box stands 10 cm toward the lamp so that its whole shadow falls on open table.
+    let az = sc.lamp_azimuth_deg.expect("fixed azimuth").to_radians();
+    let (cx, cy) = (0.1 * az.cos(), 0.1 * az.sin());
+    let f = r
+        .render(&scene(vec![box_at(cx, cy, [hw, hw, h / 2.0], Category::Opaque)]), "extreme", 5, None)
+        .expect("render");
+    // Walk from the box's far edge away from the lamp until the table is lit again.
+    let away = nalgebra::Vector2::new(-az.cos(), -az.sin());
+    let lit = |x: f64, y: f64| -> Option<f64> {
+        let (u, v, _) = r.model.project(&nalgebra::Point3::new(x, y, 0.0))?;
+        let i = v.round() as usize * f.width as usize + u.round() as usize;
+        (f.mask[i] == 0).then(|| (0..3).map(|k| f.linear[i][k] as f64).sum::<f64>() / 3.0)
+    };
+    // Shadow level (ambient light only) just behind the box; the shadow ends where the
+    // table is lit again (the lit level falls off with distance from the lamp, so the
+    // edge is found against the shadow level).
+    let dark = lit(cx + away.x * (hw * 1.8), cy + away.y * (hw * 1.8)).expect("table behind the box");
+    let edge = hw / away.x.abs().max(away.y.abs()); // distance from centre to the box side along `away`
+    // The first 1 mm step after which 5 steps in a row are lit (a lone pixel grazed by
+    // a shadow ray along a box edge does not end the shadow).
+    let mut len = None;
+    let mut run = 0;
+    for k in 1..600 {
+        let s = edge + k as f64 * 0.001;
+        let is_lit = lit(cx + away.x * s, cy + away.y * s).is_some_and(|b| b > 3.0 * dark);
+        run = if is_lit { run + 1 } else { 0 };
+        if run == 5 {
+            len = Some(s - 0.004 - edge);
+            break;
+        }
+    }
+    let len = len.expect("the shadow ends in view");
+    // Elevation of the lamp seen from the box's top edge.
+    let d = sc.lamp_distance_m - 0.1 + edge;
+    let alpha = ((sc.lamp_height_m - h) / d).atan();
+    let want = h / alpha.tan();
+    println!(
+        "extreme lamp: shadow of a 10 cm box {len:.3} m, h / tan(alpha) = {want:.3} m (alpha {:.1} deg)",
+        alpha.to_degrees()
+    );
+    assert!((len - want).abs() <= 0.1 * want, "shadow {len:.3} m, expected h / tan(alpha) = {want:.3} m");
+}
+
+#[test]
+fn same_scene_and_seed_give_byte_identical_frames() {
+    let cfg = CellConfig::default();
+    let r = Renderer::new(&cfg).expect("renderer");
+    let cat = Catalogue::standard();
+    let objs: Vec<SceneObject> = ["test-opaque", "test-transparent", "test-specular"]
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let spec = cat.set(s).expect("set")[i].clone();
+            SceneObject {
+                id: i as u32,
+                pose: glint_shared::catalogue::resting_pose(&spec, -0.1 + 0.1 * i as f64, 0.05, 0.3),
+                spec,
+                in_workspace: true,
+            }
+        })
+        .collect();
+    let a = r.render(&scene(objs.clone()), "bright", 11, None).expect("render");
+    let b = r.render(&scene(objs.clone()), "bright", 11, None).expect("render");
+    assert_eq!(a.rgb, b.rgb);
+    assert_eq!(
+        a.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    let fa = r.frame(&a, "bright", 11, 0, 1);
+    let fb = r.frame(&b, "bright", 11, 0, 1);
+    assert_eq!(fa.rgb, fb.rgb);
+    assert_eq!(fa.depth_m, fb.depth_m);
+    let c = r.render(&scene(objs), "bright", 12, None).expect("render");
+    assert_ne!(a.rgb, c.rgb, "another seed, other noise");
+}
+
+#[test]
+fn odd_scenes_and_cameras_give_a_frame_or_a_named_error() {
+    let cfg = CellConfig::default();
+    let r = Renderer::new(&cfg).expect("renderer");
+    // Empty scene and an object far outside the view: valid frames.
+    let f = r.render(&scene(vec![]), "standard", 1, None).expect("empty scene renders");
+    assert_eq!(f.rgb.len(), 640 * 480 * 3);
+    let far =
+        r.render(&scene(vec![box_at(3.0, 3.0, [0.02; 3], Category::Opaque)]), "standard", 1, None).expect("renders");
+    assert!(far.mask.iter().all(|m| *m < 10), "the far object is not in view");
+    // NaN in an object pose: a named error.
+    let mut bad = box_at(0.0, 0.0, [0.02; 3], Category::Opaque);
+    bad.pose.position_m[0] = f64::NAN;
+    let e = r.render(&scene(vec![bad]), "standard", 1, None).unwrap_err();
+    assert!(e.to_string().contains("not finite"), "{e}");
+    // Unknown scenario.
+    let e = r.render(&scene(vec![]), "disco", 1, None).unwrap_err();
+    assert!(matches!(e, CameraError::Scenario(_)) && e.to_string().contains("disco"), "{e}");
+    // A camera below the table, zero and negative intrinsics.
+    let mut c = cfg.clone();
+    c.camera.position_m = [0.0, 0.0, -0.3];
+    assert!(matches!(Renderer::new(&c), Err(CameraError::Pose(_))));
+    let mut c = cfg.clone();
+    c.camera.fx_px = 0.0;
+    assert!(matches!(Renderer::new(&c), Err(CameraError::Intrinsics(_))));
+    let mut c = cfg.clone();
+    c.camera.fy_px = -500.0;
+    assert!(Renderer::new(&c).unwrap_err().to_string().contains("fy"));
+}
