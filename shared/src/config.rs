@@ -241,14 +241,14 @@ pub enum Exposure {
 
 impl Default for CameraConfig {
     fn default() -> Self {
-        let (w, h) = (640.0f64, 480.0f64);
+        // 640 x 480 with 58 x 45 degrees: fx = 320 / tan 29 deg, fy = 240 / tan 22.5 deg.
         Self {
             width_px: 640,
             height_px: 480,
-            fx_px: (w / 2.0) / (29.0f64).to_radians().tan(),
-            fy_px: (h / 2.0) / (22.5f64).to_radians().tan(),
-            cx_px: w / 2.0 - 0.5,
-            cy_px: h / 2.0 - 0.5,
+            fx_px: 577.3,
+            fy_px: 579.4,
+            cx_px: 319.5,
+            cy_px: 239.5,
             position_m: [0.0, 0.0, 0.7],
             look_at_m: [0.0, 0.0, 0.0],
             image_up: [-1.0, 0.0, 0.0],
@@ -299,7 +299,7 @@ impl Default for LightingScenario {
             lamp_lux: 0.0,
             lamp_height_m: 1.2,
             lamp_distance_m: 1.0,
-            lamp_azimuth_deg: Some(0.0),
+            lamp_azimuth_deg: None,
             lamp_lux_max: 0.0,
         }
     }
@@ -309,8 +309,14 @@ impl Default for LightingConfig {
     fn default() -> Self {
         let mut s = std::collections::BTreeMap::new();
         let base = LightingScenario::default();
-        s.insert("standard".to_string(), LightingScenario { overhead_lux: 435.0, ..base.clone() });
-        s.insert("dim".to_string(), LightingScenario { overhead_lux: 152.0, ..base.clone() });
+        s.insert(
+            "standard".to_string(),
+            LightingScenario { overhead_lux: 435.0, lamp_azimuth_deg: Some(0.0), ..base.clone() },
+        );
+        s.insert(
+            "dim".to_string(),
+            LightingScenario { overhead_lux: 152.0, lamp_azimuth_deg: Some(0.0), ..base.clone() },
+        );
         s.insert(
             "bright".to_string(),
             LightingScenario {

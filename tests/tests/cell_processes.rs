@@ -31,12 +31,13 @@ async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {
     procs.0.push(spawn(BIN, &cfg, &["router"]));
     procs.0.push(spawn(BIN, &cfg, &["node", "planner"]));
     procs.0.push(spawn(BIN, &cfg, &["node", "arm"]));
+    procs.0.push(spawn(BIN, &cfg, &["node", "camera"]));
     let mut c =
         timeout(STEP, CellClient::connect(&cfg, Duration::from_secs(20))).await.expect("in time").expect("connects");
     let t0 = std::time::Instant::now();
     loop {
         let live = timeout(STEP, c.live_nodes()).await.expect("in time").expect("liveliness");
-        if live.contains(&"planner".to_string()) && live.contains(&"arm".to_string()) {
+        if ["planner", "arm", "camera"].iter().all(|n| live.contains(&n.to_string())) {
             break;
         }
         assert!(t0.elapsed() < Duration::from_secs(60), "nodes never came up: {live:?}");
@@ -45,6 +46,7 @@ async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {
 
     // The router listens on loopback only (and nothing else is listening).
     let addrs = listening_addresses(procs.0[0].id());
+    assert_eq!(procs.0.len(), 4);
     assert!(!addrs.is_empty(), "router has a listening socket");
     for a in &addrs {
         assert!(a.starts_with("127."), "router listens on {a}");
@@ -127,7 +129,25 @@ async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {
     );
     assert_eq!(k, "BadInput");
 
-    // Both nodes still serve: a fresh attempt works.
+    // The camera: a frame of the current scene, the same bytes for the same seed; an
+    // unknown scenario is refused by name and the camera keeps serving.
+    let f1 = timeout(STEP, c.capture("standard", Some(3))).await.expect("in time").expect("capture");
+    f1.validate().expect("buffers match the intrinsics");
+    assert_eq!((f1.intrinsics.width, f1.intrinsics.height), (640, 480));
+    let depth = f1.depth_values();
+    assert!(depth.iter().filter(|d| **d > 0.0).count() > depth.len() / 2, "most pixels have depth");
+    let (k, m) = remote_kind(&timeout(STEP, c.capture("disco", None)).await.expect("in time").unwrap_err());
+    assert!(k == "BadInput" && m.contains("disco"), "{k}: {m}");
+    let ckey = c.keys.capture();
+    let g3 = timeout(STEP, request_raw::<glint_shared::msg::RgbdFrame>(&c.session, &ckey, vec![1, 2, 3], STEP))
+        .await
+        .expect("in time");
+    assert_eq!(remote_kind(&g3.unwrap_err()).0, "BadInput");
+    let f2 = timeout(STEP, c.capture("standard", Some(3))).await.expect("in time").expect("capture again");
+    assert_eq!(f1.rgb, f2.rgb);
+    assert_eq!(f1.depth_m, f2.depth_m);
+
+    // Every node still serves: a fresh attempt works.
     let scene = timeout(STEP, c.reset(12, ObjectSelection::Named { names: vec!["opaque-000-box".into()] }))
         .await
         .expect("in time")

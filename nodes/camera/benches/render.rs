@@ -1,1 +1,55 @@
-fn main() {}
+//! One 640x480 RGB-D frame of a 10-object clutter scene (4 opaque, 3 transparent,
+//! 3 specular). Target (issue 3): median <= 250 ms on a 2-core machine.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+
+use glint_camera::Renderer;
+use glint_shared::catalogue::{Catalogue, resting_pose};
+use glint_shared::config::CellConfig;
+use glint_shared::msg::{Header, SCHEMA_VERSION, SceneState};
+use glint_shared::rng::Rng;
+use glint_shared::scene::SceneObject;
+
+/// Ten objects at seeded resting poses in the workspace.
+pub fn clutter() -> SceneState {
+    let cat = Catalogue::standard();
+    let mut r = Rng::new(10);
+    let mut objects = Vec::new();
+    for (set, n) in [("test-opaque", 4), ("test-transparent", 3), ("test-specular", 3)] {
+        for spec in cat.set(set).unwrap_or_default().iter().take(n) {
+            let (x, y, yaw) = (r.uniform(-0.15, 0.15), r.uniform(-0.28, 0.28), r.uniform(0.0, 6.28));
+            objects.push(SceneObject {
+                id: objects.len() as u32,
+                spec: spec.clone(),
+                pose: resting_pose(spec, x, y, yaw),
+                in_workspace: true,
+            });
+        }
+    }
+    SceneState {
+        schema: SCHEMA_VERSION,
+        header: Header::new(0, "world"),
+        seed: 10,
+        sim_time_s: 0.0,
+        objects,
+        links: vec![],
+        joints_rad: [0.0; 7],
+        finger_gap_m: 0.0,
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let r = Renderer::new(&CellConfig::default()).expect("renderer");
+    let scene = clutter();
+    let mut g = c.benchmark_group("camera");
+    g.sample_size(20);
+    for scenario in ["standard", "extreme"] {
+        g.bench_function(format!("frame_640x480_10_objects_{scenario}"), |b| {
+            b.iter(|| r.render(&scene, scenario, 1, None).expect("render"))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -32,29 +32,45 @@ fn add(a: [f32; 3], b: [f32; 3], s: f32) -> [f32; 3] {
 }
 
 /// Illuminance arriving at p (normal n) from every light, with shadows, plus ambient.
-/// Area lights (the overhead panels) are sampled at one random point per pixel, which
-/// gives soft shadows.
+/// Point lights are each tested for shadow. The area lights (overhead panels) share one
+/// shadow ray per evaluation: one panel is drawn with probability proportional to its
+/// unshadowed contribution, at a random point of its area, and weighted back. Fully lit
+/// and fully shadowed points come out exact; penumbrae are soft and slightly noisy.
 pub fn irradiance(scene: &RenderScene, lights: &Lights, p: Vector, n: Vector, rng: &mut Rng) -> [f32; 3] {
     let amb = lights.ambient_lux * (0.75 + 0.25 * n.z.max(-1.0));
     let mut e = [amb; 3];
     let origin = p + n * 2e-4;
-    for l in &lights.points {
-        let pos = if l.size > 0.0 {
-            let h = l.size / 2.0;
-            l.position
-                + Vector::new(rng.uniform(-h as f64, h as f64) as f32, rng.uniform(-h as f64, h as f64) as f32, 0.0)
-        } else {
-            l.position
-        };
+    let direct = |l: &crate::light::PointLight, pos: Vector| -> f32 {
         let to = pos - p;
         let d2 = to.length_squared();
         let cos = n.dot(to) / d2.sqrt();
-        if cos <= 0.0 {
-            continue;
+        if cos <= 0.0 { 0.0 } else { l.intensity * cos / d2 }
+    };
+    let mut area_total = 0.0f32;
+    let mut shares = [0.0f32; 8];
+    for (k, l) in lights.points.iter().enumerate() {
+        if l.size == 0.0 {
+            let de = direct(l, l.position);
+            if de > 0.0 {
+                e = add(e, scene.transmission(origin, l.position), de);
+            }
+        } else if k < shares.len() {
+            shares[k] = direct(l, l.position);
+            area_total += shares[k];
         }
-        let t = scene.transmission(origin, pos);
-        let direct = l.intensity * cos / d2;
-        e = add(e, t, direct);
+    }
+    if area_total > 0.0 {
+        let mut pick = rng.unit() as f32 * area_total;
+        let k = shares.iter().position(|s| {
+            pick -= *s;
+            pick <= 0.0 && *s > 0.0
+        });
+        if let Some(l) = k.map(|k| &lights.points[k]) {
+            let h = l.size / 2.0;
+            let pos = l.position
+                + Vector::new(rng.uniform(-h as f64, h as f64) as f32, rng.uniform(-h as f64, h as f64) as f32, 0.0);
+            e = add(e, scene.transmission(origin, pos), area_total);
+        }
     }
     e
 }
