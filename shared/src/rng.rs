@@ -70,6 +70,15 @@ impl Rng {
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     }
 
+    /// Two independent standard normals from one Box-Muller draw.
+    pub fn normal_pair(&mut self) -> (f64, f64) {
+        let u1 = 1.0 - self.unit();
+        let u2 = self.unit();
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+        (r * c, r * s)
+    }
+
     /// A uniformly distributed unit quaternion (x, y, z, w) (Shoemake's method).
     pub fn unit_quaternion(&mut self) -> [f64; 4] {
         let (u1, u2, u3) = (self.unit(), self.unit(), self.unit());

@@ -1,23 +1,28 @@
 //! One 640x480 RGB-D frame of a 10-object clutter scene (4 opaque, 3 transparent,
-//! 3 specular). Target (issue 3): median <= 250 ms on a 2-core machine.
+//! 3 specular) with the arm at home. Target (issue 3): median <= 250 ms on a 2-core machine.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
 use glint_camera::Renderer;
 use glint_shared::catalogue::{Catalogue, resting_pose};
 use glint_shared::config::CellConfig;
-use glint_shared::msg::{Header, SCHEMA_VERSION, SceneState};
+use glint_shared::geometry::Pose;
+use glint_shared::msg::{Header, LinkPose, SCHEMA_VERSION, SceneState};
 use glint_shared::rng::Rng;
+use glint_shared::robot::{ARM_LINKS, Sawyer};
 use glint_shared::scene::SceneObject;
 
-/// Ten objects at seeded resting poses in the workspace.
+/// The default cell's home configuration (the planner's IK of `robot.home_tcp_m`).
+const HOME: [f64; 7] = [0.14563685, -1.00657068, 0.53741057, 1.44183735, -0.29622449, 1.21655574, 2.46293645];
+
+/// Ten objects at seeded resting poses in the workspace, and the arm at home.
 pub fn clutter() -> SceneState {
     let cat = Catalogue::standard();
     let mut r = Rng::new(10);
     let mut objects = Vec::new();
     for (set, n) in [("test-opaque", 4), ("test-transparent", 3), ("test-specular", 3)] {
         for spec in cat.set(set).unwrap_or_default().iter().take(n) {
-            let (x, y, yaw) = (r.uniform(-0.15, 0.15), r.uniform(-0.28, 0.28), r.uniform(0.0, 6.28));
+            let (x, y, yaw) = (r.uniform(-0.15, 0.15), r.uniform(-0.28, 0.28), r.uniform(0.0, std::f64::consts::TAU));
             objects.push(SceneObject {
                 id: objects.len() as u32,
                 spec: spec.clone(),
@@ -32,10 +37,21 @@ pub fn clutter() -> SceneState {
         seed: 10,
         sim_time_s: 0.0,
         objects,
-        links: vec![],
-        joints_rad: [0.0; 7],
-        finger_gap_m: 0.0,
+        links: arm_links(),
+        joints_rad: HOME,
+        finger_gap_m: 0.057,
     }
+}
+
+fn arm_links() -> Vec<LinkPose> {
+    let cfg = CellConfig::default();
+    let base = glint_shared::cell::CellGeometry::new(&cfg).base;
+    let fk = Sawyer::load().expect("URDF").fk(&HOME);
+    ARM_LINKS
+        .iter()
+        .zip(fk.links.iter())
+        .map(|(n, l)| LinkPose { name: n.to_string(), pose: Pose::from_isometry(&(base * l)) })
+        .collect()
 }
 
 fn bench(c: &mut Criterion) {

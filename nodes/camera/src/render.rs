@@ -39,6 +39,9 @@ pub struct Render {
     pub objects: Vec<String>,
 }
 
+/// One pixel's linear colour, measured depth, true depth and mask code.
+type Pixel = ([f32; 3], f32, f32, u16);
+
 /// The camera core.
 #[derive(Debug, Clone)]
 pub struct Renderer {
@@ -88,7 +91,7 @@ impl Renderer {
         let lights = Lights::new(&self.lighting, sc, seed);
         let scene = RenderScene::new(state, &self.cell, &self.robot, skip).map_err(CameraError::Scene)?;
         let (w, h) = (self.model.intrinsics.width as usize, self.model.intrinsics.height as usize);
-        let rows: Vec<Vec<([f32; 3], f32, f32, u16)>> = (0..h)
+        let rows: Vec<Vec<Pixel>> = (0..h)
             .into_par_iter()
             .map(|y| {
                 (0..w)
@@ -124,7 +127,7 @@ impl Renderer {
         })
     }
 
-    fn pixel(&self, scene: &RenderScene, lights: &Lights, u: f64, v: f64, rng: &mut Rng) -> ([f32; 3], f32, f32, u16) {
+    fn pixel(&self, scene: &RenderScene, lights: &Lights, u: f64, v: f64, rng: &mut Rng) -> Pixel {
         let (o, d) = self.model.ray(u, v);
         let o = Vector::new(o.x as f32, o.y as f32, o.z as f32);
         let d = Vector::new(d.x as f32, d.y as f32, d.z as f32);
@@ -159,13 +162,17 @@ impl Renderer {
         };
         let well = self.camera.full_well_e as f32;
         let read_e = 5.0f32;
+        // sRGB encoding through a table: 4096 linear steps are finer than 8-bit output.
+        let lut: Vec<u8> = (0..4096).map(|i| (srgb(i as f32 / 4095.0) * 255.0).round() as u8).collect();
         let mut out = vec![0u8; linear.len() * 3];
         out.par_chunks_mut(3).zip(linear.par_iter()).enumerate().for_each(|(i, (px, c))| {
             let mut rng = Rng::fork(seed ^ 0x5EED_C010, i as u64);
+            let (n0, n1) = rng.normal_pair();
+            let noise = [n0, n1, rng.normal()];
             for k in 0..3 {
                 let e = c[k].max(0.0) * well;
-                let noisy = (e + (e + read_e * read_e).sqrt() * rng.normal() as f32) / well;
-                px[k] = (srgb((noisy * gain).clamp(0.0, 1.0)) * 255.0).round() as u8;
+                let noisy = (e + (e + read_e * read_e).sqrt() * noise[k] as f32) / well;
+                px[k] = lut[((noisy * gain).clamp(0.0, 1.0) * 4095.0).round() as usize];
             }
         });
         out

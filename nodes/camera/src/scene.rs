@@ -88,6 +88,10 @@ pub struct RenderScene {
     table_half: [f32; 2],
     pub table_albedo: [f32; 3],
     pub wall_albedo: [f32; 3],
+    /// Items from this index on are robot parts, grouped by link: a ray that misses a
+    /// group's sphere skips the whole link.
+    robot_from: usize,
+    robot_groups: Vec<(usize, usize, Vector, f32)>,
 }
 
 const EPS: f32 = 1e-4;
@@ -120,6 +124,8 @@ impl RenderScene {
             let surface = Surface::Object(objects.len() - 1);
             items.push(item(shape, frame * local, frame, optics, surface));
         }
+        let robot_from = items.len();
+        let mut robot_groups = Vec::new();
         // The robot, as far as the scene state tells its pose (links and hand).
         let robot_optics = Optics::Diffuse { albedo: [0.45, 0.06, 0.05], pattern: Pattern::Plain };
         for (li, cols) in robot.link_colliders.iter().enumerate() {
@@ -139,11 +145,16 @@ impl RenderScene {
                     }
                 }
             }
+            let first = items.len();
             for (iso, prim) in all {
                 let (shape, pose) = primitive_shape(&iso, &prim);
                 let gray = Optics::Diffuse { albedo: [0.2, 0.2, 0.22], pattern: Pattern::Plain };
                 let optics = if li >= 7 { gray } else { robot_optics.clone() };
                 items.push(item(shape, pose, pose, optics, Surface::Robot));
+            }
+            if items.len() > first {
+                let (c, r) = group_sphere(&items[first..]);
+                robot_groups.push((first, items.len(), c, r));
             }
         }
         let walls = cell
@@ -165,6 +176,8 @@ impl RenderScene {
             table_half: [cell.table.half.x as f32, cell.table.half.y as f32],
             table_albedo: [0.56, 0.52, 0.46],
             wall_albedo: [0.62, 0.63, 0.65],
+            robot_from,
+            robot_groups,
         })
     }
 
@@ -188,19 +201,31 @@ impl RenderScene {
             }
         }
         let ray = Ray::new(o, d);
-        for (i, it) in self.items.iter().enumerate() {
+        for i in self.candidates(o, d) {
+            let it = &self.items[i];
             if Some(i) == skip || !sphere_hit(it.center, it.radius, o, d, max_t) {
                 continue;
             }
-            if let Some(h) = it.shape.cast_ray_and_get_normal(&it.pose, &ray, max_t, true) {
-                if h.time_of_impact > EPS {
-                    max_t = h.time_of_impact;
-                    let n = if h.normal.dot(d) > 0.0 { -h.normal } else { h.normal };
-                    best = Some(Hit { t: max_t, point: o + d * max_t, normal: n, surface: it.surface, item: Some(i) });
-                }
+            if let Some(h) = it.shape.cast_ray_and_get_normal(&it.pose, &ray, max_t, true)
+                && h.time_of_impact > EPS
+            {
+                max_t = h.time_of_impact;
+                let n = if h.normal.dot(d) > 0.0 { -h.normal } else { h.normal };
+                best = Some(Hit { t: max_t, point: o + d * max_t, normal: n, surface: it.surface, item: Some(i) });
             }
         }
         best
+    }
+
+    /// Indices of the items a ray may hit: every object, and the robot links whose group
+    /// sphere the ray's line passes through.
+    fn candidates(&self, o: Vector, d: Vector) -> impl Iterator<Item = usize> + '_ {
+        let groups = self
+            .robot_groups
+            .iter()
+            .filter(move |(_, _, c, r)| sphere_hit(*c, *r, o, d, f32::INFINITY))
+            .flat_map(|(a, b, _, _)| *a..*b);
+        (0..self.robot_from).chain(groups)
     }
 
     /// Where a ray that starts inside item `i` leaves it: distance and outward normal.
@@ -237,7 +262,8 @@ impl RenderScene {
             }
         }
         let ray = Ray::new(p, d);
-        for it in &self.items {
+        for i in self.candidates(p, d) {
+            let it = &self.items[i];
             if !sphere_hit(it.center, it.radius, p, d, len) {
                 continue;
             }
@@ -294,6 +320,16 @@ impl RenderScene {
             },
         }
     }
+}
+
+/// A sphere around every item of a group.
+fn group_sphere(items: &[Item]) -> (Vector, f32) {
+    if items.is_empty() {
+        return (Vector::ZERO, 0.0);
+    }
+    let c = items.iter().fold(Vector::ZERO, |a, it| a + it.center) / items.len() as f32;
+    let r = items.iter().map(|it| (it.center - c).length() + it.radius).fold(0.0, f32::max);
+    (c, r)
 }
 
 fn item(shape: SharedShape, pose: Pose, frame: Pose, optics: Optics, surface: Surface) -> Item {

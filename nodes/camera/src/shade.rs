@@ -60,16 +60,33 @@ pub fn irradiance(scene: &RenderScene, lights: &Lights, p: Vector, n: Vector, rn
         }
     }
     if area_total > 0.0 {
+        let jitter = |l: &crate::light::PointLight, rng: &mut Rng| {
+            let h = (l.size / 2.0) as f64;
+            l.position + Vector::new(rng.uniform(-h, h) as f32, rng.uniform(-h, h) as f32, 0.0)
+        };
         let mut pick = rng.unit() as f32 * area_total;
         let k = shares.iter().position(|s| {
             pick -= *s;
             pick <= 0.0 && *s > 0.0
         });
         if let Some(l) = k.map(|k| &lights.points[k]) {
-            let h = l.size / 2.0;
-            let pos = l.position
-                + Vector::new(rng.uniform(-h as f64, h as f64) as f32, rng.uniform(-h as f64, h as f64) as f32, 0.0);
-            e = add(e, scene.transmission(origin, pos), area_total);
+            let t = scene.transmission(origin, jitter(l, rng));
+            if t[0] >= 1.0 && t[1] >= 1.0 && t[2] >= 1.0 {
+                e = add(e, t, area_total);
+            } else {
+                // In a penumbra (or full shadow): two stratified rays to each panel (one
+                // per half), weighted by its share, so shadow edges are smooth rather
+                // than speckled.
+                let mut acc = [0.0f32; 3];
+                for (k, l) in lights.points.iter().enumerate().filter(|(k, _)| *k < shares.len() && shares[*k] > 0.0) {
+                    let (q, h) = ((l.size / 4.0) as f64, (l.size / 2.0) as f64);
+                    for sx in [-1.0, 1.0] {
+                        let off = Vector::new((sx * q + rng.uniform(-q, q)) as f32, rng.uniform(-h, h) as f32, 0.0);
+                        acc = add(acc, scene.transmission(origin, l.position + off), 0.5 * shares[k]);
+                    }
+                }
+                e = add(e, acc, 1.0);
+            }
         }
     }
     e
