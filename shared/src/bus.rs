@@ -205,3 +205,17 @@ pub async fn live_nodes(session: &Session, pattern: &str, timeout: Duration) -> 
     out.dedup();
     Ok(out)
 }
+
+/// Publishes `msg` on `publisher` from a blocking context (a request handler); a failure
+/// is logged, never fatal: topics are for recorders, replies carry the results.
+pub fn publish<T: Message>(publisher: &zenoh::pubsub::Publisher<'_>, msg: &T) {
+    use zenoh::Wait;
+    match encode(msg) {
+        Ok(bytes) => {
+            if let Err(e) = publisher.put(bytes).wait() {
+                tracing::warn!(error = %e, what = T::NAME, "publish failed");
+            }
+        }
+        Err(e) => tracing::warn!(error = %e, what = T::NAME, "encode failed"),
+    }
+}

@@ -5,29 +5,13 @@
 use std::sync::{Arc, Mutex};
 
 use anyhow::Context;
-use zenoh::Wait;
-use zenoh::pubsub::Publisher;
 
-use glint_shared::bus;
-use glint_shared::codec::encode;
+use glint_shared::bus::{self, publish};
 use glint_shared::config::CellConfig;
 use glint_shared::keys::{Keys, NodeName};
-use glint_shared::msg::{
-    ErrorKind, ErrorReply, ExecuteRequest, GraspOutcome, Message, ResetRequest, SceneRequest, SceneState,
-};
+use glint_shared::msg::{ErrorKind, ErrorReply, ExecuteRequest, GraspOutcome, ResetRequest, SceneRequest, SceneState};
 
 use crate::sim::ArmSim;
-
-fn publish<T: Message>(p: &Publisher<'_>, msg: &T) {
-    match encode(msg) {
-        Ok(bytes) => {
-            if let Err(e) = p.put(bytes).wait() {
-                tracing::warn!(error = %e, what = T::NAME, "publish failed");
-            }
-        }
-        Err(e) => tracing::warn!(error = %e, "encode failed"),
-    }
-}
 
 fn lock(sim: &Mutex<ArmSim>) -> Result<std::sync::MutexGuard<'_, ArmSim>, ErrorReply> {
     sim.lock().map_err(|_| ErrorReply::new(ErrorKind::Internal, "arm state poisoned by an earlier failure"))

@@ -42,11 +42,7 @@ pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()>
             ErrorReply::new(kind, e.to_string())
         })?;
         let frame = renderer.frame(&render, &req.scenario, seed, scene.seed, n);
-        if let Ok(bytes) = encode(&frame)
-            && let Err(e) = publisher.put(bytes).wait()
-        {
-            tracing::warn!(error = %e, "could not publish frame");
-        }
+        bus::publish(&publisher, &frame);
         Ok(frame)
     })
     .await?;

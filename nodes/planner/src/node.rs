@@ -2,10 +2,8 @@
 //! every plan also published on `glint/<cell>/planner/plans`.
 
 use anyhow::Context;
-use zenoh::Wait;
 
 use glint_shared::bus;
-use glint_shared::codec::encode;
 use glint_shared::config::CellConfig;
 use glint_shared::keys::{Keys, NodeName};
 use glint_shared::msg::{ArmPlan, ErrorReply, Header, PlanRequest};
@@ -24,11 +22,7 @@ pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()>
         seq += 1;
         let mut plan = planner.plan(&req.grasp, req.start_rad).map_err(|e| ErrorReply::new(e.kind(), e.to_string()))?;
         plan.header = Header::new(seq, "world");
-        if let Ok(bytes) = encode(&plan)
-            && let Err(e) = publisher.put(bytes).wait()
-        {
-            tracing::warn!(error = %e, "could not publish plan");
-        }
+        bus::publish(&publisher, &plan);
         Ok(plan)
     })
     .await?;
