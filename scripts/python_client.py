@@ -10,6 +10,7 @@ outcome, all with plain CBOR maps (see docs/wire.md).
 """
 import argparse
 import json
+import struct
 import sys
 import time
 
@@ -69,6 +70,14 @@ def main():
         print(f"plan with {len(steps)} steps: {' '.join(steps)}")
         out = ask(s, f"{base}/arm/execute", {"schema": SCHEMA, "header": header(3), "plan": plan})
         print(f"outcome: held={out['held']} object={out['object_name']} guarded={out['guarded']}")
+        frame = ask(s, f"{base}/camera/capture", {"schema": SCHEMA, "header": header(5), "scenario": "dim", "seed": 1})
+        intr = frame["intrinsics"]
+        w, h = intr["width"], intr["height"]
+        depth = struct.unpack(f"<{w * h}f", frame["depth_m"])
+        assert len(frame["rgb"]) == 3 * w * h, "rgb size"
+        centre = depth[(h // 2) * w + w // 2]
+        valid = sum(1 for d in depth if d > 0) / len(depth)
+        print(f"frame {w}x{h} at {frame['lux']:.0f} lux: centre depth {centre:.3f} m, {100 * valid:.1f}% valid")
         try:
             ask(s, f"{base}/planner/plan", {"schema": SCHEMA, "header": header(4),
                                             "grasp": dict(grasp, x_m=0.9), "start_rad": None})
