@@ -98,6 +98,12 @@ fn guarded_descent_stops_within_5_mm_of_first_contact() {
     // The first contact is where the pads reach the table (within the 1 mm contact band).
     assert!((stop.contact_z_m - pad).abs() < 0.002, "contact at TCP z {} (pads {pad} below TCP)", stop.contact_z_m);
     let d = (stop.contact_z_m - stop.stop_z_m).abs();
+    println!(
+        "guarded descent onto the table: first contact at TCP z {:.2} mm, stopped at {:.2} mm ({:.2} mm later)",
+        stop.contact_z_m * 1e3,
+        stop.stop_z_m * 1e3,
+        d * 1e3
+    );
     assert!(d < 0.005, "stopped {d} m from the first contact");
     assert!(!o.held);
 
@@ -116,6 +122,13 @@ fn guarded_descent_stops_within_5_mm_of_first_contact() {
     let stop = o.guarded.expect("touched");
     assert_eq!(stop.touched, "opaque-000-box");
     let d = (stop.contact_z_m - stop.stop_z_m).abs();
+    println!(
+        "guarded descent onto a box: first contact at TCP z {:.2} mm (top {:.2} mm + pads {:.2} mm), stopped {:.2} mm later",
+        stop.contact_z_m * 1e3,
+        t.top_m * 1e3,
+        pad * 1e3,
+        d * 1e3
+    );
     assert!(d < 0.005, "stopped {d} m from the first contact");
     // The pads met the object's top (which the pads may have pushed down a little).
     assert!(
