@@ -236,3 +236,112 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
     );
     Ok(pass)
 }
+
+/// One label-vs-physics comparison.
+#[derive(Debug, Clone)]
+struct LabelTrial {
+    quality: f64,
+    robust: bool,
+    success: bool,
+    verdict: String,
+}
+
+/// The label metric against physics rollouts on sampled grasps over training scenes
+/// (issue 4, in progress: the metric does not yet agree with physics well enough).
+pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, verbose: bool) -> anyhow::Result<bool> {
+    use glint_shared::grasp_quality::{Jaw, MetricScene, QualityParams, robust_quality};
+    use glint_shared::grasp_truth::truth_grasps;
+    use glint_shared::msg::{Grasp, ObjectSelection};
+    use glint_shared::rng::Rng;
+    let planner = Planner::new(cfg)?;
+    let jaw = Jaw::sawyer(&planner.robot);
+    let params = QualityParams::default();
+    let per_scene = 4;
+    let scenes = grasps.div_ceil(per_scene);
+    let t0 = std::time::Instant::now();
+    let results: Vec<Vec<LabelTrial>> = parallel(scenes, threads, |s| {
+        let seed = 20_000 + s as u64;
+        let count = if s % 3 == 0 { 3 } else { 1 };
+        let sel = ObjectSelection::FromSet { set: "train".into(), count };
+        let mut r = Rng::fork(seed, 7);
+        let mut out = Vec::new();
+        let Ok(scene) = glint_arm::ArmSim::new(cfg, planner.home).reset(seed, &sel) else { return out };
+        let Ok(metric) = MetricScene::new(&scene.objects) else { return out };
+        let objs: Vec<_> = scene.objects.iter().filter(|o| o.in_workspace).collect();
+        if objs.is_empty() {
+            return out;
+        }
+        for k in 0..per_scene {
+            // A mix: perturbed ground-truth grasps (mostly good), and random grasps near
+            // an object (often bad), so that both labels are well represented.
+            let o = objs[r.below(objs.len() as u64) as usize];
+            let truth = truth_grasps(o, planner.robot.open_gap_m() - 0.004, cfg.planner.min_tcp_height_m);
+            let g = if k % 2 == 0 && !truth.is_empty() {
+                let mut g = truth[r.below(truth.len() as u64) as usize].grasp.clone();
+                g.x_m += 0.006 * r.normal();
+                g.y_m += 0.006 * r.normal();
+                g.angle_rad += 0.25 * r.normal();
+                g
+            } else {
+                let p = o.pose.position_m;
+                let top = truth.first().map_or(0.03, |t| t.top_m);
+                Grasp {
+                    x_m: p[0] + r.uniform(-0.04, 0.04),
+                    y_m: p[1] + r.uniform(-0.04, 0.04),
+                    angle_rad: r.uniform(0.0, std::f64::consts::PI),
+                    z_m: Some((top - r.uniform(0.0, 0.04)).max(cfg.planner.min_tcp_height_m)),
+                    quality: None,
+                }
+            };
+            let Ok(plan) = planner.plan(&g, None) else { continue };
+            let q = robust_quality(&metric, &g, &jaw, &params, seed * 31 + k as u64);
+            let mut arm = glint_arm::ArmSim::new(cfg, planner.home);
+            if arm.reset(seed, &sel).is_err() {
+                continue;
+            }
+            let success = arm.execute(&plan).is_ok_and(|e| e.outcome.held && e.outcome.invalid.is_none());
+            let verdict = format!("{:?}", glint_shared::grasp_quality::evaluate(&metric, &g, &jaw, params.friction));
+            let verdict = verdict.split([' ', '{']).next().unwrap_or_default().to_string();
+            out.push(LabelTrial { quality: q, robust: q >= params.robust_threshold, success, verdict });
+        }
+        out
+    });
+    let all: Vec<LabelTrial> = results.into_iter().flatten().collect();
+    let n = all.len();
+    let agree = all.iter().filter(|t| t.robust == t.success).count();
+    let robust: Vec<&LabelTrial> = all.iter().filter(|t| t.robust).collect();
+    let robust_ok = robust.iter().filter(|t| t.success).count();
+    let (tp, fp) = (robust_ok, robust.len() - robust_ok);
+    let fneg = all.iter().filter(|t| !t.robust && t.success).count();
+    let tn = n - tp - fp - fneg;
+    println!(
+        "label metric vs physics on {n} sampled grasps over {scenes} training scenes ({:.0} s):",
+        t0.elapsed().as_secs_f64()
+    );
+    println!("  metric robust & physics held {tp:>5}   metric robust & dropped {fp:>5}");
+    println!("  metric not robust & held     {fneg:>5}   metric not robust & dropped {tn:>5}");
+    if verbose {
+        let mut hist = [0usize; 11];
+        for t in &all {
+            hist[(t.quality * 10.0).round() as usize] += 1;
+        }
+        println!("  quality histogram (0.0 .. 1.0): {hist:?}");
+        let mut kinds: std::collections::BTreeMap<(bool, bool, String), usize> = Default::default();
+        for t in &all {
+            *kinds.entry((t.robust, t.success, t.verdict.clone())).or_default() += 1;
+        }
+        for ((rb, ok, v), c) in kinds {
+            println!("  robust {rb:<5} held {ok:<5} nominal {v:<14} {c}");
+        }
+    }
+    let agreement = agree as f64 / n.max(1) as f64;
+    let precision = robust_ok as f64 / robust.len().max(1) as f64;
+    let pass = n >= 1000 && agreement >= 0.85 && precision >= 0.9;
+    println!(
+        "summary: agreement {:.1}% (need >= 85%), {:.1}% of metric-robust grasps held (need >= 90%), {n} grasps: {}",
+        100.0 * agreement,
+        100.0 * precision,
+        if pass { "PASS" } else { "FAIL" }
+    );
+    Ok(pass)
+}

@@ -145,6 +145,15 @@ pub enum Check {
         #[arg(long, default_value_t = 16)]
         angles: usize,
     },
+    /// The grasp label metric against physics rollouts.
+    Labels {
+        #[arg(long, default_value_t = 1000)]
+        grasps: usize,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        #[arg(long)]
+        verbose: bool,
+    },
     /// Depth and colour figures of the camera per object category.
     Sensor {
         #[arg(long, default_value_t = 20)]
@@ -278,6 +287,9 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Capture(a) => crate::camera::capture(&cfg, &a).await?,
         Command::Catalogue { out, scenario } => crate::camera::catalogue(&cfg, &out, &scenario)?,
         Command::Check(Check::Kinematics { nx, ny, angles }) => crate::checks::kinematics(&cfg, nx, ny, angles)?,
+        Command::Check(Check::Labels { grasps, threads, verbose }) => {
+            crate::checks::labels(&cfg, grasps, threads, verbose)?
+        }
         Command::Check(Check::Sensor { scenes }) => crate::checks::sensor(&cfg, scenes)?,
         Command::Check(Check::Grasps { attempts, threads, seed, verbose }) => {
             crate::checks::grasps(&cfg, attempts, threads, seed, verbose)?

@@ -15,6 +15,7 @@ pub mod codec;
 pub mod config;
 pub mod error;
 pub mod geometry;
+pub mod grasp_quality;
 pub mod grasp_truth;
 pub mod keys;
 pub mod msg;
