@@ -49,6 +49,17 @@ def main():
     }))
     with zenoh.open(conf) as s:
         base = f"glint/{a.cell}"
+        # Wait (up to a minute) for the nodes' liveliness tokens.
+        need = {"arm", "planner", "camera"}
+        deadline = time.time() + 60
+        while True:
+            live = {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in s.liveliness().get(f"{base}/alive/*", timeout=2.0) if r.ok is not None}
+            if need <= live:
+                break
+            if time.time() > deadline:
+                sys.exit(f"nodes not up after 60 s: live = {sorted(live)}")
+            time.sleep(0.2)
+        print(f"live nodes: {sorted(live)}")
         scene = ask(s, f"{base}/arm/reset", {"schema": SCHEMA, "header": header(1), "seed": a.seed,
                                              "objects": {"type": "named", "names": ["opaque-000-box"]}})
         obj = scene["objects"][0]
