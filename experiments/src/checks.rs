@@ -299,7 +299,19 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, verbose: bool) ->
             if arm.reset(seed, &sel).is_err() {
                 continue;
             }
-            let success = arm.execute(&plan).is_ok_and(|e| e.outcome.held && e.outcome.invalid.is_none());
+            let ex = arm.execute(&plan);
+            let success = ex.as_ref().is_ok_and(|e| e.outcome.held && e.outcome.invalid.is_none());
+            if verbose && !success && q >= params.robust_threshold {
+                let why = match &ex {
+                    Ok(e) => e
+                        .outcome
+                        .invalid
+                        .clone()
+                        .unwrap_or_else(|| format!("not held, gap {:.1} mm", e.outcome.finger_gap_m * 1e3)),
+                    Err(e) => e.to_string(),
+                };
+                println!("    robust but failed: seed {seed} q {q:.2}: {why}");
+            }
             let verdict = format!("{:?}", glint_shared::grasp_quality::evaluate(&metric, &g, &jaw, params.friction));
             let verdict = verdict.split([' ', '{']).next().unwrap_or_default().to_string();
             out.push(LabelTrial { quality: q, robust: q >= params.robust_threshold, success, verdict });

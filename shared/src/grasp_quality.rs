@@ -143,6 +143,9 @@ fn v(p: Point3<f64>) -> Vector {
     Vector::new(p.x as f32, p.y as f32, p.z as f32)
 }
 
+/// Clearance the open fingers need around an object on the way down, m.
+pub const FINGER_CLEARANCE_M: f64 = 0.002;
+
 /// The nominal verdict of one grasp (`z_m` must be set).
 pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Verdict {
     let z = g.z_m.unwrap_or(0.0);
@@ -191,8 +194,12 @@ pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Ver
         }
     }
     // Closing: rays across each pad face toward the other pad.
-    let side = |sign: f64| -> Option<(f64, u32, Point3<f64>)> {
-        let mut best: Option<(f64, u32, Point3<f64>)> = None;
+    // Per side: travel to the first contact, object, point, surface normal, and whether
+    // the contact is at the pad's lower or upper edge (an edge contact feels the surface
+    // normal; a contact inside the pad is a face contact along the pad normal).
+    type Contact = (f64, u32, Point3<f64>, Vector3<f64>, bool);
+    let side = |sign: f64| -> Option<Contact> {
+        let mut best: Option<Contact> = None;
         for k in 0..4 {
             let h = -jaw.pad_low + 0.002 + (jaw.pad_high + jaw.pad_low - 0.004) * k as f64 / 3.0;
             for j in -1..=1 {
@@ -201,10 +208,11 @@ pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Ver
                 let dir = frame.rotation * Vector3::new(0.0, -sign, 0.0);
                 let ray = Ray::new(v(o), Vector::new(dir.x as f32, dir.y as f32, dir.z as f32));
                 for (id, shape, spose) in &scene.items {
-                    if let Some(t) = shape.cast_ray(spose, &ray, jaw.open_gap as f32, true) {
-                        let t = t as f64;
+                    if let Some(hit) = shape.cast_ray_and_get_normal(spose, &ray, jaw.open_gap as f32, true) {
+                        let t = hit.time_of_impact as f64;
                         if best.is_none_or(|b| t < b.0) {
-                            best = Some((t, *id, o + dir * t));
+                            let n = Vector3::new(hit.normal.x as f64, hit.normal.y as f64, hit.normal.z as f64);
+                            best = Some((t, *id, o + dir * t, n, k == 0 || k == 3));
                         }
                     }
                 }
@@ -212,7 +220,9 @@ pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Ver
         }
         best
     };
-    let (Some((tl, idl, pl)), Some((tr, idr, pr))) = (side(1.0), side(-1.0)) else { return Verdict::NoContact };
+    let (Some((tl, idl, pl, nl, el)), Some((tr, idr, pr, nr, er))) = (side(1.0), side(-1.0)) else {
+        return Verdict::NoContact;
+    };
     if idl != idr {
         return Verdict::TwoObjects;
     }
@@ -225,8 +235,14 @@ pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Ver
     let line = (pl - pr).normalize();
     let angle = line.dot(&axis).abs().clamp(-1.0, 1.0).acos();
     let cone = friction.max(0.0).atan();
-    if angle > cone {
-        return Verdict::OutsideCone(angle - cone);
+    // Each pad pushes along the closing axis: the surface normal at its contact must lie
+    // inside the friction cone about that axis, or the surface wedges out of the grip.
+    let wedge = |edge: bool, n: Vector3<f64>, toward: Vector3<f64>| {
+        if edge { n.dot(&toward).clamp(-1.0, 1.0).acos() } else { 0.0 }
+    };
+    let worst = angle.max(wedge(el, nl, axis)).max(wedge(er, nr, -axis));
+    if worst > cone {
+        return Verdict::OutsideCone(worst - cone);
     }
     Verdict::Closure { object: idl, width_m: width }
 }

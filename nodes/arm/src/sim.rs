@@ -398,6 +398,20 @@ impl<'a> Run<'a> {
             let q = sample(traj, tau);
             self.w.command_arm(&q);
             let contacts = self.tick(label);
+            // A finger or the palm landing on an object before the grasp closes would be a
+            // collision on a real arm; this kinematic arm would shove the object instead, so
+            // the attempt is invalid (reference/rapier.md). A guarded descent stops there.
+            if !guarded
+                && !self.rec.closed
+                && self.rec.invalid.is_none()
+                && let Some(&(part, other)) = contacts.iter().find(|(_, o)| matches!(o, Part::Object(_)))
+            {
+                self.rec.invalid = Some(format!(
+                    "{} hit {} during {label} before closing",
+                    part_name(self.w, part),
+                    part_name(self.w, other)
+                ));
+            }
             if guarded
                 && !stopping
                 && let Some(&(_, other)) = contacts.first()
