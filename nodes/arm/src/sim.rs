@@ -323,7 +323,7 @@ impl<'a> Run<'a> {
     /// One physics step with bookkeeping: contacts, ejection check, joint states.
     fn tick(&mut self, label: &str) -> Vec<(Part, Part)> {
         self.w.step();
-        let contacts = self.w.gripper_contacts();
+        let contacts = self.w.robot_contacts();
         for &(a, b) in &contacts {
             if !self.rec.seen.contains(&(a, b)) {
                 self.rec.seen.push((a, b));
@@ -431,7 +431,7 @@ impl<'a> Run<'a> {
 
     fn check_hold(&mut self) {
         self.w.sync_poses();
-        let contacts = self.w.gripper_contacts();
+        let contacts = self.w.robot_contacts();
         let min_h = self.cfg.sim.hold_min_height_m;
         let touching = |id: u32, f: Part| contacts.iter().any(|&(a, b)| a == f && b == Part::Object(id));
         self.rec.gap_at_check = self.w.finger_gap();

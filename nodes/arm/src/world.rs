@@ -52,8 +52,9 @@ impl Part {
         })
     }
 
-    pub fn is_gripper(self) -> bool {
-        matches!(self, Part::Palm | Part::LeftFinger | Part::RightFinger)
+    /// Any part of the robot: links, palm or fingers.
+    pub fn is_robot(self) -> bool {
+        matches!(self, Part::Link(_) | Part::Palm | Part::LeftFinger | Part::RightFinger)
     }
 }
 
@@ -336,8 +337,9 @@ impl CellWorld {
             .fold(0.0, f64::max)
     }
 
-    /// Every active contact between a gripper part and something else, as (gripper, other).
-    pub fn gripper_contacts(&self) -> Vec<(Part, Part)> {
+    /// Every active contact between a robot part and something else, as (robot, other).
+    /// (Links against the table or walls make no contacts: both are kinematic or fixed.)
+    pub fn robot_contacts(&self) -> Vec<(Part, Part)> {
         let mut out = Vec::new();
         for pair in self.world.narrow_phase.contact_pairs() {
             // Speculative contacts (within the prediction distance) do not count: the
@@ -349,7 +351,7 @@ impl CellWorld {
             let (Some(a), Some(b)) = (part(pair.collider1), part(pair.collider2)) else {
                 continue;
             };
-            match (a.is_gripper(), b.is_gripper()) {
+            match (a.is_robot(), b.is_robot()) {
                 (true, false) => out.push((a, b)),
                 (false, true) => out.push((b, a)),
                 _ => {}
