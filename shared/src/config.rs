@@ -195,7 +195,7 @@ impl Default for SimConfig {
             contact_damping: 2.0,
             drop_box_m: [0.2, 0.3],
             drop_height_m: [0.06, 0.2],
-            settle_max_s: 3.0,
+            settle_max_s: 8.0,
             hold_min_height_m: 0.1,
         }
     }
