@@ -271,28 +271,11 @@ pub fn robust_quality(scene: &MetricScene, g: &Grasp, jaw: &Jaw, p: &QualityPara
 mod tests {
     use super::*;
     use crate::geometry::Pose;
-    use crate::scene::{Category, Material, ObjectSpec, Shape};
+    use crate::scene::{Category, Shape};
 
     fn boxed(x: f64, y: f64, half: [f64; 3]) -> SceneObject {
-        SceneObject {
-            id: 4,
-            spec: ObjectSpec {
-                name: "b".into(),
-                family: "box".into(),
-                shape: Shape::Box { half_extents_m: half },
-                material: Material {
-                    category: Category::Opaque,
-                    color_rgb: [0.5; 3],
-                    ior: 1.5,
-                    roughness: 0.5,
-                    friction: 0.5,
-                    pattern: Default::default(),
-                },
-                mass_kg: 0.1,
-            },
-            pose: Pose { position_m: [x, y, half[2]], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] },
-            in_workspace: true,
-        }
+        let pose = Pose { position_m: [x, y, half[2]], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        SceneObject::plain(4, "b", Shape::Box { half_extents_m: half }, Category::Opaque, pose)
     }
 
     #[test]

@@ -137,28 +137,10 @@ pub fn truth_grasps(obj: &SceneObject, max_width_m: f64, min_tcp_m: f64) -> Vec<
 mod tests {
     use super::*;
     use crate::geometry::Pose;
-    use crate::scene::{Category, Material, ObjectSpec};
+    use crate::scene::Category;
 
     fn obj(shape: Shape, pose: Pose) -> SceneObject {
-        SceneObject {
-            id: 0,
-            spec: ObjectSpec {
-                name: "t".into(),
-                family: "box".into(),
-                shape,
-                material: Material {
-                    category: Category::Opaque,
-                    color_rgb: [0.5; 3],
-                    ior: 1.5,
-                    roughness: 0.5,
-                    friction: 0.5,
-                    pattern: Default::default(),
-                },
-                mass_kg: 0.1,
-            },
-            pose,
-            in_workspace: true,
-        }
+        SceneObject::plain(0, "t", shape, Category::Opaque, pose)
     }
 
     #[test]

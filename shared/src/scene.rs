@@ -166,3 +166,28 @@ pub struct SceneObject {
     /// False once the object has been carried out of (or fell out of) the workspace.
     pub in_workspace: bool,
 }
+
+impl SceneObject {
+    /// A plain grey 100 g object of `category` at `pose` (tests, tools, hand-built scenes).
+    pub fn plain(id: u32, name: &str, shape: Shape, category: Category, pose: Pose) -> Self {
+        Self {
+            id,
+            spec: ObjectSpec {
+                name: name.into(),
+                family: "plain".into(),
+                shape,
+                material: Material {
+                    category,
+                    color_rgb: [0.5; 3],
+                    ior: 1.5,
+                    roughness: 0.5,
+                    friction: 0.5,
+                    pattern: Pattern::Plain,
+                },
+                mass_kg: 0.1,
+            },
+            pose,
+            in_workspace: true,
+        }
+    }
+}

@@ -90,7 +90,6 @@ pub struct CellWorld {
     pub q: [f64; DOF],
     pub time_s: f64,
     pub dt: f64,
-    robot_group: InteractionGroups,
 }
 
 impl std::fmt::Debug for CellWorld {
@@ -190,7 +189,6 @@ impl CellWorld {
             q,
             time_s: 0.0,
             dt: s.dt_s,
-            robot_group,
         }
     }
 
@@ -360,9 +358,5 @@ impl CellWorld {
         out.sort();
         out.dedup();
         out
-    }
-
-    pub fn robot_group(&self) -> InteractionGroups {
-        self.robot_group
     }
 }

@@ -6,7 +6,7 @@ use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
 use glint_shared::geometry::Pose;
 use glint_shared::msg::{Header, SCHEMA_VERSION, SceneState};
-use glint_shared::scene::{Category, Material, ObjectSpec, Pattern, SceneObject, Shape};
+use glint_shared::scene::{Category, SceneObject, Shape};
 
 fn scene(objects: Vec<SceneObject>) -> SceneState {
     SceneState {
@@ -22,25 +22,8 @@ fn scene(objects: Vec<SceneObject>) -> SceneState {
 }
 
 fn box_at(x: f64, y: f64, half: [f64; 3], category: Category) -> SceneObject {
-    SceneObject {
-        id: 0,
-        spec: ObjectSpec {
-            name: "box".into(),
-            family: "box".into(),
-            shape: Shape::Box { half_extents_m: half },
-            material: Material {
-                category,
-                color_rgb: [0.5; 3],
-                ior: 1.5,
-                roughness: 0.5,
-                friction: 0.5,
-                pattern: Pattern::Plain,
-            },
-            mass_kg: 0.1,
-        },
-        pose: Pose { position_m: [x, y, half[2]], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] },
-        in_workspace: true,
-    }
+    let pose = Pose { position_m: [x, y, half[2]], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+    SceneObject::plain(0, "box", Shape::Box { half_extents_m: half }, category, pose)
 }
 
 /// Table pixels in the central part of the image (away from walls).
