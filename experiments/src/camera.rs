@@ -12,7 +12,7 @@ use glint_camera::output::{depth_preview, save_frame};
 use glint_planner::Planner;
 use glint_shared::catalogue::{Catalogue, resting_pose};
 use glint_shared::config::CellConfig;
-use glint_shared::msg::{Header, ObjectSelection, SCHEMA_VERSION, SceneState};
+use glint_shared::msg::{ObjectSelection, SceneState};
 
 use crate::cli::CaptureArgs;
 use crate::client::CellClient;
@@ -64,16 +64,7 @@ pub fn catalogue(cfg: &CellConfig, out: &Path, scenario: &str) -> anyhow::Result
                 pose: resting_pose(spec, 0.0, 0.0, 0.5),
                 in_workspace: true,
             };
-            let scene = SceneState {
-                schema: SCHEMA_VERSION,
-                header: Header::new(0, "world"),
-                seed: 0,
-                sim_time_s: 0.0,
-                objects: vec![obj],
-                links: vec![],
-                joints_rad: [0.0; 7],
-                finger_gap_m: 0.0,
-            };
+            let scene = SceneState::objects_only(0, vec![obj]);
             let r = renderer.render(&scene, scenario, 7, None)?;
             let preview = depth_preview(&r.depth, (0.55, 0.72));
             // Crop around the image centre (the object), 1:1 pixels.

@@ -175,6 +175,23 @@ pub struct SceneState {
 }
 message!(SceneState, "SceneState");
 
+impl SceneState {
+    /// A scene of just these objects, with no robot in it (renders of single objects,
+    /// hand-built test scenes).
+    pub fn objects_only(seed: u64, objects: Vec<SceneObject>) -> Self {
+        Self {
+            schema: SCHEMA_VERSION,
+            header: Header::new(0, "world"),
+            seed,
+            sim_time_s: 0.0,
+            objects,
+            links: vec![],
+            joints_rad: [0.0; DOF],
+            finger_gap_m: 0.0,
+        }
+    }
+}
+
 /// arm/joint_states topic.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JointState {

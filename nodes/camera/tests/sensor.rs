@@ -5,20 +5,11 @@ use glint_camera::{CameraError, Renderer};
 use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
 use glint_shared::geometry::Pose;
-use glint_shared::msg::{Header, SCHEMA_VERSION, SceneState};
+use glint_shared::msg::SceneState;
 use glint_shared::scene::{Category, SceneObject, Shape};
 
 fn scene(objects: Vec<SceneObject>) -> SceneState {
-    SceneState {
-        schema: SCHEMA_VERSION,
-        header: Header::new(0, "world"),
-        seed: 0,
-        sim_time_s: 0.0,
-        objects,
-        links: vec![],
-        joints_rad: [0.0; 7],
-        finger_gap_m: 0.0,
-    }
+    SceneState::objects_only(0, objects)
 }
 
 fn box_at(x: f64, y: f64, half: [f64; 3], category: Category) -> SceneObject {
