@@ -317,22 +317,23 @@ impl CellWorld {
         }
     }
 
-    /// Largest linear speed of any object, m/s.
-    pub fn max_object_speed(&self) -> f64 {
+    /// Largest of `f` over the bodies of the objects still in the world.
+    fn max_over_objects(&self, f: impl Fn(&RigidBody) -> f32) -> f64 {
         self.objects
             .iter()
             .filter_map(|o| o.handle.and_then(|h| self.world.bodies.get(h)))
-            .map(|b| b.linvel().length() as f64)
+            .map(|b| f(b) as f64)
             .fold(0.0, f64::max)
+    }
+
+    /// Largest linear speed of any object, m/s.
+    pub fn max_object_speed(&self) -> f64 {
+        self.max_over_objects(|b| b.linvel().length())
     }
 
     /// Largest angular speed of any object, rad/s.
     pub fn max_object_spin(&self) -> f64 {
-        self.objects
-            .iter()
-            .filter_map(|o| o.handle.and_then(|h| self.world.bodies.get(h)))
-            .map(|b| b.angvel().length() as f64)
-            .fold(0.0, f64::max)
+        self.max_over_objects(|b| b.angvel().length())
     }
 
     /// Every active contact between a robot part and something else, as (robot, other).
