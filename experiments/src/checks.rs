@@ -310,7 +310,10 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, verbose: bool) ->
                         .unwrap_or_else(|| format!("not held, gap {:.1} mm", e.outcome.finger_gap_m * 1e3)),
                     Err(e) => e.to_string(),
                 };
-                println!("    robust but failed: seed {seed} q {q:.2}: {why}");
+                println!(
+                    "    robust but failed: seed {seed} q {q:.2}: {why} grasp {:.4} {:.4} {:.3} {:?}",
+                    g.x_m, g.y_m, g.angle_rad, g.z_m
+                );
             }
             let verdict = format!("{:?}", glint_shared::grasp_quality::evaluate(&metric, &g, &jaw, params.friction));
             let verdict = verdict.split([' ', '{']).next().unwrap_or_default().to_string();
@@ -338,6 +341,17 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, verbose: bool) ->
             hist[(t.quality * 10.0).round() as usize] += 1;
         }
         println!("  quality histogram (0.0 .. 1.0): {hist:?}");
+        for th in [0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95] {
+            let rb: Vec<_> = all.iter().filter(|t| t.quality >= th).collect();
+            let ok = rb.iter().filter(|t| t.success).count();
+            let ag = all.iter().filter(|t| (t.quality >= th) == t.success).count();
+            println!(
+                "  threshold {th:.2}: {} robust, precision {:.1}%, agreement {:.1}%",
+                rb.len(),
+                100.0 * ok as f64 / rb.len().max(1) as f64,
+                100.0 * ag as f64 / n.max(1) as f64
+            );
+        }
         let mut kinds: std::collections::BTreeMap<(bool, bool, String), usize> = Default::default();
         for t in &all {
             *kinds.entry((t.robust, t.success, t.verdict.clone())).or_default() += 1;

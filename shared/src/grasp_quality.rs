@@ -34,8 +34,9 @@ pub struct Jaw {
     pub pad_width: f64,
     pub pad_low: f64,
     pub pad_high: f64,
-    /// Finger thickness outside the pad face, m.
+    /// Finger thickness outside the pad face and its widest size across the closing axis, m.
     pub finger_thickness: f64,
+    pub finger_width: f64,
     /// Height of the palm's lowest point above the TCP, m.
     pub palm_above: f64,
 }
@@ -56,13 +57,26 @@ impl Jaw {
             Some((c, s)) => (tcp - (base + c.z + s[2] / 2.0), base + c.z - s[2] / 2.0 - tcp, s[0]),
             None => (0.0028, -0.034, 0.016),
         };
+        // The finger's outer extent over all its boxes (the finger bar reaches further out
+        // than the pad), measured from the pad face.
+        let boxes = || {
+            r.finger.iter().filter_map(|c| match c.primitive {
+                Primitive::Box { size } => Some((c.origin.translation.vector, size)),
+                _ => None,
+            })
+        };
+        let inner = boxes().map(|(c, s)| c.y - s[1] / 2.0).fold(f64::INFINITY, f64::min);
+        let outer = boxes().map(|(c, s)| c.y + s[1] / 2.0).fold(f64::NEG_INFINITY, f64::max);
+        let wide = boxes().map(|(_, s)| s[0]).fold(width, f64::max);
+        let thickness = if outer > inner { outer - inner } else { 0.014 };
         Self {
             open_gap: r.open_gap_m(),
             closed_gap: r.closed_gap_m,
             pad_width: width,
+            finger_width: wide,
             pad_low: -low,
             pad_high: -high,
-            finger_thickness: 0.014,
+            finger_thickness: thickness,
             palm_above: crate::grasp_truth::TCP_TO_PALM_M,
         }
     }
@@ -161,29 +175,13 @@ pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Ver
     };
     let open = jaw.open_gap / 2.0;
     let reach = 0.15; // the fingers sweep from this far above the TCP
+    // The swept finger: from the pad face outward over the whole finger, widened by the
+    // clearance on its outer side and across; the pad face itself stays where it is.
+    let (c, t) = (FINGER_CLEARANCE_M, jaw.finger_thickness);
+    let (half_x, half_y, centre) = (jaw.finger_width / 2.0 + c, (t + c) / 2.0, open + (t + c) / 2.0);
     let parts = [
-        (
-            "left finger",
-            boxed(
-                0.0,
-                open + jaw.finger_thickness / 2.0,
-                -jaw.pad_low,
-                reach,
-                jaw.pad_width / 2.0,
-                jaw.finger_thickness / 2.0,
-            ),
-        ),
-        (
-            "right finger",
-            boxed(
-                0.0,
-                -open - jaw.finger_thickness / 2.0,
-                -jaw.pad_low,
-                reach,
-                jaw.pad_width / 2.0,
-                jaw.finger_thickness / 2.0,
-            ),
-        ),
+        ("left finger", boxed(0.0, centre, -jaw.pad_low - c, reach, half_x, half_y)),
+        ("right finger", boxed(0.0, -centre, -jaw.pad_low - c, reach, half_x, half_y)),
         ("palm", boxed(0.0, 0.0, jaw.palm_above, reach, 0.03, 0.05)),
     ];
     for (name, (cuboid, pose)) in &parts {

@@ -338,6 +338,18 @@ impl CellWorld {
 
     /// Every active contact between a robot part and something else, as (robot, other).
     /// (Links against the table or walls make no contacts: both are kinematic or fixed.)
+    /// Whether two colliders are within `tol` metres of each other at their current poses.
+    fn within(&self, h1: ColliderHandle, h2: ColliderHandle, tol: f32) -> bool {
+        let (Some(c1), Some(c2)) = (self.world.colliders.get(h1), self.world.colliders.get(h2)) else {
+            return false;
+        };
+        match rapier3d::parry::query::distance(c1.position(), c1.shape(), c2.position(), c2.shape()) {
+            Ok(d) => d.distance <= tol,
+            // Pairs parry cannot measure exactly keep the narrow phase's verdict.
+            Err(_) => true,
+        }
+    }
+
     pub fn robot_contacts(&self) -> Vec<(Part, Part)> {
         let mut out = Vec::new();
         for pair in self.world.narrow_phase.contact_pairs() {
@@ -350,6 +362,12 @@ impl CellWorld {
             let (Some(a), Some(b)) = (part(pair.collider1), part(pair.collider2)) else {
                 continue;
             };
+            // The narrow phase updates cached manifold points approximately while shapes slide
+            // past each other, and can then report a penetration between shapes that are
+            // millimetres apart. The decision is taken on the exact distance at the current poses.
+            if !self.within(pair.collider1, pair.collider2, 1e-3) {
+                continue;
+            }
             match (a.is_robot(), b.is_robot()) {
                 (true, false) => out.push((a, b)),
                 (false, true) => out.push((b, a)),
