@@ -15,7 +15,7 @@ use glint_shared::keys::NodeName;
 pub const CONNECT_WAIT: Duration = Duration::from_secs(10);
 
 /// The nodes `glint up` can run in this build.
-pub const SIM_NODES: [NodeName; 3] = [NodeName::Camera, NodeName::Planner, NodeName::Arm];
+pub const SIM_NODES: [NodeName; 4] = [NodeName::Camera, NodeName::Perception, NodeName::Planner, NodeName::Arm];
 
 /// Opens the cell's router session, with a clear message when its port is taken.
 pub async fn open_router(cfg: &CellConfig) -> anyhow::Result<zenoh::Session> {
@@ -41,7 +41,13 @@ pub async fn run_node(node: NodeName, cfg: CellConfig) -> anyhow::Result<()> {
             glint_arm::node::run(session, cfg, home).await
         }
         NodeName::Camera => glint_camera::node::run(session, cfg).await,
-        other => bail!("node {other} is not part of this build yet (available: camera, planner, arm)"),
+        NodeName::Perception => {
+            let path = crate::teacher::resolve(&cfg.perception.teacher_weights);
+            let w = crate::teacher::load_weights(&path)?;
+            let p = glint_perception::Perception::new(&cfg, &w)?;
+            glint_perception::node::run(session, cfg, p).await
+        }
+        other => bail!("node {other} is not part of this build yet (available: camera, perception, planner, arm)"),
     }
 }
 

@@ -79,9 +79,68 @@ pub enum Command {
         #[arg(long, default_value = "standard")]
         scenario: String,
     },
+    /// Make the depth teacher's training data (seeded scenes of the opaque training objects,
+    /// depth frames, labelled grasps).
+    TeacherData {
+        #[arg(long, default_value = "data/teacher")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1200)]
+        scenes: usize,
+        #[arg(long, default_value_t = 96)]
+        per_scene: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
+    /// Train a network.
+    #[command(subcommand)]
+    Train(Train),
+    /// Success rates through a cell started in this process.
+    #[command(subcommand)]
+    Eval(Eval),
     /// Print figures and check them against what the issues require.
     #[command(subcommand)]
     Check(Check),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Eval {
+    /// Each test object alone, several attempts, per category (opaque, transparent, specular).
+    Isolated {
+        #[arg(long, default_value = "fc-gqcnn")]
+        method: String,
+        #[arg(long, default_value = "argmax")]
+        policy: String,
+        #[arg(long, default_value_t = 5)]
+        per_object: usize,
+        #[arg(long, default_value_t = 5000)]
+        seed: u64,
+        #[arg(long, default_value = "standard")]
+        scenario: String,
+        /// Use the configured router endpoint instead of a free loopback port.
+        #[arg(long)]
+        fixed_port: bool,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Train {
+    /// The FC-GQCNN-style depth teacher, from `glint teacher-data`'s folder.
+    Teacher {
+        #[arg(long, default_value = "data/teacher")]
+        data: PathBuf,
+        #[arg(long, default_value = "models/teacher")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+        #[arg(long, default_value_t = 6)]
+        epochs: usize,
+        #[arg(long, default_value_t = 64)]
+        batch: usize,
+        #[arg(long, default_value_t = 1e-3)]
+        lr: f64,
+    },
 }
 
 #[derive(Debug, Args)]
@@ -107,6 +166,12 @@ pub struct GraspArgs {
     /// TCP height above the table, m; omit for a guarded descent.
     #[arg(long)]
     pub z: Option<f64>,
+    /// Let perception choose the grasp from a captured frame ("fc-gqcnn").
+    #[arg(long, conflicts_with_all = ["x", "y", "truth"])]
+    pub method: Option<String>,
+    /// Policy of the method: argmax or random-crop.
+    #[arg(long, default_value = "argmax")]
+    pub policy: String,
 }
 
 #[derive(Debug, Args)]
@@ -153,6 +218,15 @@ pub enum Check {
         threads: usize,
         #[arg(long)]
         verbose: bool,
+    },
+    /// The depth teacher: average precision on fresh held-out scenes, real frames.
+    Teacher {
+        #[arg(long, default_value = "models/teacher/weights.cbor")]
+        weights: String,
+        #[arg(long, default_value_t = 60)]
+        scenes: usize,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
     },
     /// Depth and colour figures of the camera per object category.
     Sensor {
@@ -204,6 +278,25 @@ async fn grasp(cfg: &CellConfig, a: &GraspArgs) -> anyhow::Result<bool> {
         None => client.scene().await.context("no scene: pass --seed to reset one")?,
     };
     println!("scene seed {}: {} objects", scene.seed, scene.objects.iter().filter(|o| o.in_workspace).count());
+    if let Some(method) = &a.method {
+        let seed = a.seed.unwrap_or(scene.seed);
+        let r = crate::eval::attempt(&mut client, "standard", method, &a.policy, seed, scene.joints_rad).await?;
+        return Ok(match r {
+            Ok(o) => {
+                println!("outcome: {}", serde_json::to_string_pretty(&o).unwrap_or_default());
+                let ok = o.held && o.invalid.is_none();
+                println!(
+                    "summary: {method}: {}",
+                    if ok { format!("held {}", o.object_name.unwrap_or_default()) } else { "not held".into() }
+                );
+                ok
+            }
+            Err(why) => {
+                println!("summary: {method}: {why}");
+                false
+            }
+        });
+    }
     let grasps: Vec<Grasp> = if a.truth {
         let target = scene.objects.iter().find(|o| o.in_workspace).context("no object in the workspace")?;
         let max_w = glint_shared::robot::Sawyer::load()?.open_gap_m() - 0.004;
@@ -286,9 +379,28 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Capture(a) => crate::camera::capture(&cfg, &a).await?,
         Command::Catalogue { out, scenario } => crate::camera::catalogue(&cfg, &out, &scenario)?,
+        Command::Eval(Eval::Isolated { method, policy, per_object, seed, scenario, fixed_port }) => {
+            if !fixed_port && cli.common.router.is_none() {
+                cfg.zenoh.router = format!("tcp/127.0.0.1:{}", cell::free_loopback_port()?);
+            }
+            let sets = ["test-opaque", "test-transparent", "test-specular"].map(String::from).to_vec();
+            crate::eval::isolated(&cfg, &crate::eval::EvalOptions { method, policy, per_object, seed, scenario, sets })
+                .await?
+        }
+        Command::TeacherData { out, scenes, per_scene, seed, threads } => {
+            crate::teacher::teacher_data(&cfg, &crate::teacher::DataArgs { out, scenes, per_scene, seed, threads })?
+        }
+        Command::Train(Train::Teacher { data, out, seed, epochs, batch, lr }) => {
+            let tc =
+                glint_perception::train::TrainConfig { seed, epochs, batch, learning_rate: lr, ..Default::default() };
+            crate::teacher::train_teacher(&data, &out, &tc)?
+        }
         Command::Check(Check::Kinematics { nx, ny, angles }) => crate::checks::kinematics(&cfg, nx, ny, angles)?,
         Command::Check(Check::Labels { grasps, threads, verbose }) => {
             crate::checks::labels(&cfg, grasps, threads, verbose)?
+        }
+        Command::Check(Check::Teacher { weights, scenes, threads }) => {
+            crate::teacher::check_teacher(&cfg, &crate::teacher::resolve(&weights), scenes, threads)?
         }
         Command::Check(Check::Sensor { scenes }) => crate::checks::sensor(&cfg, scenes)?,
         Command::Check(Check::Grasps { attempts, threads, seed, verbose }) => {

@@ -61,6 +61,24 @@ impl CellClient {
         request(&self.session, &self.keys.execute(), &req, self.timeout).await
     }
 
+    pub async fn propose(
+        &mut self,
+        frame: glint_shared::msg::RgbdFrame,
+        method: &str,
+        policy: &str,
+        seed: u64,
+    ) -> Result<glint_shared::msg::Proposal, BusError> {
+        let req = glint_shared::msg::ProposeRequest {
+            schema: SCHEMA_VERSION,
+            header: self.header(),
+            frame,
+            method: method.into(),
+            policy: policy.into(),
+            seed,
+        };
+        request(&self.session, &self.keys.propose(), &req, self.timeout).await
+    }
+
     pub async fn capture(
         &mut self,
         scenario: &str,

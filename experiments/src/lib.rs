@@ -9,5 +9,7 @@ pub mod cell;
 pub mod checks;
 pub mod cli;
 pub mod client;
+pub mod eval;
 pub mod run;
+pub mod teacher;
 pub mod trials;

@@ -19,6 +19,21 @@ pub struct CellConfig {
     pub sim: SimConfig,
     pub camera: CameraConfig,
     pub lighting: LightingConfig,
+    pub perception: PerceptionConfig,
+}
+
+/// The perception node.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PerceptionConfig {
+    /// Weights of the depth teacher (relative paths from the working directory).
+    pub teacher_weights: String,
+}
+
+impl Default for PerceptionConfig {
+    fn default() -> Self {
+        Self { teacher_weights: "models/teacher/weights.cbor".into() }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -96,6 +96,14 @@ impl Keys {
     pub fn frames(&self) -> String {
         self.key(NodeName::Camera, "frames")
     }
+    /// Queryable: [`crate::msg::ProposeRequest`] -> [`crate::msg::Proposal`].
+    pub fn propose(&self) -> String {
+        self.key(NodeName::Perception, "propose")
+    }
+    /// Topic: every [`crate::msg::Proposal`] made.
+    pub fn proposals(&self) -> String {
+        self.key(NodeName::Perception, "proposals")
+    }
     /// Liveliness token of a node.
     pub fn alive(&self, node: NodeName) -> String {
         format!("glint/{}/alive/{}", self.cell, node)

@@ -358,6 +358,55 @@ pub enum ErrorKind {
     Internal,
 }
 
+/// perception/propose request: choose one grasp in a frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProposeRequest {
+    pub schema: u32,
+    pub header: Header,
+    pub frame: RgbdFrame,
+    /// "fc-gqcnn" (the depth teacher).
+    pub method: String,
+    /// "argmax" or "random-crop" (the paper's 0.2 m crops, threshold 0.4).
+    pub policy: String,
+    /// Seed of the random-crop policy.
+    pub seed: u64,
+}
+message!(ProposeRequest, "ProposeRequest");
+
+/// perception/propose reply.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Proposal {
+    pub schema: u32,
+    pub header: Header,
+    /// The chosen grasp in the world frame, or `None` when no grasp passed the policy.
+    pub grasp: Option<Grasp>,
+    /// Why there is no grasp (empty when there is one).
+    pub reason: String,
+    /// The grasp centre in the frame's pixels (x, y), its angle in the image, its depth along
+    /// the optical axis, and its predicted success probability.
+    pub pixel: [f64; 2],
+    pub image_angle_rad: f64,
+    pub depth_m: f64,
+    pub quality: f64,
+    /// Random crops drawn (random-crop policy).
+    pub crops_tried: u32,
+    pub score_map: ScoreMapMsg,
+}
+message!(Proposal, "Proposal");
+
+/// Best success probability per output cell (max over angles and grasp heights), row-major;
+/// cell (i, j) is the grasp centre at world (origin_x + j * cell, origin_y + i * cell).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScoreMapMsg {
+    pub rows: u32,
+    pub cols: u32,
+    pub origin_m: [f64; 2],
+    pub cell_m: f64,
+    /// Little-endian f32.
+    #[serde(with = "serde_bytes")]
+    pub values: Vec<u8>,
+}
+
 /// The payload of every error reply (`reply_err`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ErrorReply {

@@ -1,0 +1,259 @@
+//! Any RGB-D frame resampled to a top-down height map at the network's metric resolution.
+//!
+//! The teacher works on heights above the table on a fixed metric grid (3 mm per cell), not
+//! on camera pixels: a frame is unprojected with its own intrinsics and pose, so cameras with
+//! other intrinsics, heights or tilts give the network the same input (FC-GQCNN's users found
+//! its pixel-based model tied to one camera, reference/fcgqcnn.md §4).
+
+use nalgebra::{Isometry3, Point3, Vector3};
+
+use glint_shared::msg::{Intrinsics, RgbdFrame};
+
+use crate::PerceptionError;
+
+/// Metres per height-map cell.
+pub const CELL_M: f64 = 0.003;
+
+/// A metric grid on the table plane: cell (r, c) spans x in [x0 + c·res, x0 + (c+1)·res) and
+/// y in [y0 + r·res, ...). Angles are measured from +x toward +y, in the world and on the grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    pub x0: f64,
+    pub y0: f64,
+    pub res: f64,
+    pub cols: usize,
+    pub rows: usize,
+}
+
+impl Grid {
+    /// A grid over `[-hx, hx] x [-hy, hy]` plus `margin` cells on every side.
+    pub fn centred(hx: f64, hy: f64, margin: usize) -> Self {
+        let cols = (2.0 * hx / CELL_M).ceil() as usize + 2 * margin;
+        let rows = (2.0 * hy / CELL_M).ceil() as usize + 2 * margin;
+        Self { x0: -(cols as f64) * CELL_M / 2.0, y0: -(rows as f64) * CELL_M / 2.0, res: CELL_M, cols, rows }
+    }
+
+    /// World position of the corner shared by cells (r-1, c-1) and (r, c).
+    pub fn corner(&self, r: usize, c: usize) -> (f64, f64) {
+        (self.x0 + c as f64 * self.res, self.y0 + r as f64 * self.res)
+    }
+
+    /// The nearest cell corner to a world position.
+    pub fn nearest_corner(&self, x: f64, y: f64) -> (i64, i64) {
+        (((y - self.y0) / self.res).round() as i64, ((x - self.x0) / self.res).round() as i64)
+    }
+}
+
+/// Heights above the table, metres, row-major on `grid`.
+#[derive(Debug, Clone)]
+pub struct HeightMap {
+    pub grid: Grid,
+    pub h: Vec<f32>,
+    /// Share of cells that had a depth reading (before filling).
+    pub observed: f64,
+}
+
+impl HeightMap {
+    pub fn at(&self, r: usize, c: usize) -> f32 {
+        self.h[r * self.grid.cols + c]
+    }
+
+    /// Highest cell within `radius` cells of corner (r, c).
+    pub fn max_near(&self, r: usize, c: usize, radius: usize) -> f32 {
+        let (g, mut m) = (&self.grid, f32::NEG_INFINITY);
+        for rr in r.saturating_sub(radius)..(r + radius).min(g.rows) {
+            for cc in c.saturating_sub(radius)..(c + radius).min(g.cols) {
+                m = m.max(self.h[rr * g.cols + cc]);
+            }
+        }
+        m
+    }
+
+    /// Builds the height map of `frame` on `grid`; `world_from_camera` overrides the frame's
+    /// own camera pose (e.g. a pose estimated from the table plane).
+    pub fn from_frame(
+        frame: &RgbdFrame,
+        grid: &Grid,
+        world_from_camera: Option<Isometry3<f64>>,
+    ) -> Result<Self, PerceptionError> {
+        frame.validate().map_err(PerceptionError::BadFrame)?;
+        let depth = frame.depth_values();
+        let pose = match world_from_camera {
+            Some(p) => p,
+            None => {
+                frame.camera_pose.validate().map_err(|e| PerceptionError::BadFrame(format!("camera pose: {e}")))?;
+                frame.camera_pose.to_isometry()
+            }
+        };
+        Self::from_depth(&depth, &frame.intrinsics, &pose, grid)
+    }
+
+    /// As [`from_frame`](Self::from_frame), from raw depth (metres, 0 = no reading).
+    pub fn from_depth(
+        depth: &[f32],
+        k: &Intrinsics,
+        pose: &Isometry3<f64>,
+        grid: &Grid,
+    ) -> Result<Self, PerceptionError> {
+        let (w, hgt) = (k.width as usize, k.height as usize);
+        if depth.len() != w * hgt {
+            return Err(PerceptionError::BadFrame(format!(
+                "depth has {} values, {}x{} needs {}",
+                depth.len(),
+                w,
+                hgt,
+                w * hgt
+            )));
+        }
+        if !(k.fx > 0.0 && k.fy > 0.0 && k.cx.is_finite() && k.cy.is_finite()) {
+            return Err(PerceptionError::BadFrame(format!(
+                "intrinsics fx {} fy {} cx {} cy {} are not a camera",
+                k.fx, k.fy, k.cx, k.cy
+            )));
+        }
+        if let Some(i) = depth.iter().position(|d| !d.is_finite() || *d < 0.0) {
+            let bad = depth.iter().filter(|d| !d.is_finite() || **d < 0.0).count();
+            return Err(PerceptionError::BadFrame(format!(
+                "depth has {bad} non-finite or negative values (first at pixel x {} y {}: {}); \
+                 use 0 for no reading",
+                i % w,
+                i / w,
+                depth[i]
+            )));
+        }
+        let n = grid.rows * grid.cols;
+        let mut h = vec![f32::NEG_INFINITY; n];
+        for v in 0..hgt {
+            for u in 0..w {
+                let d = depth[v * w + u] as f64;
+                if d <= 0.0 {
+                    continue;
+                }
+                let p = pose * Point3::new((u as f64 - k.cx) * d / k.fx, (v as f64 - k.cy) * d / k.fy, d);
+                let c = ((p.x - grid.x0) / grid.res).floor();
+                let r = ((p.y - grid.y0) / grid.res).floor();
+                if c < 0.0 || r < 0.0 || c >= grid.cols as f64 || r >= grid.rows as f64 {
+                    continue;
+                }
+                let i = r as usize * grid.cols + c as usize;
+                // The top surface: the highest return in a cell.
+                h[i] = h[i].max(p.z as f32);
+            }
+        }
+        let seen = h.iter().filter(|x| x.is_finite()).count();
+        if seen == 0 {
+            return Err(PerceptionError::BadFrame(
+                "no valid depth over the workspace (every pixel reads 0 or lies outside the grid)".into(),
+            ));
+        }
+        fill_holes(&mut h, grid.rows, grid.cols);
+        Ok(Self { grid: *grid, h, observed: seen as f64 / n as f64 })
+    }
+}
+
+/// Fills cells without a reading from their filled neighbours (mean of the 4-neighbourhood,
+/// grown ring by ring); what is left after 64 rings reads as table (0).
+fn fill_holes(h: &mut [f32], rows: usize, cols: usize) {
+    for _ in 0..64 {
+        let holes: Vec<usize> = (0..h.len()).filter(|&i| !h[i].is_finite()).collect();
+        if holes.is_empty() {
+            return;
+        }
+        let mut updates = Vec::new();
+        for &i in &holes {
+            let (r, c) = (i / cols, i % cols);
+            let (mut s, mut k) = (0.0f32, 0);
+            let mut add = |j: usize| {
+                if h[j].is_finite() {
+                    s += h[j];
+                    k += 1;
+                }
+            };
+            if r > 0 {
+                add(i - cols);
+            }
+            if r + 1 < rows {
+                add(i + cols);
+            }
+            if c > 0 {
+                add(i - 1);
+            }
+            if c + 1 < cols {
+                add(i + 1);
+            }
+            if k > 0 {
+                updates.push((i, s / k as f32));
+            }
+        }
+        if updates.is_empty() {
+            break;
+        }
+        for (i, v) in updates {
+            h[i] = v;
+        }
+    }
+    for x in h.iter_mut().filter(|x| !x.is_finite()) {
+        *x = 0.0;
+    }
+}
+
+/// A camera pose estimated from the table: the dominant plane of the depth image (iterated
+/// least squares on the points within 1.5 cm of the current plane, starting from the median
+/// depth) becomes z = 0, with world x along image x. For frames that come without a pose
+/// (e.g. recorded data from an overhead camera).
+pub fn pose_from_table(depth: &[f32], k: &Intrinsics) -> Result<Isometry3<f64>, PerceptionError> {
+    let (w, hgt) = (k.width as usize, k.height as usize);
+    if depth.len() != w * hgt {
+        return Err(PerceptionError::BadFrame(format!(
+            "depth has {} values, {w}x{hgt} needs {}",
+            depth.len(),
+            w * hgt
+        )));
+    }
+    let pts: Vec<Vector3<f64>> = (0..hgt)
+        .step_by(4)
+        .flat_map(|v| (0..w).step_by(4).map(move |u| (u, v)))
+        .filter_map(|(u, v)| {
+            let d = depth[v * w + u] as f64;
+            (d.is_finite() && d > 0.0)
+                .then(|| Vector3::new((u as f64 - k.cx) * d / k.fx, (v as f64 - k.cy) * d / k.fy, d))
+        })
+        .collect();
+    if pts.len() < 100 {
+        return Err(PerceptionError::BadFrame("too few depth readings to find the table plane".into()));
+    }
+    let mut zs: Vec<f64> = pts.iter().map(|p| p.z).collect();
+    zs.sort_by(f64::total_cmp);
+    // Plane n·p = d with n toward the camera (n.z < 0 in the optical frame).
+    let mut n = Vector3::new(0.0, 0.0, -1.0);
+    let mut d = -zs[zs.len() / 2];
+    for _ in 0..4 {
+        let inl: Vec<&Vector3<f64>> = pts.iter().filter(|p| (n.dot(p) - d).abs() < 0.015).collect();
+        if inl.len() < 50 {
+            break;
+        }
+        let c = inl.iter().fold(Vector3::zeros(), |a, p| a + **p) / inl.len() as f64;
+        let mut cov = nalgebra::Matrix3::zeros();
+        for p in &inl {
+            let q = **p - c;
+            cov += q * q.transpose();
+        }
+        let eig = cov.symmetric_eigen();
+        let i = eig.eigenvalues.imin();
+        let mut m = eig.eigenvectors.column(i).into_owned();
+        if m.z > 0.0 {
+            m = -m;
+        }
+        n = m.normalize();
+        d = n.dot(&c);
+    }
+    // World axes in the optical frame: z = n (up, toward the camera), x along image x.
+    let z = n;
+    let x = (Vector3::x() - z * z.x).normalize();
+    let y = z.cross(&x);
+    let rot = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[x, y, z]));
+    // The point of the plane on the optical axis is the world origin.
+    let t = Vector3::new(0.0, 0.0, d / n.z);
+    let camera_from_world = Isometry3::from_parts(t.into(), nalgebra::UnitQuaternion::from_rotation_matrix(&rot));
+    Ok(camera_from_world.inverse())
+}

@@ -1,0 +1,33 @@
+//! Glint perception: the depth teacher (an FC-GQCNN-style network in burn), the metric
+//! height map every frame is resampled to, the grasp policies, and the `propose` node.
+
+pub mod heightmap;
+pub mod net;
+pub mod node;
+pub mod policy;
+pub mod propose;
+pub mod train;
+
+pub use heightmap::{Grid, HeightMap};
+pub use propose::{Choice, Perception, Policy};
+
+/// What perception can fail on.
+#[derive(Debug, thiserror::Error)]
+pub enum PerceptionError {
+    #[error("bad frame: {0}")]
+    BadFrame(String),
+    #[error("unknown method {0:?} (known: fc-gqcnn)")]
+    UnknownMethod(String),
+    #[error("unknown policy {0:?} (known: argmax, random-crop)")]
+    UnknownPolicy(String),
+    #[error("weights: {0}")]
+    Weights(String),
+    #[error("data: {0}")]
+    Data(String),
+}
+
+/// The burn device perception runs on: the pure-Rust `flex` CPU backend (reference/burn.md:
+/// 13x faster than `ndarray` in training here, comparable in inference).
+pub fn device() -> burn::tensor::Device {
+    burn::tensor::Device::flex()
+}

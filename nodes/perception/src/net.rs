@@ -1,0 +1,164 @@
+//! The depth grasp network: FC-GQCNN's design at Glint's scale.
+//!
+//! Input: a 32 x 32 crop of the height map at 3 mm per cell (9.6 cm, the open jaw and both
+//! fingers), as `(grasp height - cell height - mean) / std`, which is FC-GQCNN's
+//! "depth minus candidate grasp depth" for a top-down camera. Trunk: conv 5x5x16, max-pool 2,
+//! conv 3x3x32, max-pool 2, conv 3x3x32; the fully connected layers are convolutions
+//! (4x4x32 -> 64, 1x1 64 -> 64, 1x1 64 -> 16), so on a whole height map the network gives a
+//! dense map at stride 4 cells (12 mm), 16 angle bins per cell (logits of success).
+//! About 52 k parameters and 1.2 M multiply-adds per crop, sized by the CPU budget
+//! (README: "The teacher network").
+
+use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
+use burn::tensor::activation::relu;
+use burn::tensor::{Device, Tensor, TensorData};
+use serde::{Deserialize, Serialize};
+
+use crate::PerceptionError;
+
+/// Crop side (receptive field), cells.
+pub const CROP: usize = 32;
+/// Output stride, cells.
+pub const STRIDE: usize = 4;
+/// Angle bins over [0, pi).
+pub const ANGLES: usize = 16;
+
+#[derive(Module, Debug)]
+pub struct GraspNet {
+    conv1: Conv2d,
+    conv2: Conv2d,
+    conv3: Conv2d,
+    fc3: Conv2d,
+    fc4: Conv2d,
+    fc5: Conv2d,
+    pool: MaxPool2d,
+}
+
+impl GraspNet {
+    pub fn new(device: &Device) -> Self {
+        let c = |i: usize, o: usize, k: usize| Conv2dConfig::new([i, o], [k, k]).init(device);
+        Self {
+            conv1: c(1, 16, 5),
+            conv2: c(16, 32, 3),
+            conv3: c(32, 32, 3),
+            fc3: c(32, 64, 4),
+            fc4: c(64, 64, 1),
+            fc5: c(64, ANGLES, 1),
+            pool: MaxPool2dConfig::new([2, 2]).with_strides([2, 2]).init(),
+        }
+    }
+
+    /// `[n, 1, h, w]` normalised input -> `[n, 16, (h - 32) / 4 + 1, ...]` logits.
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let x = self.pool.forward(relu(self.conv1.forward(x)));
+        let x = self.pool.forward(relu(self.conv2.forward(x)));
+        let x = relu(self.conv3.forward(x));
+        let x = relu(self.fc3.forward(x));
+        let x = relu(self.fc4.forward(x));
+        self.fc5.forward(x)
+    }
+}
+
+/// Output cells along a side of `n` input cells.
+pub fn out_len(n: usize) -> usize {
+    if n < CROP { 0 } else { (((n - 4) / 2 - 2) / 2 - 2) - 3 }
+}
+
+/// Weights and input normalisation, as saved to disk (CBOR).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Weights {
+    pub schema: u32,
+    pub arch: String,
+    pub input_mean: f32,
+    pub input_std: f32,
+    /// Float parameters in module order: shape and little-endian f32 values.
+    pub tensors: Vec<NamedTensor>,
+}
+
+/// One parameter tensor: its shape and little-endian f32 values.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct NamedTensor {
+    pub shape: Vec<usize>,
+    #[serde(with = "serde_bytes")]
+    pub values: Vec<u8>,
+}
+
+pub const ARCH: &str = "glint-fcgq-32x3mm-v1";
+
+struct Collect(Vec<NamedTensor>);
+impl ModuleVisitor for Collect {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let t = param.val();
+        let shape = t.dims().to_vec();
+        let v: Vec<f32> = t.into_data().try_to_vec::<f32>().unwrap_or_default();
+        self.0.push(NamedTensor { shape, values: v.iter().flat_map(|x| x.to_le_bytes()).collect() });
+    }
+}
+
+struct Assign {
+    tensors: std::vec::IntoIter<NamedTensor>,
+    error: Option<String>,
+}
+impl ModuleMapper for Assign {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        let Some(NamedTensor { shape, values: bytes }) = self.tensors.next() else {
+            self.error.get_or_insert("weights file has fewer tensors than the network".into());
+            return param;
+        };
+        let want = param.val().dims().to_vec();
+        if shape != want || bytes.len() != 4 * want.iter().product::<usize>() {
+            self.error.get_or_insert(format!("weights tensor of shape {shape:?} where the network has {want:?}"));
+            return param;
+        }
+        let v: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        param.map(|t| {
+            let dims: [usize; D] = t.dims();
+            Tensor::from_data(TensorData::new(v, dims), &t.device())
+        })
+    }
+}
+
+impl Weights {
+    pub fn from_net(net: &GraspNet, input_mean: f32, input_std: f32) -> Self {
+        let mut c = Collect(Vec::new());
+        net.visit(&mut c);
+        Self { schema: 1, arch: ARCH.into(), input_mean, input_std, tensors: c.0 }
+    }
+
+    pub fn to_net(&self, device: &Device) -> Result<GraspNet, PerceptionError> {
+        if self.arch != ARCH {
+            return Err(PerceptionError::Weights(format!("architecture {:?}, this build runs {ARCH:?}", self.arch)));
+        }
+        let n = self.tensors.len();
+        let mut a = Assign { tensors: self.tensors.clone().into_iter(), error: None };
+        let net = GraspNet::new(device).map(&mut a);
+        if let Some(e) = a.error {
+            return Err(PerceptionError::Weights(e));
+        }
+        if a.tensors.next().is_some() {
+            return Err(PerceptionError::Weights(format!("weights file has {n} tensors, more than the network")));
+        }
+        Ok(net)
+    }
+
+    pub fn save(&self, path: &std::path::Path) -> Result<(), PerceptionError> {
+        let mut buf = Vec::new();
+        ciborium::into_writer(self, &mut buf).map_err(|e| PerceptionError::Weights(e.to_string()))?;
+        std::fs::write(path, buf).map_err(|e| PerceptionError::Weights(format!("{}: {e}", path.display())))
+    }
+
+    pub fn load(path: &std::path::Path) -> Result<Self, PerceptionError> {
+        let bytes = std::fs::read(path).map_err(|e| PerceptionError::Weights(format!("{}: {e}", path.display())))?;
+        ciborium::from_reader(&bytes[..]).map_err(|e| PerceptionError::Weights(format!("{}: {e}", path.display())))
+    }
+}
+
+/// Binary cross-entropy with soft targets on logits, numerically stable:
+/// `max(x, 0) - x t + ln(1 + e^-|x|)`, weighted by `mask` and averaged over the mask's sum.
+pub fn soft_bce_with_logits<const D: usize>(logits: Tensor<D>, target: Tensor<D>, mask: Tensor<D>) -> Tensor<1> {
+    let per = logits.clone().clamp_min(0.0) - logits.clone() * target + (logits.abs().neg().exp() + 1.0).log();
+    let denom = mask.clone().sum().clamp_min(1e-6);
+    (per * mask).sum() / denom
+}

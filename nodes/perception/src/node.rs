@@ -1,0 +1,53 @@
+//! The perception node: `perception/propose` over Zenoh.
+
+use glint_shared::msg::{ErrorKind, Header, Proposal, ProposeRequest, SCHEMA_VERSION};
+
+use crate::{Perception, PerceptionError, Policy};
+
+/// Answers one propose request (decoded), or the error reply's kind and text.
+pub fn answer(p: &Perception, req: &ProposeRequest, seq: u64) -> Result<Proposal, (ErrorKind, String)> {
+    let policy = Policy::parse(&req.policy, req.seed).map_err(|e| (ErrorKind::BadInput, e.to_string()))?;
+    let c = p.propose(&req.frame, &req.method, policy).map_err(|e| {
+        let kind = match e {
+            PerceptionError::Weights(_) | PerceptionError::Data(_) => ErrorKind::Internal,
+            _ => ErrorKind::BadInput,
+        };
+        (kind, e.to_string())
+    })?;
+    Ok(Proposal {
+        schema: SCHEMA_VERSION,
+        header: Header::new(seq, "world"),
+        grasp: c.grasp,
+        reason: c.reason,
+        pixel: c.pixel,
+        image_angle_rad: c.image_angle_rad,
+        depth_m: c.depth_m,
+        quality: c.quality,
+        crops_tried: c.crops_tried,
+        score_map: c.score_map,
+    })
+}
+
+/// Runs the perception node on `session` until the session closes.
+pub async fn run(
+    session: zenoh::Session,
+    cfg: glint_shared::config::CellConfig,
+    perception: Perception,
+) -> anyhow::Result<()> {
+    use glint_shared::bus;
+    use glint_shared::keys::{Keys, NodeName};
+    use glint_shared::msg::ErrorReply;
+    let keys = Keys::new(&cfg.cell.id);
+    let publisher = session.declare_publisher(keys.proposals()).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+    let _alive = bus::declare_alive(&session, &keys.alive(NodeName::Perception)).await?;
+    tracing::info!(cell = %cfg.cell.id, "perception ready");
+    let mut seq = 0u64;
+    bus::serve(&session, &keys.propose(), |req: ProposeRequest| -> Result<Proposal, ErrorReply> {
+        seq += 1;
+        let p = answer(&perception, &req, seq).map_err(|(k, m)| ErrorReply::new(k, m))?;
+        bus::publish(&publisher, &p);
+        Ok(p)
+    })
+    .await?;
+    Ok(())
+}

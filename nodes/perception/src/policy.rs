@@ -1,0 +1,95 @@
+//! Dense grasp scores over a height map, and the policies that pick one grasp.
+
+use burn::tensor::activation::sigmoid;
+use burn::tensor::{Device, Tensor, TensorData};
+
+use crate::PerceptionError;
+use crate::heightmap::HeightMap;
+use crate::net::{ANGLES, CROP, GraspNet, STRIDE, Weights, out_len};
+
+/// Grasp-height bins per proposal (FC-GQCNN used 16 depth bins; heights above the table
+/// here, see [`depth_bins`]).
+pub const DEPTH_BINS: usize = 8;
+
+/// Grasp heights (TCP above the table) for a height map: `DEPTH_BINS` equal bins between the
+/// lowest allowed TCP height and the highest point of the map (FC-GQCNN: between the lowest
+/// object depth and the deepest pixel), at bin centres.
+pub fn depth_bins(hm: &HeightMap, min_tcp_m: f32) -> Vec<f32> {
+    let top = hm.h.iter().copied().fold(0.0f32, f32::max).clamp(min_tcp_m + 0.02, 0.25);
+    let step = (top - min_tcp_m) / DEPTH_BINS as f32;
+    (0..DEPTH_BINS).map(|i| min_tcp_m + (i as f32 + 0.5) * step).collect()
+}
+
+/// Angle of bin `k`, rad in [0, pi).
+pub fn bin_angle(k: usize) -> f64 {
+    (k as f64 + 0.5) * std::f64::consts::PI / ANGLES as f64
+}
+
+/// Angle bin of an angle (any value; grasps are symmetric under a half turn).
+pub fn angle_bin(a: f64) -> usize {
+    let a = a.rem_euclid(std::f64::consts::PI);
+    ((a / std::f64::consts::PI * ANGLES as f64).floor() as usize).min(ANGLES - 1)
+}
+
+/// The network ready to run.
+#[derive(Debug)]
+pub struct Teacher {
+    pub net: GraspNet,
+    pub mean: f32,
+    pub std: f32,
+    pub device: Device,
+}
+
+/// Success probabilities over a height map: `p[((b * ANGLES + k) * oh + i) * ow + j]` for depth
+/// bin b, angle bin k, output cell (i, j), whose grasp centre is corner (STRIDE i + CROP/2,
+/// STRIDE j + CROP/2) of the height map.
+#[derive(Debug, Clone)]
+pub struct ScoreMap {
+    pub zs: Vec<f32>,
+    pub oh: usize,
+    pub ow: usize,
+    pub p: Vec<f32>,
+}
+
+impl ScoreMap {
+    pub fn get(&self, b: usize, k: usize, i: usize, j: usize) -> f32 {
+        self.p[((b * ANGLES + k) * self.oh + i) * self.ow + j]
+    }
+
+    /// Height-map corner (row, col) of output cell (i, j).
+    pub fn corner(i: usize, j: usize) -> (usize, usize) {
+        (STRIDE * i + CROP / 2, STRIDE * j + CROP / 2)
+    }
+}
+
+impl Teacher {
+    pub fn from_weights(w: &Weights, device: Device) -> Result<Self, PerceptionError> {
+        Ok(Self { net: w.to_net(&device)?, mean: w.input_mean, std: w.input_std, device })
+    }
+
+    /// Normalised network input for grasp height `z` from heights `h`.
+    pub fn normalise(&self, z: f32, h: f32) -> f32 {
+        (z - h - self.mean) / self.std
+    }
+
+    /// Scores every output cell, angle and depth bin of `hm` (the bins in one batch).
+    pub fn score(&self, hm: &HeightMap, zs: &[f32]) -> ScoreMap {
+        let g = hm.grid;
+        let (oh, ow) = (out_len(g.rows), out_len(g.cols));
+        let n = g.rows * g.cols;
+        let mut x = Vec::with_capacity(zs.len() * n);
+        for &z in zs {
+            x.extend(hm.h.iter().map(|&h| self.normalise(z, h)));
+        }
+        let input = Tensor::<4>::from_data(TensorData::new(x, [zs.len(), 1, g.rows, g.cols]), &self.device);
+        let out = sigmoid(self.net.forward(input));
+        let p: Vec<f32> = out.into_data().try_to_vec::<f32>().unwrap_or_default();
+        ScoreMap { zs: zs.to_vec(), oh, ow, p }
+    }
+
+    /// Scores a batch of crops (already normalised, `[n, 1, CROP, CROP]` row-major): `[n, ANGLES]`.
+    pub fn score_crops(&self, crops: Vec<f32>, n: usize) -> Vec<f32> {
+        let input = Tensor::<4>::from_data(TensorData::new(crops, [n, 1, CROP, CROP]), &self.device);
+        sigmoid(self.net.forward(input)).into_data().try_to_vec::<f32>().unwrap_or_default()
+    }
+}

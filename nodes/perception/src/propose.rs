@@ -1,0 +1,184 @@
+//! From a frame to one grasp: height map, dense scores, policy, decoding.
+
+use nalgebra::Point3;
+
+use glint_shared::config::CellConfig;
+use glint_shared::msg::{Grasp, RgbdFrame, ScoreMapMsg};
+use glint_shared::rng::Rng;
+
+use crate::PerceptionError;
+use crate::heightmap::{Grid, HeightMap};
+use crate::net::{ANGLES, CROP, Weights};
+use crate::policy::{ScoreMap, Teacher, bin_angle, depth_bins};
+
+/// How one grasp is chosen from the dense scores.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Policy {
+    /// The best-scoring grasp over the whole workspace.
+    Argmax,
+    /// The paper's policy: the best grasp inside a random `side_m` square crop of the
+    /// workspace, accepted when it reaches `threshold`; otherwise another crop, at most
+    /// `max_crops` times.
+    RandomCrop { side_m: f64, threshold: f32, max_crops: u32, seed: u64 },
+}
+
+impl Policy {
+    pub fn parse(name: &str, seed: u64) -> Result<Self, PerceptionError> {
+        match name {
+            "argmax" => Ok(Self::Argmax),
+            "random-crop" => Ok(Self::RandomCrop { side_m: 0.2, threshold: 0.4, max_crops: 50, seed }),
+            other => Err(PerceptionError::UnknownPolicy(other.into())),
+        }
+    }
+}
+
+/// A chosen grasp with where it lies in the frame.
+#[derive(Debug, Clone)]
+pub struct Choice {
+    pub grasp: Option<Grasp>,
+    pub reason: String,
+    pub pixel: [f64; 2],
+    pub image_angle_rad: f64,
+    pub depth_m: f64,
+    pub quality: f64,
+    pub crops_tried: u32,
+    pub score_map: ScoreMapMsg,
+}
+
+/// Perception for one cell: the teacher, the grid and the cell's limits.
+#[derive(Debug)]
+pub struct Perception {
+    pub teacher: Teacher,
+    pub grid: Grid,
+    /// Lowest TCP height a grasp may ask for, m.
+    pub min_tcp_m: f32,
+    /// Grasp centres must lie this far inside the workspace walls and on something at least
+    /// `min_object_m` above the table (FC-GQCNN masks its output with the object mask).
+    pub half_size: [f64; 2],
+    pub min_object_m: f32,
+}
+
+/// The weights shipped with Glint (`glint train teacher` regenerates them).
+pub const DEFAULT_WEIGHTS: &str = "models/teacher/weights.cbor";
+
+impl Perception {
+    pub fn new(cfg: &CellConfig, weights: &Weights) -> Result<Self, PerceptionError> {
+        let [hx, hy] = glint_shared::cell::CellGeometry::new(cfg).half_size;
+        Ok(Self {
+            teacher: Teacher::from_weights(weights, crate::device())?,
+            grid: Grid::centred(hx, hy, CROP / 2),
+            min_tcp_m: cfg.planner.min_tcp_height_m as f32,
+            half_size: [hx - 0.01, hy - 0.01],
+            min_object_m: 0.004,
+        })
+    }
+
+    /// Chooses a grasp in `frame` with `method` and `policy`.
+    pub fn propose(&self, frame: &RgbdFrame, method: &str, policy: Policy) -> Result<Choice, PerceptionError> {
+        if method != "fc-gqcnn" {
+            return Err(PerceptionError::UnknownMethod(method.into()));
+        }
+        let hm = HeightMap::from_frame(frame, &self.grid, None)?;
+        let pose = frame.camera_pose.to_isometry();
+        Ok(self.choose(&hm, policy, |x, y, z| {
+            let p = pose.inverse() * Point3::new(x, y, z);
+            let k = &frame.intrinsics;
+            ([k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy], p.z)
+        }))
+    }
+
+    /// Scores `hm` and applies the policy; `project` maps a world point to (pixel, depth).
+    pub fn choose(&self, hm: &HeightMap, policy: Policy, project: impl Fn(f64, f64, f64) -> ([f64; 2], f64)) -> Choice {
+        let zs = depth_bins(hm, self.min_tcp_m);
+        let s = self.teacher.score(hm, &zs);
+        let g = hm.grid;
+        // Cells a grasp may be centred on.
+        let allowed: Vec<bool> = (0..s.oh * s.ow)
+            .map(|idx| {
+                let (r, c) = ScoreMap::corner(idx / s.ow, idx % s.ow);
+                let (x, y) = g.corner(r, c);
+                x.abs() <= self.half_size[0]
+                    && y.abs() <= self.half_size[1]
+                    && hm.max_near(r, c, 1) >= self.min_object_m
+            })
+            .collect();
+        // Best (probability, bin, angle) per cell.
+        let mut best = vec![(f32::NEG_INFINITY, 0usize, 0usize); s.oh * s.ow];
+        for b in 0..zs.len() {
+            for k in 0..ANGLES {
+                for (idx, slot) in best.iter_mut().enumerate() {
+                    let p = s.get(b, k, idx / s.ow, idx % s.ow);
+                    if p > slot.0 {
+                        *slot = (p, b, k);
+                    }
+                }
+            }
+        }
+        let score_map = ScoreMapMsg {
+            rows: s.oh as u32,
+            cols: s.ow as u32,
+            origin_m: [g.corner(CROP / 2, CROP / 2).0, g.corner(CROP / 2, CROP / 2).1],
+            cell_m: g.res * crate::net::STRIDE as f64,
+            values: best.iter().zip(&allowed).flat_map(|(b, ok)| if *ok { b.0 } else { 0.0 }.to_le_bytes()).collect(),
+        };
+        let pick = |cells: &mut dyn Iterator<Item = usize>| {
+            cells.filter(|&i| allowed[i]).max_by(|&a, &b| best[a].0.total_cmp(&best[b].0).then(b.cmp(&a)))
+        };
+        let (chosen, crops, reason) = match policy {
+            Policy::Argmax => {
+                let c = pick(&mut (0..best.len()));
+                (c, 0, if c.is_none() { "no object in the workspace".to_string() } else { String::new() })
+            }
+            Policy::RandomCrop { side_m, threshold, max_crops, seed } => {
+                let mut r = Rng::new(seed);
+                let half = side_m / 2.0;
+                let mut out = (None, max_crops, format!("no grasp reached {threshold} in {max_crops} random crops"));
+                for t in 1..=max_crops {
+                    let cx = r.uniform(-self.half_size[0] + half, self.half_size[0] - half);
+                    let cy = r.uniform(-self.half_size[1] + half, self.half_size[1] - half);
+                    let inside = |i: usize| {
+                        let (rr, cc) = ScoreMap::corner(i / s.ow, i % s.ow);
+                        let (x, y) = g.corner(rr, cc);
+                        (x - cx).abs() <= half && (y - cy).abs() <= half
+                    };
+                    if let Some(c) = pick(&mut (0..best.len()).filter(|&i| inside(i)))
+                        && best[c].0 >= threshold
+                    {
+                        out = (Some(c), t, String::new());
+                        break;
+                    }
+                }
+                out
+            }
+        };
+        let Some(c) = chosen else {
+            return Choice {
+                grasp: None,
+                reason,
+                pixel: [f64::NAN; 2],
+                image_angle_rad: f64::NAN,
+                depth_m: f64::NAN,
+                quality: 0.0,
+                crops_tried: crops,
+                score_map,
+            };
+        };
+        let (p, b, k) = best[c];
+        let (r, col) = ScoreMap::corner(c / s.ow, c % s.ow);
+        let (x, y) = g.corner(r, col);
+        let angle = bin_angle(k);
+        let z = zs[b] as f64;
+        let (pixel, depth) = project(x, y, z);
+        let (p2, _) = project(x + 0.01 * angle.cos(), y + 0.01 * angle.sin(), z);
+        Choice {
+            grasp: Some(Grasp { x_m: x, y_m: y, angle_rad: angle, z_m: Some(z), quality: Some(p as f64) }),
+            reason,
+            pixel,
+            image_angle_rad: (p2[1] - pixel[1]).atan2(p2[0] - pixel[0]),
+            depth_m: depth,
+            quality: p as f64,
+            crops_tried: crops,
+            score_map,
+        }
+    }
+}

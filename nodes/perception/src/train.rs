@@ -1,0 +1,345 @@
+//! Teacher data on disk, and training of the teacher.
+//!
+//! A data folder holds (docs/teacher-data.md):
+//! - `manifest.json`: how it was made (config, seeds, scenes, counts), the grid, the split;
+//! - `heightmaps.bin`: one height map per scene, i16 little-endian in 0.1 mm, row-major;
+//! - `samples.bin`: 20-byte records `u32 scene, u16 row, u16 col, u8 angle bin, u8 depth bin,
+//!   u16 reserved, f32 grasp height m, f32 robustness` (little-endian), the grasp centred on
+//!   height-map corner (row, col).
+
+use std::path::Path;
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Tensor, TensorData};
+use serde::{Deserialize, Serialize};
+
+use glint_shared::rng::Rng;
+
+use crate::PerceptionError;
+use crate::heightmap::Grid;
+use crate::net::{ANGLES, CROP, GraspNet, Weights, soft_bce_with_logits};
+
+/// Robustness at or above which a grasp is labelled good (Dex-Net: metric > 0.5).
+pub const ROBUST: f32 = 0.5;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    pub scene: u32,
+    pub row: u16,
+    pub col: u16,
+    pub angle: u8,
+    pub depth_bin: u8,
+    pub z_m: f32,
+    pub quality: f32,
+}
+
+/// A scene of the data set.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SceneInfo {
+    pub seed: u64,
+    pub objects: Vec<String>,
+    pub heldout: bool,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Manifest {
+    pub schema: u32,
+    pub made_by: String,
+    pub seed: u64,
+    pub object_set: String,
+    pub scenario: String,
+    pub grid: [f64; 3],
+    pub rows: usize,
+    pub cols: usize,
+    pub scenes: Vec<SceneInfo>,
+    pub samples: usize,
+    pub positives: usize,
+    pub label_metric: String,
+    pub seconds: f64,
+}
+
+/// A loaded data set.
+#[derive(Debug)]
+pub struct Dataset {
+    pub manifest: Manifest,
+    pub maps: Vec<Vec<f32>>,
+    pub samples: Vec<Sample>,
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> PerceptionError {
+    PerceptionError::Data(format!("{}: {e}", path.display()))
+}
+
+fn encode_sample(s: &Sample) -> [u8; 20] {
+    let mut b = [0u8; 20];
+    b[0..4].copy_from_slice(&s.scene.to_le_bytes());
+    b[4..6].copy_from_slice(&s.row.to_le_bytes());
+    b[6..8].copy_from_slice(&s.col.to_le_bytes());
+    b[8] = s.angle;
+    b[9] = s.depth_bin;
+    b[12..16].copy_from_slice(&s.z_m.to_le_bytes());
+    b[16..20].copy_from_slice(&s.quality.to_le_bytes());
+    b
+}
+
+fn decode_sample(b: &[u8]) -> Sample {
+    let u32_at = |i: usize| u32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+    Sample {
+        scene: u32_at(0),
+        row: u16::from_le_bytes([b[4], b[5]]),
+        col: u16::from_le_bytes([b[6], b[7]]),
+        angle: b[8],
+        depth_bin: b[9],
+        z_m: f32::from_bits(u32_at(12)),
+        quality: f32::from_bits(u32_at(16)),
+    }
+}
+
+/// Bytes per sample record.
+pub const SAMPLE_BYTES: usize = 20;
+
+impl Dataset {
+    pub fn grid(&self) -> Grid {
+        let [x0, y0, res] = self.manifest.grid;
+        Grid { x0, y0, res, rows: self.manifest.rows, cols: self.manifest.cols }
+    }
+
+    pub fn save(&self, dir: &Path) -> Result<(), PerceptionError> {
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        let mut maps = Vec::with_capacity(self.maps.len() * self.manifest.rows * self.manifest.cols * 2);
+        for m in &self.maps {
+            for h in m {
+                maps.extend(((h * 1e4).round().clamp(-32768.0, 32767.0) as i16).to_le_bytes());
+            }
+        }
+        let p = dir.join("heightmaps.bin");
+        std::fs::write(&p, maps).map_err(|e| io(&p, e))?;
+        let samples: Vec<u8> = self.samples.iter().flat_map(encode_sample).collect();
+        let p = dir.join("samples.bin");
+        std::fs::write(&p, samples).map_err(|e| io(&p, e))?;
+        let p = dir.join("manifest.json");
+        let json = serde_json::to_string_pretty(&self.manifest).map_err(|e| io(&p, e))?;
+        std::fs::write(&p, json).map_err(|e| io(&p, e))
+    }
+
+    pub fn load(dir: &Path) -> Result<Self, PerceptionError> {
+        let p = dir.join("manifest.json");
+        let text = std::fs::read_to_string(&p).map_err(|e| io(&p, e))?;
+        let manifest: Manifest = serde_json::from_str(&text).map_err(|e| io(&p, e))?;
+        let n = manifest.rows * manifest.cols;
+        let p = dir.join("heightmaps.bin");
+        let raw = std::fs::read(&p).map_err(|e| io(&p, e))?;
+        if raw.len() != 2 * n * manifest.scenes.len() {
+            return Err(io(&p, format!("{} bytes, the manifest needs {}", raw.len(), 2 * n * manifest.scenes.len())));
+        }
+        let maps = raw
+            .chunks_exact(2 * n)
+            .map(|m| m.chunks_exact(2).map(|c| i16::from_le_bytes([c[0], c[1]]) as f32 * 1e-4).collect())
+            .collect();
+        let p = dir.join("samples.bin");
+        let raw = std::fs::read(&p).map_err(|e| io(&p, e))?;
+        if raw.len() != SAMPLE_BYTES * manifest.samples {
+            return Err(io(&p, format!("{} bytes, the manifest needs {}", raw.len(), SAMPLE_BYTES * manifest.samples)));
+        }
+        let samples: Vec<Sample> = raw.chunks_exact(SAMPLE_BYTES).map(decode_sample).collect();
+        let (rows, cols, scenes) = (manifest.rows, manifest.cols, manifest.scenes.len());
+        if let Some(s) = samples.iter().find(|s| {
+            s.scene as usize >= scenes
+                || (s.row as usize) < CROP / 2
+                || (s.col as usize) < CROP / 2
+                || s.row as usize + CROP / 2 > rows
+                || s.col as usize + CROP / 2 > cols
+                || s.angle as usize >= ANGLES
+        }) {
+            return Err(io(&p, format!("sample {s:?} lies outside its scene or the grid")));
+        }
+        Ok(Self { manifest, maps, samples })
+    }
+
+    /// The 32 x 32 heights around a sample's grasp centre, row-major.
+    pub fn crop(&self, s: &Sample) -> impl Iterator<Item = f32> + '_ {
+        let cols = self.manifest.cols;
+        let m = &self.maps[s.scene as usize];
+        let (r0, c0) = (s.row as usize - CROP / 2, s.col as usize - CROP / 2);
+        (0..CROP).flat_map(move |r| m[(r0 + r) * cols + c0..(r0 + r) * cols + c0 + CROP].iter().copied())
+    }
+
+    pub fn split(&self) -> (Vec<usize>, Vec<usize>) {
+        let held: Vec<bool> = self.manifest.scenes.iter().map(|s| s.heldout).collect();
+        (0..self.samples.len()).partition(|&i| !held[self.samples[i].scene as usize])
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrainConfig {
+    pub seed: u64,
+    pub epochs: usize,
+    pub batch: usize,
+    pub learning_rate: f64,
+    /// Positives are drawn this many times as often as negatives (class balance).
+    pub positive_weight: f32,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self { seed: 7, epochs: 6, batch: 64, learning_rate: 1e-3, positive_weight: 1.0 }
+    }
+}
+
+/// Validation figures against the labels.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct Metrics {
+    pub samples: usize,
+    pub positives: usize,
+    pub precision: f64,
+    pub recall: f64,
+    pub accuracy: f64,
+    pub average_precision: f64,
+    pub loss: f64,
+}
+
+/// Average precision of scores against binary labels (area under the precision-recall
+/// curve, precision taken at each positive in descending score order).
+pub fn average_precision(scored: &mut [(f32, bool)]) -> f64 {
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let npos = scored.iter().filter(|s| s.1).count();
+    if npos == 0 {
+        return 0.0;
+    }
+    let (mut tp, mut sum) = (0usize, 0.0);
+    for (i, s) in scored.iter().enumerate() {
+        if s.1 {
+            tp += 1;
+            sum += tp as f64 / (i + 1) as f64;
+        }
+    }
+    sum / npos as f64
+}
+
+/// Input mean and standard deviation over (a sample of) the training crops.
+fn input_stats(ds: &Dataset, idx: &[usize]) -> (f32, f32) {
+    let (mut s, mut s2, mut n) = (0.0f64, 0.0f64, 0.0f64);
+    for &i in idx.iter().step_by((idx.len() / 2000).max(1)) {
+        let smp = &ds.samples[i];
+        for h in ds.crop(smp) {
+            let v = (smp.z_m - h) as f64;
+            s += v;
+            s2 += v * v;
+            n += 1.0;
+        }
+    }
+    let mean = s / n.max(1.0);
+    let sd = (s2 / n.max(1.0) - mean * mean).max(1e-12).sqrt();
+    (mean as f32, sd as f32)
+}
+
+fn batch_tensors(
+    ds: &Dataset,
+    ids: &[usize],
+    mean: f32,
+    sd: f32,
+    device: &Device,
+) -> (Tensor<4>, Tensor<2>, Tensor<2>) {
+    let n = ids.len();
+    let mut x = Vec::with_capacity(n * CROP * CROP);
+    let mut t = vec![0.0f32; n * ANGLES];
+    let mut m = vec![0.0f32; n * ANGLES];
+    for (j, &i) in ids.iter().enumerate() {
+        let s = &ds.samples[i];
+        x.extend(ds.crop(s).map(|h| (s.z_m - h - mean) / sd));
+        let k = j * ANGLES + s.angle as usize;
+        t[k] = if s.quality >= ROBUST { 1.0 } else { 0.0 };
+        m[k] = 1.0;
+    }
+    (
+        Tensor::from_data(TensorData::new(x, [n, 1, CROP, CROP]), device),
+        Tensor::from_data(TensorData::new(t, [n, ANGLES]), device),
+        Tensor::from_data(TensorData::new(m, [n, ANGLES]), device),
+    )
+}
+
+/// Evaluates `net` (on a plain, non-autodiff device) on samples `idx`.
+pub fn evaluate(net: &GraspNet, ds: &Dataset, idx: &[usize], mean: f32, sd: f32, device: &Device) -> Metrics {
+    let mut scored = Vec::with_capacity(idx.len());
+    let mut loss = 0.0;
+    for chunk in idx.chunks(256) {
+        let (x, t, m) = batch_tensors(ds, chunk, mean, sd, device);
+        let logits = net.forward(x).reshape([chunk.len(), ANGLES]);
+        loss += soft_bce_with_logits(logits.clone(), t, m).into_scalar::<f32>() as f64 * chunk.len() as f64;
+        let p: Vec<f32> = burn::tensor::activation::sigmoid(logits).into_data().try_to_vec::<f32>().unwrap_or_default();
+        for (j, &i) in chunk.iter().enumerate() {
+            let s = &ds.samples[i];
+            scored.push((p[j * ANGLES + s.angle as usize], s.quality >= ROBUST));
+        }
+    }
+    let tp = scored.iter().filter(|s| s.0 >= 0.5 && s.1).count();
+    let fp = scored.iter().filter(|s| s.0 >= 0.5 && !s.1).count();
+    let fneg = scored.iter().filter(|s| s.0 < 0.5 && s.1).count();
+    let n = scored.len();
+    let positives = tp + fneg;
+    Metrics {
+        samples: n,
+        positives,
+        precision: tp as f64 / (tp + fp).max(1) as f64,
+        recall: tp as f64 / positives.max(1) as f64,
+        accuracy: (n - fp - fneg) as f64 / n.max(1) as f64,
+        average_precision: average_precision(&mut scored),
+        loss: loss / n.max(1) as f64,
+    }
+}
+
+/// Progress of training, reported after every batch.
+#[derive(Debug)]
+pub struct Progress {
+    pub epoch: usize,
+    pub step: usize,
+    pub steps: usize,
+    pub loss: f64,
+}
+
+/// Trains the teacher; returns the weights and the held-out metrics after each epoch.
+pub fn train(
+    ds: &Dataset,
+    cfg: &TrainConfig,
+    mut progress: impl FnMut(&Progress),
+) -> Result<(Weights, Vec<Metrics>), PerceptionError> {
+    let (train_idx, val_idx) = ds.split();
+    if train_idx.is_empty() || val_idx.is_empty() {
+        return Err(PerceptionError::Data(format!(
+            "{} training and {} held-out samples: both must be non-empty",
+            train_idx.len(),
+            val_idx.len()
+        )));
+    }
+    let (mean, sd) = input_stats(ds, &train_idx);
+    let plain = crate::device();
+    plain.seed(cfg.seed);
+    let device = crate::device().autodiff();
+    device.seed(cfg.seed);
+    let mut net = GraspNet::new(&device);
+    let mut optim = AdamConfig::new().init();
+    let mut rng = Rng::fork(cfg.seed, 11);
+    let mut history = Vec::new();
+    for epoch in 0..cfg.epochs {
+        let mut order = train_idx.clone();
+        for i in (1..order.len()).rev() {
+            order.swap(i, rng.below(i as u64 + 1) as usize);
+        }
+        let steps = order.len() / cfg.batch;
+        let mut running = 0.0;
+        for (step, ids) in order.chunks_exact(cfg.batch).enumerate() {
+            let (x, t, m) = batch_tensors(ds, ids, mean, sd, &device);
+            let logits = net.forward(x).reshape([ids.len(), ANGLES]);
+            let loss = soft_bce_with_logits(logits, t, m);
+            let l = loss.clone().into_scalar::<f32>() as f64;
+            running = if step == 0 { l } else { 0.98 * running + 0.02 * l };
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            net = optim.step(cfg.learning_rate, net, grads);
+            progress(&Progress { epoch, step: step + 1, steps, loss: running });
+        }
+        let w = Weights::from_net(&net, mean, sd);
+        let eval_net = w.to_net(&plain)?;
+        history.push(evaluate(&eval_net, ds, &val_idx, mean, sd, &plain));
+    }
+    Ok((Weights::from_net(&net, mean, sd), history))
+}
