@@ -160,6 +160,50 @@ fn every_message_type_has_pinned_bytes() {
             final_poses: vec![(3, pose())],
         },
     );
+    let frame = RgbdFrame {
+        schema: SCHEMA_VERSION,
+        header: Header { frame_id: "camera_optical".into(), ..header() },
+        intrinsics: Intrinsics { width: 2, height: 1, fx: 500.0, fy: 500.0, cx: 0.5, cy: 0.0 },
+        camera_pose: pose(),
+        rgb: vec![1, 2, 3, 4, 5, 6],
+        depth_m: [0.5f32, 0.0].iter().flat_map(|d| d.to_le_bytes()).collect(),
+        scenario: "standard".into(),
+        seed: 3,
+        scene_seed: 4,
+        lux: 500.0,
+    };
+    check(
+        "ProposeRequest",
+        &ProposeRequest {
+            schema: SCHEMA_VERSION,
+            header: header(),
+            frame,
+            method: "fc-gqcnn".into(),
+            policy: "argmax".into(),
+            seed: 9,
+        },
+    );
+    check(
+        "Proposal",
+        &Proposal {
+            schema: SCHEMA_VERSION,
+            header: header(),
+            grasp: Some(grasp()),
+            reason: String::new(),
+            pixel: [320.5, 240.0],
+            image_angle_rad: -0.75,
+            depth_m: 0.68,
+            quality: 0.875,
+            crops_tried: 0,
+            score_map: ScoreMapMsg {
+                rows: 1,
+                cols: 2,
+                origin_m: [-0.3, -0.2],
+                cell_m: 0.012,
+                values: [0.25f32, 0.875].iter().flat_map(|d| d.to_le_bytes()).collect(),
+            },
+        },
+    );
     check(
         "ErrorReply",
         &ErrorReply {

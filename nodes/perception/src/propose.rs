@@ -56,6 +56,8 @@ pub struct Perception {
     /// `min_object_m` above the table (FC-GQCNN masks its output with the object mask).
     pub half_size: [f64; 2],
     pub min_object_m: f32,
+    /// Refine the chosen grasp between the dense map's cells (see [`Perception::refine`]).
+    pub refine: bool,
 }
 
 /// The weights shipped with Glint (`glint train teacher` regenerates them).
@@ -70,6 +72,7 @@ impl Perception {
             min_tcp_m: cfg.planner.min_tcp_height_m as f32,
             half_size: [hx - 0.01, hy - 0.01],
             min_object_m: 0.004,
+            refine: true,
         })
     }
 
@@ -87,19 +90,81 @@ impl Perception {
         }))
     }
 
+    /// Refines a chosen grasp below the dense map's 4-cell (12 mm) stride and its grasp-height
+    /// bins: the network scores every centre within 2 cells (6 mm) of it, at the chosen height
+    /// and half a bin above and below, as single crops; the best of those (all angles) wins,
+    /// the original included. Centres must stay on an object and inside the height map.
+    pub fn refine(
+        &self,
+        hm: &HeightMap,
+        objects: &[bool],
+        (p0, r0, c0, k0, z0): (f32, usize, usize, usize, f32),
+        step: f32,
+    ) -> (f32, usize, usize, usize, f32) {
+        let g = hm.grid;
+        let half = CROP / 2;
+        let mut cands = Vec::new();
+        for dr in -2i64..=2 {
+            for dc in -2i64..=2 {
+                let (r, c) = (r0 as i64 + dr, c0 as i64 + dc);
+                if r < half as i64
+                    || c < half as i64
+                    || r + half as i64 > g.rows as i64
+                    || c + half as i64 > g.cols as i64
+                {
+                    continue;
+                }
+                let (r, c) = (r as usize, c as usize);
+                let on = (r - 1..r + 1).any(|rr| (c - 1..c + 1).any(|cc| objects[rr * g.cols + cc]));
+                if !on {
+                    continue;
+                }
+                for dz in [-0.5f32, 0.0, 0.5] {
+                    let z = (z0 + dz * step).max(self.min_tcp_m);
+                    cands.push((r, c, z));
+                }
+            }
+        }
+        if cands.is_empty() {
+            return (p0, r0, c0, k0, z0);
+        }
+        let mut x = Vec::with_capacity(cands.len() * CROP * CROP);
+        for &(r, c, z) in &cands {
+            for rr in r - half..r + half {
+                x.extend(
+                    hm.h[rr * g.cols + c - half..rr * g.cols + c + half].iter().map(|&h| self.teacher.normalise(z, h)),
+                );
+            }
+        }
+        let p = self.teacher.score_crops(x, cands.len());
+        let mut out = (p0, r0, c0, k0, z0);
+        for (i, &(r, c, z)) in cands.iter().enumerate() {
+            for k in 0..ANGLES {
+                let q = p[i * ANGLES + k];
+                if q > out.0 {
+                    out = (q, r, c, k, z);
+                }
+            }
+        }
+        out
+    }
+
     /// Scores `hm` and applies the policy; `project` maps a world point to (pixel, depth).
     pub fn choose(&self, hm: &HeightMap, policy: Policy, project: impl Fn(f64, f64, f64) -> ([f64; 2], f64)) -> Choice {
         let zs = depth_bins(hm, self.min_tcp_m);
         let s = self.teacher.score(hm, &zs);
         let g = hm.grid;
-        // Cells a grasp may be centred on.
+        // Cells a grasp may be centred on: inside the workspace, on an object.
+        let objects = object_mask(hm, self.min_object_m);
+        let on_object = |r: usize, c: usize| {
+            (r.saturating_sub(1)..(r + 1).min(g.rows))
+                .any(|rr| (c.saturating_sub(1)..(c + 1).min(g.cols)).any(|cc| objects[rr * g.cols + cc]))
+        };
         let allowed: Vec<bool> = (0..s.oh * s.ow)
             .map(|idx| {
                 let (r, c) = ScoreMap::corner(idx / s.ow, idx % s.ow);
                 let (x, y) = g.corner(r, c);
-                x.abs() <= self.half_size[0]
-                    && y.abs() <= self.half_size[1]
-                    && hm.max_near(r, c, 1) >= self.min_object_m
+                x.abs() <= self.half_size[0] && y.abs() <= self.half_size[1] && on_object(r, c)
             })
             .collect();
         // Best (probability, bin, angle) per cell.
@@ -165,9 +230,12 @@ impl Perception {
         };
         let (p, b, k) = best[c];
         let (r, col) = ScoreMap::corner(c / s.ow, c % s.ow);
+        let step = if zs.len() > 1 { zs[1] - zs[0] } else { 0.01 };
+        let (p, r, col, k, z) =
+            if self.refine { self.refine(hm, &objects, (p, r, col, k, zs[b]), step) } else { (p, r, col, k, zs[b]) };
         let (x, y) = g.corner(r, col);
         let angle = bin_angle(k);
-        let z = zs[b] as f64;
+        let z = z as f64;
         let (pixel, depth) = project(x, y, z);
         let (p2, _) = project(x + 0.01 * angle.cos(), y + 0.01 * angle.sin(), z);
         Choice {
@@ -181,4 +249,45 @@ impl Perception {
             score_map,
         }
     }
+}
+
+/// Cells of objects on the table: higher than `min_h` above it, in a connected region that
+/// does not reach the edge of the height map. Regions that reach the edge are walls, the
+/// robot or whatever surrounds the workspace (FC-GQCNN masks its output with an object
+/// mask in the same way; it takes one from a depth threshold).
+pub fn object_mask(hm: &HeightMap, min_h: f32) -> Vec<bool> {
+    let (rows, cols) = (hm.grid.rows, hm.grid.cols);
+    let high: Vec<bool> = hm.h.iter().map(|&h| h >= min_h).collect();
+    let mut outside = vec![false; high.len()];
+    let mut stack: Vec<usize> = (0..high.len())
+        .filter(|&i| {
+            let (r, c) = (i / cols, i % cols);
+            high[i] && (r == 0 || c == 0 || r + 1 == rows || c + 1 == cols)
+        })
+        .collect();
+    while let Some(i) = stack.pop() {
+        if outside[i] {
+            continue;
+        }
+        outside[i] = true;
+        let (r, c) = (i / cols, i % cols);
+        let mut push = |j: usize| {
+            if high[j] && !outside[j] {
+                stack.push(j);
+            }
+        };
+        if r > 0 {
+            push(i - cols);
+        }
+        if r + 1 < rows {
+            push(i + cols);
+        }
+        if c > 0 {
+            push(i - 1);
+        }
+        if c + 1 < cols {
+            push(i + 1);
+        }
+    }
+    high.iter().zip(&outside).map(|(h, o)| *h && !*o).collect()
 }
