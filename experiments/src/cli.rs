@@ -54,8 +54,11 @@ pub enum Command {
     Status,
     /// Ask the running cell for one grasp attempt and print the outcome.
     Grasp(GraspArgs),
-    /// Start a cell in this process and run ground-truth grasp trials over Zenoh.
+    /// Start a cell in this process and run grasp trials over Zenoh.
     Run {
+        /// How grasps are chosen: fc-gqcnn (perception on a captured frame) or truth.
+        #[arg(long, default_value = "fc-gqcnn")]
+        method: String,
         #[arg(long, default_value_t = 15)]
         attempts: usize,
         #[arg(long, default_value = "test-opaque")]
@@ -370,11 +373,11 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             !live.is_empty()
         }
         Command::Grasp(a) => grasp(&cfg, &a).await?,
-        Command::Run { attempts, set, objects, seed, fixed_port } => {
+        Command::Run { method, attempts, set, objects, seed, fixed_port } => {
             if !fixed_port && cli.common.router.is_none() {
                 cfg.zenoh.router = format!("tcp/127.0.0.1:{}", cell::free_loopback_port()?);
             }
-            crate::run::run(&cfg, &crate::run::RunOptions { attempts, set, objects, seed }).await?;
+            crate::run::run(&cfg, &crate::run::RunOptions { method, attempts, set, objects, seed }).await?;
             true
         }
         Command::Capture(a) => crate::camera::capture(&cfg, &a).await?,

@@ -1,9 +1,10 @@
 //! `glint run`: the newcomer's main job. Starts a whole simulated cell in this process
-//! (router, planner and arm, each on its own loopback Zenoh session), then acts as the
-//! experiment runner over Zenoh: for each trial it resets the scene with one seeded
-//! object, takes the ground-truth grasp from the published scene, asks the planner for a
-//! plan and the arm to execute it, and prints the outcome and a per-set summary.
-//! (Perception-driven methods join in later issues.)
+//! (router, camera, perception, planner and arm, each on its own loopback Zenoh session),
+//! then acts as the experiment runner over Zenoh: for each trial it resets the scene with
+//! seeded objects, and either captures a frame and asks perception for a grasp
+//! (`--method fc-gqcnn`, the default) or takes the ground-truth grasp from the published
+//! scene (`--method truth`), asks the planner for a plan and the arm to execute it, and
+//! prints the outcome and a per-set summary.
 
 use std::time::Duration;
 
@@ -18,6 +19,7 @@ use crate::client::CellClient;
 
 #[derive(Debug, Clone)]
 pub struct RunOptions {
+    pub method: String,
     pub attempts: usize,
     pub set: String,
     pub objects: u32,
@@ -44,13 +46,20 @@ pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<()> {
         };
         let mut outcome = None;
         let mut refusal = String::from("no width of the object fits the gripper");
-        for c in truth_grasps(target, max_w, cfg.planner.min_tcp_height_m).into_iter().take(8) {
-            match client.plan(c.grasp.clone(), Some(scene.joints_rad)).await {
-                Ok(plan) => {
-                    outcome = Some(client.execute(plan).await.context("execute")?);
-                    break;
+        if opts.method == "truth" {
+            for c in truth_grasps(target, max_w, cfg.planner.min_tcp_height_m).into_iter().take(8) {
+                match client.plan(c.grasp.clone(), Some(scene.joints_rad)).await {
+                    Ok(plan) => {
+                        outcome = Some(client.execute(plan).await.context("execute")?);
+                        break;
+                    }
+                    Err(e) => refusal = e.to_string(),
                 }
-                Err(e) => refusal = e.to_string(),
+            }
+        } else {
+            match crate::eval::attempt(&mut client, "standard", &opts.method, "argmax", seed, scene.joints_rad).await? {
+                Ok(o) => outcome = Some(o),
+                Err(why) => refusal = why,
             }
         }
         tried += 1;
@@ -75,7 +84,8 @@ pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<()> {
     }
     let secs = t0.elapsed().as_secs_f64();
     println!(
-        "summary: {held}/{tried} ground-truth grasps held on set {} ({:.1}%), {:.2} s per attempt over Zenoh",
+        "summary: {held}/{tried} {} grasps held on set {} ({:.1}%), {:.2} s per attempt over Zenoh",
+        opts.method,
         opts.set,
         100.0 * held as f64 / tried.max(1) as f64,
         secs / tried.max(1) as f64

@@ -72,7 +72,7 @@ impl Teacher {
         (z - h - self.mean) / self.std
     }
 
-    /// Scores every output cell, angle and depth bin of `hm` (the bins in one batch).
+    /// Scores every output cell, angle and depth bin of `hm`.
     pub fn score(&self, hm: &HeightMap, zs: &[f32]) -> ScoreMap {
         let g = hm.grid;
         let (oh, ow) = (out_len(g.rows), out_len(g.cols));
@@ -81,9 +81,23 @@ impl Teacher {
         for &z in zs {
             x.extend(hm.h.iter().map(|&h| self.normalise(z, h)));
         }
-        let input = Tensor::<4>::from_data(TensorData::new(x, [zs.len(), 1, g.rows, g.cols]), &self.device);
-        let out = sigmoid(self.net.forward(input));
-        let p: Vec<f32> = out.into_data().try_to_vec::<f32>().unwrap_or_default();
+        // One pass per grasp height, on threads of their own: measured faster here than one
+        // batched pass (flex parallelises these small-channel convolutions poorly).
+        let parts = zs.len();
+        let per = 1;
+        let run = |chunk: &[f32]| -> Vec<f32> {
+            let b = chunk.len() / n;
+            let input = Tensor::<4>::from_data(TensorData::new(chunk.to_vec(), [b, 1, g.rows, g.cols]), &self.device);
+            sigmoid(self.net.forward(input)).into_data().try_to_vec::<f32>().unwrap_or_default()
+        };
+        let p: Vec<f32> = if parts <= 1 {
+            run(&x)
+        } else {
+            std::thread::scope(|s| {
+                let hs: Vec<_> = x.chunks(per * n).map(|c| s.spawn(move || run(c))).collect();
+                hs.into_iter().flat_map(|h| h.join().unwrap_or_default()).collect()
+            })
+        };
         ScoreMap { zs: zs.to_vec(), oh, ow, p }
     }
 
