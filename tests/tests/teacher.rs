@@ -24,3 +24,32 @@ fn shipped_weights_grasp_the_object_in_real_frames() {
     eprintln!("real frames: top grasp on the segmask in {on}/5: {r:?}");
     assert!(on >= 4, "top grasp on the object in only {on}/5 real frames: {r:?}");
 }
+
+#[test]
+fn teacher_data_and_training_are_deterministic_for_a_seed() {
+    use glint_experiments::teacher::{DataArgs, make_data};
+    use glint_perception::train::{TrainConfig, train};
+    let cfg = CellConfig::default();
+    let args = DataArgs { out: std::path::PathBuf::new(), scenes: 7, per_scene: 24, seed: 42, threads: 2 };
+    let a = make_data(&cfg, &args).expect("data");
+    let b = make_data(&cfg, &DataArgs { threads: 1, ..args.clone() }).expect("data again");
+    assert!(a.samples.len() > 100, "{} samples", a.samples.len());
+    assert_eq!(a.samples, b.samples, "same seed, same labelled grasps (thread count aside)");
+    assert_eq!(a.maps, b.maps, "same seed, same height maps");
+    let tc = TrainConfig { epochs: 1, batch: 16, ..TrainConfig::default() };
+    let (wa, ma) = train(&a, &tc, |_| {}).expect("train");
+    let (wb, mb) = train(&b, &tc, |_| {}).expect("train again");
+    let bytes = |w: &glint_perception::net::Weights| w.tensors.iter().flat_map(|t| t.values.clone()).collect::<Vec<u8>>();
+    assert_eq!(bytes(&wa), bytes(&wb), "same seed, same weights");
+    assert_eq!(format!("{ma:?}"), format!("{mb:?}"), "same seed, same metrics");
+    // Save and load round trip of the data folder.
+    let dir = std::env::temp_dir().join(format!("glint-teacher-data-{}", std::process::id()));
+    a.save(&dir).expect("save");
+    let back = glint_perception::train::Dataset::load(&dir).expect("load");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(back.samples, a.samples);
+    assert!(back.maps.iter().zip(&a.maps).all(|(x, y)| x.iter().zip(y).all(|(p, q)| (p - q).abs() <= 0.6e-4)));
+    // A missing folder is a named error.
+    let e = glint_perception::train::Dataset::load(std::path::Path::new("/nonexistent/teacher")).expect_err("missing");
+    assert!(e.to_string().contains("manifest.json"), "{e}");
+}
