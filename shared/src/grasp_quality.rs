@@ -128,7 +128,14 @@ pub enum Verdict {
     TooThin,
     /// The contact line leaves a friction cone by this angle, rad.
     OutsideCone(f64),
+    /// The object's centre of mass lies this far to the side of the contact line: gravity
+    /// and the shake turn it about the two contacts.
+    OffAxis(f64),
 }
+
+/// Largest horizontal offset of the centre of mass across the line through the two
+/// contacts, m.
+pub const MAX_COM_OFFSET_M: f64 = 0.012;
 
 /// The scene prepared for the metric: each object's shape and pose.
 pub struct MetricScene {
@@ -241,6 +248,20 @@ pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Ver
     let worst = angle.max(wedge(el, nl, axis)).max(wedge(er, nr, -axis));
     if worst > cone {
         return Verdict::OutsideCone(worst - cone);
+    }
+    // Two contacts hold an object against rotation about the line through them only by
+    // torsional friction, which small contact patches barely give: the centre of mass must
+    // lie close to that line.
+    if let Some((_, shape, spose)) = scene.items.iter().find(|(id, _, _)| *id == idl) {
+        let c = *spose * shape.mass_properties(1.0).local_com;
+        let com = Point3::new(c.x as f64, c.y as f64, c.z as f64);
+        // Gravity's torque about the contact line is m g times the horizontal offset of the
+        // centre of mass across the line (a centre of mass straight below it hangs stably).
+        let across = Vector3::z().cross(&line);
+        let off = if across.norm() > 1e-9 { (com - pr).dot(&across.normalize()).abs() } else { 0.0 };
+        if off > MAX_COM_OFFSET_M {
+            return Verdict::OffAxis(off);
+        }
     }
     Verdict::Closure { object: idl, width_m: width }
 }

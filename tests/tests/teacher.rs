@@ -39,7 +39,8 @@ fn teacher_data_and_training_are_deterministic_for_a_seed() {
     let tc = TrainConfig { epochs: 1, batch: 16, ..TrainConfig::default() };
     let (wa, ma) = train(&a, &tc, |_| {}).expect("train");
     let (wb, mb) = train(&b, &tc, |_| {}).expect("train again");
-    let bytes = |w: &glint_perception::net::Weights| w.tensors.iter().flat_map(|t| t.values.clone()).collect::<Vec<u8>>();
+    let bytes =
+        |w: &glint_perception::net::Weights| w.tensors.iter().flat_map(|t| t.values.clone()).collect::<Vec<u8>>();
     assert_eq!(bytes(&wa), bytes(&wb), "same seed, same weights");
     assert_eq!(format!("{ma:?}"), format!("{mb:?}"), "same seed, same metrics");
     // Save and load round trip of the data folder.
