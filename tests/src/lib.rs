@@ -90,3 +90,11 @@ fn decode_addr(hex: &str, v6: bool) -> String {
         format!("[{ip}]:{port}")
     }
 }
+
+/// The kind and message of an error reply (panics on any other error).
+pub fn remote_kind(e: &glint_shared::error::BusError) -> (String, String) {
+    match e {
+        glint_shared::error::BusError::Remote { kind, message, .. } => (kind.clone(), message.clone()),
+        other => panic!("expected an error reply, got {other}"),
+    }
+}

@@ -7,22 +7,14 @@ use std::time::Duration;
 use glint_experiments::client::CellClient;
 use glint_shared::bus::request_raw;
 use glint_shared::codec::encode;
-use glint_shared::error::BusError;
 use glint_shared::grasp_truth::truth_grasps;
 use glint_shared::msg::{
     ArmPlan, ExecuteRequest, Grasp, GraspOutcome, Header, ObjectSelection, PlanRequest, SCHEMA_VERSION,
 };
-use glint_tests::{Procs, STEP, listening_addresses, spawn, test_config};
+use glint_tests::{Procs, STEP, listening_addresses, remote_kind, spawn, test_config};
 use tokio::time::timeout;
 
 const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
-
-fn remote_kind(e: &BusError) -> (String, String) {
-    match e {
-        BusError::Remote { kind, message, .. } => (kind.clone(), message.clone()),
-        other => panic!("expected an error reply, got {other}"),
-    }
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {

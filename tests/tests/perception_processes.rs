@@ -9,16 +9,13 @@ use glint_experiments::client::CellClient;
 use glint_shared::bus::request_raw;
 use glint_shared::error::BusError;
 use glint_shared::msg::{ObjectSelection, Proposal};
-use glint_tests::{Procs, STEP, spawn, test_config};
+use glint_tests::{Procs, STEP, remote_kind, spawn, test_config};
 use tokio::time::timeout;
 
 const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
 
 fn remote(e: BusError) -> (String, String) {
-    match e {
-        BusError::Remote { kind, message, .. } => (kind, message),
-        other => panic!("expected an error reply, got {other}"),
-    }
+    remote_kind(&e)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

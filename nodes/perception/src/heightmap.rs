@@ -151,6 +151,14 @@ impl HeightMap {
     }
 }
 
+/// The 4-neighbourhood of cell `i` on a `rows x cols` grid.
+pub fn neighbours4(i: usize, rows: usize, cols: usize) -> impl Iterator<Item = usize> {
+    let (r, c) = (i / cols, i % cols);
+    [(r > 0).then(|| i - cols), (r + 1 < rows).then(|| i + cols), (c > 0).then(|| i - 1), (c + 1 < cols).then(|| i + 1)]
+        .into_iter()
+        .flatten()
+}
+
 /// Fills cells without a reading from their filled neighbours (mean of the 4-neighbourhood,
 /// grown ring by ring); what is left after 64 rings reads as table (0).
 fn fill_holes(h: &mut [f32], rows: usize, cols: usize) {
@@ -161,25 +169,12 @@ fn fill_holes(h: &mut [f32], rows: usize, cols: usize) {
         }
         let mut updates = Vec::new();
         for &i in &holes {
-            let (r, c) = (i / cols, i % cols);
             let (mut s, mut k) = (0.0f32, 0);
-            let mut add = |j: usize| {
+            for j in neighbours4(i, rows, cols) {
                 if h[j].is_finite() {
                     s += h[j];
                     k += 1;
                 }
-            };
-            if r > 0 {
-                add(i - cols);
-            }
-            if r + 1 < rows {
-                add(i + cols);
-            }
-            if c > 0 {
-                add(i - 1);
-            }
-            if c + 1 < cols {
-                add(i + 1);
             }
             if k > 0 {
                 updates.push((i, s / k as f32));

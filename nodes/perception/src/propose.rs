@@ -270,24 +270,7 @@ pub fn object_mask(hm: &HeightMap, min_h: f32) -> Vec<bool> {
             continue;
         }
         outside[i] = true;
-        let (r, c) = (i / cols, i % cols);
-        let mut push = |j: usize| {
-            if high[j] && !outside[j] {
-                stack.push(j);
-            }
-        };
-        if r > 0 {
-            push(i - cols);
-        }
-        if r + 1 < rows {
-            push(i + cols);
-        }
-        if c > 0 {
-            push(i - 1);
-        }
-        if c + 1 < cols {
-            push(i + 1);
-        }
+        stack.extend(crate::heightmap::neighbours4(i, rows, cols).filter(|&j| high[j] && !outside[j]));
     }
     high.iter().zip(&outside).map(|(h, o)| *h && !*o).collect()
 }
