@@ -58,6 +58,12 @@ pub struct Perception {
     pub min_object_m: f32,
     /// Refine the chosen grasp between the dense map's cells (see [`Perception::refine`]).
     pub refine: bool,
+    /// Inner half sizes of the walls, and how far the open fingers' outer faces reach from
+    /// the grasp centre along the closing axis plus the planner's margin: grasps whose
+    /// fingers would meet a wall are not proposed (the planner would refuse them).
+    pub walls: [f64; 2],
+    pub finger_reach_m: f64,
+    pub wall_margin_m: f64,
 }
 
 /// The weights shipped with Glint (`glint train teacher` regenerates them).
@@ -66,6 +72,8 @@ pub const DEFAULT_WEIGHTS: &str = "models/teacher/weights.cbor";
 impl Perception {
     pub fn new(cfg: &CellConfig, weights: &Weights) -> Result<Self, PerceptionError> {
         let [hx, hy] = glint_shared::cell::CellGeometry::new(cfg).half_size;
+        let robot = glint_shared::robot::Sawyer::load().map_err(|e| PerceptionError::Weights(format!("robot: {e}")))?;
+        let jaw = glint_shared::grasp_quality::Jaw::sawyer(&robot);
         Ok(Self {
             teacher: Teacher::from_weights(weights, crate::device())?,
             grid: Grid::centred(hx, hy, CROP / 2),
@@ -73,7 +81,17 @@ impl Perception {
             half_size: [hx - 0.01, hy - 0.01],
             min_object_m: 0.004,
             refine: true,
+            walls: [hx, hy],
+            finger_reach_m: jaw.open_gap / 2.0 + jaw.finger_thickness,
+            wall_margin_m: cfg.planner.collision_margin_m + jaw.finger_width / 2.0 + 0.002,
         })
+    }
+
+    /// Whether the open fingers of a grasp at (x, y) with angle bin `k` stay clear of the walls.
+    pub fn fits(&self, x: f64, y: f64, k: usize) -> bool {
+        let a = bin_angle(k);
+        let (dx, dy) = (self.finger_reach_m * a.cos().abs(), self.finger_reach_m * a.sin().abs());
+        x.abs() + dx <= self.walls[0] - self.wall_margin_m && y.abs() + dy <= self.walls[1] - self.wall_margin_m
     }
 
     /// Chooses a grasp in `frame` with `method` and `policy`.
@@ -139,7 +157,8 @@ impl Perception {
         let p = self.teacher.score_crops(x, cands.len());
         let mut out = (p0, r0, c0, k0, z0);
         for (i, &(r, c, z)) in cands.iter().enumerate() {
-            for k in 0..ANGLES {
+            let (x, y) = g.corner(r, c);
+            for k in (0..ANGLES).filter(|&k| self.fits(x, y, k)) {
                 let q = p[i * ANGLES + k];
                 if q > out.0 {
                     out = (q, r, c, k, z);
@@ -169,9 +188,20 @@ impl Perception {
             .collect();
         // Best (probability, bin, angle) per cell.
         let mut best = vec![(f32::NEG_INFINITY, 0usize, 0usize); s.oh * s.ow];
+        let fit: Vec<bool> = (0..s.oh * s.ow * ANGLES)
+            .map(|i| {
+                let (idx, k) = (i / ANGLES, i % ANGLES);
+                let (r, c) = ScoreMap::corner(idx / s.ow, idx % s.ow);
+                let (x, y) = g.corner(r, c);
+                self.fits(x, y, k)
+            })
+            .collect();
         for b in 0..zs.len() {
             for k in 0..ANGLES {
                 for (idx, slot) in best.iter_mut().enumerate() {
+                    if !fit[idx * ANGLES + k] {
+                        continue;
+                    }
                     let p = s.get(b, k, idx / s.ow, idx % s.ow);
                     if p > slot.0 {
                         *slot = (p, b, k);
@@ -184,10 +214,16 @@ impl Perception {
             cols: s.ow as u32,
             origin_m: [g.corner(CROP / 2, CROP / 2).0, g.corner(CROP / 2, CROP / 2).1],
             cell_m: g.res * crate::net::STRIDE as f64,
-            values: best.iter().zip(&allowed).flat_map(|(b, ok)| if *ok { b.0 } else { 0.0 }.to_le_bytes()).collect(),
+            values: best
+                .iter()
+                .zip(&allowed)
+                .flat_map(|(b, ok)| if *ok && b.0.is_finite() { b.0 } else { 0.0 }.to_le_bytes())
+                .collect(),
         };
         let pick = |cells: &mut dyn Iterator<Item = usize>| {
-            cells.filter(|&i| allowed[i]).max_by(|&a, &b| best[a].0.total_cmp(&best[b].0).then(b.cmp(&a)))
+            cells
+                .filter(|&i| allowed[i] && best[i].0.is_finite())
+                .max_by(|&a, &b| best[a].0.total_cmp(&best[b].0).then(b.cmp(&a)))
         };
         let (chosen, crops, reason) = match policy {
             Policy::Argmax => {

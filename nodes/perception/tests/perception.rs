@@ -165,3 +165,15 @@ fn policies_pick_on_objects_and_say_when_nothing_passes() {
     let world = top_down() * Point3::new(0.0, 0.0, 0.7);
     assert!(world.z.abs() < 1e-9);
 }
+
+#[test]
+fn grasps_whose_fingers_meet_a_wall_are_not_proposed() {
+    let p = perception();
+    let [hx, _] = p.walls;
+    let x = hx - 0.03;
+    // Closing axis along x (bin 0 is about 5.6 degrees): the fingers reach into the +x wall.
+    assert!(!p.fits(x, 0.0, 0));
+    // Closing axis along y: clear.
+    assert!(p.fits(x, 0.0, glint_perception::net::ANGLES / 2));
+    assert!(p.fits(0.0, 0.0, 0));
+}
