@@ -1,31 +1,21 @@
 //! The perception node: `perception/propose` over Zenoh.
 
-use glint_shared::msg::{ErrorKind, Header, Proposal, ProposeRequest, SCHEMA_VERSION};
+use glint_shared::msg::{ErrorKind, Header, Proposal, ProposeRequest};
 
 use crate::{Perception, PerceptionError, Policy};
 
 /// Answers one propose request (decoded), or the error reply's kind and text.
 pub fn answer(p: &Perception, req: &ProposeRequest, seq: u64) -> Result<Proposal, (ErrorKind, String)> {
     let policy = Policy::parse(&req.policy, req.seed).map_err(|e| (ErrorKind::BadInput, e.to_string()))?;
-    let c = p.propose(&req.frame, &req.method, policy).map_err(|e| {
+    let mut c = p.propose(&req.frame, &req.method, policy).map_err(|e| {
         let kind = match e {
             PerceptionError::Weights(_) | PerceptionError::Data(_) => ErrorKind::Internal,
             _ => ErrorKind::BadInput,
         };
         (kind, e.to_string())
     })?;
-    Ok(Proposal {
-        schema: SCHEMA_VERSION,
-        header: Header::new(seq, "world"),
-        grasp: c.grasp,
-        reason: c.reason,
-        pixel: c.pixel,
-        image_angle_rad: c.image_angle_rad,
-        depth_m: c.depth_m,
-        quality: c.quality,
-        crops_tried: c.crops_tried,
-        score_map: c.score_map,
-    })
+    c.header = Header::new(seq, "world");
+    Ok(c)
 }
 
 /// Runs the perception node on `session` until the session closes.

@@ -3,7 +3,7 @@
 use nalgebra::Point3;
 
 use glint_shared::config::CellConfig;
-use glint_shared::msg::{Grasp, RgbdFrame, ScoreMapMsg};
+use glint_shared::msg::{Grasp, Header, Proposal, RgbdFrame, SCHEMA_VERSION, ScoreMapMsg};
 use glint_shared::rng::Rng;
 
 use crate::PerceptionError;
@@ -32,18 +32,9 @@ impl Policy {
     }
 }
 
-/// A chosen grasp with where it lies in the frame.
-#[derive(Debug, Clone)]
-pub struct Choice {
-    pub grasp: Option<Grasp>,
-    pub reason: String,
-    pub pixel: [f64; 2],
-    pub image_angle_rad: f64,
-    pub depth_m: f64,
-    pub quality: f64,
-    pub crops_tried: u32,
-    pub score_map: ScoreMapMsg,
-}
+/// What perception answers: the `perception/propose` reply itself (its header is filled
+/// by whoever sends it).
+pub type Choice = Proposal;
 
 /// Perception for one cell: the teacher, the grid and the cell's limits.
 #[derive(Debug)]
@@ -254,6 +245,8 @@ impl Perception {
         };
         let Some(c) = chosen else {
             return Choice {
+                schema: SCHEMA_VERSION,
+                header: Header::new(0, "world"),
                 grasp: None,
                 reason,
                 pixel: [f64::NAN; 2],
@@ -275,6 +268,8 @@ impl Perception {
         let (pixel, depth) = project(x, y, z);
         let (p2, _) = project(x + 0.01 * angle.cos(), y + 0.01 * angle.sin(), z);
         Choice {
+            schema: SCHEMA_VERSION,
+            header: Header::new(0, "world"),
             grasp: Some(Grasp { x_m: x, y_m: y, angle_rad: angle, z_m: Some(z), quality: Some(p as f64) }),
             reason,
             pixel,
