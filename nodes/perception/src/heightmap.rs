@@ -58,17 +58,6 @@ impl HeightMap {
         self.h[r * self.grid.cols + c]
     }
 
-    /// Highest cell within `radius` cells of corner (r, c).
-    pub fn max_near(&self, r: usize, c: usize, radius: usize) -> f32 {
-        let (g, mut m) = (&self.grid, f32::NEG_INFINITY);
-        for rr in r.saturating_sub(radius)..(r + radius).min(g.rows) {
-            for cc in c.saturating_sub(radius)..(c + radius).min(g.cols) {
-                m = m.max(self.h[rr * g.cols + cc]);
-            }
-        }
-        m
-    }
-
     /// Builds the height map of `frame` on `grid`; `world_from_camera` overrides the frame's
     /// own camera pose (e.g. a pose estimated from the table plane).
     pub fn from_frame(

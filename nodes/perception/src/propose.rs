@@ -57,9 +57,6 @@ pub struct Perception {
     pub wall_margin_m: f64,
 }
 
-/// The weights shipped with Glint (`glint train teacher` regenerates them).
-pub const DEFAULT_WEIGHTS: &str = "models/teacher/weights.cbor";
-
 impl Perception {
     pub fn new(cfg: &CellConfig, weights: &Weights) -> Result<Self, PerceptionError> {
         let [hx, hy] = glint_shared::cell::CellGeometry::new(cfg).half_size;
@@ -124,8 +121,7 @@ impl Perception {
                     continue;
                 }
                 let (r, c) = (r as usize, c as usize);
-                let on = (r - 1..r + 1).any(|rr| (c - 1..c + 1).any(|cc| objects[rr * g.cols + cc]));
-                if !on {
+                if !on_object(objects, &g, r, c) {
                     continue;
                 }
                 for dz in [-0.5f32, 0.0, 0.5] {
@@ -166,15 +162,11 @@ impl Perception {
         let g = hm.grid;
         // Cells a grasp may be centred on: inside the workspace, on an object.
         let objects = object_mask(hm, self.min_object_m);
-        let on_object = |r: usize, c: usize| {
-            (r.saturating_sub(1)..(r + 1).min(g.rows))
-                .any(|rr| (c.saturating_sub(1)..(c + 1).min(g.cols)).any(|cc| objects[rr * g.cols + cc]))
-        };
         let allowed: Vec<bool> = (0..s.oh * s.ow)
             .map(|idx| {
                 let (r, c) = ScoreMap::corner(idx / s.ow, idx % s.ow);
                 let (x, y) = g.corner(r, c);
-                x.abs() <= self.half_size[0] && y.abs() <= self.half_size[1] && on_object(r, c)
+                x.abs() <= self.half_size[0] && y.abs() <= self.half_size[1] && on_object(&objects, &g, r, c)
             })
             .collect();
         // Best (probability, bin, angle) per cell.
@@ -280,6 +272,12 @@ impl Perception {
             score_map,
         }
     }
+}
+
+/// Whether any of the four cells around corner (r, c) is an object cell.
+fn on_object(objects: &[bool], g: &Grid, r: usize, c: usize) -> bool {
+    (r.saturating_sub(1)..(r + 1).min(g.rows))
+        .any(|rr| (c.saturating_sub(1)..(c + 1).min(g.cols)).any(|cc| objects[rr * g.cols + cc]))
 }
 
 /// Cells of objects on the table: higher than `min_h` above it, in a connected region that
