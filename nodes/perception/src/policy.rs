@@ -76,28 +76,17 @@ impl Teacher {
     pub fn score(&self, hm: &HeightMap, zs: &[f32]) -> ScoreMap {
         let g = hm.grid;
         let (oh, ow) = (out_len(g.rows), out_len(g.cols));
-        let n = g.rows * g.cols;
-        let mut x = Vec::with_capacity(zs.len() * n);
-        for &z in zs {
-            x.extend(hm.h.iter().map(|&h| self.normalise(z, h)));
-        }
-        // One pass per grasp height, on threads of their own: measured faster here than one
-        // batched pass (flex parallelises these small-channel convolutions poorly).
-        let parts = zs.len();
-        let per = 1;
-        let run = |chunk: &[f32]| -> Vec<f32> {
-            let b = chunk.len() / n;
-            let input = Tensor::<4>::from_data(TensorData::new(chunk.to_vec(), [b, 1, g.rows, g.cols]), &self.device);
+        // One pass per grasp height, each on a thread of its own: measured faster here than
+        // one batched pass (flex parallelises these small-channel convolutions poorly).
+        let run = |z: f32| -> Vec<f32> {
+            let x: Vec<f32> = hm.h.iter().map(|&h| self.normalise(z, h)).collect();
+            let input = Tensor::<4>::from_data(TensorData::new(x, [1, 1, g.rows, g.cols]), &self.device);
             sigmoid(self.net.forward(input)).into_data().try_to_vec::<f32>().unwrap_or_default()
         };
-        let p: Vec<f32> = if parts <= 1 {
-            run(&x)
-        } else {
-            std::thread::scope(|s| {
-                let hs: Vec<_> = x.chunks(per * n).map(|c| s.spawn(move || run(c))).collect();
-                hs.into_iter().flat_map(|h| h.join().unwrap_or_default()).collect()
-            })
-        };
+        let p: Vec<f32> = std::thread::scope(|s| {
+            let hs: Vec<_> = zs.iter().map(|&z| s.spawn(move || run(z))).collect();
+            hs.into_iter().flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
+        });
         ScoreMap { zs: zs.to_vec(), oh, ow, p }
     }
 
