@@ -49,8 +49,6 @@ impl Grid {
 pub struct HeightMap {
     pub grid: Grid,
     pub h: Vec<f32>,
-    /// Share of cells that had a depth reading (before filling).
-    pub observed: f64,
 }
 
 impl HeightMap {
@@ -129,14 +127,13 @@ impl HeightMap {
                 h[i] = h[i].max(p.z as f32);
             }
         }
-        let seen = h.iter().filter(|x| x.is_finite()).count();
-        if seen == 0 {
+        if !h.iter().any(|x| x.is_finite()) {
             return Err(PerceptionError::BadFrame(
                 "no valid depth over the workspace (every pixel reads 0 or lies outside the grid)".into(),
             ));
         }
         fill_holes(&mut h, grid.rows, grid.cols);
-        Ok(Self { grid: *grid, h, observed: seen as f64 / n as f64 })
+        Ok(Self { grid: *grid, h })
     }
 }
 

@@ -45,7 +45,6 @@ pub struct Teacher {
 /// STRIDE j + CROP/2) of the height map.
 #[derive(Debug, Clone)]
 pub struct ScoreMap {
-    pub zs: Vec<f32>,
     pub oh: usize,
     pub ow: usize,
     pub p: Vec<f32>,
@@ -87,7 +86,7 @@ impl Teacher {
             let hs: Vec<_> = zs.iter().map(|&z| s.spawn(move || run(z))).collect();
             hs.into_iter().flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
         });
-        ScoreMap { zs: zs.to_vec(), oh, ow, p }
+        ScoreMap { oh, ow, p }
     }
 
     /// Scores a batch of crops (already normalised, `[n, 1, CROP, CROP]` row-major): `[n, ANGLES]`.

@@ -293,7 +293,6 @@ pub fn evaluate(net: &GraspNet, ds: &Dataset, idx: &[usize], mean: f32, sd: f32,
 pub struct Progress {
     pub epoch: usize,
     pub step: usize,
-    pub steps: usize,
     pub loss: f64,
 }
 
@@ -325,7 +324,6 @@ pub fn train(
         for i in (1..order.len()).rev() {
             order.swap(i, rng.below(i as u64 + 1) as usize);
         }
-        let steps = order.len() / cfg.batch;
         let mut running = 0.0;
         for (step, ids) in order.chunks_exact(cfg.batch).enumerate() {
             let (x, t, m) = batch_tensors(ds, ids, mean, sd, &device);
@@ -335,7 +333,7 @@ pub fn train(
             running = if step == 0 { l } else { 0.98 * running + 0.02 * l };
             let grads = GradientsParams::from_grads(loss.backward(), &net);
             net = optim.step(cfg.learning_rate, net, grads);
-            progress(&Progress { epoch, step: step + 1, steps, loss: running });
+            progress(&Progress { epoch, step: step + 1, loss: running });
         }
         let w = Weights::from_net(&net, mean, sd);
         let eval_net = w.to_net(&plain)?;
