@@ -244,11 +244,14 @@ struct LabelTrial {
     robust: bool,
     success: bool,
     verdict: String,
+    /// Family of the object aimed at, and the grasp's TCP height, m.
+    family: String,
+    z_m: f64,
 }
 
 /// The label metric against physics rollouts on sampled grasps over training scenes
 /// (issue 4, in progress: the metric does not yet agree with physics well enough).
-pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, verbose: bool) -> anyhow::Result<bool> {
+pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, first_seed: u64, verbose: bool) -> anyhow::Result<bool> {
     use glint_shared::grasp_quality::{Jaw, MetricScene, QualityParams, robust_quality};
     use glint_shared::grasp_truth::truth_grasps;
     use glint_shared::msg::{Grasp, ObjectSelection};
@@ -257,10 +260,12 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, verbose: bool) ->
     let jaw = Jaw::sawyer(&planner.robot);
     let params = QualityParams::default();
     let per_scene = 4;
-    let scenes = grasps.div_ceil(per_scene);
+    // Some sampled grasps cannot be planned (out of reach): sample 10% more scenes and keep
+    // the first `grasps` trials in scene order.
+    let scenes = (grasps + grasps / 10).div_ceil(per_scene);
     let t0 = std::time::Instant::now();
     let results: Vec<Vec<LabelTrial>> = parallel(scenes, threads, |s| {
-        let seed = 20_000 + s as u64;
+        let seed = first_seed + s as u64;
         let count = if s % 3 == 0 { 3 } else { 1 };
         let sel = ObjectSelection::FromSet { set: "train".into(), count };
         let mut r = Rng::fork(seed, 7);
@@ -295,6 +300,7 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, verbose: bool) ->
             };
             let Ok(plan) = planner.plan(&g, None) else { continue };
             let q = robust_quality(&metric, &g, &jaw, &params, seed * 31 + k as u64);
+            let nominal = glint_shared::grasp_quality::evaluate(&metric, &g, &jaw, params.friction);
             let mut arm = glint_arm::ArmSim::new(cfg, planner.home);
             if arm.reset(seed, &sel).is_err() {
                 continue;
@@ -311,17 +317,24 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, verbose: bool) ->
                     Err(e) => e.to_string(),
                 };
                 println!(
-                    "    robust but failed: seed {seed} q {q:.2}: {why} grasp {:.4} {:.4} {:.3} {:?}",
-                    g.x_m, g.y_m, g.angle_rad, g.z_m
+                    "    robust but failed: seed {seed} q {q:.2} {}: {why} grasp {:.4} {:.4} {:.3} {:?} {nominal:?}",
+                    o.spec.name, g.x_m, g.y_m, g.angle_rad, g.z_m
                 );
             }
-            let verdict = format!("{:?}", glint_shared::grasp_quality::evaluate(&metric, &g, &jaw, params.friction));
+            let verdict = format!("{nominal:?}");
             let verdict = verdict.split([' ', '{']).next().unwrap_or_default().to_string();
-            out.push(LabelTrial { quality: q, robust: q >= params.robust_threshold, success, verdict });
+            out.push(LabelTrial {
+                quality: q,
+                robust: q >= params.robust_threshold,
+                success,
+                verdict,
+                family: o.spec.family.clone(),
+                z_m: g.z_m.unwrap_or_default(),
+            });
         }
         out
     });
-    let all: Vec<LabelTrial> = results.into_iter().flatten().collect();
+    let all: Vec<LabelTrial> = results.into_iter().flatten().take(grasps).collect();
     let n = all.len();
     let agree = all.iter().filter(|t| t.robust == t.success).count();
     let robust: Vec<&LabelTrial> = all.iter().filter(|t| t.robust).collect();
@@ -330,7 +343,7 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, verbose: bool) ->
     let fneg = all.iter().filter(|t| !t.robust && t.success).count();
     let tn = n - tp - fp - fneg;
     println!(
-        "label metric vs physics on {n} sampled grasps over {scenes} training scenes ({:.0} s):",
+        "label metric vs physics on {n} sampled grasps over training scenes {first_seed}.. ({:.0} s):",
         t0.elapsed().as_secs_f64()
     );
     println!("  metric robust & physics held {tp:>5}   metric robust & dropped {fp:>5}");
@@ -341,7 +354,7 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, verbose: bool) ->
             hist[(t.quality * 10.0).round() as usize] += 1;
         }
         println!("  quality histogram (0.0 .. 1.0): {hist:?}");
-        for th in [0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95] {
+        for th in [0.3, 0.4, 0.45, 0.5, 0.6, 0.7, 0.8, 0.9] {
             let rb: Vec<_> = all.iter().filter(|t| t.quality >= th).collect();
             let ok = rb.iter().filter(|t| t.success).count();
             let ag = all.iter().filter(|t| (t.quality >= th) == t.success).count();
@@ -352,9 +365,18 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, verbose: bool) ->
                 100.0 * ag as f64 / n.max(1) as f64
             );
         }
+        let low = cfg.planner.min_tcp_height_m + 0.0005;
+        for fam in glint_shared::catalogue::FAMILIES {
+            let f = |lowest: bool| {
+                let c: Vec<_> =
+                    all.iter().filter(|t| t.robust && t.family == fam && (t.z_m <= low) == lowest).collect();
+                format!("{}/{}", c.iter().filter(|t| t.success).count(), c.len())
+            };
+            println!("  metric-robust {fam:<9} held/all: at the lowest TCP height {:>7}, higher {:>7}", f(true), f(false));
+        }
         let mut kinds: std::collections::BTreeMap<(bool, bool, String), usize> = Default::default();
         for t in &all {
-            *kinds.entry((t.robust, t.success, t.verdict.clone())).or_default() += 1;
+            *kinds.entry((t.robust, t.success, format!("{} {}", t.family, t.verdict))).or_default() += 1;
         }
         for ((rb, ok, v), c) in kinds {
             println!("  robust {rb:<5} held {ok:<5} nominal {v:<14} {c}");

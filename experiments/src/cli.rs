@@ -219,6 +219,9 @@ pub enum Check {
         grasps: usize,
         #[arg(long, default_value_t = 2)]
         threads: usize,
+        /// First scene seed (scenes are seed, seed + 1, ...).
+        #[arg(long, default_value_t = 20_000)]
+        seed: u64,
         #[arg(long)]
         verbose: bool,
     },
@@ -399,8 +402,8 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             crate::teacher::train_teacher(&data, &out, &tc)?
         }
         Command::Check(Check::Kinematics { nx, ny, angles }) => crate::checks::kinematics(&cfg, nx, ny, angles)?,
-        Command::Check(Check::Labels { grasps, threads, verbose }) => {
-            crate::checks::labels(&cfg, grasps, threads, verbose)?
+        Command::Check(Check::Labels { grasps, threads, seed, verbose }) => {
+            crate::checks::labels(&cfg, grasps, threads, seed, verbose)?
         }
         Command::Check(Check::Teacher { weights, scenes, threads }) => {
             crate::teacher::check_teacher(&cfg, &crate::teacher::resolve(&weights), scenes, threads)?

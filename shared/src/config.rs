@@ -183,6 +183,7 @@ impl Default for PlannerConfig {
 pub struct SimConfig {
     /// Physics step, s.
     pub dt_s: f64,
+    /// Solver iterations per step (8: with 4, friction at point contacts creeps).
     pub solver_iterations: u32,
     /// Inner PGS iterations per solver iteration. Two are needed for the finger servo
     /// and friction to converge (measured: 1 lets heavier objects slip out).
@@ -198,13 +199,18 @@ pub struct SimConfig {
     pub settle_max_s: f64,
     /// An object counts as held if it is at least this far above the table at the check.
     pub hold_min_height_m: f64,
+    /// Coefficient of rolling resistance (resisting torque = coefficient x weight x height
+    /// of the centre of mass above the table) for objects resting on the table or on each
+    /// other. rapier models none: without it, round objects that look still creep by
+    /// millimetres once woken and a nudged cylinder rolls across the table.
+    pub rolling_resistance: f64,
 }
 
 impl Default for SimConfig {
     fn default() -> Self {
         Self {
             dt_s: 1.0 / 240.0,
-            solver_iterations: 4,
+            solver_iterations: 8,
             pgs_iterations: 2,
             contact_hz: 120.0,
             contact_damping: 2.0,
@@ -212,6 +218,7 @@ impl Default for SimConfig {
             drop_height_m: [0.06, 0.2],
             settle_max_s: 8.0,
             hold_min_height_m: 0.1,
+            rolling_resistance: 0.02,
         }
     }
 }
@@ -460,6 +467,9 @@ impl CellConfig {
         positive("sim.contact_hz", s.contact_hz)?;
         positive("sim.contact_damping", s.contact_damping)?;
         positive("sim.settle_max_s", s.settle_max_s)?;
+        if !(0.0..=1.0).contains(&s.rolling_resistance) {
+            return Err(invalid("sim.rolling_resistance", format!("{} must be in [0, 1]", s.rolling_resistance)));
+        }
         finite("sim.drop_box_m", &s.drop_box_m)?;
         if s.drop_height_m[0] > s.drop_height_m[1] || s.drop_height_m[0] < 0.0 {
             return Err(invalid(
@@ -551,6 +561,8 @@ mod tests {
         assert!(e.to_string().contains("colour"), "{e}");
         let e = CellConfig::parse("[gripper]\nforce_n = -1.0\n", "t").unwrap_err();
         assert!(e.to_string().contains("gripper.force_n"), "{e}");
+        let e = CellConfig::parse("[sim]\nrolling_resistance = -0.1\n", "t").unwrap_err();
+        assert!(e.to_string().contains("sim.rolling_resistance"), "{e}");
         let e = CellConfig::parse("[cell]\nid = \"a/b\"\n", "t").unwrap_err();
         assert!(e.to_string().contains("cell.id"), "{e}");
         // Every interface (built at run time so no config file ever contains it).

@@ -1,15 +1,18 @@
 //! The grasp label metric: is a top-down parallel-jaw grasp (x, y, theta, z) robust, from
 //! the scene's true geometry alone? Dex-Net style, adapted to flat pads:
 //!
-//! 1. the open fingers and the palm must not hit any object on the way down, and the pads
-//!    must stay above the table;
+//! 1. the open fingers and the palm must not hit any object on the way down (with
+//!    clearances), and the pads must stay above the table;
 //! 2. closing: each pad's first contact is found with a grid of rays across the pad; both
 //!    pads must touch the same object, and the width between them must exceed the closed
 //!    gap (else the object slips through);
-//! 3. antipodality: the line between the two contacts must lie inside both friction cones
-//!    (half-angle atan(mu) about the closing axis), or the object twists out;
-//! 4. robustness: the fraction of perturbed copies of the grasp (position, depth, angle,
-//!    friction) that pass 1-3.
+//! 3. antipodality: a surface met by a pad edge must face the pad within the friction
+//!    cone (else it wedges out), and the line between the two contacts must lie inside both
+//!    cones; if only the line is outside, the squeeze turns the object about the vertical
+//!    toward a narrower width (a box squares up) and the contacts are found again there.
+//! 4. the centre of mass must lie near the contact line (gravity turns the object about it);
+//! 5. robustness: the fraction of perturbed copies of the grasp (position, depth, angle,
+//!    friction) that pass 1-4.
 
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use parry3d::math::Vector;
@@ -118,6 +121,16 @@ pub enum Verdict {
     Closure {
         object: u32,
         width_m: f64,
+        /// Height of the centre of mass above the contact line, m.
+        com_above_m: f64,
+        /// Largest contact patch extent of the two pads, m.
+        patch_m: f64,
+        /// Horizontal offset of the centre of mass across the contact line, m.
+        com_offset_m: f64,
+        /// Angle of the contact line to the closing axis and the larger angle of a surface
+        /// normal at an edge contact to it, rad.
+        line_rad: f64,
+        wedge_rad: f64,
     },
     Collision(&'static str),
     /// One pad touches nothing.
@@ -148,7 +161,29 @@ impl std::fmt::Debug for MetricScene {
     }
 }
 
+/// Pose of `pose` turned by `angle` about the vertical through the shape's centre of mass.
+fn turned(shape: &parry3d::shape::SharedShape, pose: &parry3d::math::Pose, angle: f64) -> parry3d::math::Pose {
+    let c = *pose * shape.mass_properties(1.0).local_com;
+    let spin = to_parry(&Isometry3::rotation(Vector3::z() * angle));
+    parry3d::math::Pose::from_translation(c) * spin * parry3d::math::Pose::from_translation(-c) * *pose
+}
+
 impl MetricScene {
+    /// The width of object `id` along `axis` as a function of a turn about the vertical
+    /// through its centre of mass (None if the object is unknown or has no support map).
+    fn width_across(&self, id: u32, axis: &Vector3<f64>) -> Option<impl Fn(f64) -> f64 + '_> {
+        let (_, shape, pose) = self.items.iter().find(|(i, _, _)| *i == id)?;
+        shape.as_support_map()?;
+        let d = Vector::new(axis.x as f32, axis.y as f32, axis.z as f32);
+        Some(move |angle: f64| {
+            let p = turned(shape, pose, angle);
+            let map = shape.as_support_map().expect("checked above");
+            let far = map.support_point(&p, d);
+            let near = map.support_point(&p, -d);
+            (far - near).dot(d) as f64
+        })
+    }
+
     pub fn new(objects: &[SceneObject]) -> Result<Self, String> {
         let mut items = Vec::new();
         for o in objects.iter().filter(|o| o.in_workspace) {
@@ -164,8 +199,11 @@ fn v(p: Point3<f64>) -> Vector {
     Vector::new(p.x as f32, p.y as f32, p.z as f32)
 }
 
-/// Clearance the open fingers need around an object on the way down, m.
+/// Clearance the open fingers need around an object on the way down, m: on the finger's
+/// outer side and across it, and on its inner (pad) face. The arm counts a finger within
+/// 1 mm of an object as a collision.
 pub const FINGER_CLEARANCE_M: f64 = 0.002;
+pub const PAD_CLEARANCE_M: f64 = 0.001;
 
 /// The nominal verdict of one grasp (`z_m` must be set).
 pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Verdict {
@@ -183,9 +221,9 @@ pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Ver
     let open = jaw.open_gap / 2.0;
     let reach = 0.15; // the fingers sweep from this far above the TCP
     // The swept finger: from the pad face outward over the whole finger, widened by the
-    // clearance on its outer side and across; the pad face itself stays where it is.
-    let (c, t) = (FINGER_CLEARANCE_M, jaw.finger_thickness);
-    let (half_x, half_y, centre) = (jaw.finger_width / 2.0 + c, (t + c) / 2.0, open + (t + c) / 2.0);
+    // clearances.
+    let (c, ci, t) = (FINGER_CLEARANCE_M, PAD_CLEARANCE_M, jaw.finger_thickness);
+    let (half_x, half_y, centre) = (jaw.finger_width / 2.0 + c, (t + c + ci) / 2.0, open - ci + (t + c + ci) / 2.0);
     let parts = [
         ("left finger", boxed(0.0, centre, -jaw.pad_low - c, reach, half_x, half_y)),
         ("right finger", boxed(0.0, -centre, -jaw.pad_low - c, reach, half_x, half_y)),
@@ -198,72 +236,151 @@ pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Ver
             }
         }
     }
-    // Closing: rays across each pad face toward the other pad.
+    // Closing. A contact line outside the friction cone makes the pads slide over the
+    // object; for a squeeze on the table that turns the object about the vertical toward
+    // a narrower width across the jaw (a box squares up against the pads) until the line
+    // falls inside the cone or the width stops shrinking (Goldberg's squeeze grasp). The
+    // turn is followed in steps of SQUEEZE_STEP_RAD, up to a quarter turn.
+    let (verdict, slide) = close(scene, &frame, jaw, friction, None);
+    let Some((object, _)) = slide else { return verdict };
+    let axis = frame.rotation * Vector3::y();
+    let Some(width) = scene.width_across(object, &axis) else { return verdict };
+    let step = if width(SQUEEZE_STEP_RAD) <= width(-SQUEEZE_STEP_RAD) { SQUEEZE_STEP_RAD } else { -SQUEEZE_STEP_RAD };
+    let mut last = width(0.0);
+    for k in 1..=(std::f64::consts::FRAC_PI_2 / SQUEEZE_STEP_RAD) as usize {
+        let angle = step * k as f64;
+        let w = width(angle);
+        if w >= last - 1e-6 {
+            break;
+        }
+        last = w;
+        let (v, slide) = close(scene, &frame, jaw, friction, Some((object, angle)));
+        if slide.is_none() {
+            return v;
+        }
+    }
+    verdict
+}
+
+/// Step of the squeeze turn followed by [`evaluate`], rad.
+pub const SQUEEZE_STEP_RAD: f64 = 0.05;
+
+/// The pads closing on the scene, with object `turn.0` (if any) turned by `turn.1` about
+/// the vertical through its centre of mass. Returns the verdict and, when the contact line
+/// lies outside the friction cone (the pads slide over the object), the object and width.
+fn close(
+    scene: &MetricScene,
+    frame: &Isometry3<f64>,
+    jaw: &Jaw,
+    friction: f64,
+    turn: Option<(u32, f64)>,
+) -> (Verdict, Option<(u32, f64)>) {
+    let open = jaw.open_gap / 2.0;
+    let items: Vec<(u32, &parry3d::shape::SharedShape, parry3d::math::Pose)> = scene
+        .items
+        .iter()
+        .map(|(id, shape, pose)| match turn {
+            Some((t, a)) if t == *id => (*id, shape, turned(shape, pose, a)),
+            _ => (*id, shape, *pose),
+        })
+        .collect();
+    // Rays across each pad face toward the other pad.
     // Per side: travel to the first contact, object, point, surface normal, and whether
     // the contact is at the pad's lower or upper edge (an edge contact feels the surface
     // normal; a contact inside the pad is a face contact along the pad normal).
     type Contact = (f64, u32, Point3<f64>, Vector3<f64>, bool);
-    let side = |sign: f64| -> Option<Contact> {
-        let mut best: Option<Contact> = None;
-        for k in 0..4 {
-            let h = -jaw.pad_low + 0.002 + (jaw.pad_high + jaw.pad_low - 0.004) * k as f64 / 3.0;
+    const ROWS: usize = 5;
+    // Per side: the first contact, and the extent of the patch the pad touches there
+    // (hit points within 0.5 mm of the first contact's travel, on the same object).
+    let side = |sign: f64| -> Option<(Contact, f64)> {
+        // Each ray's first hit, with the pad row it came from.
+        let mut hits: Vec<(usize, Contact)> = Vec::new();
+        for k in 0..ROWS {
+            let h = -jaw.pad_low + 0.002 + (jaw.pad_high + jaw.pad_low - 0.004) * k as f64 / (ROWS - 1) as f64;
             for j in -1..=1 {
                 let x = j as f64 * (jaw.pad_width / 2.0 - 0.002);
                 let o = frame * Point3::new(x, sign * open, -h);
                 let dir = frame.rotation * Vector3::new(0.0, -sign, 0.0);
                 let ray = Ray::new(v(o), Vector::new(dir.x as f32, dir.y as f32, dir.z as f32));
-                for (id, shape, spose) in &scene.items {
+                let mut best: Option<Contact> = None;
+                for (id, shape, spose) in &items {
                     if let Some(hit) = shape.cast_ray_and_get_normal(spose, &ray, jaw.open_gap as f32, true) {
                         let t = hit.time_of_impact as f64;
                         if best.is_none_or(|b| t < b.0) {
                             let n = Vector3::new(hit.normal.x as f64, hit.normal.y as f64, hit.normal.z as f64);
-                            best = Some((t, *id, o + dir * t, n, k == 0 || k == 3));
+                            best = Some((t, *id, o + dir * t, n, k == 0 || k == ROWS - 1));
                         }
                     }
                 }
+                hits.extend(best.map(|b| (k, b)));
             }
         }
-        best
+        let &(row, mut first) = hits.iter().min_by(|a, b| a.1.0.total_cmp(&b.1.0))?;
+        let near = |c: &Contact| c.1 == first.1 && c.0 <= first.0 + 0.0005;
+        // A surface the pad meets over more than one row (a face, or a box's vertical edge)
+        // is not met by the pad's edge alone, whichever row's ray saw it first.
+        if first.4 && hits.iter().any(|(k, c)| *k != row && near(c)) {
+            first.4 = false;
+        }
+        let patch: Vec<Point3<f64>> = hits.iter().filter(|(_, c)| near(c)).map(|(_, c)| c.2).collect();
+        let extent = patch.iter().flat_map(|a| patch.iter().map(move |b| (a - b).norm())).fold(0.0, f64::max);
+        // The pad pushes through the middle of the patch it touches.
+        first.2 = Point3::from(patch.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / patch.len().max(1) as f64);
+        Some((first, extent))
     };
-    let (Some((tl, idl, pl, nl, el)), Some((tr, idr, pr, nr, er))) = (side(1.0), side(-1.0)) else {
-        return Verdict::NoContact;
+    let (Some(((tl, idl, pl, nl, el), xl)), Some(((tr, idr, pr, nr, er), xr))) = (side(1.0), side(-1.0)) else {
+        return (Verdict::NoContact, None);
     };
     if idl != idr {
-        return Verdict::TwoObjects;
+        return (Verdict::TwoObjects, None);
     }
     let width = jaw.open_gap - tl - tr;
     if width < jaw.closed_gap + 0.001 {
-        return Verdict::TooThin;
+        return (Verdict::TooThin, None);
     }
-    // Antipodality: the contact line against the closing axis.
-    let axis = frame.rotation * Vector3::y();
-    let line = (pl - pr).normalize();
-    let angle = line.dot(&axis).abs().clamp(-1.0, 1.0).acos();
-    let cone = friction.max(0.0).atan();
-    // Each pad pushes along the closing axis: the surface normal at its contact must lie
+    // Each pad pushes along the closing axis: the surface normal at an edge contact must lie
     // inside the friction cone about that axis, or the surface wedges out of the grip.
+    let axis = frame.rotation * Vector3::y();
     let wedge = |edge: bool, n: Vector3<f64>, toward: Vector3<f64>| {
         if edge { n.dot(&toward).clamp(-1.0, 1.0).acos() } else { 0.0 }
     };
-    let worst = angle.max(wedge(el, nl, axis)).max(wedge(er, nr, -axis));
-    if worst > cone {
-        return Verdict::OutsideCone(worst - cone);
+    let cone = friction.max(0.0).atan();
+    let we = wedge(el, nl, axis).max(wedge(er, nr, -axis));
+    if we > cone {
+        return (Verdict::OutsideCone(we - cone), None);
+    }
+    // Antipodality: the contact line against the closing axis.
+    let line = (pl - pr).normalize();
+    let angle = line.dot(&axis).abs().clamp(-1.0, 1.0).acos();
+    if angle > cone {
+        return (Verdict::OutsideCone(angle - cone), Some((idl, width)));
     }
     // Two contacts hold an object against rotation about the line through them only by
     // torsional friction, which small contact patches barely give: the centre of mass must
     // lie close to that line.
-    if let Some((_, shape, spose)) = scene.items.iter().find(|(id, _, _)| *id == idl) {
-        let c = *spose * shape.mass_properties(1.0).local_com;
-        let com = Point3::new(c.x as f64, c.y as f64, c.z as f64);
-        // Gravity's torque about the contact line is m g times the horizontal offset of the
-        // centre of mass across the line (a centre of mass straight below it hangs stably).
-        let across = Vector3::z().cross(&line);
-        let off = if across.norm() > 1e-9 { (com - pr).dot(&across.normalize()).abs() } else { 0.0 };
-        if off > MAX_COM_OFFSET_M {
-            return Verdict::OffAxis(off);
-        }
+    let Some((_, shape, spose)) = items.iter().find(|(id, _, _)| *id == idl) else {
+        return (Verdict::NoContact, None);
+    };
+    let c = *spose * shape.mass_properties(1.0).local_com;
+    let com = Point3::new(c.x as f64, c.y as f64, c.z as f64);
+    // Gravity's torque about the contact line is m g times the horizontal offset of the
+    // centre of mass across the line (a centre of mass straight below it hangs stably).
+    let across = Vector3::z().cross(&line);
+    let off = if across.norm() > 1e-9 { (com - pr).dot(&across.normalize()).abs() } else { 0.0 };
+    if off > MAX_COM_OFFSET_M {
+        return (Verdict::OffAxis(off), None);
     }
-    Verdict::Closure { object: idl, width_m: width }
+    let foot = pr + line * (com - pr).dot(&line);
+    let verdict = Verdict::Closure {
+        object: idl,
+        width_m: width,
+        com_above_m: com.z - foot.z,
+        patch_m: xl.max(xr),
+        com_offset_m: off,
+        line_rad: angle,
+        wedge_rad: we,
+    };
+    (verdict, None)
 }
 
 /// Robust quality in [0, 1]: the share of perturbed copies in force closure.
@@ -318,5 +435,34 @@ mod tests {
         let p = QualityParams::default();
         assert!(robust_quality(&scene, &g(0.0, half_pi, 0.02), &jaw, &p, 1) > 0.9);
         assert!(robust_quality(&scene, &g(0.12, 0.0, 0.02), &jaw, &p, 1) < 0.1);
+    }
+
+    #[test]
+    fn the_squeeze_turns_a_box_met_at_an_angle_until_the_pads_square_it_up() {
+        let jaw = Jaw::sawyer(&Sawyer::load().expect("URDF"));
+        let scene = MetricScene::new(&[boxed(0.0, 0.0, [0.02, 0.015, 0.03])]).expect("scene");
+        let angle = std::f64::consts::FRAC_PI_2 + 40f64.to_radians();
+        let g = Grasp { x_m: 0.0, y_m: 0.0, angle_rad: angle, z_m: Some(0.02), quality: None };
+        // Where the pads first meet it (at friction 0.2), near the box's opposite corners:
+        // a contact line outside the friction cone...
+        let frame = Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.02), top_down_rotation(angle));
+        let (first, slide) = close(&scene, &frame, &jaw, 0.2, None);
+        assert!(matches!(first, Verdict::OutsideCone(_)) && slide.is_some(), "{first:?}");
+        // ...but squeezing turns it toward a narrower width until it holds.
+        assert!(matches!(evaluate(&scene, &g, &jaw, 0.2), Verdict::Closure { object: 4, .. }));
+    }
+
+    #[test]
+    fn open_fingers_need_clearance_on_their_pad_side_too() {
+        let jaw = Jaw::sawyer(&Sawyer::load().expect("URDF"));
+        let g = Grasp { x_m: 0.0, y_m: 0.0, angle_rad: 0.0, z_m: Some(0.02), quality: None };
+        let open = jaw.open_gap / 2.0;
+        // A box reaching to within half a millimetre of each open pad face: a real arm's
+        // fingers would brush it on the way down.
+        let tight = MetricScene::new(&[boxed(0.0, 0.0, [open - 0.0005, 0.015, 0.03])]).expect("scene");
+        assert!(matches!(evaluate(&tight, &g, &jaw, 0.75), Verdict::Collision("left finger" | "right finger")));
+        // Three millimetres of room: it closes.
+        let room = MetricScene::new(&[boxed(0.0, 0.0, [open - 0.003, 0.015, 0.03])]).expect("scene");
+        assert!(matches!(evaluate(&room, &g, &jaw, 0.75), Verdict::Closure { .. }));
     }
 }

@@ -63,6 +63,7 @@ impl Part {
 const FINGER_STIFFNESS: f32 = 2.0e4;
 const FINGER_DAMPING: f32 = 60.0;
 
+
 /// Angular and linear damping of objects, 1/s. rapier has no rolling resistance, so
 /// without damping a dropped cylinder rolls until it meets a wall; the linear term
 /// also slows a free fall by less than 1% over the drop heights used.
@@ -90,6 +91,8 @@ pub struct CellWorld {
     pub q: [f64; DOF],
     pub time_s: f64,
     pub dt: f64,
+    /// Rolling resistance coefficient (`sim.rolling_resistance`).
+    rolling_resistance: f64,
 }
 
 impl std::fmt::Debug for CellWorld {
@@ -189,6 +192,7 @@ impl CellWorld {
             q,
             time_s: 0.0,
             dt: s.dt_s,
+            rolling_resistance: s.rolling_resistance,
         }
     }
 
@@ -304,8 +308,60 @@ impl CellWorld {
     }
 
     pub fn step(&mut self) {
+        self.resist_rolling();
         self.world.step();
         self.time_s += self.dt;
+    }
+
+    /// Rolling resistance, which rapier lacks: an object resting on the table or on another
+    /// object feels a torque against its rotation of at most `c m g h` (h: height of its
+    /// centre of mass above the table, the rolling radius of a round object lying on it).
+    /// Taken about the contact point (inertia about it ~ 1.5 m h^2, a solid cylinder's),
+    /// that caps the change of angular speed per step at `c g dt / (1.5 h)`: slow creep stops
+    /// at once, a real roll slows down over a few centimetres.
+    fn resist_rolling(&mut self) {
+        let c = self.rolling_resistance;
+        if c <= 0.0 {
+            return;
+        }
+        let mut resting = vec![false; self.objects.len()];
+        let index = |p: Option<Part>| match p {
+            Some(Part::Object(id)) => self.objects.iter().position(|o| o.object.id == id),
+            _ => None,
+        };
+        for pair in self.world.narrow_phase.contact_pairs() {
+            if !pair.has_any_active_contact() {
+                continue;
+            }
+            let part = |h: ColliderHandle| self.world.colliders.get(h).and_then(|c| Part::decode(c.user_data));
+            let (a, b) = (part(pair.collider1), part(pair.collider2));
+            let support = |p: Option<Part>| matches!(p, Some(Part::Table | Part::Object(_)));
+            for (x, y) in [(a, b), (b, a)] {
+                if let Some(i) = index(x)
+                    && support(y)
+                {
+                    resting[i] = true;
+                }
+            }
+        }
+        let top = self.cell.table.center.z + self.cell.table.half.z;
+        for (o, rest) in self.objects.iter().zip(resting) {
+            let Some(b) = o.handle.and_then(|h| self.world.bodies.get_mut(h)) else { continue };
+            if !rest || b.is_sleeping() {
+                continue;
+            }
+            let h = (b.center_of_mass().z as f64 - top).max(0.005);
+            let cap = (c * 9.81 * self.dt / (1.5 * h)) as f32;
+            let w = b.angvel();
+            let speed = w.length();
+            let removed = if speed <= cap { w } else { w * (cap / speed) };
+            // Take the matching rolling velocity off the centre of mass too, so that the
+            // contact point's velocity is unchanged (friction would otherwise hand the
+            // spin straight back from the linear motion).
+            let lin = b.linvel() - removed.cross(Vector::new(0.0, 0.0, h as f32));
+            b.set_angvel(w - removed, false);
+            b.set_linvel(lin, false);
+        }
     }
 
     /// Refreshes each object's pose from the physics.
