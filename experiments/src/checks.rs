@@ -372,7 +372,11 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, first_seed: u64, 
                     all.iter().filter(|t| t.robust && t.family == fam && (t.z_m <= low) == lowest).collect();
                 format!("{}/{}", c.iter().filter(|t| t.success).count(), c.len())
             };
-            println!("  metric-robust {fam:<9} held/all: at the lowest TCP height {:>7}, higher {:>7}", f(true), f(false));
+            println!(
+                "  metric-robust {fam:<9} held/all: at the lowest TCP height {:>7}, higher {:>7}",
+                f(true),
+                f(false)
+            );
         }
         let mut kinds: std::collections::BTreeMap<(bool, bool, String), usize> = Default::default();
         for t in &all {

@@ -63,10 +63,9 @@ impl Part {
 const FINGER_STIFFNESS: f32 = 2.0e4;
 const FINGER_DAMPING: f32 = 60.0;
 
-
-/// Angular and linear damping of objects, 1/s. rapier has no rolling resistance, so
-/// without damping a dropped cylinder rolls until it meets a wall; the linear term
-/// also slows a free fall by less than 1% over the drop heights used.
+/// Angular and linear damping of objects, 1/s (air and contact losses; rolling resistance
+/// proper is `CellWorld::resist_rolling`). The linear term slows a free fall by less than
+/// 1% over the drop heights used.
 pub const OBJECT_ANGULAR_DAMPING: f32 = 2.0;
 pub const OBJECT_LINEAR_DAMPING: f32 = 1.0;
 
@@ -198,8 +197,6 @@ impl CellWorld {
 
     /// Adds an object as a dynamic body.
     pub fn add_object(&mut self, id: u32, spec: &ObjectSpec, pose: &Isometry3<f64>) -> Result<(), String> {
-        // Angular damping stands in for rolling resistance, which rapier does not model:
-        // without it a dropped cylinder rolls until it meets a wall.
         let body = RigidBodyBuilder::dynamic()
             .pose(to_rapier(pose))
             .ccd_enabled(true)
