@@ -250,7 +250,7 @@ struct LabelTrial {
 }
 
 /// The label metric against physics rollouts on sampled grasps over training scenes
-/// (issue 4, in progress: the metric does not yet agree with physics well enough).
+/// (issue 4: agreement >= 85%, and >= 90% of the grasps it calls robust hold).
 pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, first_seed: u64, verbose: bool) -> anyhow::Result<bool> {
     use glint_shared::grasp_quality::{Jaw, MetricScene, QualityParams, robust_quality};
     use glint_shared::grasp_truth::truth_grasps;

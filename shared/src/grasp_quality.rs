@@ -121,8 +121,6 @@ pub enum Verdict {
     Closure {
         object: u32,
         width_m: f64,
-        /// Height of the centre of mass above the contact line, m.
-        com_above_m: f64,
         /// Largest contact patch extent of the two pads, m.
         patch_m: f64,
         /// Horizontal offset of the centre of mass across the contact line, m.
@@ -370,11 +368,9 @@ fn close(
     if off > MAX_COM_OFFSET_M {
         return (Verdict::OffAxis(off), None);
     }
-    let foot = pr + line * (com - pr).dot(&line);
     let verdict = Verdict::Closure {
         object: idl,
         width_m: width,
-        com_above_m: com.z - foot.z,
         patch_m: xl.max(xr),
         com_offset_m: off,
         line_rad: angle,
