@@ -150,7 +150,25 @@ pub const MAX_COM_OFFSET_M: f64 = 0.012;
 
 /// The scene prepared for the metric: each object's shape and pose.
 pub struct MetricScene {
-    items: Vec<(u32, parry3d::shape::SharedShape, parry3d::math::Pose)>,
+    items: Vec<Item>,
+}
+
+/// One object of a [`MetricScene`].
+struct Item {
+    id: u32,
+    shape: parry3d::shape::SharedShape,
+    pose: parry3d::math::Pose,
+    /// Centre of mass in the shape's frame (computed once: a hull's takes a while).
+    com: Vector,
+}
+
+impl Item {
+    /// The pose turned by `angle` about the vertical through the centre of mass.
+    fn turned(&self, angle: f64) -> parry3d::math::Pose {
+        let c = self.pose * self.com;
+        let spin = to_parry(&Isometry3::rotation(Vector3::z() * angle));
+        parry3d::math::Pose::from_translation(c) * spin * parry3d::math::Pose::from_translation(-c) * self.pose
+    }
 }
 
 impl std::fmt::Debug for MetricScene {
@@ -159,23 +177,15 @@ impl std::fmt::Debug for MetricScene {
     }
 }
 
-/// Pose of `pose` turned by `angle` about the vertical through the shape's centre of mass.
-fn turned(shape: &parry3d::shape::SharedShape, pose: &parry3d::math::Pose, angle: f64) -> parry3d::math::Pose {
-    let c = *pose * shape.mass_properties(1.0).local_com;
-    let spin = to_parry(&Isometry3::rotation(Vector3::z() * angle));
-    parry3d::math::Pose::from_translation(c) * spin * parry3d::math::Pose::from_translation(-c) * *pose
-}
-
 impl MetricScene {
     /// The width of object `id` along `axis` as a function of a turn about the vertical
     /// through its centre of mass (None if the object is unknown or has no support map).
     fn width_across(&self, id: u32, axis: &Vector3<f64>) -> Option<impl Fn(f64) -> f64 + '_> {
-        let (_, shape, pose) = self.items.iter().find(|(i, _, _)| *i == id)?;
-        shape.as_support_map()?;
+        let item = self.items.iter().find(|i| i.id == id)?;
+        let map = item.shape.as_support_map()?;
         let d = Vector::new(axis.x as f32, axis.y as f32, axis.z as f32);
         Some(move |angle: f64| {
-            let p = turned(shape, pose, angle);
-            let map = shape.as_support_map().expect("checked above");
+            let p = item.turned(angle);
             let far = map.support_point(&p, d);
             let near = map.support_point(&p, -d);
             (far - near).dot(d) as f64
@@ -187,7 +197,8 @@ impl MetricScene {
         for o in objects.iter().filter(|o| o.in_workspace) {
             o.pose.validate()?;
             let (shape, local) = object_shape(&o.spec.shape)?;
-            items.push((o.id, shape, to_parry(&o.pose.to_isometry()) * local));
+            let com = shape.mass_properties(1.0).local_com;
+            items.push(Item { id: o.id, shape, pose: to_parry(&o.pose.to_isometry()) * local, com });
         }
         Ok(Self { items })
     }
@@ -228,8 +239,8 @@ pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Ver
         ("palm", boxed(0.0, 0.0, jaw.palm_above, reach, 0.03, 0.05)),
     ];
     for (name, (cuboid, pose)) in &parts {
-        for (_, shape, spose) in &scene.items {
-            if intersection_test(pose, cuboid, spose, shape.as_ref()).is_ok_and(|r| r.intersecting) {
+        for item in &scene.items {
+            if intersection_test(pose, cuboid, &item.pose, item.shape.as_ref()).is_ok_and(|r| r.intersecting) {
                 return Verdict::Collision(name);
             }
         }
@@ -240,7 +251,7 @@ pub fn evaluate(scene: &MetricScene, g: &Grasp, jaw: &Jaw, friction: f64) -> Ver
     // falls inside the cone or the width stops shrinking (Goldberg's squeeze grasp). The
     // turn is followed in steps of SQUEEZE_STEP_RAD, up to a quarter turn.
     let (verdict, slide) = close(scene, &frame, jaw, friction, None);
-    let Some((object, _)) = slide else { return verdict };
+    let Some(object) = slide else { return verdict };
     let axis = frame.rotation * Vector3::y();
     let Some(width) = scene.width_across(object, &axis) else { return verdict };
     let step = if width(SQUEEZE_STEP_RAD) <= width(-SQUEEZE_STEP_RAD) { SQUEEZE_STEP_RAD } else { -SQUEEZE_STEP_RAD };
@@ -265,23 +276,19 @@ pub const SQUEEZE_STEP_RAD: f64 = 0.05;
 
 /// The pads closing on the scene, with object `turn.0` (if any) turned by `turn.1` about
 /// the vertical through its centre of mass. Returns the verdict and, when the contact line
-/// lies outside the friction cone (the pads slide over the object), the object and width.
+/// lies outside the friction cone (the pads slide over the object), the object.
 fn close(
     scene: &MetricScene,
     frame: &Isometry3<f64>,
     jaw: &Jaw,
     friction: f64,
     turn: Option<(u32, f64)>,
-) -> (Verdict, Option<(u32, f64)>) {
+) -> (Verdict, Option<u32>) {
     let open = jaw.open_gap / 2.0;
-    let items: Vec<(u32, &parry3d::shape::SharedShape, parry3d::math::Pose)> = scene
-        .items
-        .iter()
-        .map(|(id, shape, pose)| match turn {
-            Some((t, a)) if t == *id => (*id, shape, turned(shape, pose, a)),
-            _ => (*id, shape, *pose),
-        })
-        .collect();
+    let pose = |item: &Item| match turn {
+        Some((t, a)) if t == item.id => item.turned(a),
+        _ => item.pose,
+    };
     // Rays across each pad face toward the other pad.
     // Per side: travel to the first contact, object, point, surface normal, and whether
     // the contact is at the pad's lower or upper edge (an edge contact feels the surface
@@ -301,12 +308,13 @@ fn close(
                 let dir = frame.rotation * Vector3::new(0.0, -sign, 0.0);
                 let ray = Ray::new(v(o), Vector::new(dir.x as f32, dir.y as f32, dir.z as f32));
                 let mut best: Option<Contact> = None;
-                for (id, shape, spose) in &items {
-                    if let Some(hit) = shape.cast_ray_and_get_normal(spose, &ray, jaw.open_gap as f32, true) {
+                for item in &scene.items {
+                    if let Some(hit) = item.shape.cast_ray_and_get_normal(&pose(item), &ray, jaw.open_gap as f32, true)
+                    {
                         let t = hit.time_of_impact as f64;
                         if best.is_none_or(|b| t < b.0) {
                             let n = Vector3::new(hit.normal.x as f64, hit.normal.y as f64, hit.normal.z as f64);
-                            best = Some((t, *id, o + dir * t, n, k == 0 || k == ROWS - 1));
+                            best = Some((t, item.id, o + dir * t, n, k == 0 || k == ROWS - 1));
                         }
                     }
                 }
@@ -351,15 +359,15 @@ fn close(
     let line = (pl - pr).normalize();
     let angle = line.dot(&axis).abs().clamp(-1.0, 1.0).acos();
     if angle > cone {
-        return (Verdict::OutsideCone(angle - cone), Some((idl, width)));
+        return (Verdict::OutsideCone(angle - cone), Some(idl));
     }
     // Two contacts hold an object against rotation about the line through them only by
     // torsional friction, which small contact patches barely give: the centre of mass must
     // lie close to that line.
-    let Some((_, shape, spose)) = items.iter().find(|(id, _, _)| *id == idl) else {
+    let Some(item) = scene.items.iter().find(|i| i.id == idl) else {
         return (Verdict::NoContact, None);
     };
-    let c = *spose * shape.mass_properties(1.0).local_com;
+    let c = pose(item) * item.com;
     let com = Point3::new(c.x as f64, c.y as f64, c.z as f64);
     // Gravity's torque about the contact line is m g times the horizontal offset of the
     // centre of mass across the line (a centre of mass straight below it hangs stably).

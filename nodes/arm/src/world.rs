@@ -330,8 +330,7 @@ impl CellWorld {
             if !pair.has_any_active_contact() {
                 continue;
             }
-            let part = |h: ColliderHandle| self.world.colliders.get(h).and_then(|c| Part::decode(c.user_data));
-            let (a, b) = (part(pair.collider1), part(pair.collider2));
+            let (a, b) = (self.part(pair.collider1), self.part(pair.collider2));
             let support = |p: Option<Part>| matches!(p, Some(Part::Table | Part::Object(_)));
             for (x, y) in [(a, b), (b, a)] {
                 if let Some(i) = index(x)
@@ -403,6 +402,11 @@ impl CellWorld {
         }
     }
 
+    /// What collider `h` belongs to.
+    fn part(&self, h: ColliderHandle) -> Option<Part> {
+        self.world.colliders.get(h).and_then(|c| Part::decode(c.user_data))
+    }
+
     pub fn robot_contacts(&self) -> Vec<(Part, Part)> {
         let mut out = Vec::new();
         for pair in self.world.narrow_phase.contact_pairs() {
@@ -411,8 +415,7 @@ impl CellWorld {
             if !pair.has_any_active_contact() || pair.find_deepest_contact().is_none_or(|(_, c)| c.dist > 1e-3) {
                 continue;
             }
-            let part = |h: ColliderHandle| self.world.colliders.get(h).and_then(|c| Part::decode(c.user_data));
-            let (Some(a), Some(b)) = (part(pair.collider1), part(pair.collider2)) else {
+            let (Some(a), Some(b)) = (self.part(pair.collider1), self.part(pair.collider2)) else {
                 continue;
             };
             // The narrow phase updates cached manifold points approximately while shapes slide
