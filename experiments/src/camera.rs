@@ -8,7 +8,7 @@ use image::{ImageBuffer, Rgb};
 
 use glint_arm::ArmSim;
 use glint_camera::Renderer;
-use glint_camera::output::{depth_preview, save_frame};
+use glint_camera::output::{depth_preview, save_frame, save_truth};
 use glint_planner::Planner;
 use glint_shared::catalogue::{Catalogue, resting_pose};
 use glint_shared::config::CellConfig;
@@ -25,6 +25,8 @@ pub fn scene_here(cfg: &CellConfig, seed: u64, sel: &ObjectSelection) -> anyhow:
 
 pub async fn capture(cfg: &CellConfig, a: &CaptureArgs) -> anyhow::Result<bool> {
     let stem = a.name.clone().unwrap_or_else(|| a.scenario.clone());
+    anyhow::ensure!(!(a.live && a.truth), "--truth needs a frame rendered here: the live camera sends no ground truth");
+    let mut truth = None;
     let frame = if a.live {
         let mut c = CellClient::connect(cfg, Duration::from_secs(5)).await?;
         c.capture(&a.scenario, Some(a.seed)).await.context("capture from the running cell")?
@@ -34,12 +36,21 @@ pub async fn capture(cfg: &CellConfig, a: &CaptureArgs) -> anyhow::Result<bool> 
         let t0 = std::time::Instant::now();
         let render = r.render(&scene, &a.scenario, a.seed, None)?;
         println!("rendered {}x{} in {:.0} ms", render.width, render.height, t0.elapsed().as_secs_f64() * 1e3);
-        r.frame(&render, &a.scenario, a.seed, scene.seed, 0)
+        let frame = r.frame(&render, &a.scenario, a.seed, scene.seed, 0);
+        if a.truth {
+            truth = Some(render);
+        }
+        frame
     };
     let depth = frame.depth_values();
     let valid = depth.iter().filter(|d| **d > 0.0).count() as f64 / depth.len().max(1) as f64;
     for p in save_frame(&frame, &a.out, &stem)? {
         println!("wrote {}", p.display());
+    }
+    if let Some(render) = &truth {
+        for p in save_truth(render, &a.out, &stem)? {
+            println!("wrote {}", p.display());
+        }
     }
     println!("summary: {} frame at {:.0} lux, {:.1}% of pixels with depth", frame.scenario, frame.lux, 100.0 * valid);
     Ok(true)

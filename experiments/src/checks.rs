@@ -102,7 +102,7 @@ pub fn grasps(cfg: &CellConfig, attempts: usize, threads: usize, seed: u64, verb
     for (name, set) in [
         ("ground truth (known depth)", &truth),
         ("ground truth, guarded descent", &guarded),
-        ("3 cm off along the pad axis", &pad),
+        ("both pads off the object", &pad),
         ("empty table", &table),
     ] {
         let fails: Vec<&Trial> = set.iter().filter(|t| !t.success()).collect();
@@ -113,17 +113,6 @@ pub fn grasps(cfg: &CellConfig, attempts: usize, threads: usize, seed: u64, verb
             }
         }
     }
-    // The pad offset stays on long objects: report it for compact ones separately.
-    let compact: Vec<&Trial> =
-        pad.iter().filter(|t| cat.get(&t.object).is_some_and(|o| longest_extent(o) < 0.06)).collect();
-    if !compact.is_empty() {
-        let ok = compact.iter().filter(|t| t.success()).count();
-        println!(
-            "  3 cm off, objects shorter than 6 cm  {ok:>3}/{} succeeded ({:.1}%)",
-            compact.len(),
-            100.0 * ok as f64 / compact.len() as f64
-        );
-    }
     let bad: Vec<Trial> = pad.iter().chain(&table).cloned().collect();
     let (rt, rb) = (rate(&truth), rate(&bad));
     let pass = rt >= 0.95 && rb <= 0.10 && attempts >= 100;
@@ -133,105 +122,6 @@ pub fn grasps(cfg: &CellConfig, attempts: usize, threads: usize, seed: u64, verb
         100.0 * rb,
         attempts,
         secs,
-        if pass { "PASS" } else { "FAIL" }
-    );
-    Ok(pass)
-}
-
-fn longest_extent(o: &glint_shared::scene::ObjectSpec) -> f64 {
-    let h = o.shape.half_extents();
-    2.0 * h.iter().copied().fold(0.0, f64::max)
-}
-
-/// Per-category sensor figures over seeded single-object scenes.
-#[derive(Debug, Clone, Default)]
-pub struct SensorFigures {
-    pub scenes: usize,
-    pub pixels: usize,
-    /// (a) fraction of object pixels whose depth is within 1 cm of the true surface.
-    pub within_1cm: f64,
-    /// (b) fraction of object pixels without a reading.
-    pub holes: f64,
-    /// (c) mean colour change over the object's pixels with / without the object, /255.
-    pub colour_change: f64,
-}
-
-/// Renders `scenes` seeded scenes per test category and measures the depth and colour
-/// figures of issue 3 over each object's pixels.
-pub fn sensor_figures(
-    cfg: &CellConfig,
-    category: &str,
-    scenes: usize,
-    scenario: &str,
-) -> anyhow::Result<SensorFigures> {
-    use glint_shared::msg::ObjectSelection;
-    let planner = Planner::new(cfg)?;
-    let renderer = glint_camera::Renderer::new(cfg)?;
-    let cat = Catalogue::standard();
-    let set = cat.set(&format!("test-{category}")).unwrap_or_default();
-    let (mut n, mut near, mut holes, mut change) = (0usize, 0usize, 0usize, 0.0f64);
-    let mut used = 0;
-    for s in 0..scenes {
-        let spec = &set[s % set.len()];
-        let mut arm = glint_arm::ArmSim::new(cfg, planner.home);
-        let scene = arm.reset(5000 + s as u64, &ObjectSelection::Named { names: vec![spec.name.clone()] })?;
-        let Some(obj) = scene.objects.iter().find(|o| o.in_workspace) else { continue };
-        let with = renderer.render(&scene, scenario, 100 + s as u64, None)?;
-        let without = renderer.render(&scene, scenario, 100 + s as u64, Some(obj.id))?;
-        used += 1;
-        for i in 0..with.mask.len() {
-            if with.mask[i] != 10 {
-                continue;
-            }
-            n += 1;
-            let d = with.depth[i];
-            if d == 0.0 {
-                holes += 1;
-            } else if (d - with.truth_depth[i]).abs() < 0.01 {
-                near += 1;
-            }
-            let c: f64 =
-                (0..3).map(|k| (with.rgb[3 * i + k] as f64 - without.rgb[3 * i + k] as f64).abs()).sum::<f64>() / 3.0;
-            change += c;
-        }
-    }
-    let nf = n.max(1) as f64;
-    Ok(SensorFigures {
-        scenes: used,
-        pixels: n,
-        within_1cm: near as f64 / nf,
-        holes: holes as f64 / nf,
-        colour_change: change / nf,
-    })
-}
-
-/// `glint check sensor`.
-pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
-    println!("object pixels over {scenes} seeded single-object scenes per category, standard lighting:");
-    let mut pass = scenes >= 20;
-    let mut line = Vec::new();
-    for cat in ["opaque", "transparent", "specular"] {
-        let f = sensor_figures(cfg, cat, scenes, "standard")?;
-        let ok = match cat {
-            "opaque" => f.within_1cm >= 0.9,
-            "transparent" => f.within_1cm <= 0.3 && f.colour_change >= 10.0,
-            _ => f.within_1cm <= 0.7 && f.holes >= 0.25 && f.colour_change >= 10.0,
-        };
-        pass &= ok;
-        println!(
-            "  {cat:<12} {:>3} scenes {:>6} px: (a) depth within 1 cm {:.3}  (b) holes {:.3}  (c) colour change {:.1}/255  {}",
-            f.scenes,
-            f.pixels,
-            f.within_1cm,
-            f.holes,
-            f.colour_change,
-            if ok { "ok" } else { "FAIL" }
-        );
-        line.push(format!("{cat} a={:.2} b={:.2} c={:.1}", f.within_1cm, f.holes, f.colour_change));
-    }
-    println!(
-        "summary: {} (need opaque a>=0.9; transparent a<=0.3, c>=10; specular a<=0.7, b>=0.25, c>=10): {}",
-        line.join("; "),
         if pass { "PASS" } else { "FAIL" }
     );
     Ok(pass)

@@ -195,6 +195,9 @@ pub struct CaptureArgs {
     /// Capture from the running cell over Zenoh instead of rendering here.
     #[arg(long)]
     pub live: bool,
+    /// Also write the ground truth: true depth, object-id mask, legend, IR image.
+    #[arg(long)]
+    pub truth: bool,
     #[arg(long, default_value = "capture")]
     pub out: PathBuf,
     /// File name stem (default: the scenario).
@@ -408,7 +411,7 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Check(Check::Teacher { weights, scenes, threads }) => {
             crate::teacher::check_teacher(&cfg, &crate::teacher::resolve(&weights), scenes, threads)?
         }
-        Command::Check(Check::Sensor { scenes }) => crate::checks::sensor(&cfg, scenes)?,
+        Command::Check(Check::Sensor { scenes }) => crate::sensor_check::sensor(&cfg, scenes)?,
         Command::Check(Check::Grasps { attempts, threads, seed, verbose }) => {
             crate::checks::grasps(&cfg, attempts, threads, seed, verbose)?
         }

@@ -10,6 +10,8 @@ pub mod checks;
 pub mod cli;
 pub mod client;
 pub mod eval;
+pub mod real;
 pub mod run;
+pub mod sensor_check;
 pub mod teacher;
 pub mod trials;

@@ -245,42 +245,15 @@ pub fn resolve(p: &str) -> PathBuf {
     if repo.exists() { repo } else { path }
 }
 
-/// Reads a little-endian float32 `.npy` (v1/v2 header), returning its values.
-pub fn read_npy_f32(path: &Path) -> anyhow::Result<Vec<f32>> {
-    let b = std::fs::read(path)?;
-    anyhow::ensure!(b.len() > 10 && &b[..6] == b"\x93NUMPY", "{}: not a .npy file", path.display());
-    let (hl, start) = if b[6] == 1 {
-        (u16::from_le_bytes([b[8], b[9]]) as usize, 10)
-    } else {
-        (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, 12)
-    };
-    let header = std::str::from_utf8(&b[start..start + hl])?;
-    anyhow::ensure!(header.contains("'<f4'"), "{}: dtype is not little-endian float32: {header}", path.display());
-    anyhow::ensure!(header.contains("'fortran_order': False"), "{}: Fortran order is not supported", path.display());
-    Ok(b[start + hl..].chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
-}
-
-/// Where the real PrimeSense frames are expected (beside the project, never in it).
-pub fn real_frames_dir() -> PathBuf {
-    if let Some(p) = std::env::var_os("GLINT_REAL_FRAMES") {
-        return PathBuf::from(p);
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/real-primesense")
-}
-
 /// Top grasp of the teacher on each real frame: (frame, pixel, on the segmask).
 pub fn real_frame_grasps(cfg: &CellConfig, w: &Weights, dir: &Path) -> anyhow::Result<Vec<(usize, [f64; 2], bool)>> {
     use glint_perception::{Perception, Policy};
-    use glint_shared::msg::Intrinsics;
     let p = Perception::new(cfg, w)?;
-    let k = Intrinsics { width: 640, height: 480, fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5 };
     let mut out = Vec::new();
-    for i in 0..5 {
-        let depth = read_npy_f32(&dir.join(format!("depth_{i}.npy")))?;
-        anyhow::ensure!(depth.len() == 640 * 480, "depth_{i}.npy has {} values, not 640x480", depth.len());
-        let mask = image::open(dir.join(format!("segmask_{i}.png")))?.to_luma8();
-        let pose = glint_perception::heightmap::pose_from_table(&depth, &k)?;
-        let hm = HeightMap::from_depth(&depth, &k, &pose, &p.grid)?;
+    for f in crate::real::read_frames(dir)? {
+        let (i, k, depth) = (f.index, f.intrinsics, &f.depth);
+        let pose = glint_perception::heightmap::pose_from_table(depth, &k)?;
+        let hm = HeightMap::from_depth(depth, &k, &pose, &p.grid)?;
         let inv = pose.inverse();
         let c = p.choose(&hm, Policy::Argmax, |x, y, z| {
             let q = inv * nalgebra::Point3::new(x, y, z);
@@ -290,9 +263,9 @@ pub fn real_frame_grasps(cfg: &CellConfig, w: &Weights, dir: &Path) -> anyhow::R
         let on = c.grasp.is_some()
             && u >= 0.0
             && v >= 0.0
-            && (u as u32) < mask.width()
-            && (v as u32) < mask.height()
-            && mask.get_pixel(u as u32, v as u32).0[0] > 127;
+            && (u as u32) < k.width
+            && (v as u32) < k.height
+            && f.mask[v as usize * k.width as usize + u as usize];
         out.push((i, c.pixel, on));
     }
     Ok(out)
@@ -315,7 +288,7 @@ pub fn check_teacher(cfg: &CellConfig, weights: &Path, scenes: usize, threads: u
         "held-out opaque scenes (seed {}): {} grasps, {} robust: AP {:.3}, precision {:.3}, recall {:.3}, accuracy {:.3}",
         a.seed, m.samples, m.positives, m.average_precision, m.precision, m.recall, m.accuracy
     );
-    let dir = real_frames_dir();
+    let dir = crate::real::real_frames_dir();
     let real = if dir.join("depth_0.npy").exists() {
         let r = real_frame_grasps(cfg, &w, &dir)?;
         for (i, px, on) in &r {

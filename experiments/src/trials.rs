@@ -14,7 +14,8 @@ use glint_shared::rng::Rng;
 pub enum GraspKind {
     /// Across the object's narrowest width, at a height that fits the pads.
     Truth,
-    /// The truth grasp shifted 3 cm along the finger-pad axis.
+    /// The truth grasp shifted along the finger-pad axis (across the closing direction)
+    /// by half the object's extent along that axis plus 1 cm, so both pads miss it.
     OffsetAlongPad,
     /// A point of the empty table at least 8 cm from every object.
     EmptyTable,
@@ -96,8 +97,17 @@ fn shape_grasp(
         GraspKind::TruthGuarded => g.z_m = None,
         GraspKind::OffsetAlongPad => {
             let (s, c) = g.angle_rad.sin_cos();
-            g.x_m += -s * 0.03;
-            g.y_m += c * 0.03;
+            let u = [-s, c];
+            let side = if seed % 2 == 0 { 1.0 } else { -1.0 };
+            if let Some(obj) = scene.objects.iter().find(|o| o.in_workspace)
+                && let Some((lo, hi)) = extent_along(obj, u)
+            {
+                // From the object's middle along u, half its extent plus 1 cm.
+                let here = g.x_m * u[0] + g.y_m * u[1];
+                let shift = (lo + hi) / 2.0 - here + side * ((hi - lo) / 2.0 + PAD_MISS_M);
+                g.x_m += u[0] * shift;
+                g.y_m += u[1] * shift;
+            }
         }
         GraspKind::EmptyTable => {
             let mut r = Rng::fork(seed, 99);
@@ -126,6 +136,21 @@ fn shape_grasp(
     }
 }
 
+/// How far past the object's end (along the pad axis) a missing grasp puts its centre
+/// (issue 9: half the object's extent plus 1 cm).
+pub const PAD_MISS_M: f64 = 0.01;
+
+/// The range of world-frame projections of an object onto horizontal unit direction u.
+pub fn extent_along(obj: &glint_shared::scene::SceneObject, u: [f64; 2]) -> Option<(f64, f64)> {
+    use glint_shared::shapes::{object_shape, to_parry};
+    let (shape, local) = object_shape(&obj.spec.shape).ok()?;
+    // Turn the world about z so that u becomes +x; the AABB's x range is the extent.
+    let turn = nalgebra::Isometry3::rotation(nalgebra::Vector3::z() * -u[1].atan2(u[0]));
+    let pose = to_parry(&(turn * obj.pose.to_isometry())) * local;
+    let aabb = shape.compute_aabb(&pose);
+    Some((aabb.mins.x as f64, aabb.maxs.x as f64))
+}
+
 /// Runs `f(i)` for i in 0..n on up to `threads` threads; results in index order.
 pub fn parallel<T: Send>(n: usize, threads: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
     let threads = threads.max(1).min(n.max(1));
@@ -149,4 +174,31 @@ pub fn parallel<T: Send>(n: usize, threads: usize, f: impl Fn(usize) -> T + Sync
         }
     });
     out.into_iter().flatten().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glint_shared::geometry::Pose;
+    use glint_shared::msg::SceneState;
+    use glint_shared::scene::{Category, SceneObject, Shape};
+
+    #[test]
+    fn the_bad_grasp_puts_its_centre_half_the_extent_plus_1_cm_past_the_middle() {
+        let cfg = CellConfig::default();
+        let planner = Planner::new(&cfg).expect("planner");
+        // A 6 x 2 cm box, long along world y, at (0.02, -0.05).
+        let pose = Pose { position_m: [0.02, -0.05, 0.02], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        let obj =
+            SceneObject::plain(0, "box", Shape::Box { half_extents_m: [0.01, 0.03, 0.02] }, Category::Opaque, pose);
+        let scene = SceneState::objects_only(0, vec![obj]);
+        // Closing along x: the pads run along y, the object's long axis.
+        for (seed, sign) in [(2u64, 1.0), (3, -1.0)] {
+            let mut g = Grasp { x_m: 0.02, y_m: -0.05, angle_rad: 0.0, z_m: Some(0.02), quality: None };
+            shape_grasp(&mut g, GraspKind::OffsetAlongPad, seed, &planner, &scene, &cfg);
+            assert!((g.x_m - 0.02).abs() < 1e-9, "no shift across the pads");
+            let want = -0.05 + sign * (0.03 + 0.01);
+            assert!((g.y_m - want).abs() < 1e-6, "seed {seed}: y {} want {want}", g.y_m);
+        }
+    }
 }

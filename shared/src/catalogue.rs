@@ -1,18 +1,29 @@
-//! The object catalogue: procedurally generated, seeded objects in named sets.
+//! The object catalogue: procedurally generated, seeded household objects in named sets,
+//! after the paper's (Weng et al. 2020: YCB-like opaque objects; drinking glasses, cups,
+//! bottles and jars; metal cans, mugs, bowls, tins and utensils).
 //!
 //! Sets: `train` (100 opaque training objects) and `test-opaque`, `test-transparent`,
 //! `test-specular` (15 each), all disjoint. Every set cycles through the same shape
-//! families, so that across the test sets the category is the material, not the shape.
+//! families in the same order, so that across the test sets the category is the
+//! material, not the shape: a glass tumbler, a ceramic tumbler and a steel tumbler.
+//! Containers are hollow with walls 1.5-4 mm thick (open-topped where a cup is);
+//! cans, tins, bars, boxes and fruit-like blobs are solid pieces (of glass too).
 //! Every object can be held by the Sawyer gripper (57 mm open gap) across at least one
 //! horizontal extent in any resting pose: at least two of its three dimensions are at
-//! most 45 mm, leaving at least 6 mm of clearance per finger.
+//! most 48 mm, leaving at least 4.5 mm of clearance per finger.
 
 use crate::geometry::Pose;
 use crate::rng::Rng;
 use crate::scene::{Category, Material, ObjectSpec, Pattern, Shape};
 
 /// Shape families, in the order every set cycles through them.
-pub const FAMILIES: [&str; 5] = ["box", "cylinder", "hull", "capsule", "prism"];
+pub const FAMILIES: [&str; 10] = ["tumbler", "cup", "bottle", "jar", "can", "bowl", "tin", "bar", "box", "fruit"];
+
+/// Families that are hollow containers.
+pub const HOLLOW: [&str; 5] = ["tumbler", "cup", "bottle", "jar", "bowl"];
+
+/// Wall thickness of the hollow containers, m (issue 9: 1.5-4 mm).
+pub const WALL_RANGE_M: (f64, f64) = (0.0015, 0.004);
 
 /// Names of the catalogue sets.
 pub const SETS: [&str; 4] = ["train", "test-opaque", "test-transparent", "test-specular"];
@@ -66,8 +77,14 @@ fn make_set(prefix: &str, category: Category, n: usize, seed: u64) -> Vec<Object
             let mut rng = Rng::fork(seed, i as u64);
             let shape = make_shape(family, &mut rng);
             let material = make_material(category, &mut rng);
-            // Solid plastic, wood and filled containers: 700-1800 kg/m^3.
-            let density = rng.uniform(700.0, 1800.0);
+            // Solid plastic, wood and filled containers 700-1800 kg/m^3, ceramic 2300,
+            // glass 2500, aluminium to steel 2700-7800.
+            let density = match (category, HOLLOW.contains(&family)) {
+                (Category::Opaque, false) => rng.uniform(700.0, 1800.0),
+                (Category::Opaque, true) => 2300.0,
+                (Category::Transparent, _) => 2500.0,
+                (Category::Specular, _) => rng.uniform(2700.0, 7800.0),
+            };
             let mass_kg = (shape.volume() * density).clamp(0.04, 0.4);
             ObjectSpec {
                 name: format!("{prefix}-{i:03}-{family}"),
@@ -80,30 +97,73 @@ fn make_set(prefix: &str, category: Category, n: usize, seed: u64) -> Vec<Object
         .collect()
 }
 
+fn wall(r: &mut Rng) -> f64 {
+    r.uniform(WALL_RANGE_M.0, WALL_RANGE_M.1)
+}
+
 fn make_shape(family: &str, r: &mut Rng) -> Shape {
+    let revolved =
+        |profile_m: Vec<[f64; 2]>, wall_m: f64, open_top: bool| Shape::Revolved { profile_m, wall_m, open_top };
     match family {
+        // A drinking glass: tapered, open.
+        "tumbler" => {
+            let (rb, hh) = (r.uniform(0.017, 0.021), r.uniform(0.035, 0.05));
+            let rt = rb + r.uniform(0.002, 0.003);
+            revolved(vec![[rb - 0.002, -hh], [rb, -hh + 0.002], [rt, hh]], wall(r), true)
+        }
+        // A straight cup, open, with a rounded foot.
+        "cup" => {
+            let (rc, hh) = (r.uniform(0.018, 0.024), r.uniform(0.03, 0.045));
+            revolved(vec![[rc - 0.003, -hh], [rc, -hh + 0.003], [rc, hh]], wall(r), true)
+        }
+        // A bottle: body, shoulder, open neck.
+        "bottle" => {
+            let (rb, hh, rn) = (r.uniform(0.016, 0.022), r.uniform(0.045, 0.06), r.uniform(0.008, 0.011));
+            let w = r.uniform(WALL_RANGE_M.0, 0.0025);
+            revolved(
+                vec![
+                    [rb - 0.002, -hh],
+                    [rb, -hh + 0.002],
+                    [rb, 0.3 * hh],
+                    [rn + 0.004, 0.7 * hh],
+                    [rn, 0.8 * hh],
+                    [rn, hh],
+                ],
+                w,
+                true,
+            )
+        }
+        // A jar with rounded shoulders and a lid.
+        "jar" => {
+            let (rj, hh) = (r.uniform(0.02, 0.024), r.uniform(0.025, 0.04));
+            revolved(
+                vec![[rj - 0.003, -hh], [rj, -hh + 0.003], [rj, 0.6 * hh], [rj - 0.004, hh]],
+                r.uniform(0.003, WALL_RANGE_M.1),
+                false,
+            )
+        }
+        // A can or a solid round block, bevelled rims.
+        "can" => {
+            let (rc, hh) = (r.uniform(0.015, 0.024), r.uniform(0.025, 0.055));
+            revolved(vec![[rc - 0.002, -hh], [rc, -hh + 0.002], [rc, hh - 0.002], [rc - 0.002, hh]], 0.0, false)
+        }
+        // A small bowl (ramekin), flaring, open.
+        "bowl" => {
+            let (rb, rt, hh) = (r.uniform(0.012, 0.015), r.uniform(0.021, 0.024), r.uniform(0.015, 0.022));
+            revolved(vec![[rb, -hh], [0.5 * (rb + rt) + 0.002, 0.0], [rt, hh]], r.uniform(0.002, 0.003), true)
+        }
+        // A flat tin or a rectangular block.
+        "tin" => {
+            Shape::Box { half_extents_m: [r.uniform(0.014, 0.024), r.uniform(0.02, 0.035), r.uniform(0.01, 0.02)] }
+        }
+        // A utensil handle, marker or rod.
+        "bar" => Shape::Capsule { radius_m: r.uniform(0.008, 0.013), half_height_m: r.uniform(0.03, 0.05) },
         "box" => {
             Shape::Box { half_extents_m: [r.uniform(0.011, 0.024), r.uniform(0.011, 0.024), r.uniform(0.02, 0.05)] }
         }
-        "cylinder" => Shape::Cylinder { radius_m: r.uniform(0.012, 0.024), half_height_m: r.uniform(0.02, 0.055) },
-        "capsule" => Shape::Capsule { radius_m: r.uniform(0.012, 0.021), half_height_m: r.uniform(0.01, 0.035) },
-        "prism" => {
-            // A regular n-gon prism (hexagonal nut, triangular bar, ...).
-            let sides = 3 + r.below(4) as usize;
-            let rad = r.uniform(0.013, 0.022);
-            let hh = r.uniform(0.015, 0.045);
-            let phase = r.uniform(0.0, std::f64::consts::TAU);
-            let mut pts = Vec::with_capacity(2 * sides);
-            for k in 0..sides {
-                let a = phase + std::f64::consts::TAU * k as f64 / sides as f64;
-                pts.push([rad * a.cos(), rad * a.sin(), -hh]);
-                pts.push([rad * a.cos(), rad * a.sin(), hh]);
-            }
-            Shape::ConvexHull { points_m: pts }
-        }
         _ => {
-            // Random convex blob: points on a jittered ellipsoid.
-            let ax = [r.uniform(0.013, 0.023), r.uniform(0.013, 0.023), r.uniform(0.018, 0.045)];
+            // A fruit-like blob: points on a jittered ellipsoid.
+            let ax = [r.uniform(0.016, 0.023), r.uniform(0.016, 0.023), r.uniform(0.018, 0.035)];
             let pts = (0..24)
                 .map(|_| {
                     let q = r.unit_quaternion();
@@ -151,7 +211,8 @@ fn make_material(category: Category, r: &mut Rng) -> Material {
                 category,
                 color_rgb: metals[r.below(metals.len() as u64) as usize],
                 ior: 1.5,
-                roughness: r.uniform(0.02, 0.25),
+                // Polished to brushed.
+                roughness: r.uniform(0.02, 0.3),
                 friction: 0.5,
                 pattern: Pattern::Plain,
             }
@@ -195,10 +256,33 @@ mod tests {
             for o in c.set(s).expect("set") {
                 let mut h = o.shape.half_extents();
                 h.sort_by(f64::total_cmp);
-                assert!(2.0 * h[1] <= 0.05, "{}: second dimension {} m", o.name, 2.0 * h[1]);
+                assert!(2.0 * h[1] <= 0.048, "{}: second dimension {} m", o.name, 2.0 * h[1]);
                 assert!((0.03..=0.4).contains(&o.mass_kg), "{}: {}", o.name, o.mass_kg);
             }
         }
+    }
+
+    #[test]
+    fn containers_are_hollow_with_walls_of_1_5_to_4_mm_and_cups_are_open() {
+        let c = Catalogue::standard();
+        let mut hollow = 0;
+        for s in SETS {
+            for o in c.set(s).expect("set") {
+                if let Shape::Revolved { wall_m, open_top, profile_m } = &o.shape {
+                    Shape::validate_revolved(profile_m, *wall_m).expect("valid profile");
+                    if HOLLOW.contains(&o.family.as_str()) {
+                        hollow += 1;
+                        assert!((0.0015..=0.004).contains(wall_m), "{}: wall {wall_m}", o.name);
+                        assert_eq!(*open_top, o.family != "jar", "{}", o.name);
+                    } else {
+                        assert_eq!(*wall_m, 0.0, "{} is a solid piece", o.name);
+                    }
+                }
+            }
+        }
+        assert!(hollow >= 60, "{hollow} hollow containers");
+        let glass = c.set("test-transparent").expect("set");
+        assert!(glass.iter().any(|o| o.family == "tumbler") && glass.iter().any(|o| o.family == "can"));
     }
 
     #[test]

@@ -60,6 +60,9 @@ pub fn surface_points(s: &Shape) -> Vec<Point3<f64>> {
             v
         }
         Shape::ConvexHull { points_m } => points_m.iter().map(|p| Point3::new(p[0], p[1], p[2])).collect(),
+        Shape::Revolved { profile_m, .. } => {
+            Shape::revolved_points(profile_m, 32).into_iter().map(|p| Point3::new(p[0], p[1], p[2])).collect()
+        }
         Shape::Compound { parts } => parts
             .iter()
             .flat_map(|(pose, s)| {

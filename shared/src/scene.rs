@@ -30,6 +30,60 @@ pub enum Shape {
     Compound {
         parts: Vec<(Pose, Shape)>,
     },
+    /// A body of revolution about the object's z (glasses, cups, bottles, jars, cans,
+    /// bowls): the outer profile as (radius, z) from the bottom (r may start at 0) to the
+    /// top, z increasing. `wall_m` > 0 makes it hollow with walls that thick (the floor
+    /// twice as thick); `open_top` leaves the top open (a rim) instead of a lid. Rendered
+    /// exactly (a fine mesh of outer and inner surfaces); it collides as the convex hull
+    /// of its outer profile.
+    Revolved {
+        profile_m: Vec<[f64; 2]>,
+        wall_m: f64,
+        open_top: bool,
+    },
+}
+
+/// Segments around the axis of a revolved shape's render mesh and of its hull.
+pub const REVOLVED_SEGMENTS: usize = 48;
+pub const REVOLVED_HULL_SEGMENTS: usize = 24;
+
+impl Shape {
+    /// Points of the outer surface of a revolved profile on `n` meridians.
+    pub fn revolved_points(profile: &[[f64; 2]], n: usize) -> Vec<[f64; 3]> {
+        let mut v = Vec::with_capacity(profile.len() * n);
+        for [r, z] in profile {
+            if *r <= 1e-9 {
+                v.push([0.0, 0.0, *z]);
+                continue;
+            }
+            for k in 0..n {
+                let a = std::f64::consts::TAU * k as f64 / n as f64;
+                v.push([r * a.cos(), r * a.sin(), *z]);
+            }
+        }
+        v
+    }
+
+    /// Checks a revolved profile: at least two points, finite, r >= 0, z increasing,
+    /// walls thinner than every radius that is not the axis.
+    pub fn validate_revolved(profile: &[[f64; 2]], wall_m: f64) -> Result<(), String> {
+        if profile.len() < 2 {
+            return Err("a revolved profile needs at least two points".into());
+        }
+        if profile.iter().flatten().any(|v| !v.is_finite()) || profile.iter().any(|p| p[0] < 0.0) {
+            return Err("a revolved profile must be finite with radii >= 0".into());
+        }
+        if profile.windows(2).any(|w| w[1][1] <= w[0][1]) {
+            return Err("a revolved profile's z must increase from bottom to top".into());
+        }
+        if !(wall_m.is_finite() && wall_m >= 0.0) {
+            return Err(format!("wall thickness {wall_m} must be >= 0"));
+        }
+        if wall_m > 0.0 && profile.iter().skip(1).any(|p| p[0] <= wall_m) {
+            return Err(format!("walls of {wall_m} m do not fit inside the profile"));
+        }
+        Ok(())
+    }
 }
 
 impl Shape {
@@ -47,6 +101,11 @@ impl Shape {
                     }
                 }
                 e
+            }
+            Shape::Revolved { profile_m, .. } => {
+                let r = profile_m.iter().map(|p| p[0]).fold(0.0, f64::max);
+                let z = profile_m.iter().map(|p| p[1].abs()).fold(0.0, f64::max);
+                [r, r, z]
             }
             Shape::Compound { parts } => {
                 let mut e = [0.0f64; 3];
@@ -74,8 +133,26 @@ impl Shape {
             }
             Shape::ConvexHull { points_m } => hull_volume_estimate(points_m),
             Shape::Compound { parts } => parts.iter().map(|(_, s)| s.volume()).sum(),
+            Shape::Revolved { profile_m, wall_m, .. } => revolved_volume(profile_m, *wall_m),
         }
     }
+}
+
+/// Volume of material of a revolved profile (frusta between profile points; a hollow
+/// body loses its interior: radii less the wall, above a floor of twice the wall).
+fn revolved_volume(profile: &[[f64; 2]], wall: f64) -> f64 {
+    let frusta = |inset: f64, floor: f64| -> f64 {
+        profile
+            .windows(2)
+            .map(|w| {
+                let (z0, z1) = (w[0][1].max(floor), w[1][1].max(floor));
+                let (a, b) = ((w[0][0] - inset).max(0.0), (w[1][0] - inset).max(0.0));
+                std::f64::consts::PI / 3.0 * (z1 - z0) * (a * a + a * b + b * b)
+            })
+            .sum()
+    };
+    let outer = frusta(0.0, f64::NEG_INFINITY);
+    if wall > 0.0 { outer - frusta(wall, profile[0][1] + 2.0 * wall) } else { outer }
 }
 
 /// Volume of the bounding box scaled by 0.6: good enough for a mass from a density.

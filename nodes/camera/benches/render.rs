@@ -1,5 +1,8 @@
 //! One 640x480 RGB-D frame of a 10-object clutter scene (4 opaque, 3 transparent,
-//! 3 specular) with the arm at home. Target (issue 3): median <= 250 ms on a 2-core machine.
+//! 3 specular household objects) with the arm at home. Target (issue 9): median <= 250 ms
+//! on a 2-core machine, structured-light depth included. The matcher alone and the
+//! projector's photon trace alone are timed too; the per-pixel pass (colour and IR share
+//! their camera rays) is the frame less those two.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
@@ -64,6 +67,22 @@ fn bench(c: &mut Criterion) {
             b.iter(|| r.render(&scene, scenario, 1, None).expect("render"))
         });
     }
+    let f = r.render(&scene, "standard", 1, None).expect("render");
+    let ir: Vec<f32> = f.ir.iter().map(|v| *v as f32).collect();
+    let mp = r.sensor.match_params();
+    g.bench_function("match_640x480", |b| {
+        b.iter(|| glint_camera::matcher::match_ir(&ir, 640, 480, &r.sensor.pattern, &mp))
+    });
+    let rs = glint_camera::scene::RenderScene::new(
+        &scene,
+        &glint_shared::cell::CellGeometry::new(&CellConfig::default()),
+        &Sawyer::load().expect("URDF"),
+        None,
+    )
+    .expect("scene");
+    g.bench_function("projector_photons", |b| {
+        b.iter(|| glint_camera::ir::IrScene::new(&rs, &r.model, &r.sensor.pattern, r.sensor.params.optics, 1))
+    });
     g.finish();
 }
 

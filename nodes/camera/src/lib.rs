@@ -4,15 +4,21 @@
 //! - [`scene`]: the scene state as ray-castable surfaces with optics;
 //! - [`light`]: lighting scenarios as calibrated point lights;
 //! - [`shade`]: colour (diffuse with shadows, glass, metal);
-//! - [`sensor`]: the structured-light depth model and its failures;
+//! - [`sensor`]: the structured-light depth sensor and its constants;
+//! - [`pattern`]: the projector's dot pattern;
+//! - [`ir`]: the IR image under the projector (glass, metal, photons, noise);
+//! - [`matcher`]: block matching, disparity and depth as the sensor computes them;
 //! - [`render`]: the per-pixel renderer, exposure and noise;
 //! - [`output`]: PNG and JSON files people can open;
 //! - [`node`]: the Zenoh adapter (`camera/capture`).
 
+pub mod ir;
 pub mod light;
+pub mod matcher;
 pub mod model;
 pub mod node;
 pub mod output;
+pub mod pattern;
 pub mod render;
 pub mod scene;
 pub mod sensor;

@@ -66,3 +66,41 @@ pub fn save_frame(frame: &RgbdFrame, dir: &Path, stem: &str) -> Result<Vec<PathB
         .map_err(|e| write_err(&jpath, e))?;
     Ok(vec![color, dpath, ppath, jpath])
 }
+
+/// Writes the ground truth of a render beside its frame: `<stem>_truth_depth.png` (u16 mm
+/// of the first surface along each ray, 0 = nothing), `<stem>_mask.png` (u16 object id,
+/// 0 = no object), `<stem>_legend.json` (id -> object name and category) and
+/// `<stem>_ir.png` (the 10-bit IR image the depth was matched from, in a u16 PNG).
+pub fn save_truth(r: &crate::Render, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, CameraError> {
+    std::fs::create_dir_all(dir).map_err(|e| write_err(dir, e))?;
+    let (w, h) = (r.width, r.height);
+    let u16_png = |path: &Path, v: Vec<u16>| -> Result<(), CameraError> {
+        let img: ImageBuffer<Luma<u16>, _> =
+            ImageBuffer::from_raw(w, h, v).ok_or_else(|| write_err(path, "size mismatch"))?;
+        img.save(path).map_err(|e| write_err(path, e))
+    };
+    let tpath = dir.join(format!("{stem}_truth_depth.png"));
+    u16_png(&tpath, depth_mm(&r.truth_depth))?;
+    // Render mask codes: 10 + i for object i; the file's ids are i + 1.
+    let mpath = dir.join(format!("{stem}_mask.png"));
+    u16_png(&mpath, r.mask.iter().map(|m| if *m >= 10 { m - 9 } else { 0 }).collect())?;
+    let ipath = dir.join(format!("{stem}_ir.png"));
+    u16_png(&ipath, r.ir.clone())?;
+    let lpath = dir.join(format!("{stem}_legend.json"));
+    let legend: serde_json::Map<String, serde_json::Value> = r
+        .objects
+        .iter()
+        .zip(&r.categories)
+        .enumerate()
+        .map(|(i, (name, cat))| ((i + 1).to_string(), serde_json::json!({ "name": name, "category": cat.as_str() })))
+        .collect();
+    let meta = serde_json::json!({
+        "mask_png": "uint16 object id per pixel (0 = table, wall, robot or nothing)",
+        "truth_depth_png": "uint16 millimetres along the optical axis to the first surface, 0 = nothing",
+        "ir_png": "uint16 holding the 10-bit IR image under the projector",
+        "objects": legend,
+    });
+    std::fs::write(&lpath, serde_json::to_string_pretty(&meta).unwrap_or_default())
+        .map_err(|e| write_err(&lpath, e))?;
+    Ok(vec![tpath, mpath, lpath, ipath])
+}

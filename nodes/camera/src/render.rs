@@ -13,10 +13,12 @@ use glint_shared::rng::Rng;
 use glint_shared::robot::Sawyer;
 
 use crate::CameraError;
+use crate::ir::{IrScene, noisy};
 use crate::light::Lights;
+use crate::matcher::match_ir;
 use crate::model::CameraModel;
 use crate::scene::RenderScene;
-use crate::sensor::DepthModel;
+use crate::sensor::{Sensor, StructuredLight};
 use crate::shade;
 
 /// Everything one render produced, including ground truth for metrics.
@@ -26,8 +28,15 @@ pub struct Render {
     pub height: u32,
     /// 8-bit sRGB, row-major RGB.
     pub rgb: Vec<u8>,
-    /// Measured depth (m, 0 = no reading).
+    /// Measured depth (m, 0 = no reading): matched from `ir`.
     pub depth: Vec<f32>,
+    /// The IR image under the projector, 10-bit.
+    pub ir: Vec<u16>,
+    /// Photons the projector's bent light left on diffuse surfaces.
+    pub photons: usize,
+    /// Wall-clock seconds of the stages: projector photons, the per-pixel pass (colour
+    /// and IR together, they share their camera rays), IR noise and matching.
+    pub timings: [f64; 3],
     /// Noise-free depth of the first surface along each ray (m, 0 = nothing).
     pub truth_depth: Vec<f32>,
     /// What each pixel sees first (see [`crate::scene::Surface::code`]).
@@ -37,9 +46,11 @@ pub struct Render {
     pub lux: f32,
     /// Names of the objects, by mask code - 10.
     pub objects: Vec<String>,
+    /// Their material categories, in the same order.
+    pub categories: Vec<glint_shared::scene::Category>,
 }
 
-/// One pixel's linear colour, measured depth, true depth and mask code.
+/// One pixel's linear colour, IR radiance, true depth and mask code.
 type Pixel = ([f32; 3], f32, f32, u16);
 
 /// The camera core.
@@ -48,7 +59,7 @@ pub struct Renderer {
     pub model: CameraModel,
     pub camera: CameraConfig,
     pub lighting: LightingConfig,
-    pub depth_model: DepthModel,
+    pub sensor: Sensor,
     robot: Sawyer,
     cell: CellGeometry,
 }
@@ -67,12 +78,13 @@ pub fn linear_of(code: u8) -> f32 {
 impl Renderer {
     pub fn new(cfg: &CellConfig) -> Result<Self, CameraError> {
         let model = CameraModel::from_config(&cfg.camera)?;
+        let sensor = Sensor::new(&model, StructuredLight::default());
         let robot = Sawyer::load().map_err(|e| CameraError::Scene(e.to_string()))?;
         Ok(Self {
             model,
             camera: cfg.camera.clone(),
             lighting: cfg.lighting.clone(),
-            depth_model: DepthModel::default(),
+            sensor,
             robot,
             cell: CellGeometry::new(cfg),
         })
@@ -90,6 +102,9 @@ impl Renderer {
         let sc = self.lighting.scenario(scenario).map_err(|e| CameraError::Scenario(e.to_string()))?;
         let lights = Lights::new(&self.lighting, sc, seed);
         let scene = RenderScene::new(state, &self.cell, &self.robot, skip).map_err(CameraError::Scene)?;
+        let t0 = std::time::Instant::now();
+        let ir_scene = IrScene::new(&scene, &self.model, &self.sensor.pattern, self.sensor.params.optics, seed);
+        let t1 = std::time::Instant::now();
         let (w, h) = (self.model.intrinsics.width as usize, self.model.intrinsics.height as usize);
         let rows: Vec<Vec<Pixel>> = (0..h)
             .into_par_iter()
@@ -97,37 +112,47 @@ impl Renderer {
                 (0..w)
                     .map(|x| {
                         let mut rng = Rng::fork(seed, (y * w + x) as u64);
-                        self.pixel(&scene, &lights, x as f64, y as f64, &mut rng)
+                        self.pixel(&scene, &ir_scene, &lights, x as f64, y as f64, &mut rng)
                     })
                     .collect()
             })
             .collect();
         let n = w * h;
         let mut linear = Vec::with_capacity(n);
-        let mut depth = Vec::with_capacity(n);
+        let mut radiance = Vec::with_capacity(n);
         let mut truth = Vec::with_capacity(n);
         let mut mask = Vec::with_capacity(n);
-        for (c, d, t, m) in rows.into_iter().flatten() {
+        for (c, e, t, m) in rows.into_iter().flatten() {
             linear.push(c);
-            depth.push(d);
+            radiance.push(e);
             truth.push(t);
             mask.push(m);
         }
         let rgb = self.expose(&linear, seed);
+        let t2 = std::time::Instant::now();
+        let ir = self.ir_noise(&radiance, seed);
+        let irf: Vec<f32> = ir.iter().map(|v| *v as f32).collect();
+        let matched = match_ir(&irf, w, h, &self.sensor.pattern, &self.sensor.match_params());
+        let depth = matched.disparity.iter().map(|d| self.sensor.depth(&self.model, *d)).collect();
+        let timings = [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), t2.elapsed().as_secs_f64()];
         Ok(Render {
             width: w as u32,
             height: h as u32,
             rgb,
             depth,
+            ir,
+            photons: ir_scene.photons.len(),
+            timings,
             truth_depth: truth,
             mask,
             linear,
             lux: lights.centre_lux,
             objects: scene.objects.iter().map(|o| o.1.clone()).collect(),
+            categories: scene.objects.iter().map(|o| o.2).collect(),
         })
     }
 
-    fn pixel(&self, scene: &RenderScene, lights: &Lights, u: f64, v: f64, rng: &mut Rng) -> Pixel {
+    fn pixel(&self, scene: &RenderScene, ir: &IrScene, lights: &Lights, u: f64, v: f64, rng: &mut Rng) -> Pixel {
         let (o, d) = self.model.ray(u, v);
         let o = Vector::new(o.x as f32, o.y as f32, o.z as f32);
         let d = Vector::new(d.x as f32, d.y as f32, d.z as f32);
@@ -136,7 +161,7 @@ impl Renderer {
             Some(h) => shade::shade_hit(scene, lights, h, d, 0, rng),
             None => shade::environment(lights, o, d),
         };
-        let measured = self.depth_model.measure(scene, &self.model, o, d, hit.as_ref(), rng) as f32;
+        let radiance = ir.radiance(scene, d, hit.as_ref(), rng);
         let (truth, code) = match &hit {
             Some(h) => {
                 let p = nalgebra::Point3::new(h.point.x as f64, h.point.y as f64, h.point.z as f64);
@@ -146,7 +171,20 @@ impl Renderer {
         };
         // Colour in linear units: lux-albedo over the reference illuminance.
         let k = 1.0 / self.camera.reference_lux as f32;
-        ([colour[0] * k, colour[1] * k, colour[2] * k], measured, truth, code)
+        ([colour[0] * k, colour[1] * k, colour[2] * k], radiance, truth, code)
+    }
+
+    /// IR sensor noise on every pixel, each from its own stream of the frame seed.
+    fn ir_noise(&self, radiance: &[f32], seed: u64) -> Vec<u16> {
+        let p = &self.sensor.params;
+        radiance
+            .par_iter()
+            .enumerate()
+            .map(|(i, e)| {
+                let mut rng = Rng::fork(seed ^ 0x1B_5E45_0B, i as u64);
+                noisy(*e, p.speckle_shape, p.speckle_scale, p.read_mean, p.read_sigma, &mut rng)
+            })
+            .collect()
     }
 
     /// Exposure, shot and read noise, sRGB encoding.

@@ -10,7 +10,7 @@ use glint_shared::cell::CellGeometry;
 use glint_shared::msg::SceneState;
 use glint_shared::robot::{ARM_LINKS, Sawyer};
 use glint_shared::scene::{Category, Pattern};
-use glint_shared::shapes::{object_shape, primitive_shape, to_parry};
+use glint_shared::shapes::{primitive_shape, render_shape, to_parry};
 
 /// Optical behaviour of a surface.
 #[derive(Debug, Clone)]
@@ -111,7 +111,7 @@ impl RenderScene {
         let mut objects = Vec::new();
         for o in state.objects.iter().filter(|o| o.in_workspace && Some(o.id) != skip) {
             o.pose.validate().map_err(|e| format!("object {}: {e}", o.spec.name))?;
-            let (shape, local) = object_shape(&o.spec.shape).map_err(|e| format!("object {}: {e}", o.spec.name))?;
+            let (shape, local) = render_shape(&o.spec.shape).map_err(|e| format!("object {}: {e}", o.spec.name))?;
             let frame = to_parry(&o.pose.to_isometry());
             let m = &o.spec.material;
             let c = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32];
@@ -239,10 +239,6 @@ impl RenderScene {
     /// Light transmission from p to q (1 = clear, 0 = blocked): glass passes 85% of
     /// its tint, everything else blocks.
     pub fn transmission(&self, p: Vector, q: Vector) -> [f32; 3] {
-        self.transmission_with(p, q, false)
-    }
-
-    fn transmission_with(&self, p: Vector, q: Vector, clear_glass: bool) -> [f32; 3] {
         let d = q - p;
         let len = d.length();
         if len < EPS {
@@ -269,7 +265,6 @@ impl RenderScene {
             }
             if it.shape.cast_ray(&it.pose, &ray, len, true).is_some_and(|toi| toi > EPS) {
                 match &it.optics {
-                    Optics::Glass { .. } if clear_glass => {}
                     Optics::Glass { tint, .. } => {
                         for k in 0..3 {
                             t[k] *= 0.85 * tint[k];
@@ -282,10 +277,35 @@ impl RenderScene {
         t
     }
 
-    /// Whether IR light gets from p to q: glass passes, everything else blocks (1 or 0).
-    pub fn transmission_ir(&self, p: Vector, q: Vector) -> f32 {
-        let t = self.transmission_with(p, q, true);
-        if t[0] > 0.0 { 1.0 } else { 0.0 }
+    /// Whether the straight segment p -> q meets any surface at all (glass included):
+    /// light that crosses glass is bent, so it does not arrive along the straight line.
+    pub fn blocked(&self, p: Vector, q: Vector) -> bool {
+        let d = q - p;
+        let len = d.length();
+        if len < EPS {
+            return false;
+        }
+        let d = d / len;
+        if d.z < 0.0 && p.z > 0.0 && -p.z / d.z < len {
+            let h = p + d * (-p.z / d.z);
+            if h.x.abs() <= self.table_half[0] && h.y.abs() <= self.table_half[1] {
+                return true;
+            }
+        }
+        if self.walls.iter().any(|w| slab_hit(w, p, d, len).is_some()) {
+            return true;
+        }
+        let ray = Ray::new(p, d);
+        self.candidates(p, d).any(|i| {
+            let it = &self.items[i];
+            sphere_hit(it.center, it.radius, p, d, len)
+                && it.shape.cast_ray(&it.pose, &ray, len, true).is_some_and(|toi| toi > EPS)
+        })
+    }
+
+    /// Items that are glass or metal (they bend or mirror the projector's light).
+    pub fn optical_items(&self) -> impl Iterator<Item = usize> + '_ {
+        self.items.iter().enumerate().filter(|(_, it)| !matches!(it.optics, Optics::Diffuse { .. })).map(|(i, _)| i)
     }
 
     /// Albedo of a diffuse surface at a world point.

@@ -1,165 +1,160 @@
-//! The depth sensor: an Xtion-like structured-light model (reference/sensor.md §2, §5).
+//! The depth sensor: PrimeSense-class structured light, simulated as the sensor computes
+//! it (reference/sensor.md §7). A projector 75 mm along image x casts a fixed dot
+//! pattern ([`crate::pattern`]); its light is traced through glass and off metal onto
+//! diffuse surfaces and the IR image the camera sees is rendered with sensor noise
+//! ([`crate::ir`]); depth comes only from matching that image against the reference
+//! pattern ([`crate::matcher`]). No per-material failure probability exists: holes,
+//! see-through depth on glass and wrong depth by interreflection come out of the
+//! matching.
 //!
-//! - Opaque surfaces: invalid where the projector (75 mm along image x) cannot see the
-//!   point or the incidence is grazing; otherwise axial noise
-//!   sigma = 1.2 mm + 1.9 mm (z - 0.4 m)^2 and disparity quantised to 1/8 px.
-//! - Transparent surfaces: mostly the depth of what lies behind (ClearGrasp type II) or
-//!   holes (type I: glints, grazing angles), sometimes the true surface.
-//! - Specular surfaces: holes where the pattern is mirrored into the camera (saturation)
-//!   or away from it (too little return), and interreflection errors.
+//! # Where the constants come from
+//! Published figures, then opaque scenes only (`glint check sensor` prints the figures;
+//! glass and metal are predictions, never tuned toward):
+//! - window 9 x 9 and 1/8 px disparity: the PrimeSense chip (§7, Landau et al. 2016);
+//! - IR noise: Landau et al.'s measured speckle Gamma(4.54, 0.196) and read noise
+//!   N(-0.126, 10.4) in 10-bit units;
+//! - dots: one per 3 x 3 px cell (~0.11 dots/px, Kinect v1's ~34,000 dots over
+//!   640 x 480); their blur (Gaussian sigma 0.9 px) is set so that the table's depth
+//!   noise at 0.7 m is Nguyen et al.'s 1.37 mm (§2): sigma 0.6 px gives 0.87 mm,
+//!   0.8 px 1.18 mm, 0.9 px 1.39 mm;
+//! - projector power: a dot's peak on the table reads about 400 of 1023, so that read
+//!   noise is small against it and metal glints saturate;
+//! - contrast floor 30 (three times the read noise's sigma: a window of noise alone
+//!   never passes); the centre test (a 5 x 5 centre with that contrast) is what leaves
+//!   the projector-shadow bands beside objects empty, as real sensors do, instead of
+//!   filling them from the lit neighbours;
+//! - correlation floor 0.5: the lowest that still leaves the projector-shadow band
+//!   beside an opaque object about as wide as its geometric shadow (f b (1/z_top -
+//!   1/z_table), 4-8 px for our objects) instead of filling it with the lit side's
+//!   depth: 0.3 leaves 1.3-1.7 px of a band, 0.4 3.6 px, 0.5 5.3 px; a uniqueness ratio
+//!   of 0.9 (a second peak that close is ambiguous) barely matters on opaque scenes.
 
-use parry3d::math::Vector;
-
-use glint_shared::rng::Rng;
-
+use crate::ir::IrOptics;
+use crate::matcher::MatchParams;
 use crate::model::CameraModel;
-use crate::scene::{Hit, Optics, RenderScene};
+use crate::pattern::DotPattern;
 
-/// Tunable failure rates (reference/sensor.md: no published numbers fix them).
+/// Every constant of the structured-light sensor.
 #[derive(Debug, Clone, Copy)]
-pub struct DepthModel {
-    /// Transparent: probability of reading the true surface / the background.
-    pub glass_surface: f64,
-    pub glass_background: f64,
-    /// Glints: the projector's mirror direction within this of the camera ray, rad.
-    pub glint_rad: f32,
-    /// Opaque and transparent grazing limits (cosine of the incidence angle).
-    pub grazing_cos_opaque: f32,
-    pub grazing_cos_glass: f32,
-    /// Metal: diffuse IR return = base + slope * roughness, times speckle in [0.4, 1.6]
-    /// (polished metal, roughness below ~0.05, sends almost no pattern back);
-    /// below `metal_threshold` the pixel is a hole.
-    pub metal_return_base: f32,
-    pub metal_return_slope: f32,
-    pub metal_threshold: f32,
-    /// Metal: probability of an interreflection error on a valid pixel.
-    pub metal_interreflection: f64,
-    /// Disparity quantisation step, px.
-    pub disparity_step_px: f64,
+pub struct StructuredLight {
+    /// One dot per cell of this side, projector px.
+    pub dot_cell_px: f64,
+    /// Dot blur, projector px.
+    pub dot_sigma_px: f64,
+    pub optics: IrOptics,
+    /// IR speckle Gamma(shape, scale) and additive read noise N(mean, sigma), 10-bit.
+    pub speckle_shape: f64,
+    pub speckle_scale: f64,
+    pub read_mean: f64,
+    pub read_sigma: f64,
+    /// Depth band the chip searches, m (the table at 0.7 m and objects up to 25 cm).
+    pub search_near_m: f64,
+    pub search_far_m: f64,
+    pub window: usize,
+    pub centre: usize,
+    pub min_contrast: f32,
+    pub min_ncc: f32,
+    pub uniqueness: f32,
+    pub min_island_px: usize,
+    pub step_px: f32,
 }
 
-impl Default for DepthModel {
+impl Default for StructuredLight {
     fn default() -> Self {
         Self {
-            glass_surface: 0.1,
-            glass_background: 0.55,
-            glint_rad: 5f32.to_radians(),
-            grazing_cos_opaque: 75f32.to_radians().cos(),
-            grazing_cos_glass: 70f32.to_radians().cos(),
-            metal_return_base: 0.1,
-            metal_return_slope: 1.0,
-            metal_threshold: 0.2,
-            metal_interreflection: 0.15,
-            disparity_step_px: 0.125,
+            dot_cell_px: 3.0,
+            dot_sigma_px: 0.9,
+            optics: IrOptics { power: 1300.0, photon_sub: 3, photon_sigma_m: 5e-4, min_weight: 0.01, metal_rays: 4 },
+            speckle_shape: 4.54,
+            speckle_scale: 0.196,
+            read_mean: -0.126,
+            read_sigma: 10.4,
+            search_near_m: 0.45,
+            search_far_m: 0.95,
+            window: 9,
+            centre: 5,
+            min_contrast: 30.0,
+            min_ncc: 0.5,
+            uniqueness: 0.9,
+            min_island_px: 20,
+            step_px: 0.125,
         }
     }
 }
 
-fn v(p: nalgebra::Point3<f64>) -> Vector {
-    Vector::new(p.x as f32, p.y as f32, p.z as f32)
+/// The sensor of one camera: its constants and its pattern.
+#[derive(Debug, Clone)]
+pub struct Sensor {
+    pub params: StructuredLight,
+    pub pattern: DotPattern,
+    /// f b, px m.
+    pub fb: f64,
 }
 
-impl DepthModel {
-    /// Axial noise and disparity quantisation of a true depth z (m).
-    pub fn noisy(&self, cam: &CameraModel, z: f64, rng: &mut Rng) -> f64 {
-        let sigma = 1.2e-3 + 1.9e-3 * (z - 0.4).powi(2);
-        let zn = z + sigma * rng.normal();
-        let fb = cam.intrinsics.fx * (cam.projector - nalgebra::Point3::from(cam.pose.translation.vector)).norm();
-        if fb <= 0.0 || zn <= 0.0 {
-            return zn.max(0.0);
+impl Sensor {
+    pub fn new(model: &CameraModel, params: StructuredLight) -> Self {
+        let fb = model.intrinsics.fx * (model.projector - nalgebra::Point3::from(model.pose.translation.vector)).norm();
+        let d_max = (fb / params.search_near_m).ceil() as i32 + 2;
+        let (w, h) = (model.intrinsics.width as i32, model.intrinsics.height as i32);
+        let margin = 16;
+        let u0 = -(d_max + margin);
+        let pattern = DotPattern::new(
+            u0,
+            -margin,
+            (w + margin - u0) as usize,
+            (h + 2 * margin) as usize,
+            params.dot_cell_px,
+            params.dot_sigma_px,
+        );
+        Self { params, pattern, fb }
+    }
+
+    pub fn match_params(&self) -> MatchParams {
+        let p = &self.params;
+        MatchParams {
+            window: p.window,
+            centre: p.centre,
+            d_min: (self.fb / p.search_far_m).floor() as i32,
+            d_max: (self.fb / p.search_near_m).ceil() as i32,
+            min_contrast: p.min_contrast,
+            min_ncc: p.min_ncc,
+            uniqueness: p.uniqueness,
+            min_island_px: p.min_island_px,
+            step_px: p.step_px,
         }
-        let d = fb / zn;
-        let dq = (d / self.disparity_step_px).round() * self.disparity_step_px;
-        if dq <= 0.0 { 0.0 } else { fb / dq }
     }
 
-    fn in_range(cam: &CameraModel, z: f64) -> f64 {
-        if z < cam.min_range_m || z > cam.max_range_m { 0.0 } else { z }
-    }
-
-    /// Can the projector light this point (glass lets the IR through)?
-    fn projector_sees(&self, scene: &RenderScene, cam: &CameraModel, p: Vector, n: Vector) -> bool {
-        let t = scene.transmission_ir(p + n * 2e-4, v(cam.projector));
-        t > 0.0
-    }
-
-    /// Depth of an opaque surface point, or 0.
-    fn opaque(&self, scene: &RenderScene, cam: &CameraModel, h: &Hit, d: Vector, rng: &mut Rng) -> f64 {
-        if -d.dot(h.normal) < self.grazing_cos_opaque || !self.projector_sees(scene, cam, h.point, h.normal) {
+    /// Depth (m, 0 = none) from a matched disparity, within the camera's range.
+    pub fn depth(&self, cam: &CameraModel, disparity: f32) -> f32 {
+        if disparity <= 0.0 {
             return 0.0;
         }
-        let z = cam.depth_of(&nalgebra::Point3::new(h.point.x as f64, h.point.y as f64, h.point.z as f64));
-        Self::in_range(cam, self.noisy(cam, z, rng))
+        let z = self.fb / disparity as f64;
+        if z < cam.min_range_m || z > cam.max_range_m { 0.0 } else { z as f32 }
     }
+}
 
-    /// Measured depth for the camera ray (o, d) whose first hit is `hit`.
-    pub fn measure(
-        &self,
-        scene: &RenderScene,
-        cam: &CameraModel,
-        o: Vector,
-        d: Vector,
-        hit: Option<&Hit>,
-        rng: &mut Rng,
-    ) -> f64 {
-        let Some(h) = hit else { return 0.0 };
-        let optics = h.item.map(|i| &scene.items[i].optics);
-        let cam_pos = v(nalgebra::Point3::from(cam.pose.translation.vector));
-        let to_cam = (cam_pos - h.point).normalize();
-        let to_proj = (v(cam.projector) - h.point).normalize();
-        let mirror = (-to_proj) - h.normal * (2.0 * (-to_proj).dot(h.normal));
-        let mirror_angle = mirror.dot(to_cam).clamp(-1.0, 1.0).acos();
-        match optics {
-            Some(Optics::Glass { .. }) => {
-                if mirror_angle < self.glint_rad || -d.dot(h.normal) < self.grazing_cos_glass {
-                    return 0.0;
-                }
-                let u = rng.unit();
-                if u < self.glass_surface {
-                    let z = cam.depth_of(&nalgebra::Point3::new(h.point.x as f64, h.point.y as f64, h.point.z as f64));
-                    return Self::in_range(cam, self.noisy(cam, z, rng));
-                }
-                if u >= self.glass_surface + self.glass_background {
-                    return 0.0;
-                }
-                // Background depth: the pattern passes through; read what lies behind.
-                let mut skip = h.item;
-                let mut start = o;
-                for _ in 0..4 {
-                    match scene.cast(start, d, 10.0, skip) {
-                        Some(b) if matches!(b.item.map(|i| &scene.items[i].optics), Some(Optics::Glass { .. })) => {
-                            skip = b.item;
-                            start = b.point;
-                        }
-                        Some(b) => return self.opaque(scene, cam, &b, d, rng),
-                        None => return 0.0,
-                    }
-                }
-                0.0
-            }
-            Some(Optics::Metal { roughness, .. }) => {
-                let sigma = 0.03 + 0.6 * roughness;
-                let spec = (-(mirror_angle * mirror_angle) / (2.0 * sigma * sigma)).exp();
-                if spec > 0.6 {
-                    return 0.0;
-                }
-                let speckle = 0.4 + 1.2 * rng.unit() as f32;
-                let ret = (self.metal_return_base + self.metal_return_slope * roughness) * speckle + spec;
-                if ret < self.metal_threshold || !self.projector_sees(scene, cam, h.point, h.normal) {
-                    return 0.0;
-                }
-                let z = cam.depth_of(&nalgebra::Point3::new(h.point.x as f64, h.point.y as f64, h.point.z as f64));
-                if rng.unit() < self.metal_interreflection {
-                    // The pattern seen via the mirror: a depth between the surface and
-                    // the reflected point.
-                    let r = d - h.normal * (2.0 * d.dot(h.normal));
-                    if let Some(b) = scene.cast(h.point + h.normal * 2e-4, r, 2.0, h.item) {
-                        return Self::in_range(cam, self.noisy(cam, z + rng.unit() * 0.5 * b.t as f64, rng));
-                    }
-                }
-                Self::in_range(cam, self.noisy(cam, z, rng))
-            }
-            _ => self.opaque(scene, cam, h, d, rng),
-        }
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_published_sensor_constants_are_the_ones_in_use() {
+        let p = StructuredLight::default();
+        // PrimeSense chip: 9 x 9 window, 1/8 px disparity (sensor.md §2, §7).
+        assert_eq!((p.window, p.step_px), (9, 0.125));
+        // Landau et al. 2016's IR noise, 10-bit units.
+        assert_eq!((p.speckle_shape, p.speckle_scale, p.read_mean, p.read_sigma), (4.54, 0.196, -0.126, 10.4));
+        // Calibrated on opaque data (see the module doc).
+        assert_eq!(
+            (p.dot_cell_px, p.dot_sigma_px, p.min_ncc, p.uniqueness, p.min_contrast),
+            (3.0, 0.9, 0.5, 0.9, 30.0)
+        );
+        let m = CameraModel::from_config(&glint_shared::config::CameraConfig::default()).expect("camera");
+        let s = Sensor::new(&m, p);
+        assert!((s.fb - 577.3 * 0.075).abs() < 1e-9, "f b from the 75 mm baseline");
+        // The search band covers the table (0.7 m) and objects up to 25 cm.
+        let mp = s.match_params();
+        assert!(mp.d_min as f64 <= s.fb / 0.7 && mp.d_max as f64 >= s.fb / 0.45);
     }
 }

@@ -45,6 +45,86 @@ fn table_depth_noise_at_0_7_m_is_between_1_and_2_mm() {
     assert!(mean.abs() < 3e-4, "unbiased: {mean}");
 }
 
+/// Central pixels of an empty table seen from `height` m: (median |error| m, share valid,
+/// whether every valid depth is f b / (k / 8)).
+fn flat_plane(height: f64) -> (f64, f64, bool) {
+    let mut cfg = CellConfig::default();
+    cfg.camera.position_m = [0.0, 0.0, height];
+    let r = Renderer::new(&cfg).expect("renderer");
+    let f = r.render(&scene(vec![]), "standard", 21, None).expect("render");
+    let px = central_table(&f);
+    let mut errs: Vec<f64> =
+        px.iter().filter(|i| f.depth[**i] > 0.0).map(|i| (f.depth[*i] - f.truth_depth[*i]).abs() as f64).collect();
+    let valid = errs.len() as f64 / px.len() as f64;
+    errs.sort_by(f64::total_cmp);
+    let eighths = px.iter().filter(|i| f.depth[**i] > 0.0).all(|i| {
+        let d8 = 8.0 * r.sensor.fb / f.depth[*i] as f64;
+        (d8 - d8.round()).abs() < 1e-3
+    });
+    (errs[errs.len() / 2], valid, eighths)
+}
+
+#[test]
+fn a_flat_plane_at_0_7_and_0_6_m_is_matched_to_its_depth_in_eighth_pixel_steps() {
+    for h in [0.7, 0.6] {
+        let (med, valid, eighths) = flat_plane(h);
+        println!("flat plane at {h} m: median |error| {:.2} mm, {:.2}% valid", med * 1e3, 100.0 * valid);
+        assert!(med <= 2e-3, "plane at {h} m: median error {med} m");
+        assert!(valid >= 0.98, "plane at {h} m: {valid} valid");
+        assert!(eighths, "plane at {h} m: every disparity is a whole number of 1/8 px");
+    }
+}
+
+#[test]
+fn covering_the_projector_leaves_no_depth_at_all() {
+    let mut r = Renderer::new(&CellConfig::default()).expect("renderer");
+    let cat = Catalogue::standard();
+    let spec = cat.set("test-opaque").expect("set")[0].clone();
+    let obj = SceneObject {
+        id: 0,
+        pose: glint_shared::catalogue::resting_pose(&spec, 0.0, 0.0, 0.3),
+        spec,
+        in_workspace: true,
+    };
+    let lit = r.render(&scene(vec![obj.clone()]), "bright", 2, None).expect("render");
+    assert!(lit.depth.iter().filter(|d| **d > 0.0).count() > lit.depth.len() / 2, "with the projector on");
+    r.sensor.params.optics.power = 0.0;
+    let dark = r.render(&scene(vec![obj]), "bright", 2, None).expect("render");
+    assert_eq!(dark.depth.iter().filter(|d| **d > 0.0).count(), 0, "covered projector, no depth");
+    assert_eq!(dark.rgb, lit.rgb, "the colour camera does not see the IR projector");
+}
+
+#[test]
+fn frames_are_byte_identical_whatever_the_thread_count() {
+    let r = Renderer::new(&CellConfig::default()).expect("renderer");
+    let cat = Catalogue::standard();
+    let objs: Vec<SceneObject> = ["test-opaque", "test-transparent", "test-specular"]
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let spec = cat.set(s).expect("set")[i + 1].clone();
+            SceneObject {
+                id: i as u32,
+                pose: glint_shared::catalogue::resting_pose(&spec, 0.05 - 0.06 * i as f64, -0.03, 0.7),
+                spec,
+                in_workspace: true,
+            }
+        })
+        .collect();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        pool.install(|| r.render(&scene(objs.clone()), "standard", 9, None).expect("render"))
+    };
+    let (a, b) = (run(1), run(3));
+    assert!(a.photons > 0, "glass and metal bend the projector's light");
+    assert_eq!(a.ir, b.ir);
+    assert_eq!(a.rgb, b.rgb);
+    assert_eq!(
+        a.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+}
+
 #[test]
 fn fixed_exposure_brightness_follows_illuminance() {
     let cfg = CellConfig::default();

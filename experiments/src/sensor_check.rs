@@ -1,0 +1,400 @@
+//! `glint check sensor`: what the structured-light camera returns on object pixels of
+//! each category, and the opaque calibration figures beside the real PrimeSense frames'.
+
+use glint_camera::{Render, Renderer};
+use glint_planner::Planner;
+use glint_shared::catalogue::Catalogue;
+use glint_shared::config::CellConfig;
+use glint_shared::msg::{ObjectSelection, SceneState};
+
+/// Counts for the "has depth" correlation between pixel pairs at one lag.
+#[derive(Debug, Clone, Copy, Default)]
+struct PairStats {
+    n: f64,
+    a: f64,
+    b: f64,
+    ab: f64,
+}
+
+impl PairStats {
+    fn add(&mut self, x: bool, y: bool) {
+        let (x, y) = (x as u8 as f64, y as u8 as f64);
+        self.n += 1.0;
+        self.a += x;
+        self.b += y;
+        self.ab += x * y;
+    }
+
+    /// Pearson correlation of two indicators (0 when either never varies).
+    fn corr(&self) -> f64 {
+        if self.n == 0.0 {
+            return 0.0;
+        }
+        let (ma, mb) = (self.a / self.n, self.b / self.n);
+        let cov = self.ab / self.n - ma * mb;
+        let den = (ma * (1.0 - ma) * mb * (1.0 - mb)).sqrt();
+        if den > 0.0 { cov / den } else { 0.0 }
+    }
+}
+
+/// Object-pixel figures of one category.
+#[derive(Debug, Clone, Default)]
+pub struct ObjectFigures {
+    pub scenes: usize,
+    pub pixels: usize,
+    pub no_depth: f64,
+    pub within_1cm: f64,
+    /// Behind the true surface by more than 1 cm (seen through, or the background).
+    pub behind: f64,
+    /// In front of it by more than 1 cm.
+    pub in_front: f64,
+    /// "Has depth" correlation between pixels 1 px and 4 px apart on the same object.
+    pub corr_1px: f64,
+    pub corr_4px: f64,
+    /// Mean colour change over the object's pixels, with against without it, /255.
+    pub colour_change: f64,
+    /// Polished objects (roughness <= POLISHED): pixels, share without depth, share
+    /// with depth more than 1 cm off.
+    pub polished: (usize, f64, f64),
+    /// Table pixels without depth, all table pixels seen.
+    pub table_holes: (usize, usize),
+    /// Mean width of the run of table pixels without depth beside the object, on the
+    /// image -u side (away from the projector) and the +u side, px.
+    pub band_px: (f64, f64),
+}
+
+/// Roughness up to which a metal counts as polished.
+pub const POLISHED: f64 = 0.1;
+
+/// Mean width of the hole runs on the table beside the object's left and right edges,
+/// over the rows that hold object pixels.
+fn hole_bands(w: usize, h: usize, object: impl Fn(usize) -> bool, hole: impl Fn(usize) -> bool) -> (f64, f64) {
+    let (mut left, mut right, mut rows) = (0usize, 0usize, 0usize);
+    for y in 0..h {
+        let row: Vec<usize> = (0..w).filter(|x| object(y * w + x)).collect();
+        let (Some(&a), Some(&b)) = (row.first(), row.last()) else { continue };
+        rows += 1;
+        left += (1..=40).take_while(|k| a >= *k && !object(y * w + a - k) && hole(y * w + a - k)).count();
+        right += (1..=40).take_while(|k| b + k < w && !object(y * w + b + k) && hole(y * w + b + k)).count();
+    }
+    let r = rows.max(1) as f64;
+    (left as f64 / r, right as f64 / r)
+}
+
+/// Accumulates one render's object pixels into the figures.
+struct Tally {
+    n: usize,
+    holes: usize,
+    near: usize,
+    behind: usize,
+    front: usize,
+    lag1: PairStats,
+    lag4: PairStats,
+    change: f64,
+    polished: (usize, usize, usize),
+    table: (usize, usize),
+    band: (f64, f64, usize),
+}
+
+impl Tally {
+    fn new() -> Self {
+        Self {
+            n: 0,
+            holes: 0,
+            near: 0,
+            behind: 0,
+            front: 0,
+            lag1: PairStats::default(),
+            lag4: PairStats::default(),
+            change: 0.0,
+            polished: (0, 0, 0),
+            table: (0, 0),
+            band: (0.0, 0.0, 0),
+        }
+    }
+
+    fn add(&mut self, with: &Render, without: &Render, code: u16, polished: bool) {
+        let (w, h) = (with.width as usize, with.height as usize);
+        for i in 0..with.mask.len() {
+            if with.mask[i] == 0 && with.truth_depth[i] > 0.0 {
+                self.table.1 += 1;
+                self.table.0 += (with.depth[i] == 0.0) as usize;
+            }
+            if with.mask[i] != code {
+                continue;
+            }
+            self.n += 1;
+            let (d, t) = (with.depth[i], with.truth_depth[i]);
+            let off = d - t;
+            if d == 0.0 {
+                self.holes += 1;
+            } else if off.abs() <= 0.01 {
+                self.near += 1;
+            } else if off > 0.0 {
+                self.behind += 1;
+            } else {
+                self.front += 1;
+            }
+            if polished {
+                self.polished.0 += 1;
+                self.polished.1 += (d == 0.0) as usize;
+                self.polished.2 += (d > 0.0 && off.abs() > 0.01) as usize;
+            }
+            let (x, y) = (i % w, i / w);
+            for (lag, st) in [(1usize, &mut self.lag1), (4, &mut self.lag4)] {
+                for j in [(x + lag < w).then(|| i + lag), (y + lag < h).then(|| i + lag * w)].into_iter().flatten() {
+                    if with.mask[j] == code {
+                        st.add(d > 0.0, with.depth[j] > 0.0);
+                    }
+                }
+            }
+            self.change +=
+                (0..3).map(|k| (with.rgb[3 * i + k] as f64 - without.rgb[3 * i + k] as f64).abs()).sum::<f64>() / 3.0;
+        }
+        let (l, r) = hole_bands(w, h, |i| with.mask[i] == code, |i| with.mask[i] == 0 && with.depth[i] == 0.0);
+        self.band.0 += l;
+        self.band.1 += r;
+        self.band.2 += 1;
+    }
+
+    fn figures(&self, scenes: usize) -> ObjectFigures {
+        let nf = self.n.max(1) as f64;
+        let pf = self.polished.0.max(1) as f64;
+        let bf = self.band.2.max(1) as f64;
+        ObjectFigures {
+            scenes,
+            pixels: self.n,
+            no_depth: self.holes as f64 / nf,
+            within_1cm: self.near as f64 / nf,
+            behind: self.behind as f64 / nf,
+            in_front: self.front as f64 / nf,
+            corr_1px: self.lag1.corr(),
+            corr_4px: self.lag4.corr(),
+            colour_change: self.change / nf,
+            polished: (self.polished.0, self.polished.1 as f64 / pf, self.polished.2 as f64 / pf),
+            table_holes: self.table,
+            band_px: (self.band.0 / bf, self.band.1 / bf),
+        }
+    }
+}
+
+/// Renders `scenes` seeded single-object scenes of a test category (each object of the
+/// set in turn, dropped by the arm's physics) and measures its object pixels.
+pub fn object_figures(
+    cfg: &CellConfig,
+    category: &str,
+    scenes: usize,
+    scenario: &str,
+) -> anyhow::Result<ObjectFigures> {
+    let planner = Planner::new(cfg)?;
+    let renderer = Renderer::new(cfg)?;
+    let cat = Catalogue::standard();
+    let set = cat.set(&format!("test-{category}")).unwrap_or_default();
+    anyhow::ensure!(!set.is_empty(), "no test set for category {category}");
+    let mut tally = Tally::new();
+    let mut used = 0;
+    for s in 0..scenes {
+        let spec = &set[s % set.len()];
+        let mut arm = glint_arm::ArmSim::new(cfg, planner.home);
+        let scene: SceneState =
+            arm.reset(5000 + s as u64, &ObjectSelection::Named { names: vec![spec.name.clone()] })?;
+        let Some(obj) = scene.objects.iter().find(|o| o.in_workspace) else { continue };
+        let with = renderer.render(&scene, scenario, 100 + s as u64, None)?;
+        let without = renderer.render(&scene, scenario, 100 + s as u64, Some(obj.id))?;
+        used += 1;
+        tally.add(&with, &without, 10, spec.material.roughness <= POLISHED);
+    }
+    Ok(tally.figures(used))
+}
+
+/// Depth noise of the empty table at 0.7 m: sigma of (measured - true) over the central
+/// table pixels with depth, m, and the share of them with depth.
+pub fn table_noise(cfg: &CellConfig) -> anyhow::Result<(f64, f64)> {
+    let r = Renderer::new(cfg)?;
+    let f = r.render(&SceneState::objects_only(0, vec![]), "standard", 3, None)?;
+    let (w, h) = (f.width as usize, f.height as usize);
+    let px: Vec<usize> = (0..w * h)
+        .filter(|i| f.mask[*i] == 0 && (i % w).abs_diff(w / 2) < 150 && (i / w).abs_diff(h / 2) < 80)
+        .collect();
+    let e: Vec<f64> =
+        px.iter().filter(|i| f.depth[**i] > 0.0).map(|i| (f.depth[*i] - f.truth_depth[*i]) as f64).collect();
+    let m = e.iter().sum::<f64>() / e.len().max(1) as f64;
+    let sd = (e.iter().map(|x| (x - m).powi(2)).sum::<f64>() / e.len().max(1) as f64).sqrt();
+    Ok((sd, e.len() as f64 / px.len().max(1) as f64))
+}
+
+/// The same opaque figures from real frames: share of all pixels without depth, table
+/// noise (sigma of the residual to a plane over 21 x 21 table patches, median), hole
+/// bands beside the segmask (px, -u side and +u side).
+#[derive(Debug, Clone)]
+pub struct RealFigures {
+    pub frames: usize,
+    pub no_depth: f64,
+    pub table_sigma_m: f64,
+    pub band_px: (f64, f64),
+}
+
+pub fn real_figures(dir: &std::path::Path) -> anyhow::Result<RealFigures> {
+    let frames = crate::real::read_frames(dir)?;
+    let (mut holes, mut all, mut sig, mut bl, mut br) = (0usize, 0usize, Vec::new(), 0.0, 0.0);
+    for f in &frames {
+        let (w, h) = (f.intrinsics.width as usize, f.intrinsics.height as usize);
+        holes += f.depth.iter().filter(|d| !(**d > 0.0)).count();
+        all += f.depth.len();
+        let (l, r) = hole_bands(w, h, |i| f.mask[i], |i| !(f.depth[i] > 0.0));
+        bl += l;
+        br += r;
+        for cy in (30..h.saturating_sub(30)).step_by(40) {
+            for cx in (30..w.saturating_sub(30)).step_by(40) {
+                let idx: Vec<(f64, f64, usize)> = (0..21)
+                    .flat_map(|j| {
+                        (0..21).map(move |i| (i as f64 - 10.0, j as f64 - 10.0, (cy + j - 10) * w + cx + i - 10))
+                    })
+                    .collect();
+                if idx.iter().any(|(_, _, i)| f.mask[*i] || !(f.depth[*i] > 0.0)) {
+                    continue;
+                }
+                sig.push(plane_residual(&idx.iter().map(|(x, y, i)| (*x, *y, f.depth[*i] as f64)).collect::<Vec<_>>()));
+            }
+        }
+    }
+    sig.sort_by(f64::total_cmp);
+    let n = frames.len() as f64;
+    Ok(RealFigures {
+        frames: frames.len(),
+        no_depth: holes as f64 / all.max(1) as f64,
+        table_sigma_m: sig.get(sig.len() / 2).copied().unwrap_or(f64::NAN),
+        band_px: (bl / n, br / n),
+    })
+}
+
+/// Standard deviation of the residual of z to its least-squares plane z = a x + b y + c
+/// (x and y centred, so the normal equations are diagonal).
+fn plane_residual(p: &[(f64, f64, f64)]) -> f64 {
+    let n = p.len() as f64;
+    let (sxx, syy): (f64, f64) = p.iter().fold((0.0, 0.0), |a, q| (a.0 + q.0 * q.0, a.1 + q.1 * q.1));
+    let (sxz, syz, sz): (f64, f64, f64) =
+        p.iter().fold((0.0, 0.0, 0.0), |a, q| (a.0 + q.0 * q.2, a.1 + q.1 * q.2, a.2 + q.2));
+    let (a, b, c) = (sxz / sxx, syz / syy, sz / n);
+    (p.iter().map(|q| (q.2 - a * q.0 - b * q.1 - c).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+/// `glint check sensor`.
+pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
+    let t0 = std::time::Instant::now();
+    println!("object pixels over {scenes} seeded single-object scenes per category, standard lighting:");
+    println!(
+        "  {:<12} {:>6}  {:>8} {:>8} {:>8} {:>8}  {:>6} {:>6}  {:>7}",
+        "category", "pixels", "no depth", "<= 1 cm", "behind", "in front", "corr1", "corr4", "colour"
+    );
+    let mut figs = Vec::new();
+    for cat in ["opaque", "transparent", "specular"] {
+        let f = object_figures(cfg, cat, scenes, "standard")?;
+        println!(
+            "  {cat:<12} {:>6}  {:>8.3} {:>8.3} {:>8.3} {:>8.3}  {:>6.3} {:>6.3}  {:>7.1}",
+            f.pixels, f.no_depth, f.within_1cm, f.behind, f.in_front, f.corr_1px, f.corr_4px, f.colour_change
+        );
+        figs.push(f);
+    }
+    let (op, tr, sp) = (&figs[0], &figs[1], &figs[2]);
+    println!(
+        "  polished metal (roughness <= {POLISHED}): {} px, no depth {:.3}, wrong depth (> 1 cm off) {:.3}, together {:.3}",
+        sp.polished.0,
+        sp.polished.1,
+        sp.polished.2,
+        sp.polished.1 + sp.polished.2
+    );
+    let (sigma, valid) = table_noise(cfg)?;
+    let table_holes = op.table_holes.0 as f64 / op.table_holes.1.max(1) as f64;
+    println!("opaque calibration (simulated | real PrimeSense frames):");
+    let dir = crate::real::real_frames_dir();
+    let real = if dir.join("depth_0.npy").exists() { Some(real_figures(&dir)?) } else { None };
+    let show = |f: &dyn Fn(&RealFigures) -> String| real.as_ref().map_or("absent".to_string(), f);
+    println!(
+        "  table pixels without depth (opaque scenes): {:.4} | all pixels without depth {} (the source inpainted its holes)",
+        table_holes,
+        show(&|r| format!("{:.4} over {} frames", r.no_depth, r.frames))
+    );
+    println!(
+        "  table depth noise at 0.7 m: sigma {:.2} mm ({:.1}% of central table pixels with depth) | {} (resampled and smoothed by the source)",
+        sigma * 1e3,
+        100.0 * valid,
+        show(&|r| format!("{:.2} mm at 0.73 m", r.table_sigma_m * 1e3))
+    );
+    println!(
+        "  hole bands on the table beside opaque objects: {:.1} px on the -u side (away from the projector), {:.1} px on the +u side | {}",
+        op.band_px.0,
+        op.band_px.1,
+        show(&|r| format!("{:.1} / {:.1} px", r.band_px.0, r.band_px.1))
+    );
+    let checks = [
+        ("opaque: table without depth <= 0.02", table_holes <= 0.02),
+        ("opaque: within 1 cm >= 0.85", op.within_1cm >= 0.85),
+        ("opaque: table sigma at 0.7 m in 1-2 mm", (1e-3..=2e-3).contains(&sigma)),
+        ("opaque: hole bands wider on the side away from the projector", op.band_px.0 > op.band_px.1 + 0.5),
+        ("transparent: no depth >= 0.35", tr.no_depth >= 0.35),
+        ("transparent: within 1 cm <= 0.25", tr.within_1cm <= 0.25),
+        ("transparent: behind >= 0.15", tr.behind >= 0.15),
+        ("transparent: corr at 1 px >= 0.8", tr.corr_1px >= 0.8),
+        ("specular: polished no depth or wrong >= 0.25", sp.polished.0 > 0 && sp.polished.1 + sp.polished.2 >= 0.25),
+        ("specular: corr at 1 px >= 0.8", sp.corr_1px >= 0.8),
+        ("colour: transparent and specular change >= 10/255", tr.colour_change >= 10.0 && sp.colour_change >= 10.0),
+        ("at least 20 scenes per category", scenes >= 20),
+    ];
+    let failed: Vec<&str> = checks.iter().filter(|c| !c.1).map(|c| c.0).collect();
+    for (name, ok) in &checks {
+        println!("  {} {name}", if *ok { "ok  " } else { "FAIL" });
+    }
+    println!(
+        "summary: opaque within 1 cm {:.2}, table holes {:.3}, sigma {:.2} mm; transparent no depth {:.2} / within {:.2} / behind {:.2} / corr1 {:.2}; polished metal holes+wrong {:.2}, specular corr1 {:.2}; {:.0} s: {}",
+        op.within_1cm,
+        table_holes,
+        sigma * 1e3,
+        tr.no_depth,
+        tr.within_1cm,
+        tr.behind,
+        tr.corr_1px,
+        sp.polished.1 + sp.polished.2,
+        sp.corr_1px,
+        t0.elapsed().as_secs_f64(),
+        if failed.is_empty() { "PASS".to_string() } else { format!("FAIL ({})", failed.join("; ")) }
+    );
+    Ok(failed.is_empty())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_has_depth_correlation_is_one_for_copies_and_zero_for_independent_draws() {
+        let mut same = PairStats::default();
+        let mut indep = PairStats::default();
+        let mut r = glint_shared::rng::Rng::new(4);
+        for _ in 0..20000 {
+            let a = r.unit() < 0.4;
+            same.add(a, a);
+            indep.add(a, r.unit() < 0.4);
+        }
+        assert!((same.corr() - 1.0).abs() < 1e-9);
+        assert!(indep.corr().abs() < 0.03, "{}", indep.corr());
+    }
+
+    #[test]
+    fn hole_bands_count_the_run_beside_each_edge() {
+        // One row: holes at 2..5 (3 px) left of an object at 5..8, one hole right of it.
+        let (w, h) = (12, 1);
+        let object = |i: usize| (5..8).contains(&i);
+        let hole = |i: usize| (2..5).contains(&i) || i == 8;
+        assert_eq!(hole_bands(w, h, object, hole), (3.0, 1.0));
+    }
+
+    #[test]
+    fn a_tilted_plane_has_no_residual() {
+        let p: Vec<(f64, f64, f64)> = (0..25)
+            .map(|k| ((k % 5) as f64 - 2.0, (k / 5) as f64 - 2.0))
+            .map(|(x, y)| (x, y, 0.7 + 0.01 * x - 0.003 * y))
+            .collect();
+        assert!(plane_residual(&p) < 1e-12);
+    }
+}

@@ -1,0 +1,573 @@
+//! The IR image the depth camera sees under its own projector (reference/sensor.md §7).
+//!
+//! Light travels by the same optics as in the colour render, with no per-material failure
+//! anywhere:
+//! - **Direct light.** A surface point that the projector sees along a straight, clear
+//!   line gets the pattern's value at its projector pixel, intensity * cos / r^2.
+//! - **Bent light.** Projector rays that meet glass or metal are traced forward
+//!   (Snell refraction at every wall, a Fresnel split into reflected and transmitted
+//!   parts at every interface, total internal reflection, mirror reflection widened by
+//!   roughness) until they land on a diffuse surface; each landing is stored as a photon
+//!   and camera rays gather them there (a small Gaussian kernel).
+//! - **Camera rays** follow the same optics to the diffuse surfaces they see (through
+//!   glass, off metal). Glass and metal also send the projector's light straight to the
+//!   camera by their specular lobe (GGX): where the mirror direction points at the camera
+//!   the pixel saturates.
+//!
+//! Radiance is in 10-bit IR units before noise; the noise model is Landau et al. 2016's.
+
+use std::collections::HashMap;
+
+use parry3d::math::Vector;
+use rayon::prelude::*;
+
+use glint_shared::rng::Rng;
+
+use crate::model::CameraModel;
+use crate::pattern::DotPattern;
+use crate::scene::{Hit, Optics, RenderScene};
+
+const FAR: f32 = 10.0;
+const NUDGE: f32 = 2e-4;
+/// Optical interactions after which a path is dropped.
+const MAX_BOUNCES: u32 = 6;
+/// GGX roughness of a polished glass surface.
+const GLASS_ALPHA: f32 = 0.01;
+
+/// The optical constants of the IR path.
+#[derive(Debug, Clone, Copy)]
+pub struct IrOptics {
+    /// Pixel value of a dot's peak on a white Lambertian plane 1 m from the projector,
+    /// facing it (10-bit units; 0 = projector covered).
+    pub power: f32,
+    /// Projector sub-rays per projector pixel along each axis, for bent light.
+    pub photon_sub: usize,
+    /// Photon gathering kernel (Gaussian sigma), m.
+    pub photon_sigma_m: f32,
+    /// Paths whose weight falls below this are dropped.
+    pub min_weight: f32,
+    /// Camera sub-rays for a rough mirror (metal) reflection.
+    pub metal_rays: usize,
+}
+
+/// A projector ray's landing on a diffuse surface after glass or metal.
+#[derive(Debug, Clone, Copy)]
+struct Photon {
+    p: Vector,
+    n: Vector,
+    /// Radiant flux in units of `power` x sr.
+    flux: f32,
+}
+
+/// The projector: where it is, how it maps world points to pattern pixels.
+#[derive(Debug)]
+pub struct Projector<'a> {
+    pub pos: Vector,
+    pattern: &'a DotPattern,
+    /// Optical frame from world (rows), camera position.
+    rot_t: [Vector; 3],
+    rot: [Vector; 3],
+    cam: Vector,
+    baseline: f32,
+    fx: f32,
+    fy: f32,
+    cx: f32,
+    cy: f32,
+}
+
+impl<'a> Projector<'a> {
+    pub fn new(model: &CameraModel, pattern: &'a DotPattern) -> Self {
+        let r = model.pose.rotation.to_rotation_matrix();
+        let m = r.matrix();
+        let col = |j: usize| Vector::new(m[(0, j)] as f32, m[(1, j)] as f32, m[(2, j)] as f32);
+        let row = |i: usize| Vector::new(m[(i, 0)] as f32, m[(i, 1)] as f32, m[(i, 2)] as f32);
+        let t = model.pose.translation.vector;
+        let i = &model.intrinsics;
+        let p = model.projector;
+        Self {
+            pos: Vector::new(p.x as f32, p.y as f32, p.z as f32),
+            pattern,
+            rot_t: [col(0), col(1), col(2)],
+            rot: [row(0), row(1), row(2)],
+            cam: Vector::new(t.x as f32, t.y as f32, t.z as f32),
+            baseline: (model.projector - nalgebra::Point3::from(t)).norm() as f32,
+            fx: i.fx as f32,
+            fy: i.fy as f32,
+            cx: i.cx as f32,
+            cy: i.cy as f32,
+        }
+    }
+
+    /// Projector pixel of a world point, if in front of the projector.
+    pub fn pixel(&self, p: Vector) -> Option<(f32, f32)> {
+        let q = p - self.cam;
+        let c = Vector::new(self.rot_t[0].dot(q) - self.baseline, self.rot_t[1].dot(q), self.rot_t[2].dot(q));
+        (c.z > 1e-4).then(|| (self.fx * c.x / c.z + self.cx, self.fy * c.y / c.z + self.cy))
+    }
+
+    /// Pattern value lighting world point p (0 outside the field).
+    fn pattern_at(&self, p: Vector) -> f32 {
+        self.pixel(p).map_or(0.0, |(u, v)| self.pattern.at(u as f64, v as f64))
+    }
+
+    /// World direction of the ray through projector pixel (u, v) and its solid angle
+    /// per unit pixel area.
+    fn ray(&self, u: f32, v: f32) -> (Vector, f32) {
+        let c = Vector::new((u - self.cx) / self.fx, (v - self.cy) / self.fy, 1.0);
+        let len = c.length();
+        let d = Vector::new(self.rot[0].dot(c), self.rot[1].dot(c), self.rot[2].dot(c)) / len;
+        (d, 1.0 / (self.fx * self.fy * len * len * len))
+    }
+}
+
+fn reflect(d: Vector, n: Vector) -> Vector {
+    d - n * (2.0 * d.dot(n))
+}
+
+/// Refracts unit `d` through a surface with unit normal `n` facing `d`'s origin side.
+fn refract(d: Vector, n: Vector, eta: f32) -> Option<Vector> {
+    let cos_i = -n.dot(d);
+    let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+    (k >= 0.0).then(|| d * eta + n * (eta * cos_i - k.sqrt()))
+}
+
+fn schlick(cos: f32, f0: f32) -> f32 {
+    f0 + (1.0 - f0) * (1.0 - cos.clamp(0.0, 1.0)).powi(5)
+}
+
+/// Near-IR reflectance of a metal at normal incidence: its reflectance rises toward the
+/// red, so the reddest channel of the visible F0 stands in for 830 nm.
+fn metal_f0_ir(f0: [f32; 3]) -> f32 {
+    f0[0].max(f0[1]).max(f0[2])
+}
+
+/// Near-IR albedo of a diffuse surface from its visible albedo: most dyes and pigments
+/// are clear in the near infrared, so surfaces are brighter and closer to each other
+/// there than in the visible.
+pub fn ir_albedo(visible: [f32; 3]) -> f32 {
+    let lum = 0.2126 * visible[0] + 0.7152 * visible[1] + 0.0722 * visible[2];
+    0.25 + 0.5 * lum.clamp(0.0, 1.0)
+}
+
+/// A direction reflected about a microfacet normal drawn around `n` (angular sigma =
+/// roughness); falls back to the mirror if it would leave below the surface.
+fn rough_reflect(d: Vector, n: Vector, roughness: f32, rng: &mut Rng) -> Vector {
+    let mirror = reflect(d, n);
+    if roughness <= 0.0 {
+        return mirror;
+    }
+    let a = if n.x.abs() < 0.9 { Vector::X } else { Vector::Y };
+    let t1 = n.cross(a).normalize();
+    let t2 = n.cross(t1);
+    let (g1, g2) = rng.normal_pair();
+    let m = (n + t1 * (roughness * g1 as f32) + t2 * (roughness * g2 as f32)).normalize();
+    let r = reflect(d, m);
+    if r.dot(n) > 0.0 { r } else { mirror }
+}
+
+/// GGX specular reflection of the projector at a point toward the camera (direction
+/// `v` from the point), in radiance per unit `power`.
+fn specular_lobe(n: Vector, l: Vector, v: Vector, alpha: f32, f0: f32) -> f32 {
+    let (nl, nv) = (n.dot(l), n.dot(v));
+    if nl <= 0.0 || nv <= 0.0 {
+        return 0.0;
+    }
+    let h = (l + v).normalize();
+    let nh = n.dot(h);
+    let a2 = alpha * alpha;
+    let den = nh * nh * (a2 - 1.0) + 1.0;
+    let d = a2 / (std::f32::consts::PI * den * den);
+    let k = alpha / 2.0;
+    let g = (nl / (nl * (1.0 - k) + k)) * (nv / (nv * (1.0 - k) + k));
+    d * g * schlick(v.dot(h), f0) / (4.0 * nl * nv)
+}
+
+/// Photons in a hash grid of cells of 3 sigma.
+#[derive(Debug, Default)]
+pub struct PhotonMap {
+    photons: Vec<Photon>,
+    cells: HashMap<(i32, i32, i32), (u32, u32)>,
+    cell_m: f32,
+    sigma: f32,
+}
+
+impl PhotonMap {
+    pub fn len(&self) -> usize {
+        self.photons.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.photons.is_empty()
+    }
+
+    fn key(&self, p: Vector) -> (i32, i32, i32) {
+        ((p.x / self.cell_m).floor() as i32, (p.y / self.cell_m).floor() as i32, (p.z / self.cell_m).floor() as i32)
+    }
+
+    fn build(mut photons: Vec<Photon>, sigma: f32) -> Self {
+        let cell_m = 3.0 * sigma;
+        let key =
+            |p: Vector| ((p.x / cell_m).floor() as i32, (p.y / cell_m).floor() as i32, (p.z / cell_m).floor() as i32);
+        // A stable sort keeps each cell's photons in emission order: sums are the same
+        // on every run.
+        photons.sort_by_key(|ph| key(ph.p));
+        let mut cells = HashMap::new();
+        let mut start = 0;
+        while start < photons.len() {
+            let k = key(photons[start].p);
+            let mut end = start + 1;
+            while end < photons.len() && key(photons[end].p) == k {
+                end += 1;
+            }
+            cells.insert(k, (start as u32, end as u32));
+            start = end;
+        }
+        Self { photons, cells, cell_m, sigma }
+    }
+
+    /// Irradiance at p (normal n) from the stored photons, in units of `power`.
+    fn irradiance(&self, p: Vector, n: Vector) -> f32 {
+        if self.photons.is_empty() {
+            return 0.0;
+        }
+        let (kx, ky, kz) = self.key(p);
+        let inv2s2 = 1.0 / (2.0 * self.sigma * self.sigma);
+        let norm = inv2s2 / std::f32::consts::PI;
+        let cut = (3.0 * self.sigma).powi(2);
+        let mut e = 0.0;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    let Some(&(a, b)) = self.cells.get(&(kx + dx, ky + dy, kz + dz)) else { continue };
+                    for ph in &self.photons[a as usize..b as usize] {
+                        let r2 = (ph.p - p).length_squared();
+                        if r2 < cut && ph.n.dot(n) > 0.5 {
+                            e += ph.flux * norm * (-r2 * inv2s2).exp();
+                        }
+                    }
+                }
+            }
+        }
+        e
+    }
+}
+
+/// The IR side of one render: the projector, the photon map, the optics.
+#[derive(Debug)]
+pub struct IrScene<'a> {
+    pub projector: Projector<'a>,
+    pub photons: PhotonMap,
+    pub optics: IrOptics,
+}
+
+impl<'a> IrScene<'a> {
+    /// Traces the projector's light through every glass and metal item of `scene`.
+    pub fn new(scene: &RenderScene, model: &CameraModel, pattern: &'a DotPattern, optics: IrOptics, seed: u64) -> Self {
+        let projector = Projector::new(model, pattern);
+        let photons = if optics.power > 0.0 { trace_photons(scene, &projector, &optics, seed) } else { Vec::new() };
+        Self { photons: PhotonMap::build(photons, optics.photon_sigma_m), projector, optics }
+    }
+
+    /// Irradiance reaching a diffuse point from the projector, direct and bent.
+    fn irradiance(&self, scene: &RenderScene, p: Vector, n: Vector) -> f32 {
+        let to = self.projector.pos - p;
+        let r2 = to.length_squared();
+        let cos = n.dot(to) / r2.sqrt();
+        let direct = if cos > 0.0 && !scene.blocked(p + n * NUDGE, self.projector.pos) {
+            self.projector.pattern_at(p) * cos / r2
+        } else {
+            0.0
+        };
+        direct + self.photons.irradiance(p, n)
+    }
+
+    /// The projector's light sent straight to the viewer by a specular surface.
+    fn specular(&self, scene: &RenderScene, h: &Hit, v: Vector, alpha: f32, f0: f32) -> f32 {
+        let to = self.projector.pos - h.point;
+        let r2 = to.length_squared();
+        let l = to / r2.sqrt();
+        let lobe = specular_lobe(h.normal, l, v, alpha, f0);
+        if lobe <= 0.0 || scene.blocked(h.point + h.normal * NUDGE, self.projector.pos) {
+            return 0.0;
+        }
+        self.projector.pattern_at(h.point) * h.normal.dot(l) / r2 * lobe
+    }
+
+    /// IR radiance (10-bit units before noise) seen along o + t d whose first hit is `hit`.
+    pub fn radiance(&self, scene: &RenderScene, d: Vector, hit: Option<&Hit>, rng: &mut Rng) -> f32 {
+        if self.optics.power <= 0.0 {
+            return 0.0;
+        }
+        self.optics.power * self.along(scene, d, hit, 0, 1.0, rng)
+    }
+
+    fn trace(&self, scene: &RenderScene, o: Vector, d: Vector, bounce: u32, w: f32, rng: &mut Rng) -> f32 {
+        let hit = scene.cast(o, d, FAR, None);
+        self.along(scene, d, hit.as_ref(), bounce, w, rng)
+    }
+
+    fn along(&self, scene: &RenderScene, d: Vector, hit: Option<&Hit>, bounce: u32, w: f32, rng: &mut Rng) -> f32 {
+        let Some(h) = hit else { return 0.0 };
+        let optics = h.item.map(|i| &scene.items[i].optics);
+        let n = h.normal;
+        match optics {
+            Some(Optics::Glass { ior, .. }) => {
+                let f0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
+                let mut l = self.specular(scene, h, -d, GLASS_ALPHA, f0);
+                if bounce >= MAX_BOUNCES {
+                    return l;
+                }
+                let f = schlick(-d.dot(n), f0);
+                if w * f > self.optics.min_weight {
+                    l += f * self.trace(scene, h.point + n * NUDGE, reflect(d, n), bounce + 1, w * f, rng);
+                }
+                if let Some(i) = h.item {
+                    for (q, o, t) in through_glass(scene, i, h.point, d, n, *ior) {
+                        if w * (1.0 - f) * t > self.optics.min_weight {
+                            l += (1.0 - f) * t * self.trace(scene, q, o, bounce + 1, w * (1.0 - f) * t, rng);
+                        }
+                    }
+                }
+                l
+            }
+            Some(Optics::Metal { f0, roughness }) => {
+                let f0 = metal_f0_ir(*f0);
+                let mut l = self.specular(scene, h, -d, roughness.max(0.005), f0);
+                if bounce >= MAX_BOUNCES {
+                    return l;
+                }
+                let k = self.optics.metal_rays.max(1);
+                let f = schlick(-d.dot(n), f0);
+                if w * f > self.optics.min_weight {
+                    let mut acc = 0.0;
+                    for _ in 0..k {
+                        let r = rough_reflect(d, n, *roughness, rng);
+                        acc += self.trace(scene, h.point + n * NUDGE, r, bounce + 1, w * f / k as f32, rng);
+                    }
+                    l += f * acc / k as f32;
+                }
+                l
+            }
+            _ => {
+                let rho = ir_albedo(scene.albedo(h));
+                rho / std::f32::consts::PI * self.irradiance(scene, h.point, n)
+            }
+        }
+    }
+}
+
+/// Rays leaving a glass body entered at p (ray d, outward-facing normal n): each exit
+/// point, direction and the share of the entering light that leaves there (Fresnel at
+/// the exit; total internal reflection keeps the light inside). At most four internal
+/// reflections are followed.
+fn through_glass(
+    scene: &RenderScene,
+    i: usize,
+    p: Vector,
+    d: Vector,
+    n: Vector,
+    ior: f32,
+) -> Vec<(Vector, Vector, f32)> {
+    let mut out = Vec::new();
+    let Some(t_in) = refract(d, n, 1.0 / ior) else { return out };
+    let mut p = p - n * NUDGE;
+    let mut dir = t_in;
+    let mut share = 1.0f32;
+    for _ in 0..5 {
+        let Some((t, n_out)) = scene.exit(i, p, dir) else { break };
+        p += dir * t;
+        match refract(dir, -n_out, ior) {
+            Some(o) => {
+                let f0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
+                let f = schlick(o.dot(n_out), f0);
+                let mut q = p + n_out * NUDGE;
+                // A face resting on the table lets the light out at the table top.
+                q.z = q.z.max(1e-4);
+                out.push((q, o, share * (1.0 - f)));
+                share *= f;
+                if share < 0.02 {
+                    break;
+                }
+                dir = reflect(dir, -n_out);
+            }
+            None => dir = reflect(dir, -n_out),
+        }
+        p -= n_out * NUDGE;
+    }
+    out
+}
+
+/// Follows one projector ray (flux `flux`) until it lands on a diffuse surface after at
+/// least one glass or metal interaction; landings go to `out`.
+#[allow(clippy::too_many_arguments)]
+fn follow(
+    scene: &RenderScene,
+    o: Vector,
+    d: Vector,
+    flux: f32,
+    bounce: u32,
+    min_flux: f32,
+    rng: &mut Rng,
+    out: &mut Vec<Photon>,
+) {
+    let Some(h) = scene.cast(o, d, FAR, None) else { return };
+    let n = h.normal;
+    match h.item.map(|i| &scene.items[i].optics) {
+        Some(Optics::Glass { ior, .. }) => {
+            if bounce >= MAX_BOUNCES {
+                return;
+            }
+            let f0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
+            let f = schlick(-d.dot(n), f0);
+            if flux * f > min_flux {
+                follow(scene, h.point + n * NUDGE, reflect(d, n), flux * f, bounce + 1, min_flux, rng, out);
+            }
+            if let Some(i) = h.item {
+                for (q, dir, t) in through_glass(scene, i, h.point, d, n, *ior) {
+                    let fl = flux * (1.0 - f) * t;
+                    if fl > min_flux {
+                        follow(scene, q, dir, fl, bounce + 1, min_flux, rng, out);
+                    }
+                }
+            }
+        }
+        Some(Optics::Metal { f0, roughness }) => {
+            if bounce >= MAX_BOUNCES {
+                return;
+            }
+            let f = schlick(-d.dot(n), metal_f0_ir(*f0));
+            let r = rough_reflect(d, n, *roughness, rng);
+            if flux * f > min_flux {
+                follow(scene, h.point + n * NUDGE, r, flux * f, bounce + 1, min_flux, rng, out);
+            }
+        }
+        _ => {
+            if bounce > 0 {
+                out.push(Photon { p: h.point, n, flux });
+            }
+        }
+    }
+}
+
+/// Projector rays over every projector pixel that sees a glass or metal item, `sub` x
+/// `sub` per pixel, each from its own random stream (the same photons whatever the
+/// thread count).
+fn trace_photons(scene: &RenderScene, proj: &Projector, optics: &IrOptics, seed: u64) -> Vec<Photon> {
+    let pat = proj.pattern;
+    let (w, h) = (pat.width, pat.height);
+    let mut want = vec![false; w * h];
+    for i in scene.optical_items() {
+        let it = &scene.items[i];
+        let to = it.center - proj.pos;
+        let dist = to.length();
+        if dist <= it.radius {
+            want.iter_mut().for_each(|x| *x = true);
+            continue;
+        }
+        let Some((u, v)) = proj.pixel(it.center) else { continue };
+        // Bounding sphere's image radius (conservative) in projector pixels.
+        let r_px = proj.fx.max(proj.fy) * it.radius / (dist - it.radius).max(1e-3) * 1.2 + 2.0;
+        let (ua, ub) = ((u - r_px).floor() as i32 - pat.u0, (u + r_px).ceil() as i32 - pat.u0);
+        let (va, vb) = ((v - r_px).floor() as i32 - pat.v0, (v + r_px).ceil() as i32 - pat.v0);
+        for y in va.max(0)..vb.min(h as i32) {
+            for x in ua.max(0)..ub.min(w as i32) {
+                want[y as usize * w + x as usize] = true;
+            }
+        }
+    }
+    let sub = optics.photon_sub.max(1);
+    // The cut-off relative to one sub-ray's flux on the optical axis.
+    let min_flux = optics.min_weight / (proj.fx * proj.fy * (sub * sub) as f32);
+    (0..h)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            let mut out = Vec::new();
+            for x in 0..w {
+                if !want[y * w + x] {
+                    continue;
+                }
+                let mut rng = Rng::fork(seed ^ 0x1A_F070_F07E, (y * w + x) as u64);
+                let (u, v) = ((x as i32 + pat.u0) as f32, (y as i32 + pat.v0) as f32);
+                for sy in 0..sub {
+                    for sx in 0..sub {
+                        let uu = u - 0.5 + (sx as f32 + 0.5) / sub as f32;
+                        let vv = v - 0.5 + (sy as f32 + 0.5) / sub as f32;
+                        let value = pat.at(uu as f64, vv as f64);
+                        if value <= 1e-4 {
+                            continue;
+                        }
+                        let (d, omega) = proj.ray(uu, vv);
+                        let flux = value * omega / (sub * sub) as f32;
+                        follow(scene, proj.pos, d, flux, 0, min_flux, &mut rng, &mut out);
+                    }
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// Sensor noise on one IR pixel (Landau et al. 2016): multiplicative speckle
+/// Gamma(shape, scale), additive Gaussian read noise, 10-bit quantisation and clipping.
+pub fn noisy(value: f32, gamma_shape: f64, gamma_scale: f64, add_mean: f64, add_sigma: f64, rng: &mut Rng) -> u16 {
+    let g = gamma(gamma_shape, rng) * gamma_scale;
+    let x = value as f64 * g + add_mean + add_sigma * rng.normal();
+    x.round().clamp(0.0, 1023.0) as u16
+}
+
+/// Gamma(shape >= 1, scale 1) by Marsaglia and Tsang.
+fn gamma(shape: f64, rng: &mut Rng) -> f64 {
+    let d = shape - 1.0 / 3.0;
+    let c = 1.0 / (9.0 * d).sqrt();
+    loop {
+        let x = rng.normal();
+        let v = (1.0 + c * x).powi(3);
+        if v <= 0.0 {
+            continue;
+        }
+        let u = rng.unit();
+        if u.ln() < 0.5 * x * x + d - d * v + d * v.ln() {
+            return d * v;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gamma_speckle_has_the_published_mean_and_spread() {
+        let mut rng = Rng::new(1);
+        let xs: Vec<f64> = (0..20000).map(|_| gamma(4.54, &mut rng) * 0.196).collect();
+        let m = xs.iter().sum::<f64>() / xs.len() as f64;
+        let sd = (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / xs.len() as f64).sqrt();
+        assert!((m - 4.54 * 0.196).abs() < 0.01, "mean {m}");
+        assert!((sd - 4.54f64.sqrt() * 0.196).abs() < 0.01, "sd {sd}");
+    }
+
+    #[test]
+    fn snell_and_total_internal_reflection() {
+        // 30 degrees in air into n = 1.5: sin t = sin 30 / 1.5.
+        let d = Vector::new(0.5, 0.0, -(0.75f32).sqrt());
+        let t = refract(d, Vector::Z, 1.0 / 1.5).expect("refracts");
+        assert!((t.x - 0.5 / 1.5).abs() < 1e-6);
+        // From glass at 45 degrees: beyond the critical angle (41.8 deg), none.
+        let d = Vector::new(0.5f32.sqrt(), 0.0, -(0.5f32).sqrt());
+        assert!(refract(d, Vector::Z, 1.5).is_none());
+        // Normal-incidence reflectance of n = 1.5 glass: 4%.
+        assert!((schlick(1.0, (0.5f32 / 2.5).powi(2)) - 0.04).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_ggx_lobe_is_sharp_for_polished_and_wide_for_brushed_metal() {
+        let n = Vector::Z;
+        let v = Vector::Z;
+        let at = |deg: f32, alpha: f32| {
+            let a = deg.to_radians();
+            specular_lobe(n, Vector::new(a.sin(), 0.0, a.cos()), v, alpha, 0.9)
+        };
+        assert!(at(0.0, 0.02) > 100.0 * at(10.0, 0.02), "polished: a narrow lobe");
+        assert!(at(10.0, 0.3) > 0.3 * at(0.0, 0.3), "brushed: a wide lobe");
+    }
+}

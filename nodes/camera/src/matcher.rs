@@ -1,0 +1,378 @@
+//! Depth from the IR image, as a PrimeSense-class chip computes it (reference/sensor.md
+//! §7): each pixel's window of the IR image is correlated (zero-mean normalised cross
+//! correlation) with the reference pattern along the epipolar line (the image row),
+//! the best integer disparity is refined by a parabola and quantised to 1/8 px, and
+//! z = f b / d. A pixel has no depth (0) when its window holds too little pattern,
+//! when its centre is unlit (the projector's shadow), when the best match is weak or
+//! not unique, or when it belongs to a small island of consistent disparity.
+
+use rayon::prelude::*;
+
+use crate::pattern::DotPattern;
+
+/// The matcher's constants (calibrated on opaque scenes only, see `sensor.rs`).
+#[derive(Debug, Clone, Copy)]
+pub struct MatchParams {
+    /// Correlation window side, px (odd).
+    pub window: usize,
+    /// Side of the window's centre that must itself be lit, px (odd).
+    pub centre: usize,
+    /// Disparity search band, px.
+    pub d_min: i32,
+    pub d_max: i32,
+    /// Least standard deviation of the window (and of its centre), 10-bit units.
+    pub min_contrast: f32,
+    /// Least peak correlation.
+    pub min_ncc: f32,
+    /// A second peak (2 px or more from the best) above this share of the best rejects.
+    pub uniqueness: f32,
+    /// Connected regions of consistent disparity smaller than this are removed, px.
+    pub min_island_px: usize,
+    /// Disparity quantisation, px.
+    pub step_px: f32,
+}
+
+/// Window sums of x and x^2 (side k) at every pixel of a w x h image; pixels whose
+/// window leaves the image get none (NaN).
+fn box_stats(img: &[f32], w: usize, h: usize, k: usize) -> (Vec<f32>, Vec<f32>) {
+    let r = k / 2;
+    let mut sx = vec![f32::NAN; w * h];
+    let mut sxx = vec![f32::NAN; w * h];
+    // Horizontal running sums, then vertical.
+    let mut hs = vec![0f64; w * h];
+    let mut hss = vec![0f64; w * h];
+    for y in 0..h {
+        let row = &img[y * w..(y + 1) * w];
+        let (mut a, mut b) = (0f64, 0f64);
+        for x in 0..w {
+            let v = row[x] as f64;
+            a += v;
+            b += v * v;
+            if x >= k {
+                let o = row[x - k] as f64;
+                a -= o;
+                b -= o * o;
+            }
+            if x + 1 >= k {
+                hs[y * w + x - r] = a;
+                hss[y * w + x - r] = b;
+            }
+        }
+    }
+    for x in r..w.saturating_sub(r) {
+        let (mut a, mut b) = (0f64, 0f64);
+        for y in 0..h {
+            a += hs[y * w + x];
+            b += hss[y * w + x];
+            if y >= k {
+                a -= hs[(y - k) * w + x];
+                b -= hss[(y - k) * w + x];
+            }
+            if y + 1 >= k {
+                sx[(y - r) * w + x] = a as f32;
+                sxx[(y - r) * w + x] = b as f32;
+            }
+        }
+    }
+    (sx, sxx)
+}
+
+/// Mean and standard deviation from window sums over n pixels.
+fn mean_sd(s: f32, ss: f32, n: f32) -> (f32, f32) {
+    let m = s / n;
+    (m, (ss / n - m * m).max(0.0).sqrt())
+}
+
+/// What the matcher found at each pixel.
+#[derive(Debug, Clone)]
+pub struct Matched {
+    /// Disparity, px (0 = no depth).
+    pub disparity: Vec<f32>,
+    /// Peak correlation (0 where not computed).
+    pub score: Vec<f32>,
+}
+
+/// Matches a w x h IR image against `pattern`.
+pub fn match_ir(ir: &[f32], w: usize, h: usize, pattern: &DotPattern, p: &MatchParams) -> Matched {
+    let t0 = std::time::Instant::now();
+    let k = p.window;
+    let r = (k / 2) as i32;
+    let n = (k * k) as f32;
+    let (si, sii) = box_stats(ir, w, h, k);
+    let (ci, cii) = box_stats(ir, w, h, p.centre);
+    // The reference image over the columns the search can reach, on the camera's rows.
+    let ru0 = -(p.d_max + r + 2);
+    let rw = (w as i32 - p.d_min + r + 2 - ru0) as usize;
+    let refimg: Vec<f32> = (0..h)
+        .flat_map(|y| (0..rw).map(move |x| (x, y)))
+        .map(|(x, y)| pattern.reference(x as i32 + ru0, y as i32))
+        .collect();
+    let (sr, srr) = box_stats(&refimg, rw, h, k);
+    let istat: Vec<(f32, f32)> = si.iter().zip(&sii).map(|(a, b)| mean_sd(*a, *b, n)).collect();
+    let rstat: Vec<(f32, f32)> = sr.iter().zip(&srr).map(|(a, b)| mean_sd(*a, *b, n)).collect();
+    let nd = (p.d_max - p.d_min + 1) as usize;
+    // Per window: n times its mean and 1 / (n sigma) (0 where it has no contrast or
+    // leaves the image), so that NCC = (sum - n mu_I mu_R) / (n sigma_I sigma_R) costs
+    // two multiplications.
+    let split = |st: &[(f32, f32)]| -> (Vec<f32>, Vec<f32>) {
+        st.iter()
+            .map(|(m, sd)| if m.is_nan() || *sd <= 1e-6 { (0.0, 0.0) } else { (*m, 1.0 / (n.sqrt() * sd)) })
+            .unzip()
+    };
+    let (mu_i, inv_i) = split(&istat);
+    let (mu_r, inv_r) = split(&rstat);
+    let nmu_r: Vec<f32> = mu_r.iter().map(|m| m * n).collect();
+    let t1 = std::time::Instant::now();
+    const BAND: usize = 16;
+    let bands: Vec<(Vec<f32>, Vec<f32>)> = (0..h.div_ceil(BAND))
+        .into_par_iter()
+        .map(|b| {
+            let (y0, y1) = (b * BAND, ((b + 1) * BAND).min(h));
+            let rows = y1 - y0;
+            let ra = y0 as i32 - r;
+            let rb = y1 as i32 + r;
+            let nr = (rb - ra) as usize;
+            let mut hsum = vec![0f32; nr * w];
+            let mut col = vec![0f32; w];
+            let mut srow = vec![0f32; w];
+            // Per pixel, as d sweeps the band: the last two scores, the best peak (value,
+            // index, its neighbours) and the second-best peak.
+            let mut prev2 = vec![f32::NEG_INFINITY; rows * w];
+            let mut prev1 = vec![f32::NEG_INFINITY; rows * w];
+            let mut best = vec![(f32::NEG_INFINITY, 0u32, 0f32, 0f32); rows * w];
+            let mut second = vec![f32::NEG_INFINITY; rows * w];
+            let (xa, xb) = (r as usize, w - r as usize);
+            for (di, d) in (p.d_min..=p.d_max + 1).enumerate() {
+                let beyond = d > p.d_max;
+                let off = (-d.min(p.d_max) - ru0) as usize;
+                if !beyond {
+                    // Horizontal window sums of I(x) R(x - d) on every row the band needs.
+                    for (j, yy) in (ra..rb).enumerate() {
+                        let hrow = &mut hsum[j * w..(j + 1) * w];
+                        if yy < 0 || yy >= h as i32 {
+                            hrow.iter_mut().for_each(|v| *v = 0.0);
+                            continue;
+                        }
+                        let yy = yy as usize;
+                        let irow = &ir[yy * w..(yy + 1) * w];
+                        let rrow = &refimg[yy * rw + off..yy * rw + off + w];
+                        let mut acc: f32 = irow[..k].iter().zip(&rrow[..k]).map(|(a, b)| a * b).sum();
+                        hrow[xa] = acc;
+                        for ((o, (ia, ra_)), (ib, rb_)) in
+                            hrow[xa + 1..xb].iter_mut().zip(irow.iter().zip(rrow)).zip(irow[k..].iter().zip(&rrow[k..]))
+                        {
+                            acc += ib * rb_ - ia * ra_;
+                            *o = acc;
+                        }
+                    }
+                }
+                col.iter_mut().for_each(|v| *v = 0.0);
+                for jj in 0..k - 1 {
+                    for (c, v) in col.iter_mut().zip(&hsum[jj * w..(jj + 1) * w]) {
+                        *c += v;
+                    }
+                }
+                for y in y0..y1 {
+                    let j = y - y0;
+                    for (c, v) in col.iter_mut().zip(&hsum[(j + k - 1) * w..(j + k) * w]) {
+                        *c += v;
+                    }
+                    if (y as i32) >= r && (y as i32) < h as i32 - r {
+                        if beyond {
+                            srow.iter_mut().for_each(|v| *v = f32::NEG_INFINITY);
+                        } else {
+                            let (mi, ii) = (&mu_i[y * w..(y + 1) * w], &inv_i[y * w..(y + 1) * w]);
+                            let (nm, ir_) =
+                                (&nmu_r[y * rw + off..y * rw + off + w], &inv_r[y * rw + off..y * rw + off + w]);
+                            for x in xa..xb {
+                                srow[x] = (col[x] - nm[x] * mi[x]) * ii[x] * ir_[x];
+                            }
+                        }
+                        let lo = j * w;
+                        for x in xa..xb {
+                            let li = lo + x;
+                            let (s, s1, s2) = (srow[x], prev1[li], prev2[li]);
+                            // The score at d - 1 is a peak if it beats both neighbours.
+                            if s1 > s2 && s1 >= s {
+                                let bj = &mut best[li];
+                                if s1 > bj.0 {
+                                    second[li] = second[li].max(bj.0);
+                                    *bj = (s1, (di - 1) as u32, s2, s);
+                                } else {
+                                    second[li] = second[li].max(s1);
+                                }
+                            }
+                            prev2[li] = s1;
+                            prev1[li] = s;
+                        }
+                    }
+                    for (c, v) in col.iter_mut().zip(&hsum[j * w..(j + 1) * w]) {
+                        *c -= v;
+                    }
+                }
+            }
+            // Decide every pixel of the band.
+            let mut disp = vec![0f32; rows * w];
+            let mut best_s = vec![0f32; rows * w];
+            for y in y0..y1 {
+                for x in 0..w {
+                    let i = y * w + x;
+                    let li = i - y0 * w;
+                    let (s1, bi, a, c) = best[li];
+                    if !s1.is_finite() {
+                        continue;
+                    }
+                    best_s[li] = s1;
+                    let b = bi as usize;
+                    let sd_i = istat[i].1;
+                    let (_, sd_c) = mean_sd(ci[i], cii[i], (p.centre * p.centre) as f32);
+                    // A peak on the edge of the band is not a peak; nor a weak, unlit or
+                    // ambiguous one.
+                    if b == 0
+                        || b + 1 >= nd
+                        || !a.is_finite()
+                        || !c.is_finite()
+                        || sd_i < p.min_contrast
+                        || !(sd_c >= p.min_contrast)
+                        || s1 < p.min_ncc
+                        || second[li] > p.uniqueness * s1
+                    {
+                        continue;
+                    }
+                    let den = a - 2.0 * s1 + c;
+                    let delta = if den < 0.0 { (0.5 * (a - c) / den).clamp(-0.5, 0.5) } else { 0.0 };
+                    let dv = (p.d_min + b as i32) as f32 + delta;
+                    disp[li] = (dv / p.step_px).round() * p.step_px;
+                }
+            }
+            (disp, best_s)
+        })
+        .collect();
+    let mut disparity = Vec::with_capacity(w * h);
+    let mut score = Vec::with_capacity(w * h);
+    for (d, s) in bands {
+        disparity.extend(d);
+        score.extend(s);
+    }
+    let t2 = std::time::Instant::now();
+    remove_islands(&mut disparity, w, h, p.min_island_px);
+    if std::env::var("GLINT_TIME").is_ok() {
+        eprintln!("match: prep {:?} bands {:?} islands {:?}", t1 - t0, t2 - t1, t2.elapsed());
+    }
+    Matched { disparity, score }
+}
+
+/// Zeroes 4-connected regions of valid disparity (neighbours within 1 px) smaller than
+/// `min` pixels: the speckle filter of stereo and structured-light firmware.
+fn remove_islands(disp: &mut [f32], w: usize, h: usize, min: usize) {
+    if min <= 1 {
+        return;
+    }
+    let mut label = vec![u32::MAX; w * h];
+    let mut stack = Vec::new();
+    let mut region = Vec::new();
+    for start in 0..w * h {
+        if disp[start] <= 0.0 || label[start] != u32::MAX {
+            continue;
+        }
+        region.clear();
+        stack.push(start);
+        label[start] = start as u32;
+        while let Some(i) = stack.pop() {
+            region.push(i);
+            let (x, y) = (i % w, i / w);
+            let mut visit = |j: usize| {
+                if disp[j] > 0.0 && label[j] == u32::MAX && (disp[j] - disp[i]).abs() <= 1.0 {
+                    label[j] = start as u32;
+                    stack.push(j);
+                }
+            };
+            if x > 0 {
+                visit(i - 1);
+            }
+            if x + 1 < w {
+                visit(i + 1);
+            }
+            if y > 0 {
+                visit(i - w);
+            }
+            if y + 1 < h {
+                visit(i + w);
+            }
+        }
+        if region.len() < min {
+            for &i in &region {
+                disp[i] = 0.0;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> MatchParams {
+        MatchParams {
+            window: 9,
+            centre: 5,
+            d_min: 40,
+            d_max: 70,
+            min_contrast: 5.0,
+            min_ncc: 0.5,
+            uniqueness: 0.95,
+            min_island_px: 20,
+            step_px: 0.125,
+        }
+    }
+
+    #[test]
+    fn a_shifted_pattern_is_matched_at_its_shift_to_an_eighth_of_a_pixel() {
+        let (w, h) = (160, 60);
+        let pat = DotPattern::new(-100, -10, 300, 90, 3.0, 0.6);
+        for shift in [50.0f64, 55.375, 61.625] {
+            let ir: Vec<f32> = (0..h)
+                .flat_map(|y| (0..w).map(move |x| (x, y)))
+                .map(|(x, y)| 400.0 * pat.at(x as f64 - shift, y as f64))
+                .collect();
+            let m = match_ir(&ir, w, h, &pat, &params());
+            let inner: Vec<f32> =
+                (10..h - 10).flat_map(|y| (10..w - 10).map(move |x| y * w + x)).map(|i| m.disparity[i]).collect();
+            let valid = inner.iter().filter(|d| **d > 0.0).count();
+            assert!(valid as f64 > 0.98 * inner.len() as f64, "shift {shift}: {valid} of {}", inner.len());
+            let mut errs: Vec<f64> = inner.iter().filter(|d| **d > 0.0).map(|d| (*d as f64 - shift).abs()).collect();
+            errs.sort_by(f64::total_cmp);
+            assert!(errs[errs.len() / 2] <= 0.125, "shift {shift}: median error {}", errs[errs.len() / 2]);
+            assert!(inner.iter().all(|d| (d * 8.0).fract() == 0.0), "disparities are whole eighths");
+        }
+    }
+
+    #[test]
+    fn a_dark_image_or_a_flat_one_has_no_depth() {
+        let (w, h) = (120, 40);
+        let pat = DotPattern::new(-100, -10, 260, 70, 3.0, 0.6);
+        for ir in [vec![0.0f32; w * h], vec![300.0f32; w * h]] {
+            let m = match_ir(&ir, w, h, &pat, &params());
+            assert!(m.disparity.iter().all(|d| *d == 0.0));
+        }
+    }
+
+    #[test]
+    fn small_islands_are_removed_and_large_regions_kept() {
+        let (w, h) = (20, 20);
+        let mut d = vec![0f32; w * h];
+        for y in 0..3 {
+            for x in 0..3 {
+                d[y * w + x] = 50.0;
+            }
+        }
+        for y in 10..20 {
+            for x in 10..20 {
+                d[y * w + x] = 60.0;
+            }
+        }
+        remove_islands(&mut d, w, h, 20);
+        assert_eq!(d[0], 0.0, "a 9-pixel island goes");
+        assert_eq!(d[15 * w + 15], 60.0, "a 100-pixel region stays");
+    }
+}
