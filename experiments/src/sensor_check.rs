@@ -56,8 +56,14 @@ pub struct ObjectFigures {
     /// Polished objects (roughness <= POLISHED): pixels, share without depth, share
     /// with depth more than 1 cm off.
     pub polished: (usize, f64, f64),
+    /// Object pixels whose whole 9 x 9 window lies on the object: count, share without
+    /// depth, share within 1 cm (what the edges of the silhouette do not decide).
+    pub interior: (usize, f64, f64),
     /// Table pixels without depth, all table pixels seen.
     pub table_holes: (usize, usize),
+    /// The same over the open table: inside the workspace at least 2 cm from its walls
+    /// (the walls' own projector shadows and faces excluded), as in the real frames.
+    pub open_table_holes: (usize, usize),
     /// Mean width of the run of table pixels without depth beside the object, on the
     /// image -u side (away from the projector) and the +u side, px.
     pub band_px: (f64, f64),
@@ -92,13 +98,19 @@ struct Tally {
     lag4: PairStats,
     change: f64,
     polished: (usize, usize, usize),
+    interior: (usize, usize, usize),
     table: (usize, usize),
+    open_table: (usize, usize),
+    /// Pixels whose table point lies on the open table.
+    open: Vec<bool>,
     band: (f64, f64, usize),
 }
 
 impl Tally {
-    fn new() -> Self {
+    fn new(open: Vec<bool>) -> Self {
         Self {
+            open,
+            open_table: (0, 0),
             n: 0,
             holes: 0,
             near: 0,
@@ -108,6 +120,7 @@ impl Tally {
             lag4: PairStats::default(),
             change: 0.0,
             polished: (0, 0, 0),
+            interior: (0, 0, 0),
             table: (0, 0),
             band: (0.0, 0.0, 0),
         }
@@ -119,6 +132,10 @@ impl Tally {
             if with.mask[i] == 0 && with.truth_depth[i] > 0.0 {
                 self.table.1 += 1;
                 self.table.0 += (with.depth[i] == 0.0) as usize;
+                if self.open[i] {
+                    self.open_table.1 += 1;
+                    self.open_table.0 += (with.depth[i] == 0.0) as usize;
+                }
             }
             if with.mask[i] != code {
                 continue;
@@ -141,6 +158,16 @@ impl Tally {
                 self.polished.2 += (d > 0.0 && off.abs() > 0.01) as usize;
             }
             let (x, y) = (i % w, i / w);
+            let inner = x >= 4
+                && y >= 4
+                && x + 4 < w
+                && y + 4 < h
+                && (y - 4..=y + 4).all(|yy| (x - 4..=x + 4).all(|xx| with.mask[yy * w + xx] == code));
+            if inner {
+                self.interior.0 += 1;
+                self.interior.1 += (d == 0.0) as usize;
+                self.interior.2 += (d > 0.0 && off.abs() <= 0.01) as usize;
+            }
             for (lag, st) in [(1usize, &mut self.lag1), (4, &mut self.lag4)] {
                 for j in [(x + lag < w).then(|| i + lag), (y + lag < h).then(|| i + lag * w)].into_iter().flatten() {
                     if with.mask[j] == code {
@@ -172,7 +199,12 @@ impl Tally {
             corr_4px: self.lag4.corr(),
             colour_change: self.change / nf,
             polished: (self.polished.0, self.polished.1 as f64 / pf, self.polished.2 as f64 / pf),
+            interior: {
+                let n = self.interior.0.max(1) as f64;
+                (self.interior.0, self.interior.1 as f64 / n, self.interior.2 as f64 / n)
+            },
             table_holes: self.table,
+            open_table_holes: self.open_table,
             band_px: (self.band.0 / bf, self.band.1 / bf),
         }
     }
@@ -191,7 +223,7 @@ pub fn object_figures(
     let cat = Catalogue::standard();
     let set = cat.set(&format!("test-{category}")).unwrap_or_default();
     anyhow::ensure!(!set.is_empty(), "no test set for category {category}");
-    let mut tally = Tally::new();
+    let mut tally = Tally::new(open_table(cfg, &renderer));
     let mut used = 0;
     for s in 0..scenes {
         let spec = &set[s % set.len()];
@@ -205,6 +237,24 @@ pub fn object_figures(
         tally.add(&with, &without, 10, spec.material.roughness <= POLISHED);
     }
     Ok(tally.figures(used))
+}
+
+/// Pixels that see the open table: the table point inside the workspace at least 2 cm
+/// from its walls.
+fn open_table(cfg: &CellConfig, r: &Renderer) -> Vec<bool> {
+    let cell = glint_shared::cell::CellGeometry::new(cfg);
+    let [hx, hy] = cell.half_size;
+    let k = &r.model.intrinsics;
+    let mut out = Vec::with_capacity((k.width * k.height) as usize);
+    for v in 0..k.height {
+        for u in 0..k.width {
+            let (o, d) = r.model.ray(u as f64, v as f64);
+            let t = if d.z < 0.0 { -o.z / d.z } else { -1.0 };
+            let p = o + d * t;
+            out.push(t > 0.0 && p.x.abs() <= hx - 0.02 && p.y.abs() <= hy - 0.02);
+        }
+    }
+    out
 }
 
 /// Depth noise of the empty table at 0.7 m: sigma of (measured - true) over the central
@@ -297,6 +347,12 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
         figs.push(f);
     }
     let (op, tr, sp) = (&figs[0], &figs[1], &figs[2]);
+    for (cat, f) in ["opaque", "transparent", "specular"].iter().zip(&figs) {
+        println!(
+            "  {cat:<12} interior (whole 9x9 window on the object): {} px, no depth {:.3}, within 1 cm {:.3}",
+            f.interior.0, f.interior.1, f.interior.2
+        );
+    }
     println!(
         "  polished metal (roughness <= {POLISHED}): {} px, no depth {:.3}, wrong depth (> 1 cm off) {:.3}, together {:.3}",
         sp.polished.0,
@@ -306,12 +362,14 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
     );
     let (sigma, valid) = table_noise(cfg)?;
     let table_holes = op.table_holes.0 as f64 / op.table_holes.1.max(1) as f64;
+    let open_holes = op.open_table_holes.0 as f64 / op.open_table_holes.1.max(1) as f64;
     println!("opaque calibration (simulated | real PrimeSense frames):");
     let dir = crate::real::real_frames_dir();
     let real = if dir.join("depth_0.npy").exists() { Some(real_figures(&dir)?) } else { None };
     let show = |f: &dyn Fn(&RealFigures) -> String| real.as_ref().map_or("absent".to_string(), f);
     println!(
-        "  table pixels without depth (opaque scenes): {:.4} | all pixels without depth {} (the source inpainted its holes)",
+        "  open-table pixels without depth (opaque scenes, >= 2 cm inside the walls): {:.4}; all table pixels {:.4} (the tray walls' shadows and the image border included) | all pixels without depth {} (the source inpainted its holes)",
+        open_holes,
         table_holes,
         show(&|r| format!("{:.4} over {} frames", r.no_depth, r.frames))
     );
@@ -328,7 +386,7 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
         show(&|r| format!("{:.1} / {:.1} px", r.band_px.0, r.band_px.1))
     );
     let checks = [
-        ("opaque: table without depth <= 0.02", table_holes <= 0.02),
+        ("opaque: open table without depth <= 0.02", open_holes <= 0.02),
         ("opaque: within 1 cm >= 0.85", op.within_1cm >= 0.85),
         ("opaque: table sigma at 0.7 m in 1-2 mm", (1e-3..=2e-3).contains(&sigma)),
         ("opaque: hole bands wider on the side away from the projector", op.band_px.0 > op.band_px.1 + 0.5),
@@ -346,9 +404,9 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
         println!("  {} {name}", if *ok { "ok  " } else { "FAIL" });
     }
     println!(
-        "summary: opaque within 1 cm {:.2}, table holes {:.3}, sigma {:.2} mm; transparent no depth {:.2} / within {:.2} / behind {:.2} / corr1 {:.2}; polished metal holes+wrong {:.2}, specular corr1 {:.2}; {:.0} s: {}",
+        "summary: opaque within 1 cm {:.2}, open-table holes {:.3}, sigma {:.2} mm; transparent no depth {:.2} / within {:.2} / behind {:.2} / corr1 {:.2}; polished metal holes+wrong {:.2}, specular corr1 {:.2}; {:.0} s: {}",
         op.within_1cm,
-        table_holes,
+        open_holes,
         sigma * 1e3,
         tr.no_depth,
         tr.within_1cm,

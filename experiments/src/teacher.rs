@@ -68,7 +68,8 @@ pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
         let count = if s % 2 == 0 { 1 } else { 2 + r.below(4) as u32 };
         let sel = ObjectSelection::FromSet { set: "train".into(), count };
         let scene = ArmSim::new(cfg, planner.home).reset(seed, &sel)?;
-        let render = renderer.render(&scene, "standard", seed, None)?;
+        // The teacher sees depth only: the colour pass is skipped (same depth).
+        let render = renderer.render_depth(&scene, seed)?;
         let frame = renderer.frame(&render, "standard", seed, seed, 0);
         let hm = HeightMap::from_frame(&frame, &grid, None)?;
         let metric = MetricScene::new(&scene.objects).map_err(anyhow::Error::msg)?;

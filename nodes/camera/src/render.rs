@@ -99,6 +99,23 @@ impl Renderer {
         seed: u64,
         skip: Option<u32>,
     ) -> Result<Render, CameraError> {
+        self.render_with(state, scenario, seed, skip, true)
+    }
+
+    /// The depth side only (colour left black): the same depth, IR, truth and mask as
+    /// [`Self::render`] gives for the same scene and seed, at about half the cost.
+    pub fn render_depth(&self, state: &SceneState, seed: u64) -> Result<Render, CameraError> {
+        self.render_with(state, "standard", seed, None, false)
+    }
+
+    fn render_with(
+        &self,
+        state: &SceneState,
+        scenario: &str,
+        seed: u64,
+        skip: Option<u32>,
+        colour: bool,
+    ) -> Result<Render, CameraError> {
         let sc = self.lighting.scenario(scenario).map_err(|e| CameraError::Scenario(e.to_string()))?;
         let lights = Lights::new(&self.lighting, sc, seed);
         let scene = RenderScene::new(state, &self.cell, &self.robot, skip).map_err(CameraError::Scene)?;
@@ -112,7 +129,8 @@ impl Renderer {
                 (0..w)
                     .map(|x| {
                         let mut rng = Rng::fork(seed, (y * w + x) as u64);
-                        self.pixel(&scene, &ir_scene, &lights, x as f64, y as f64, &mut rng)
+                        let mut ir_rng = Rng::fork(seed ^ 0x1B_0B5E, (y * w + x) as u64);
+                        self.pixel(&scene, &ir_scene, &lights, x as f64, y as f64, colour, &mut rng, &mut ir_rng)
                     })
                     .collect()
             })
@@ -128,7 +146,7 @@ impl Renderer {
             truth.push(t);
             mask.push(m);
         }
-        let rgb = self.expose(&linear, seed);
+        let rgb = if colour { self.expose(&linear, seed) } else { vec![0; 3 * n] };
         let t2 = std::time::Instant::now();
         let ir = self.ir_noise(&radiance, seed);
         let irf: Vec<f32> = ir.iter().map(|v| *v as f32).collect();
@@ -152,16 +170,28 @@ impl Renderer {
         })
     }
 
-    fn pixel(&self, scene: &RenderScene, ir: &IrScene, lights: &Lights, u: f64, v: f64, rng: &mut Rng) -> Pixel {
+    #[allow(clippy::too_many_arguments)]
+    fn pixel(
+        &self,
+        scene: &RenderScene,
+        ir: &IrScene,
+        lights: &Lights,
+        u: f64,
+        v: f64,
+        colour: bool,
+        rng: &mut Rng,
+        ir_rng: &mut Rng,
+    ) -> Pixel {
         let (o, d) = self.model.ray(u, v);
         let o = Vector::new(o.x as f32, o.y as f32, o.z as f32);
         let d = Vector::new(d.x as f32, d.y as f32, d.z as f32);
         let hit = scene.cast(o, d, 10.0, None);
         let colour = match &hit {
+            _ if !colour => [0.0; 3],
             Some(h) => shade::shade_hit(scene, lights, h, d, 0, rng),
             None => shade::environment(lights, o, d),
         };
-        let radiance = ir.radiance(scene, d, hit.as_ref(), rng);
+        let radiance = ir.radiance(scene, d, hit.as_ref(), ir_rng);
         let (truth, code) = match &hit {
             Some(h) => {
                 let p = nalgebra::Point3::new(h.point.x as f64, h.point.y as f64, h.point.z as f64);

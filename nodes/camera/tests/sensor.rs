@@ -116,6 +116,8 @@ fn frames_are_byte_identical_whatever_the_thread_count() {
         pool.install(|| r.render(&scene(objs.clone()), "standard", 9, None).expect("render"))
     };
     let (a, b) = (run(1), run(3));
+    let depth_only = r.render_depth(&scene(objs.clone()), 9).expect("render");
+    assert_eq!(depth_only.depth, a.depth, "the depth-only pass gives the same depth");
     assert!(a.photons > 0, "glass and metal bend the projector's light");
     assert_eq!(a.ir, b.ir);
     assert_eq!(a.rgb, b.rgb);
@@ -250,4 +252,28 @@ fn odd_scenes_and_cameras_give_a_frame_or_a_named_error() {
     let mut c = cfg.clone();
     c.camera.fy_px = -500.0;
     assert!(Renderer::new(&c).unwrap_err().to_string().contains("fy"));
+}
+
+#[test]
+fn ground_truth_files_hold_true_depth_an_object_id_mask_and_its_legend() {
+    let r = Renderer::new(&CellConfig::default()).expect("renderer");
+    let cat = Catalogue::standard();
+    let spec = cat.set("test-transparent").expect("set")[0].clone();
+    let obj = SceneObject { id: 0, pose: glint_shared::catalogue::resting_pose(&spec, 0.0, 0.0, 0.2), spec, in_workspace: true };
+    let f = r.render(&scene(vec![obj]), "standard", 5, None).expect("render");
+    let dir = std::env::temp_dir().join(format!("glint-truth-{}", std::process::id()));
+    let paths = glint_camera::output::save_truth(&f, &dir, "t").expect("written");
+    assert_eq!(paths.len(), 4);
+    let mask = image::open(dir.join("t_mask.png")).expect("mask").into_luma16();
+    let truth = image::open(dir.join("t_truth_depth.png")).expect("truth").into_luma16();
+    let i = f.mask.iter().position(|m| *m == 10).expect("object in view");
+    let (x, y) = ((i % 640) as u32, (i / 640) as u32);
+    assert_eq!(mask.get_pixel(x, y).0[0], 1, "object 0 has id 1");
+    assert_eq!(truth.get_pixel(x, y).0[0], (f.truth_depth[i] * 1000.0).round() as u16);
+    assert_eq!(mask.get_pixel(0, 0).0[0], 0);
+    let legend: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("t_legend.json")).expect("legend")).expect("json");
+    assert_eq!(legend["objects"]["1"]["category"], "transparent");
+    assert_eq!(legend["objects"]["1"]["name"], f.objects[0].as_str());
+    std::fs::remove_dir_all(&dir).ok();
 }
