@@ -59,6 +59,9 @@ pub struct ObjectFigures {
     /// Object pixels whose whole 9 x 9 window lies on the object: count, share without
     /// depth, share within 1 cm (what the edges of the silhouette do not decide).
     pub interior: (usize, f64, f64),
+    /// Hollow containers only (tumblers, cups, bottles, jars, bowls): pixels, no depth,
+    /// within 1 cm, behind.
+    pub hollow: (usize, f64, f64, f64),
     /// Table pixels without depth, all table pixels seen.
     pub table_holes: (usize, usize),
     /// The same over the open table: inside the workspace at least 2 cm from its walls
@@ -203,6 +206,7 @@ impl Tally {
                 let n = self.interior.0.max(1) as f64;
                 (self.interior.0, self.interior.1 as f64 / n, self.interior.2 as f64 / n)
             },
+            hollow: (0, 0.0, 0.0, 0.0),
             table_holes: self.table,
             open_table_holes: self.open_table,
             band_px: (self.band.0 / bf, self.band.1 / bf),
@@ -223,7 +227,9 @@ pub fn object_figures(
     let cat = Catalogue::standard();
     let set = cat.set(&format!("test-{category}")).unwrap_or_default();
     anyhow::ensure!(!set.is_empty(), "no test set for category {category}");
-    let mut tally = Tally::new(open_table(cfg, &renderer));
+    let open = open_table(cfg, &renderer);
+    let mut tally = Tally::new(open.clone());
+    let mut hollow = Tally::new(open);
     let mut used = 0;
     for s in 0..scenes {
         let spec = &set[s % set.len()];
@@ -234,9 +240,16 @@ pub fn object_figures(
         let with = renderer.render(&scene, scenario, 100 + s as u64, None)?;
         let without = renderer.render(&scene, scenario, 100 + s as u64, Some(obj.id))?;
         used += 1;
-        tally.add(&with, &without, 10, spec.material.roughness <= POLISHED);
+        let polished = spec.material.roughness <= POLISHED;
+        tally.add(&with, &without, 10, polished);
+        if glint_shared::catalogue::HOLLOW.contains(&spec.family.as_str()) {
+            hollow.add(&with, &without, 10, polished);
+        }
     }
-    Ok(tally.figures(used))
+    let mut f = tally.figures(used);
+    let h = hollow.figures(used);
+    f.hollow = (h.pixels, h.no_depth, h.within_1cm, h.behind);
+    Ok(f)
 }
 
 /// Pixels that see the open table: the table point inside the workspace at least 2 cm
@@ -289,9 +302,9 @@ pub fn real_figures(dir: &std::path::Path) -> anyhow::Result<RealFigures> {
     let (mut holes, mut all, mut sig, mut bl, mut br) = (0usize, 0usize, Vec::new(), 0.0, 0.0);
     for f in &frames {
         let (w, h) = (f.intrinsics.width as usize, f.intrinsics.height as usize);
-        holes += f.depth.iter().filter(|d| !(**d > 0.0)).count();
+        holes += f.depth.iter().filter(|d| no_depth(**d)).count();
         all += f.depth.len();
-        let (l, r) = hole_bands(w, h, |i| f.mask[i], |i| !(f.depth[i] > 0.0));
+        let (l, r) = hole_bands(w, h, |i| f.mask[i], |i| no_depth(f.depth[i]));
         bl += l;
         br += r;
         for cy in (30..h.saturating_sub(30)).step_by(40) {
@@ -301,7 +314,7 @@ pub fn real_figures(dir: &std::path::Path) -> anyhow::Result<RealFigures> {
                         (0..21).map(move |i| (i as f64 - 10.0, j as f64 - 10.0, (cy + j - 10) * w + cx + i - 10))
                     })
                     .collect();
-                if idx.iter().any(|(_, _, i)| f.mask[*i] || !(f.depth[*i] > 0.0)) {
+                if idx.iter().any(|(_, _, i)| f.mask[*i] || no_depth(f.depth[*i])) {
                     continue;
                 }
                 sig.push(plane_residual(&idx.iter().map(|(x, y, i)| (*x, *y, f.depth[*i] as f64)).collect::<Vec<_>>()));
@@ -316,6 +329,11 @@ pub fn real_figures(dir: &std::path::Path) -> anyhow::Result<RealFigures> {
         table_sigma_m: sig.get(sig.len() / 2).copied().unwrap_or(f64::NAN),
         band_px: (bl / n, br / n),
     })
+}
+
+/// A real depth value that is not a reading: 0, negative or NaN.
+fn no_depth(d: f32) -> bool {
+    d.is_nan() || d <= 0.0
 }
 
 /// Standard deviation of the residual of z to its least-squares plane z = a x + b y + c
@@ -349,8 +367,8 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
     let (op, tr, sp) = (&figs[0], &figs[1], &figs[2]);
     for (cat, f) in ["opaque", "transparent", "specular"].iter().zip(&figs) {
         println!(
-            "  {cat:<12} interior (whole 9x9 window on the object): {} px, no depth {:.3}, within 1 cm {:.3}",
-            f.interior.0, f.interior.1, f.interior.2
+            "  {cat:<12} interior (whole 9x9 window on the object): {} px, no depth {:.3}, within 1 cm {:.3}; hollow containers: {} px, no depth {:.3}, within 1 cm {:.3}, behind {:.3}",
+            f.interior.0, f.interior.1, f.interior.2, f.hollow.0, f.hollow.1, f.hollow.2, f.hollow.3
         );
     }
     println!(

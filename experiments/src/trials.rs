@@ -98,7 +98,7 @@ fn shape_grasp(
         GraspKind::OffsetAlongPad => {
             let (s, c) = g.angle_rad.sin_cos();
             let u = [-s, c];
-            let side = if seed % 2 == 0 { 1.0 } else { -1.0 };
+            let side = if seed.is_multiple_of(2) { 1.0 } else { -1.0 };
             if let Some(obj) = scene.objects.iter().find(|o| o.in_workspace)
                 && let Some((lo, hi)) = extent_along(obj, u)
             {

@@ -94,7 +94,6 @@ pub struct Matched {
 
 /// Matches a w x h IR image against `pattern`.
 pub fn match_ir(ir: &[f32], w: usize, h: usize, pattern: &DotPattern, p: &MatchParams) -> Matched {
-    let t0 = std::time::Instant::now();
     let k = p.window;
     let r = (k / 2) as i32;
     let n = (k * k) as f32;
@@ -122,7 +121,6 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, pattern: &DotPattern, p: &MatchP
     let (mu_i, inv_i) = split(&istat);
     let (mu_r, inv_r) = split(&rstat);
     let nmu_r: Vec<f32> = mu_r.iter().map(|m| m * n).collect();
-    let t1 = std::time::Instant::now();
     const BAND: usize = 16;
     let bands: Vec<(Vec<f32>, Vec<f32>)> = (0..h.div_ceil(BAND))
         .into_par_iter()
@@ -184,14 +182,16 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, pattern: &DotPattern, p: &MatchP
                             let (mi, ii) = (&mu_i[y * w..(y + 1) * w], &inv_i[y * w..(y + 1) * w]);
                             let (nm, ir_) =
                                 (&nmu_r[y * rw + off..y * rw + off + w], &inv_r[y * rw + off..y * rw + off + w]);
-                            for x in xa..xb {
-                                srow[x] = (col[x] - nm[x] * mi[x]) * ii[x] * ir_[x];
+                            let terms =
+                                col[xa..xb].iter().zip(&nm[xa..xb]).zip(&mi[xa..xb]).zip(&ii[xa..xb]).zip(&ir_[xa..xb]);
+                            for (o, ((((c, m), a), fi), fr)) in srow[xa..xb].iter_mut().zip(terms) {
+                                *o = (c - m * a) * fi * fr;
                             }
                         }
                         let lo = j * w;
-                        for x in xa..xb {
+                        for (x, &s) in srow.iter().enumerate().take(xb).skip(xa) {
                             let li = lo + x;
-                            let (s, s1, s2) = (srow[x], prev1[li], prev2[li]);
+                            let (s1, s2) = (prev1[li], prev2[li]);
                             // The score at d - 1 is a peak if it beats both neighbours.
                             if s1 > s2 && s1 >= s {
                                 let bj = &mut best[li];
@@ -233,7 +233,8 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, pattern: &DotPattern, p: &MatchP
                         || !a.is_finite()
                         || !c.is_finite()
                         || sd_i < p.min_contrast
-                        || !(sd_c >= p.min_contrast)
+                        || sd_c.is_nan()
+                        || sd_c < p.min_contrast
                         || s1 < p.min_ncc
                         || second[li] > p.uniqueness * s1
                     {
@@ -254,11 +255,7 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, pattern: &DotPattern, p: &MatchP
         disparity.extend(d);
         score.extend(s);
     }
-    let t2 = std::time::Instant::now();
     remove_islands(&mut disparity, w, h, p.min_island_px);
-    if std::env::var("GLINT_TIME").is_ok() {
-        eprintln!("match: prep {:?} bands {:?} islands {:?}", t1 - t0, t2 - t1, t2.elapsed());
-    }
     Matched { disparity, score }
 }
 

@@ -211,7 +211,7 @@ impl Renderer {
             .par_iter()
             .enumerate()
             .map(|(i, e)| {
-                let mut rng = Rng::fork(seed ^ 0x1B_5E45_0B, i as u64);
+                let mut rng = Rng::fork(seed ^ 0x1B5E_450B, i as u64);
                 noisy(*e, p.speckle_shape, p.speckle_scale, p.read_mean, p.read_sigma, &mut rng)
             })
             .collect()

@@ -259,7 +259,12 @@ fn ground_truth_files_hold_true_depth_an_object_id_mask_and_its_legend() {
     let r = Renderer::new(&CellConfig::default()).expect("renderer");
     let cat = Catalogue::standard();
     let spec = cat.set("test-transparent").expect("set")[0].clone();
-    let obj = SceneObject { id: 0, pose: glint_shared::catalogue::resting_pose(&spec, 0.0, 0.0, 0.2), spec, in_workspace: true };
+    let obj = SceneObject {
+        id: 0,
+        pose: glint_shared::catalogue::resting_pose(&spec, 0.0, 0.0, 0.2),
+        spec,
+        in_workspace: true,
+    };
     let f = r.render(&scene(vec![obj]), "standard", 5, None).expect("render");
     let dir = std::env::temp_dir().join(format!("glint-truth-{}", std::process::id()));
     let paths = glint_camera::output::save_truth(&f, &dir, "t").expect("written");
