@@ -61,7 +61,7 @@ def main():
             time.sleep(0.2)
         print(f"live nodes: {sorted(live)}")
         scene = ask(s, f"{base}/arm/reset", {"schema": SCHEMA, "header": header(1), "seed": a.seed,
-                                             "objects": {"type": "named", "names": ["opaque-000-box"]}})
+                                             "objects": {"type": "named", "names": ["opaque-008-box"]}})
         obj = scene["objects"][0]
         x, y, _ = obj["pose"]["position_m"]
         print(f"scene seed {scene['seed']}: {obj['spec']['name']} at ({x:.3f}, {y:.3f})")

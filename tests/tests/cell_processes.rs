@@ -48,7 +48,7 @@ async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {
     }
 
     // One attempt, end to end.
-    let scene = timeout(STEP, c.reset(11, ObjectSelection::Named { names: vec!["opaque-000-box".into()] }))
+    let scene = timeout(STEP, c.reset(11, ObjectSelection::Named { names: vec!["opaque-008-box".into()] }))
         .await
         .expect("in time")
         .expect("reset");
@@ -140,7 +140,7 @@ async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {
     assert_eq!(f1.depth_m, f2.depth_m);
 
     // Every node still serves: a fresh attempt works.
-    let scene = timeout(STEP, c.reset(12, ObjectSelection::Named { names: vec!["opaque-000-box".into()] }))
+    let scene = timeout(STEP, c.reset(12, ObjectSelection::Named { names: vec!["opaque-008-box".into()] }))
         .await
         .expect("in time")
         .expect("reset again");

@@ -38,7 +38,7 @@ async fn capture_propose_plan_execute_between_processes_and_bad_frames_are_refus
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
 
-    let scene = timeout(STEP, c.reset(21, ObjectSelection::Named { names: vec!["opaque-000-box".into()] }))
+    let scene = timeout(STEP, c.reset(21, ObjectSelection::Named { names: vec!["opaque-008-box".into()] }))
         .await
         .expect("in time")
         .expect("reset");

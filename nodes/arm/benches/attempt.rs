@@ -12,7 +12,7 @@ use glint_shared::msg::ObjectSelection;
 fn bench(c: &mut Criterion) {
     let cfg = CellConfig::default();
     let planner = Planner::new(&cfg).expect("planner");
-    let sel = ObjectSelection::Named { names: vec!["opaque-000-box".into()] };
+    let sel = ObjectSelection::Named { names: vec!["opaque-008-box".into()] };
     let setup = || {
         let mut arm = ArmSim::new(&cfg, planner.home);
         let scene = arm.reset(9, &sel).expect("reset");

@@ -59,10 +59,10 @@ fn same_seed_gives_bit_identical_outcomes_and_poses() {
 #[test]
 fn ground_truth_grasp_on_a_box_holds_and_removes_it() {
     let (cfg, planner) = setup();
-    let o = attempt(&cfg, &planner, 5, ObjectSelection::Named { names: vec!["opaque-000-box".into()] });
+    let o = attempt(&cfg, &planner, 5, ObjectSelection::Named { names: vec!["opaque-008-box".into()] });
     assert!(o.held && o.invalid.is_none(), "{o:?}");
     assert!(o.removed, "a held object is carried out of the workspace");
-    assert_eq!(o.object_name.as_deref(), Some("opaque-000-box"));
+    assert_eq!(o.object_name.as_deref(), Some("opaque-008-box"));
 }
 
 /// Height of the pads' lowest point below the TCP, m.
@@ -85,7 +85,7 @@ fn guarded_descent_stops_within_5_mm_of_first_contact() {
     let pad = pad_below_tcp(&planner);
     // On the empty table (an object is in the scene, the grasp is far from it).
     let mut arm = ArmSim::new(&cfg, planner.home);
-    let scene = arm.reset(3, &ObjectSelection::Named { names: vec!["opaque-010-box".into()] }).expect("reset");
+    let scene = arm.reset(3, &ObjectSelection::Named { names: vec!["opaque-008-box".into()] }).expect("reset");
     let p = scene.objects[0].pose.position_m;
     let x = if p[0] > 0.0 { -0.1 } else { 0.1 };
     let y = if p[1] > 0.0 { -0.15 } else { 0.15 };
@@ -109,7 +109,7 @@ fn guarded_descent_stops_within_5_mm_of_first_contact() {
 
     // On top of an object: closing axis along its length so the pads land on it.
     let mut arm = ArmSim::new(&cfg, planner.home);
-    let scene = arm.reset(4, &ObjectSelection::Named { names: vec!["opaque-000-box".into()] }).expect("reset");
+    let scene = arm.reset(4, &ObjectSelection::Named { names: vec!["opaque-008-box".into()] }).expect("reset");
     let obj = &scene.objects[0];
     let t = truth_grasp(obj, 0.055, 0.006).expect("graspable");
     let along = t.grasp.angle_rad + std::f64::consts::FRAC_PI_2;
@@ -120,7 +120,7 @@ fn guarded_descent_stops_within_5_mm_of_first_contact() {
     plan.steps.truncate(k + 1);
     let o = arm.execute(&plan).expect("execute").outcome;
     let stop = o.guarded.expect("touched");
-    assert_eq!(stop.touched, "opaque-000-box");
+    assert_eq!(stop.touched, "opaque-008-box");
     let d = (stop.contact_z_m - stop.stop_z_m).abs();
     println!(
         "guarded descent onto a box: first contact at TCP z {:.2} mm (top {:.2} mm + pads {:.2} mm), stopped {:.2} mm later",

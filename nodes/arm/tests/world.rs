@@ -15,8 +15,8 @@ fn capsule() -> ObjectSpec {
         .set("train")
         .expect("train set")
         .iter()
-        .find(|s| s.family == "capsule")
-        .expect("a capsule")
+        .find(|s| s.family == "bar")
+        .expect("a bar (a capsule)")
         .clone();
     spec.shape = Shape::Capsule { radius_m: 0.012, half_height_m: 0.01 };
     spec
