@@ -71,7 +71,7 @@ fn bench(c: &mut Criterion) {
     let ir: Vec<f32> = f.ir.iter().map(|v| *v as f32).collect();
     let mp = r.sensor.match_params();
     g.bench_function("match_640x480", |b| {
-        b.iter(|| glint_camera::matcher::match_ir(&ir, 640, 480, &r.sensor.pattern, &mp))
+        b.iter(|| glint_camera::matcher::match_ir(&ir, 640, 480, &r.sensor.reference, &mp))
     });
     let rs = glint_camera::scene::RenderScene::new(
         &scene,

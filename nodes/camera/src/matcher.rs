@@ -92,35 +92,61 @@ pub struct Matched {
     pub score: Vec<f32>,
 }
 
-/// Matches a w x h IR image against `pattern`.
-pub fn match_ir(ir: &[f32], w: usize, h: usize, pattern: &DotPattern, p: &MatchParams) -> Matched {
+/// The reference pattern as the matcher reads it, over the columns the search can reach
+/// on the camera's rows: n times each window's mean and 1 / (sqrt(n) sigma) (0 where it
+/// has no contrast). It never changes for a sensor, so it is made once.
+#[derive(Debug, Clone)]
+pub struct Reference {
+    /// Projector column of the first stored column, and the stored width.
+    u0: i32,
+    width: usize,
+    height: usize,
+    img: Vec<f32>,
+    n_mean: Vec<f32>,
+    inv_sd: Vec<f32>,
+}
+
+/// Per window: its mean and 1 / (sqrt(n) sigma) (0, 0 where it has no contrast or leaves
+/// the image), so that NCC = (sum - n mu_I mu_R) inv_I inv_R costs two multiplications.
+fn split(st: &[(f32, f32)], n: f32) -> (Vec<f32>, Vec<f32>) {
+    st.iter().map(|(m, sd)| if m.is_nan() || *sd <= 1e-6 { (0.0, 0.0) } else { (*m, 1.0 / (n.sqrt() * sd)) }).unzip()
+}
+
+impl Reference {
+    /// The reference of `pattern` for a w x h image and the search of `p`.
+    pub fn new(pattern: &DotPattern, w: usize, h: usize, p: &MatchParams) -> Self {
+        let k = p.window;
+        let r = (k / 2) as i32;
+        let n = (k * k) as f32;
+        let u0 = -(p.d_max + r + 2);
+        let width = (w as i32 - p.d_min + r + 2 - u0) as usize;
+        let img: Vec<f32> = (0..h)
+            .flat_map(|y| (0..width).map(move |x| (x, y)))
+            .map(|(x, y)| pattern.reference(x as i32 + u0, y as i32))
+            .collect();
+        let (sr, srr) = box_stats(&img, width, h, k);
+        let stat: Vec<(f32, f32)> = sr.iter().zip(&srr).map(|(a, b)| mean_sd(*a, *b, n)).collect();
+        let (mean, inv_sd) = split(&stat, n);
+        Self { u0, width, height: h, img, n_mean: mean.iter().map(|m| m * n).collect(), inv_sd }
+    }
+}
+
+/// Matches a w x h IR image against the reference (made for that size and `p`).
+pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &MatchParams) -> Matched {
     let k = p.window;
     let r = (k / 2) as i32;
     let n = (k * k) as f32;
+    assert!(
+        reference.height == h && reference.width == (w as i32 - p.d_min + r + 2 - reference.u0) as usize,
+        "the reference was made for another image size or search band"
+    );
     let (si, sii) = box_stats(ir, w, h, k);
     let (ci, cii) = box_stats(ir, w, h, p.centre);
-    // The reference image over the columns the search can reach, on the camera's rows.
-    let ru0 = -(p.d_max + r + 2);
-    let rw = (w as i32 - p.d_min + r + 2 - ru0) as usize;
-    let refimg: Vec<f32> = (0..h)
-        .flat_map(|y| (0..rw).map(move |x| (x, y)))
-        .map(|(x, y)| pattern.reference(x as i32 + ru0, y as i32))
-        .collect();
-    let (sr, srr) = box_stats(&refimg, rw, h, k);
+    let (ru0, rw) = (reference.u0, reference.width);
+    let (refimg, nmu_r, inv_r) = (&reference.img, &reference.n_mean, &reference.inv_sd);
     let istat: Vec<(f32, f32)> = si.iter().zip(&sii).map(|(a, b)| mean_sd(*a, *b, n)).collect();
-    let rstat: Vec<(f32, f32)> = sr.iter().zip(&srr).map(|(a, b)| mean_sd(*a, *b, n)).collect();
     let nd = (p.d_max - p.d_min + 1) as usize;
-    // Per window: n times its mean and 1 / (n sigma) (0 where it has no contrast or
-    // leaves the image), so that NCC = (sum - n mu_I mu_R) / (n sigma_I sigma_R) costs
-    // two multiplications.
-    let split = |st: &[(f32, f32)]| -> (Vec<f32>, Vec<f32>) {
-        st.iter()
-            .map(|(m, sd)| if m.is_nan() || *sd <= 1e-6 { (0.0, 0.0) } else { (*m, 1.0 / (n.sqrt() * sd)) })
-            .unzip()
-    };
-    let (mu_i, inv_i) = split(&istat);
-    let (mu_r, inv_r) = split(&rstat);
-    let nmu_r: Vec<f32> = mu_r.iter().map(|m| m * n).collect();
+    let (mu_i, inv_i) = split(&istat, n);
     const BAND: usize = 16;
     let bands: Vec<(Vec<f32>, Vec<f32>)> = (0..h.div_ceil(BAND))
         .into_par_iter()
@@ -332,7 +358,7 @@ mod tests {
                 .flat_map(|y| (0..w).map(move |x| (x, y)))
                 .map(|(x, y)| 400.0 * pat.at(x as f64 - shift, y as f64))
                 .collect();
-            let m = match_ir(&ir, w, h, &pat, &params());
+            let m = match_ir(&ir, w, h, &Reference::new(&pat, w, h, &params()), &params());
             let inner: Vec<f32> =
                 (10..h - 10).flat_map(|y| (10..w - 10).map(move |x| y * w + x)).map(|i| m.disparity[i]).collect();
             let valid = inner.iter().filter(|d| **d > 0.0).count();
@@ -349,7 +375,7 @@ mod tests {
         let (w, h) = (120, 40);
         let pat = DotPattern::new(-100, -10, 260, 70, 3.0, 0.6);
         for ir in [vec![0.0f32; w * h], vec![300.0f32; w * h]] {
-            let m = match_ir(&ir, w, h, &pat, &params());
+            let m = match_ir(&ir, w, h, &Reference::new(&pat, w, h, &params()), &params());
             assert!(m.disparity.iter().all(|d| *d == 0.0));
         }
     }

@@ -150,7 +150,7 @@ impl Renderer {
         let t2 = std::time::Instant::now();
         let ir = self.ir_noise(&radiance, seed);
         let irf: Vec<f32> = ir.iter().map(|v| *v as f32).collect();
-        let matched = match_ir(&irf, w, h, &self.sensor.pattern, &self.sensor.match_params());
+        let matched = match_ir(&irf, w, h, &self.sensor.reference, &self.sensor.match_params());
         let depth = matched.disparity.iter().map(|d| self.sensor.depth(&self.model, *d)).collect();
         let timings = [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), t2.elapsed().as_secs_f64()];
         Ok(Render {

@@ -30,7 +30,7 @@
 //!   of 0.9 (a second peak that close is ambiguous) barely matters on opaque scenes.
 
 use crate::ir::IrOptics;
-use crate::matcher::MatchParams;
+use crate::matcher::{MatchParams, Reference};
 use crate::model::CameraModel;
 use crate::pattern::DotPattern;
 
@@ -82,11 +82,13 @@ impl Default for StructuredLight {
     }
 }
 
-/// The sensor of one camera: its constants and its pattern.
+/// The sensor of one camera: its constants, its pattern and the matcher's reference.
+/// After changing `params`, make it again with [`Sensor::new`].
 #[derive(Debug, Clone)]
 pub struct Sensor {
     pub params: StructuredLight,
     pub pattern: DotPattern,
+    pub reference: Reference,
     /// f b, px m.
     pub fb: f64,
 }
@@ -106,22 +108,13 @@ impl Sensor {
             params.dot_cell_px,
             params.dot_sigma_px,
         );
-        Self { params, pattern, fb }
+        let (w, h) = (model.intrinsics.width as usize, model.intrinsics.height as usize);
+        let reference = Reference::new(&pattern, w, h, &match_params(&params, fb));
+        Self { params, pattern, reference, fb }
     }
 
     pub fn match_params(&self) -> MatchParams {
-        let p = &self.params;
-        MatchParams {
-            window: p.window,
-            centre: p.centre,
-            d_min: (self.fb / p.search_far_m).floor() as i32,
-            d_max: (self.fb / p.search_near_m).ceil() as i32,
-            min_contrast: p.min_contrast,
-            min_ncc: p.min_ncc,
-            uniqueness: p.uniqueness,
-            min_island_px: p.min_island_px,
-            step_px: p.step_px,
-        }
+        match_params(&self.params, self.fb)
     }
 
     /// Depth (m, 0 = none) from a matched disparity, within the camera's range.
@@ -131,6 +124,21 @@ impl Sensor {
         }
         let z = self.fb / disparity as f64;
         if z < cam.min_range_m || z > cam.max_range_m { 0.0 } else { z as f32 }
+    }
+}
+
+/// The matcher's settings for sensor constants `p` and f b.
+fn match_params(p: &StructuredLight, fb: f64) -> MatchParams {
+    MatchParams {
+        window: p.window,
+        centre: p.centre,
+        d_min: (fb / p.search_far_m).floor() as i32,
+        d_max: (fb / p.search_near_m).ceil() as i32,
+        min_contrast: p.min_contrast,
+        min_ncc: p.min_ncc,
+        uniqueness: p.uniqueness,
+        min_island_px: p.min_island_px,
+        step_px: p.step_px,
     }
 }
 
