@@ -43,8 +43,8 @@ pub enum Shape {
     },
 }
 
-/// Segments around the axis of a revolved shape's render mesh and of its hull.
-pub const REVOLVED_SEGMENTS: usize = 48;
+/// Segments around the axis of a revolved shape's collision hull (the camera renders the
+/// exact surface of revolution, see `shapes::revolved_outline`).
 pub const REVOLVED_HULL_SEGMENTS: usize = 24;
 
 impl Shape {

@@ -85,70 +85,41 @@ pub fn object_shape(s: &Shape) -> Result<(SharedShape, PPose), String> {
     })
 }
 
-/// The shape a camera renders: the exact surfaces of a revolved body (a closed triangle
-/// mesh: outer wall, and for a hollow body the inner wall, floor and rim), otherwise the
-/// collision shape.
-pub fn render_shape(s: &Shape) -> Result<(SharedShape, PPose), String> {
-    let Shape::Revolved { profile_m, wall_m, open_top } = s else { return object_shape(s) };
-    Shape::validate_revolved(profile_m, *wall_m)?;
-    let n = crate::scene::REVOLVED_SEGMENTS;
-    let mut verts: Vec<Vector> = Vec::new();
-    let mut tris: Vec<[u32; 3]> = Vec::new();
-    // One ring of n vertices per profile point.
-    let ring = |verts: &mut Vec<Vector>, r: f64, z: f64| -> u32 {
-        let first = verts.len() as u32;
-        for k in 0..n {
-            let a = std::f64::consts::TAU * k as f64 / n as f64;
-            verts.push(Vector::new((r * a.cos()) as f32, (r * a.sin()) as f32, z as f32));
+/// The closed outline of a revolved body's section in the (r, z) half plane, as
+/// segments ((r0, z0), (r1, z1)): revolved about the z axis, each is a cone frustum, a
+/// cylinder or a flat annulus, and together they are the body's whole surface. A hollow
+/// body (wall > 0) has an outer wall, a floor twice the wall thick and an inner wall the
+/// wall's thickness inside the outer one; its top is a rim (open) or a lid one wall thick
+/// (closed). A solid body is its outer profile closed by flat ends.
+pub fn revolved_outline(profile: &[[f64; 2]], wall: f64, open_top: bool) -> Result<Vec<[[f64; 2]; 2]>, String> {
+    Shape::validate_revolved(profile, wall)?;
+    let mut out = Vec::new();
+    let (bottom, top) = (profile[0], profile[profile.len() - 1]);
+    out.push([[0.0, bottom[1]], bottom]);
+    out.extend(profile.windows(2).map(|w| [w[0], w[1]]));
+    if wall <= 0.0 {
+        if top[0] > 1e-9 {
+            out.push([top, [0.0, top[1]]]);
         }
-        first
-    };
-    let band = |tris: &mut Vec<[u32; 3]>, a: u32, b: u32| {
-        for k in 0..n as u32 {
-            let k1 = (k + 1) % n as u32;
-            tris.push([a + k, a + k1, b + k1]);
-            tris.push([a + k, b + k1, b + k]);
-        }
-    };
-    let disc = |verts: &mut Vec<Vector>, tris: &mut Vec<[u32; 3]>, ring0: u32, z: f64| {
-        let c = verts.len() as u32;
-        verts.push(Vector::new(0.0, 0.0, z as f32));
-        for k in 0..n as u32 {
-            tris.push([c, ring0 + k, ring0 + (k + 1) % n as u32]);
-        }
-    };
-    let outer: Vec<u32> = profile_m.iter().map(|p| ring(&mut verts, p[0].max(1e-5), p[1])).collect();
-    for w in outer.windows(2) {
-        band(&mut tris, w[0], w[1]);
+        return Ok(out);
     }
-    let (bottom, top) = (profile_m[0], profile_m[profile_m.len() - 1]);
-    disc(&mut verts, &mut tris, outer[0], bottom[1]);
-    if *wall_m > 0.0 {
-        // The inner wall: the outer profile moved in by the wall, above the floor.
-        let floor = bottom[1] + 2.0 * wall_m;
-        let inner_pts: Vec<[f64; 2]> = std::iter::once([profile_at(profile_m, floor) - wall_m, floor])
-            .chain(profile_m.iter().filter(|p| p[1] > floor + 1e-6).map(|p| [p[0] - wall_m, p[1]]))
-            .collect();
-        let inner: Vec<u32> = inner_pts.iter().map(|p| ring(&mut verts, p[0].max(1e-5), p[1])).collect();
-        for w in inner.windows(2) {
-            band(&mut tris, w[0], w[1]);
-        }
-        disc(&mut verts, &mut tris, inner[0], floor);
-        let (ot, it) = (outer[outer.len() - 1], inner[inner.len() - 1]);
-        if *open_top {
-            band(&mut tris, ot, it); // the rim
-        } else {
-            disc(&mut verts, &mut tris, ot, top[1]);
-            let lid = top[1] - wall_m;
-            let r = ring(&mut verts, (top[0] - wall_m).max(1e-5), lid);
-            band(&mut tris, it, r);
-            disc(&mut verts, &mut tris, r, lid);
-        }
-    } else if top[0] > 1e-9 {
-        disc(&mut verts, &mut tris, outer[outer.len() - 1], top[1]);
+    let floor = bottom[1] + 2.0 * wall;
+    let ceiling = if open_top { top[1] } else { top[1] - wall };
+    let inner: Vec<[f64; 2]> = std::iter::once(floor)
+        .chain(profile.iter().map(|p| p[1]).filter(|z| *z > floor + 1e-9 && *z < ceiling - 1e-9))
+        .chain(std::iter::once(ceiling))
+        .map(|z| [profile_at(profile, z) - wall, z])
+        .collect();
+    out.push([[0.0, floor], inner[0]]);
+    out.extend(inner.windows(2).map(|w| [w[0], w[1]]));
+    let lid = inner[inner.len() - 1];
+    if open_top {
+        out.push([top, lid]);
+    } else {
+        out.push([top, [0.0, top[1]]]);
+        out.push([lid, [0.0, lid[1]]]);
     }
-    let mesh = SharedShape::trimesh(verts, tris).map_err(|e| format!("revolved mesh: {e}"))?;
-    Ok((mesh, PPose::IDENTITY))
+    Ok(out)
 }
 
 /// The outer radius of a profile at height z (linear between points).
@@ -175,25 +146,32 @@ mod tests {
     }
 
     #[test]
-    fn a_hollow_open_glass_is_seen_through_its_two_walls_and_floor() {
-        use parry3d::query::Ray;
-        let s = Shape::Revolved { profile_m: vec![[0.03, -0.05], [0.035, 0.05]], wall_m: 0.002, open_top: true };
-        let (mesh, pose) = render_shape(&s).expect("mesh");
-        // Straight down the axis: the open top lets the ray reach the floor (2 walls up).
-        let down = Ray::new(Vector::new(0.0, 0.0, 0.2), Vector::new(0.0, 0.0, -1.0));
-        let t = mesh.cast_ray(&pose, &down, 1.0, true).expect("floor");
-        assert!((0.2 - t - (-0.05 + 0.004)).abs() < 1e-4, "hits the inner floor at {}", 0.2 - t);
-        // Sideways at mid height: outer wall, then the inner wall 2 mm on.
-        let side = Ray::new(Vector::new(-0.2, 0.0, 0.0), Vector::X);
-        let t0 = mesh.cast_ray(&pose, &side, 1.0, true).expect("outer wall");
-        let inside = Ray::new(Vector::new(-0.2 + t0 + 1e-4, 0.0, 0.0), Vector::X);
-        let t1 = mesh.cast_ray(&pose, &inside, 1.0, false).expect("inner wall");
-        assert!((t1 + 1e-4 - 0.002).abs() < 2e-4, "wall {} m", t1 + 1e-4);
+    fn a_revolved_outline_is_closed_with_the_walls_floor_rim_and_lid_where_they_belong() {
+        let profile = vec![[0.03, -0.05], [0.032, 0.0], [0.035, 0.05]];
+        // Every point off the axis ends exactly two segments: the section is closed.
+        let closed = |o: &[[[f64; 2]; 2]]| {
+            let pts: Vec<[f64; 2]> = o.iter().flatten().copied().filter(|p| p[0] > 0.0).collect();
+            pts.iter().all(|p| pts.iter().filter(|q| (q[0] - p[0]).abs() + (q[1] - p[1]).abs() < 1e-12).count() == 2)
+        };
+        let open = revolved_outline(&profile, 0.002, true).expect("open");
+        assert!(closed(&open));
+        // Floor twice the wall above the bottom, inner wall the wall inside the outer one.
+        let near = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() + (a[1] - b[1]).abs() < 1e-12;
+        assert!(open.iter().any(|s| near(s[0], [0.0, -0.046]) && near(s[1], [0.03 + 0.004 * 0.04 - 0.002, -0.046])));
+        assert!(open.iter().any(|s| s[0] == [0.035, 0.05] && s[1] == [0.033, 0.05]), "the rim");
+        let shut = revolved_outline(&profile, 0.002, false).expect("closed");
+        assert!(closed(&shut));
+        assert!(shut.iter().any(|s| s[1] == [0.0, 0.05]), "outer lid");
+        assert!(shut.iter().any(|s| near(s[1], [0.0, 0.048])), "the lid's underside one wall down");
+        let solid = revolved_outline(&profile, 0.0, false).expect("solid");
+        assert!(closed(&solid) && solid.len() == 4);
+        assert!(revolved_outline(&[[0.01, 0.0]], 0.0, false).is_err());
+        assert!(revolved_outline(&profile, 0.033, true).is_err(), "walls thicker than the body");
         // It collides as the hull of its outer profile.
+        let s = Shape::Revolved { profile_m: profile, wall_m: 0.002, open_top: true };
         let (hull, _) = object_shape(&s).expect("hull");
         let aabb = hull.compute_aabb(&PPose::IDENTITY);
         assert!((aabb.maxs.z - 0.05).abs() < 1e-6 && (aabb.maxs.x - 0.035).abs() < 1e-4);
-        assert!(object_shape(&Shape::Revolved { profile_m: vec![[0.01, 0.0]], wall_m: 0.0, open_top: false }).is_err());
     }
 
     #[test]

@@ -182,13 +182,38 @@ fn specular_lobe(n: Vector, l: Vector, v: Vector, alpha: f32, f0: f32) -> f32 {
     d * g * schlick(v.dot(h), f0) / (4.0 * nl * nv)
 }
 
-/// Photons in a hash grid of cells of 3 sigma.
+/// A cheap, fixed hash for grid cells (multiply and fold): the map's order never
+/// matters, only its speed.
+#[derive(Debug, Default, Clone, Copy)]
+struct CellHasher(u64);
+
+impl std::hash::Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 = (self.0.rotate_left(8) ^ *b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        }
+    }
+    fn write_i32(&mut self, v: i32) {
+        self.0 = (self.0.rotate_left(21) ^ v as u32 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    }
+}
+
+type CellMap = HashMap<(i32, i32, i32), (u32, u32), std::hash::BuildHasherDefault<CellHasher>>;
+
+/// Photons in a hash grid of cells of 6 sigma: the 3 sigma kernel around a point lies
+/// in the 2 x 2 x 2 cells nearest to it.
 #[derive(Debug, Default)]
 pub struct PhotonMap {
     photons: Vec<Photon>,
-    cells: HashMap<(i32, i32, i32), (u32, u32)>,
+    cells: CellMap,
     cell_m: f32,
     sigma: f32,
+    /// Bounds of all photons, widened by the kernel's reach.
+    lo: Vector,
+    hi: Vector,
 }
 
 impl PhotonMap {
@@ -200,18 +225,14 @@ impl PhotonMap {
         self.photons.is_empty()
     }
 
-    fn key(&self, p: Vector) -> (i32, i32, i32) {
-        ((p.x / self.cell_m).floor() as i32, (p.y / self.cell_m).floor() as i32, (p.z / self.cell_m).floor() as i32)
-    }
-
     fn build(mut photons: Vec<Photon>, sigma: f32) -> Self {
-        let cell_m = 3.0 * sigma;
+        let cell_m = 6.0 * sigma;
         let key =
             |p: Vector| ((p.x / cell_m).floor() as i32, (p.y / cell_m).floor() as i32, (p.z / cell_m).floor() as i32);
         // A stable sort keeps each cell's photons in emission order: sums are the same
         // on every run.
         photons.sort_by_key(|ph| key(ph.p));
-        let mut cells = HashMap::new();
+        let mut cells = CellMap::default();
         let mut start = 0;
         while start < photons.len() {
             let k = key(photons[start].p);
@@ -222,22 +243,28 @@ impl PhotonMap {
             cells.insert(k, (start as u32, end as u32));
             start = end;
         }
-        Self { photons, cells, cell_m, sigma }
+        let reach = Vector::splat(3.0 * sigma);
+        let lo = photons.iter().fold(Vector::splat(f32::INFINITY), |a, ph| a.min(ph.p)) - reach;
+        let hi = photons.iter().fold(Vector::splat(f32::NEG_INFINITY), |a, ph| a.max(ph.p)) + reach;
+        Self { photons, cells, cell_m, sigma, lo, hi }
     }
 
     /// Irradiance at p (normal n) from the stored photons, in units of `power`.
     fn irradiance(&self, p: Vector, n: Vector) -> f32 {
-        if self.photons.is_empty() {
+        if self.photons.is_empty() || p.cmplt(self.lo).any() || p.cmpgt(self.hi).any() {
             return 0.0;
         }
-        let (kx, ky, kz) = self.key(p);
+        // The cells whose corner is nearest to p: the kernel's reach (3 sigma, half a
+        // cell) lies within them.
+        let corner = |v: f32| (v / self.cell_m + 0.5).floor() as i32 - 1;
+        let (kx, ky, kz) = (corner(p.x), corner(p.y), corner(p.z));
         let inv2s2 = 1.0 / (2.0 * self.sigma * self.sigma);
         let norm = inv2s2 / std::f32::consts::PI;
         let cut = (3.0 * self.sigma).powi(2);
         let mut e = 0.0;
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
+        for dx in 0..=1 {
+            for dy in 0..=1 {
+                for dz in 0..=1 {
                     let Some(&(a, b)) = self.cells.get(&(kx + dx, ky + dy, kz + dz)) else { continue };
                     for ph in &self.photons[a as usize..b as usize] {
                         let r2 = (ph.p - p).length_squared();
@@ -471,7 +498,10 @@ fn trace_photons(scene: &RenderScene, proj: &Projector, optics: &IrOptics, seed:
         let (va, vb) = ((v - r_px).floor() as i32 - pat.v0, (v + r_px).ceil() as i32 - pat.v0);
         for y in va.max(0)..vb.min(h as i32) {
             for x in ua.max(0)..ub.min(w as i32) {
-                want[y as usize * w + x as usize] = true;
+                let (du, dv) = ((x + pat.u0) as f32 - u, (y + pat.v0) as f32 - v);
+                if du * du + dv * dv <= r_px * r_px {
+                    want[y as usize * w + x as usize] = true;
+                }
             }
         }
     }

@@ -20,6 +20,7 @@ pub mod node;
 pub mod output;
 pub mod pattern;
 pub mod render;
+pub mod revolved;
 pub mod scene;
 pub mod sensor;
 pub mod shade;

@@ -147,7 +147,7 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
     let istat: Vec<(f32, f32)> = si.iter().zip(&sii).map(|(a, b)| mean_sd(*a, *b, n)).collect();
     let nd = (p.d_max - p.d_min + 1) as usize;
     let (mu_i, inv_i) = split(&istat, n);
-    const BAND: usize = 16;
+    const BAND: usize = 40;
     let bands: Vec<(Vec<f32>, Vec<f32>)> = (0..h.div_ceil(BAND))
         .into_par_iter()
         .map(|b| {

@@ -9,8 +9,11 @@ use parry3d::shape::SharedShape;
 use glint_shared::cell::CellGeometry;
 use glint_shared::msg::SceneState;
 use glint_shared::robot::{ARM_LINKS, Sawyer};
+use glint_shared::scene::Shape;
 use glint_shared::scene::{Category, Pattern};
-use glint_shared::shapes::{primitive_shape, render_shape, to_parry};
+use glint_shared::shapes::{object_shape, primitive_shape, to_parry};
+
+use crate::revolved::Revolved;
 
 /// Optical behaviour of a surface.
 #[derive(Debug, Clone)]
@@ -45,10 +48,41 @@ impl Surface {
     }
 }
 
+/// What a ray is cast against.
+#[derive(Debug, Clone)]
+pub enum Geom {
+    /// A parry shape (boxes, cylinders, hulls, robot parts).
+    Shape(SharedShape),
+    /// An exact surface of revolution (household containers and pieces).
+    Revolved(Revolved),
+}
+
+impl Geom {
+    /// First crossing along o + t d, t in (EPS, max_t]: distance and a unit normal of
+    /// either orientation.
+    fn cast(&self, pose: &Pose, o: Vector, d: Vector, max_t: f32, solid: bool) -> Option<(f32, Vector)> {
+        match self {
+            Geom::Shape(s) => s
+                .cast_ray_and_get_normal(pose, &Ray::new(o, d), max_t, solid)
+                .filter(|h| h.time_of_impact > EPS || !solid)
+                .map(|h| (h.time_of_impact, h.normal)),
+            Geom::Revolved(r) => r.cast(pose, o, d, if solid { EPS } else { 1e-7 }, max_t),
+        }
+    }
+
+    /// Whether anything lies along o + t d, t in (EPS, max_t].
+    fn hits(&self, pose: &Pose, o: Vector, d: Vector, max_t: f32) -> bool {
+        match self {
+            Geom::Shape(s) => s.cast_ray(pose, &Ray::new(o, d), max_t, true).is_some_and(|toi| toi > EPS),
+            Geom::Revolved(r) => r.cast(pose, o, d, EPS, max_t).is_some(),
+        }
+    }
+}
+
 /// One ray-castable item.
 #[derive(Debug, Clone)]
 pub struct Item {
-    pub shape: SharedShape,
+    pub geom: Geom,
     /// World from shape.
     pub pose: Pose,
     /// World from object frame (patterns are printed in it).
@@ -111,7 +145,16 @@ impl RenderScene {
         let mut objects = Vec::new();
         for o in state.objects.iter().filter(|o| o.in_workspace && Some(o.id) != skip) {
             o.pose.validate().map_err(|e| format!("object {}: {e}", o.spec.name))?;
-            let (shape, local) = render_shape(&o.spec.shape).map_err(|e| format!("object {}: {e}", o.spec.name))?;
+            let named = |e: String| format!("object {}: {e}", o.spec.name);
+            let (geom, local) = match &o.spec.shape {
+                Shape::Revolved { profile_m, wall_m, open_top } => {
+                    (Geom::Revolved(Revolved::new(profile_m, *wall_m, *open_top).map_err(named)?), Pose::IDENTITY)
+                }
+                other => {
+                    let (shape, local) = object_shape(other).map_err(named)?;
+                    (Geom::Shape(shape), local)
+                }
+            };
             let frame = to_parry(&o.pose.to_isometry());
             let m = &o.spec.material;
             let c = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32];
@@ -122,7 +165,7 @@ impl RenderScene {
             };
             objects.push((items.len(), o.spec.name.clone(), m.category));
             let surface = Surface::Object(objects.len() - 1);
-            items.push(item(shape, frame * local, frame, optics, surface));
+            items.push(item(geom, frame * local, frame, optics, surface));
         }
         let robot_from = items.len();
         let mut robot_groups = Vec::new();
@@ -150,7 +193,7 @@ impl RenderScene {
                 let (shape, pose) = primitive_shape(&iso, &prim);
                 let gray = Optics::Diffuse { albedo: [0.2, 0.2, 0.22], pattern: Pattern::Plain };
                 let optics = if li >= 7 { gray } else { robot_optics.clone() };
-                items.push(item(shape, pose, pose, optics, Surface::Robot));
+                items.push(item(Geom::Shape(shape), pose, pose, optics, Surface::Robot));
             }
             if items.len() > first {
                 let (c, r) = group_sphere(&items[first..]);
@@ -200,17 +243,14 @@ impl RenderScene {
                 best = Some(Hit { t, point: o + d * t, normal: n, surface: Surface::Wall, item: None });
             }
         }
-        let ray = Ray::new(o, d);
         for i in self.candidates(o, d) {
             let it = &self.items[i];
             if Some(i) == skip || !sphere_hit(it.center, it.radius, o, d, max_t) {
                 continue;
             }
-            if let Some(h) = it.shape.cast_ray_and_get_normal(&it.pose, &ray, max_t, true)
-                && h.time_of_impact > EPS
-            {
-                max_t = h.time_of_impact;
-                let n = if h.normal.dot(d) > 0.0 { -h.normal } else { h.normal };
+            if let Some((t, normal)) = it.geom.cast(&it.pose, o, d, max_t, true) {
+                max_t = t;
+                let n = if normal.dot(d) > 0.0 { -normal } else { normal };
                 best = Some(Hit { t: max_t, point: o + d * max_t, normal: n, surface: it.surface, item: Some(i) });
             }
         }
@@ -231,9 +271,9 @@ impl RenderScene {
     /// Where a ray that starts inside item `i` leaves it: distance and outward normal.
     pub fn exit(&self, i: usize, o: Vector, d: Vector) -> Option<(f32, Vector)> {
         let it = &self.items[i];
-        let h = it.shape.cast_ray_and_get_normal(&it.pose, &Ray::new(o, d), 1.0, false)?;
-        let n = if h.normal.dot(d) < 0.0 { -h.normal } else { h.normal };
-        Some((h.time_of_impact, n))
+        let (t, normal) = it.geom.cast(&it.pose, o, d, 1.0, false)?;
+        let n = if normal.dot(d) < 0.0 { -normal } else { normal };
+        Some((t, n))
     }
 
     /// Light transmission from p to q (1 = clear, 0 = blocked): glass passes 85% of
@@ -257,13 +297,12 @@ impl RenderScene {
                 return [0.0; 3];
             }
         }
-        let ray = Ray::new(p, d);
         for i in self.candidates(p, d) {
             let it = &self.items[i];
             if !sphere_hit(it.center, it.radius, p, d, len) {
                 continue;
             }
-            if it.shape.cast_ray(&it.pose, &ray, len, true).is_some_and(|toi| toi > EPS) {
+            if it.geom.hits(&it.pose, p, d, len) {
                 match &it.optics {
                     Optics::Glass { tint, .. } => {
                         for k in 0..3 {
@@ -295,11 +334,9 @@ impl RenderScene {
         if self.walls.iter().any(|w| slab_hit(w, p, d, len).is_some()) {
             return true;
         }
-        let ray = Ray::new(p, d);
         self.candidates(p, d).any(|i| {
             let it = &self.items[i];
-            sphere_hit(it.center, it.radius, p, d, len)
-                && it.shape.cast_ray(&it.pose, &ray, len, true).is_some_and(|toi| toi > EPS)
+            sphere_hit(it.center, it.radius, p, d, len) && it.geom.hits(&it.pose, p, d, len)
         })
     }
 
@@ -352,9 +389,18 @@ fn group_sphere(items: &[Item]) -> (Vector, f32) {
     (c, r)
 }
 
-fn item(shape: SharedShape, pose: Pose, frame: Pose, optics: Optics, surface: Surface) -> Item {
-    let bs = shape.compute_bounding_sphere(&pose);
-    Item { shape, pose, frame, center: bs.center(), radius: bs.radius() + 1e-4, optics, surface }
+fn item(geom: Geom, pose: Pose, frame: Pose, optics: Optics, surface: Surface) -> Item {
+    let (center, radius) = match &geom {
+        Geom::Shape(s) => {
+            let bs = s.compute_bounding_sphere(&pose);
+            (bs.center(), bs.radius())
+        }
+        Geom::Revolved(r) => {
+            let (c, r) = r.bounding_sphere();
+            (pose.transform_point(c), r)
+        }
+    };
+    Item { geom, pose, frame, center, radius: radius + 1e-4, optics, surface }
 }
 
 /// Ray vs axis-aligned box: entry distance and face normal.

@@ -27,7 +27,10 @@
 //!   beside an opaque object about as wide as its geometric shadow (f b (1/z_top -
 //!   1/z_table), 4-8 px for our objects) instead of filling it with the lit side's
 //!   depth: 0.3 leaves 1.3-1.7 px of a band, 0.4 3.6 px, 0.5 5.3 px; a uniqueness ratio
-//!   of 0.9 (a second peak that close is ambiguous) barely matters on opaque scenes.
+//!   of 0.9 (a second peak that close is ambiguous) barely matters on opaque scenes;
+//! - bent light is sampled by 2 x 2 projector sub-rays per projector pixel: a sampling
+//!   constant, set by convergence (3 x 3 changes no `glint check sensor` figure by more
+//!   than 0.002 and costs twice as much).
 
 use crate::ir::IrOptics;
 use crate::matcher::{MatchParams, Reference};
@@ -64,7 +67,7 @@ impl Default for StructuredLight {
         Self {
             dot_cell_px: 3.0,
             dot_sigma_px: 0.9,
-            optics: IrOptics { power: 1300.0, photon_sub: 3, photon_sigma_m: 5e-4, min_weight: 0.01, metal_rays: 4 },
+            optics: IrOptics { power: 1300.0, photon_sub: 2, photon_sigma_m: 5e-4, min_weight: 0.01, metal_rays: 4 },
             speckle_shape: 4.54,
             speckle_scale: 0.196,
             read_mean: -0.126,
@@ -158,6 +161,8 @@ mod tests {
             (p.dot_cell_px, p.dot_sigma_px, p.min_ncc, p.uniqueness, p.min_contrast),
             (3.0, 0.9, 0.5, 0.9, 30.0)
         );
+        // Sampling of bent light, converged (see the module doc).
+        assert_eq!((p.optics.photon_sub, p.optics.metal_rays, p.optics.photon_sigma_m), (2, 4, 5e-4));
         let m = CameraModel::from_config(&glint_shared::config::CameraConfig::default()).expect("camera");
         let s = Sensor::new(&m, p);
         assert!((s.fb - 577.3 * 0.075).abs() < 1e-9, "f b from the 75 mm baseline");

@@ -1,0 +1,199 @@
+//! Exact ray casts against a surface of revolution: a revolved body's section outline
+//! (`glint_shared::shapes::revolved_outline`) turned about its z axis is a set of cone
+//! frusta, cylinders and flat annuli, each met by solving one quadratic (or a plane).
+//! Smooth around the axis (no facets bending the light) and several times cheaper than
+//! a triangle mesh's tree walk. Solved in f64 in the body's own frame, from the ray's
+//! closest approach to the axis, so thin walls keep their millimetres.
+
+use parry3d::math::{Pose, Vector};
+
+use glint_shared::shapes::revolved_outline;
+
+/// One revolved outline segment, ready for casting.
+#[derive(Debug, Clone, Copy)]
+enum Piece {
+    /// z in [z0, z1] (z0 < z1), r(z) = r0 + k (z - z0).
+    Cone { z0: f64, z1: f64, r0: f64, k: f64 },
+    /// The plane z, radii in [r_in, r_out].
+    Annulus { z: f64, r_in2: f64, r_out2: f64 },
+}
+
+/// A surface of revolution about its local z axis.
+#[derive(Debug, Clone)]
+pub struct Revolved {
+    pieces: Vec<Piece>,
+    r_max: f64,
+    z_lo: f64,
+    z_hi: f64,
+}
+
+impl Revolved {
+    pub fn new(profile: &[[f64; 2]], wall: f64, open_top: bool) -> Result<Self, String> {
+        let outline = revolved_outline(profile, wall, open_top)?;
+        let mut pieces = Vec::with_capacity(outline.len());
+        for [a, b] in outline {
+            if (a[1] - b[1]).abs() < 1e-12 {
+                let (lo, hi) = (a[0].min(b[0]), a[0].max(b[0]));
+                if hi > lo {
+                    pieces.push(Piece::Annulus { z: a[1], r_in2: lo * lo, r_out2: hi * hi });
+                }
+            } else {
+                let (p, q) = if a[1] < b[1] { (a, b) } else { (b, a) };
+                pieces.push(Piece::Cone { z0: p[1], z1: q[1], r0: p[0], k: (q[0] - p[0]) / (q[1] - p[1]) });
+            }
+        }
+        let r_max = profile.iter().map(|p| p[0]).fold(0.0, f64::max);
+        Ok(Self { pieces, r_max, z_lo: profile[0][1], z_hi: profile[profile.len() - 1][1] })
+    }
+
+    /// Centre and radius of a sphere around the body (local frame).
+    pub fn bounding_sphere(&self) -> (Vector, f32) {
+        let h = (self.z_hi - self.z_lo) / 2.0;
+        let c = Vector::new(0.0, 0.0, ((self.z_hi + self.z_lo) / 2.0) as f32);
+        (c, (self.r_max * self.r_max + h * h).sqrt() as f32)
+    }
+
+    /// First crossing of the surface along o + t d (world frame, d unit) with
+    /// t in (t_min, max_t]: distance and a unit normal (either orientation).
+    pub fn cast(&self, pose: &Pose, o: Vector, d: Vector, t_min: f32, max_t: f32) -> Option<(f32, Vector)> {
+        let lo = pose.inverse_transform_point(o);
+        let ld = pose.rotation.inverse() * d;
+        let (o, d) = ([lo.x as f64, lo.y as f64, lo.z as f64], [ld.x as f64, ld.y as f64, ld.z as f64]);
+        // Restart from the ray's closest approach to the axis: small numbers in the
+        // quadratics, whatever the camera distance.
+        let a_xy = d[0] * d[0] + d[1] * d[1];
+        let s = if a_xy > 1e-12 { -(o[0] * d[0] + o[1] * d[1]) / a_xy } else { 0.0 };
+        let p = [o[0] + s * d[0], o[1] + s * d[1], o[2] + s * d[2]];
+        // Bounding cylinder: the ray must pass within r_max of the axis.
+        if p[0] * p[0] + p[1] * p[1] > self.r_max * self.r_max * (1.0 + 1e-9) + 1e-12 {
+            return None;
+        }
+        let (t_lo, t_hi) = (t_min as f64 - s, max_t as f64 - s);
+        let mut best = t_hi;
+        let mut normal = None;
+        for piece in &self.pieces {
+            match *piece {
+                Piece::Annulus { z, r_in2, r_out2 } => {
+                    if d[2].abs() < 1e-12 {
+                        continue;
+                    }
+                    let t = (z - p[2]) / d[2];
+                    if t > t_lo && t < best {
+                        let (x, y) = (p[0] + t * d[0], p[1] + t * d[1]);
+                        let r2 = x * x + y * y;
+                        if r2 >= r_in2 && r2 <= r_out2 {
+                            best = t;
+                            normal = Some([0.0, 0.0, 1.0]);
+                        }
+                    }
+                }
+                Piece::Cone { z0, z1, r0, k } => {
+                    // x^2 + y^2 = (q + k dz t)^2 with q = r0 + k (pz - z0).
+                    let q = r0 + k * (p[2] - z0);
+                    let a = a_xy - k * k * d[2] * d[2];
+                    let b = 2.0 * (p[0] * d[0] + p[1] * d[1] - k * d[2] * q);
+                    let c = p[0] * p[0] + p[1] * p[1] - q * q;
+                    for t in roots(a, b, c) {
+                        if !(t > t_lo && t < best) {
+                            continue;
+                        }
+                        let z = p[2] + t * d[2];
+                        if z < z0 || z > z1 || q + k * d[2] * t < 0.0 {
+                            continue;
+                        }
+                        best = t;
+                        let (x, y) = (p[0] + t * d[0], p[1] + t * d[1]);
+                        normal = Some([x, y, -(r0 + k * (z - z0)) * k]);
+                    }
+                }
+            }
+        }
+        let n = normal?;
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        if len <= 0.0 {
+            return None;
+        }
+        let ln = Vector::new((n[0] / len) as f32, (n[1] / len) as f32, (n[2] / len) as f32);
+        Some(((best + s) as f32, pose.rotation * ln))
+    }
+}
+
+/// Real roots of a t^2 + b t + c = 0 (a linear equation when a is about 0).
+fn roots(a: f64, b: f64, c: f64) -> impl Iterator<Item = f64> {
+    let mut r = [f64::NAN; 2];
+    if a.abs() < 1e-14 {
+        if b.abs() > 1e-14 {
+            r[0] = -c / b;
+        }
+    } else {
+        let disc = b * b - 4.0 * a * c;
+        if disc >= 0.0 {
+            // The numerically stable pair.
+            let q = -0.5 * (b + b.signum() * disc.sqrt());
+            r = [q / a, if q != 0.0 { c / q } else { -b / (2.0 * a) }];
+        }
+    }
+    r.into_iter().filter(|t| t.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn glass() -> Revolved {
+        Revolved::new(&[[0.03, -0.05], [0.035, 0.05]], 0.002, true).expect("glass")
+    }
+
+    #[test]
+    fn an_open_glass_is_seen_through_its_two_walls_and_its_floor() {
+        let g = glass();
+        let pose = Pose::IDENTITY;
+        // Straight down the axis: the open top lets the ray reach the inner floor.
+        let (t, n) = g.cast(&pose, Vector::new(0.0, 0.0, 0.2), -Vector::Z, 1e-4, 1.0).expect("floor");
+        assert!((0.2 - t - (-0.05 + 0.004)).abs() < 1e-6, "floor at {}", 0.2 - t);
+        assert!(n.z.abs() > 0.999);
+        // Sideways at z = 0: outer wall at r(0) = 0.0325, inner wall 2 mm further in.
+        let o = Vector::new(-0.2, 0.0, 0.0);
+        let (t0, n0) = g.cast(&pose, o, Vector::X, 1e-4, 1.0).expect("outer");
+        assert!((t0 - (0.2 - 0.0325)).abs() < 1e-6, "outer wall at {t0}");
+        // The normal of a cone tilts by its slope (0.005 over 0.1).
+        assert!((n0.z.abs() - (0.05f32).atan().sin()).abs() < 1e-4 && n0.x.abs() > 0.99);
+        let (t1, _) = g.cast(&pose, o + Vector::X * (t0 + 1e-4), Vector::X, 1e-5, 1.0).expect("inner");
+        assert!((t1 + 1e-4 - 0.002).abs() < 1e-6, "wall {} m", t1 + 1e-4);
+        // Then across the cavity to the far inner wall, and out.
+        let far = o + Vector::X * (t0 + 1e-4 + t1 + 1e-4);
+        let (t2, _) = g.cast(&pose, far, Vector::X, 1e-5, 1.0).expect("far inner");
+        assert!((t2 + 1e-4 - 2.0 * 0.0305).abs() < 1e-5, "cavity {} m", t2 + 1e-4);
+        // A ray past the rim misses; max_t is respected.
+        assert!(g.cast(&pose, Vector::new(-0.2, 0.0, 0.06), Vector::X, 1e-4, 1.0).is_none());
+        assert!(g.cast(&pose, o, Vector::X, 1e-4, 0.1).is_none());
+    }
+
+    #[test]
+    fn a_posed_body_is_cast_in_its_own_frame() {
+        let g = glass();
+        // Lying on its side: local z along world x, centred at (0.1, 0, 0.035).
+        let pose = Pose::from_parts(
+            Vector::new(0.1, 0.0, 0.035),
+            parry3d::math::Rotation::from_rotation_y(std::f32::consts::FRAC_PI_2),
+        );
+        let (t, n) = g.cast(&pose, Vector::new(0.1, 0.0, 0.7), -Vector::Z, 1e-4, 1.0).expect("hit");
+        // The top of the lying glass at its middle: 0.035 + r(0) = 0.0675.
+        assert!((0.7 - t - 0.0675).abs() < 1e-5, "top at {}", 0.7 - t);
+        assert!(n.z.abs() > 0.99);
+        let (c, r) = g.bounding_sphere();
+        assert!(c.z.abs() < 1e-9 && (r as f64 - (0.035f64.powi(2) + 0.05f64.powi(2)).sqrt()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_closed_jar_has_a_lid_and_a_solid_piece_has_flat_ends() {
+        let jar = Revolved::new(&[[0.03, 0.0], [0.03, 0.1]], 0.003, false).expect("jar");
+        let (t, _) = jar.cast(&Pose::IDENTITY, Vector::new(0.0, 0.0, 0.3), -Vector::Z, 1e-4, 1.0).expect("lid");
+        assert!((0.3 - t - 0.1).abs() < 1e-6);
+        let (t, _) = jar.cast(&Pose::IDENTITY, Vector::new(0.0, 0.0, 0.099), -Vector::Z, 1e-5, 1.0).expect("cavity");
+        assert!((0.099 - t - 0.097).abs() < 1e-6, "lid underside at {}", 0.099 - t);
+        let bar = Revolved::new(&[[0.02, 0.0], [0.02, 0.1]], 0.0, false).expect("bar");
+        let (t, _) = bar.cast(&Pose::IDENTITY, Vector::new(0.01, 0.0, 0.3), -Vector::Z, 1e-4, 1.0).expect("top");
+        assert!((0.3 - t - 0.1).abs() < 1e-6);
+    }
+}
