@@ -124,6 +124,10 @@ pub enum Eval {
         /// Use the configured router endpoint instead of a free loopback port.
         #[arg(long)]
         fixed_port: bool,
+        /// Per attempt, print the object's depth (share with depth, within 1 cm) and the
+        /// depth at the grasp centre, then success rates grouped by them.
+        #[arg(long)]
+        explain: bool,
     },
 }
 
@@ -388,13 +392,16 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Capture(a) => crate::camera::capture(&cfg, &a).await?,
         Command::Catalogue { out, scenario } => crate::camera::catalogue(&cfg, &out, &scenario)?,
-        Command::Eval(Eval::Isolated { method, policy, per_object, seed, scenario, fixed_port }) => {
+        Command::Eval(Eval::Isolated { method, policy, per_object, seed, scenario, fixed_port, explain }) => {
             if !fixed_port && cli.common.router.is_none() {
                 cfg.zenoh.router = format!("tcp/127.0.0.1:{}", cell::free_loopback_port()?);
             }
             let sets = ["test-opaque", "test-transparent", "test-specular"].map(String::from).to_vec();
-            crate::eval::isolated(&cfg, &crate::eval::EvalOptions { method, policy, per_object, seed, scenario, sets })
-                .await?
+            crate::eval::isolated(
+                &cfg,
+                &crate::eval::EvalOptions { method, policy, per_object, seed, scenario, sets, explain },
+            )
+            .await?
         }
         Command::TeacherData { out, scenes, per_scene, seed, threads } => {
             crate::teacher::teacher_data(&cfg, &crate::teacher::DataArgs { out, scenes, per_scene, seed, threads })?
