@@ -1,6 +1,7 @@
 //! `glint check sensor`: what the structured-light camera returns on object pixels of
 //! each category, and the opaque calibration figures beside the real PrimeSense frames'.
 
+use glint_camera::matcher::Verdict;
 use glint_camera::{Render, Renderer};
 use glint_planner::Planner;
 use glint_shared::catalogue::Catalogue;
@@ -59,6 +60,9 @@ pub struct ObjectFigures {
     /// Object pixels whose whole 9 x 9 window lies on the object: count, share without
     /// depth, share within 1 cm (what the edges of the silhouette do not decide).
     pub interior: (usize, f64, f64),
+    /// Object pixels without depth by the matcher's first failed test: on the edge ring
+    /// (the window reaches off the object) and in the interior.
+    pub holes_why: Vec<(Verdict, usize, usize)>,
     /// Hollow containers only (tumblers, cups, bottles, jars, bowls): pixels, no depth,
     /// within 1 cm, behind.
     pub hollow: (usize, f64, f64, f64),
@@ -102,6 +106,8 @@ struct Tally {
     change: f64,
     polished: (usize, usize, usize),
     interior: (usize, usize, usize),
+    /// Object pixels without depth per verdict: edge ring, interior.
+    why: [(usize, usize); 8],
     table: (usize, usize),
     open_table: (usize, usize),
     /// Pixels whose table point lies on the open table.
@@ -124,6 +130,7 @@ impl Tally {
             change: 0.0,
             polished: (0, 0, 0),
             interior: (0, 0, 0),
+            why: [(0, 0); 8],
             table: (0, 0),
             band: (0.0, 0.0, 0),
         }
@@ -166,6 +173,14 @@ impl Tally {
                 && x + 4 < w
                 && y + 4 < h
                 && (y - 4..=y + 4).all(|yy| (x - 4..=x + 4).all(|xx| with.mask[yy * w + xx] == code));
+            if d == 0.0 {
+                let k = Verdict::ALL.iter().position(|v| *v == with.verdict[i]).unwrap_or(0);
+                if inner {
+                    self.why[k].1 += 1;
+                } else {
+                    self.why[k].0 += 1;
+                }
+            }
             if inner {
                 self.interior.0 += 1;
                 self.interior.1 += (d == 0.0) as usize;
@@ -206,6 +221,7 @@ impl Tally {
                 let n = self.interior.0.max(1) as f64;
                 (self.interior.0, self.interior.1 as f64 / n, self.interior.2 as f64 / n)
             },
+            holes_why: Verdict::ALL.iter().zip(&self.why).map(|(v, (e, i))| (*v, *e, *i)).collect(),
             hollow: (0, 0.0, 0.0, 0.0),
             table_holes: self.table,
             open_table_holes: self.open_table,
@@ -369,6 +385,20 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
         println!(
             "  {cat:<12} interior (whole 9x9 window on the object): {} px, no depth {:.3}, within 1 cm {:.3}; hollow containers: {} px, no depth {:.3}, within 1 cm {:.3}, behind {:.3}",
             f.interior.0, f.interior.1, f.interior.2, f.hollow.0, f.hollow.1, f.hollow.2, f.hollow.3
+        );
+    }
+    for (cat, f) in ["opaque", "transparent", "specular"].iter().zip(&figs) {
+        let edge_px = f.pixels - f.interior.0;
+        let share = |n: usize, of: usize| n as f64 / of.max(1) as f64;
+        let parts: Vec<String> = f
+            .holes_why
+            .iter()
+            .filter(|(_, e, i)| e + i > 0)
+            .map(|(v, e, i)| format!("{v:?} {:.3} / {:.3}", share(*e, edge_px), share(*i, f.interior.0)))
+            .collect();
+        println!(
+            "  {cat:<12} no depth by the matcher's test, share of edge-ring / interior pixels: {}",
+            parts.join(", ")
         );
     }
     println!(

@@ -83,6 +83,40 @@ fn mean_sd(s: f32, ss: f32, n: f32) -> (f32, f32) {
     (m, (ss / n - m * m).max(0.0).sqrt())
 }
 
+/// Why a pixel has no depth (the first test it failed, in the order the matcher applies
+/// them), or `Matched` where it has depth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Verdict {
+    Matched,
+    /// The image border: no whole window, or no correlation peak at all.
+    Border,
+    /// The best peak lies on the edge of the search band (the surface may lie beyond it).
+    BandEdge,
+    /// The window's contrast is below the floor (no pattern: shadow, dark or flat).
+    Contrast,
+    /// The window's 5 x 5 centre lacks contrast (the pattern is only at its rim).
+    CentreContrast,
+    /// The peak correlation is below the floor.
+    Weak,
+    /// A second peak comes too close to the best one.
+    Ambiguous,
+    /// Matched, but in a valid region too small to keep.
+    Island,
+}
+
+impl Verdict {
+    pub const ALL: [Verdict; 8] = [
+        Verdict::Matched,
+        Verdict::Border,
+        Verdict::BandEdge,
+        Verdict::Contrast,
+        Verdict::CentreContrast,
+        Verdict::Weak,
+        Verdict::Ambiguous,
+        Verdict::Island,
+    ];
+}
+
 /// What the matcher found at each pixel.
 #[derive(Debug, Clone)]
 pub struct Matched {
@@ -90,6 +124,8 @@ pub struct Matched {
     pub disparity: Vec<f32>,
     /// Peak correlation (0 where not computed).
     pub score: Vec<f32>,
+    /// Why each pixel has depth or not.
+    pub verdict: Vec<Verdict>,
 }
 
 /// The reference pattern as the matcher reads it, over the columns the search can reach
@@ -148,7 +184,7 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
     let nd = (p.d_max - p.d_min + 1) as usize;
     let (mu_i, inv_i) = split(&istat, n);
     const BAND: usize = 40;
-    let bands: Vec<(Vec<f32>, Vec<f32>)> = (0..h.div_ceil(BAND))
+    let bands: Vec<(Vec<f32>, Vec<f32>, Vec<Verdict>)> = (0..h.div_ceil(BAND))
         .into_par_iter()
         .map(|b| {
             let (y0, y1) = (b * BAND, ((b + 1) * BAND).min(h));
@@ -240,6 +276,7 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
             // Decide every pixel of the band.
             let mut disp = vec![0f32; rows * w];
             let mut best_s = vec![0f32; rows * w];
+            let mut verdict = vec![Verdict::Border; rows * w];
             for y in y0..y1 {
                 for x in 0..w {
                     let i = y * w + x;
@@ -254,16 +291,21 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
                     let (_, sd_c) = mean_sd(ci[i], cii[i], (p.centre * p.centre) as f32);
                     // A peak on the edge of the band is not a peak; nor a weak, unlit or
                     // ambiguous one.
-                    if b == 0
-                        || b + 1 >= nd
-                        || !a.is_finite()
-                        || !c.is_finite()
-                        || sd_i < p.min_contrast
-                        || sd_c.is_nan()
-                        || sd_c < p.min_contrast
-                        || s1 < p.min_ncc
-                        || second[li] > p.uniqueness * s1
-                    {
+                    let v = if b == 0 || b + 1 >= nd || !a.is_finite() || !c.is_finite() {
+                        Verdict::BandEdge
+                    } else if sd_i < p.min_contrast {
+                        Verdict::Contrast
+                    } else if sd_c.is_nan() || sd_c < p.min_contrast {
+                        Verdict::CentreContrast
+                    } else if s1 < p.min_ncc {
+                        Verdict::Weak
+                    } else if second[li] > p.uniqueness * s1 {
+                        Verdict::Ambiguous
+                    } else {
+                        Verdict::Matched
+                    };
+                    verdict[li] = v;
+                    if v != Verdict::Matched {
                         continue;
                     }
                     let den = a - 2.0 * s1 + c;
@@ -272,17 +314,24 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
                     disp[li] = (dv / p.step_px).round() * p.step_px;
                 }
             }
-            (disp, best_s)
+            (disp, best_s, verdict)
         })
         .collect();
     let mut disparity = Vec::with_capacity(w * h);
     let mut score = Vec::with_capacity(w * h);
-    for (d, s) in bands {
+    let mut verdict = Vec::with_capacity(w * h);
+    for (d, s, v) in bands {
         disparity.extend(d);
         score.extend(s);
+        verdict.extend(v);
     }
     remove_islands(&mut disparity, w, h, p.min_island_px);
-    Matched { disparity, score }
+    for (v, d) in verdict.iter_mut().zip(&disparity) {
+        if *v == Verdict::Matched && *d <= 0.0 {
+            *v = Verdict::Island;
+        }
+    }
+    Matched { disparity, score, verdict }
 }
 
 /// Zeroes 4-connected regions of valid disparity (neighbours within 1 px) smaller than
@@ -377,7 +426,38 @@ mod tests {
         for ir in [vec![0.0f32; w * h], vec![300.0f32; w * h]] {
             let m = match_ir(&ir, w, h, &Reference::new(&pat, w, h, &params()), &params());
             assert!(m.disparity.iter().all(|d| *d == 0.0));
+            // Each pixel says why: the border, or no contrast in its window.
+            let (x, y) = (w / 2, h / 2);
+            assert_eq!(m.verdict[0], Verdict::Border);
+            assert!(
+                matches!(m.verdict[y * w + x], Verdict::Contrast | Verdict::BandEdge),
+                "{:?}",
+                m.verdict[y * w + x]
+            );
         }
+    }
+
+    #[test]
+    fn a_depth_step_gives_every_pixel_a_verdict_and_no_depth_in_between() {
+        // Left half of the image at disparity 50, right half at 58: windows straddling
+        // the step correlate with either depth over part of the window only.
+        let (w, h) = (160, 60);
+        let pat = DotPattern::new(-100, -10, 300, 90, 3.0, 0.6);
+        let ir: Vec<f32> = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| 400.0 * pat.at(x as f64 - if x < 80 { 50.0 } else { 58.0 }, y as f64))
+            .collect();
+        let m = match_ir(&ir, w, h, &Reference::new(&pat, w, h, &params()), &params());
+        let row = 30 * w;
+        assert_eq!(m.verdict[row + 40], Verdict::Matched);
+        assert_eq!(m.verdict[row + 120], Verdict::Matched);
+        // The pixels right at the step fail a test, and say which one; never Matched with
+        // a disparity between the two.
+        for x in 79..=80 {
+            let (v, d) = (m.verdict[row + x], m.disparity[row + x]);
+            assert!(v != Verdict::Matched || (d - 50.0).abs() < 0.5 || (d - 58.0).abs() < 0.5, "x {x}: {v:?} {d}");
+        }
+        assert!(m.verdict.iter().zip(&m.disparity).all(|(v, d)| (*v == Verdict::Matched) == (*d > 0.0)));
     }
 
     #[test]

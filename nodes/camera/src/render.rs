@@ -32,6 +32,8 @@ pub struct Render {
     pub depth: Vec<f32>,
     /// The IR image under the projector, 10-bit.
     pub ir: Vec<u16>,
+    /// Why each pixel has depth or not (the matcher's first failed test).
+    pub verdict: Vec<crate::matcher::Verdict>,
     /// Photons the projector's bent light left on diffuse surfaces.
     pub photons: usize,
     /// Wall-clock seconds of the stages: projector photons, the per-pixel pass (colour
@@ -159,6 +161,7 @@ impl Renderer {
             rgb,
             depth,
             ir,
+            verdict: matched.verdict,
             photons: ir_scene.photons.len(),
             timings,
             truth_depth: truth,
