@@ -293,7 +293,7 @@ async fn grasp(cfg: &CellConfig, a: &GraspArgs) -> anyhow::Result<bool> {
     println!("scene seed {}: {} objects", scene.seed, scene.objects.iter().filter(|o| o.in_workspace).count());
     if let Some(method) = &a.method {
         let seed = a.seed.unwrap_or(scene.seed);
-        let r = crate::eval::attempt(&mut client, "standard", method, &a.policy, seed, scene.joints_rad).await?;
+        let r = crate::eval::attempt(&mut client, "standard", method, &a.policy, seed, scene.joints_rad).await?.1;
         return Ok(match r {
             Ok(o) => {
                 println!("outcome: {}", serde_json::to_string_pretty(&o).unwrap_or_default());

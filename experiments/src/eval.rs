@@ -25,21 +25,10 @@ pub struct EvalOptions {
     pub explain: bool,
 }
 
-/// One attempt through the cell: capture, propose, plan, execute. `Ok(None)` when perception
-/// found no grasp or the planner refused it (a failed attempt, with the reason printed).
+/// One attempt through the cell: capture, propose, plan, execute. Gives the proposed
+/// grasp (if any) and the outcome: `Err` when perception found no grasp or the planner
+/// refused it (a failed attempt, with the reason).
 pub async fn attempt(
-    client: &mut CellClient,
-    scenario: &str,
-    method: &str,
-    policy: &str,
-    seed: u64,
-    joints: [f64; 7],
-) -> anyhow::Result<Result<GraspOutcome, String>> {
-    Ok(attempt_with_grasp(client, scenario, method, policy, seed, joints).await?.1)
-}
-
-/// [`attempt`], also giving the grasp perception proposed (if any).
-pub async fn attempt_with_grasp(
     client: &mut CellClient,
     scenario: &str,
     method: &str,
@@ -140,8 +129,7 @@ pub async fn isolated(cfg: &CellConfig, o: &EvalOptions) -> anyhow::Result<bool>
                     .reset(seed, ObjectSelection::Named { names: vec![obj.name.clone()] })
                     .await
                     .context("reset")?;
-                let (g, r) =
-                    attempt_with_grasp(&mut client, &o.scenario, &o.method, &o.policy, seed, scene.joints_rad).await?;
+                let (g, r) = attempt(&mut client, &o.scenario, &o.method, &o.policy, seed, scene.joints_rad).await?;
                 let good = matches!(&r, Ok(out) if out.held && out.invalid.is_none());
                 ok += good as usize;
                 n += 1;

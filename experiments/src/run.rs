@@ -57,7 +57,8 @@ pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<()> {
                 }
             }
         } else {
-            match crate::eval::attempt(&mut client, "standard", &opts.method, "argmax", seed, scene.joints_rad).await? {
+            match crate::eval::attempt(&mut client, "standard", &opts.method, "argmax", seed, scene.joints_rad).await?.1
+            {
                 Ok(o) => outcome = Some(o),
                 Err(why) => refusal = why,
             }
