@@ -33,9 +33,9 @@ pub enum Shape {
     /// A body of revolution about the object's z (glasses, cups, bottles, jars, cans,
     /// bowls): the outer profile as (radius, z) from the bottom (r may start at 0) to the
     /// top, z increasing. `wall_m` > 0 makes it hollow with walls that thick (the floor
-    /// twice as thick); `open_top` leaves the top open (a rim) instead of a lid. Rendered
-    /// exactly (a fine mesh of outer and inner surfaces); it collides as the convex hull
-    /// of its outer profile.
+    /// twice as thick); `open_top` leaves the top open (a rim) instead of a lid one wall
+    /// thick. Rendered as the exact surface of revolution of its section's outline
+    /// (`shapes::revolved_outline`); it collides as the convex hull of its outer profile.
     Revolved {
         profile_m: Vec<[f64; 2]>,
         wall_m: f64,
