@@ -78,14 +78,7 @@ fn a_flat_plane_at_0_7_and_0_6_m_is_matched_to_its_depth_in_eighth_pixel_steps()
 #[test]
 fn covering_the_projector_leaves_no_depth_at_all() {
     let mut r = Renderer::new(&CellConfig::default()).expect("renderer");
-    let cat = Catalogue::standard();
-    let spec = cat.set("test-opaque").expect("set")[0].clone();
-    let obj = SceneObject {
-        id: 0,
-        pose: glint_shared::catalogue::resting_pose(&spec, 0.0, 0.0, 0.3),
-        spec,
-        in_workspace: true,
-    };
+    let obj = first_object("test-opaque", 0.3);
     let lit = r.render(&scene(vec![obj.clone()]), "bright", 2, None).expect("render");
     assert!(lit.depth.iter().filter(|d| **d > 0.0).count() > lit.depth.len() / 2, "with the projector on");
     r.sensor.params.optics.power = 0.0;
@@ -257,14 +250,7 @@ fn odd_scenes_and_cameras_give_a_frame_or_a_named_error() {
 #[test]
 fn ground_truth_files_hold_true_depth_an_object_id_mask_and_its_legend() {
     let r = Renderer::new(&CellConfig::default()).expect("renderer");
-    let cat = Catalogue::standard();
-    let spec = cat.set("test-transparent").expect("set")[0].clone();
-    let obj = SceneObject {
-        id: 0,
-        pose: glint_shared::catalogue::resting_pose(&spec, 0.0, 0.0, 0.2),
-        spec,
-        in_workspace: true,
-    };
+    let obj = first_object("test-transparent", 0.2);
     let f = r.render(&scene(vec![obj]), "standard", 5, None).expect("render");
     let dir = std::env::temp_dir().join(format!("glint-truth-{}", std::process::id()));
     let paths = glint_camera::output::save_truth(&f, &dir, "t").expect("written");
@@ -281,4 +267,10 @@ fn ground_truth_files_hold_true_depth_an_object_id_mask_and_its_legend() {
     assert_eq!(legend["objects"]["1"]["category"], "transparent");
     assert_eq!(legend["objects"]["1"]["name"], f.objects[0].as_str());
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The first object of a catalogue set, resting at the workspace centre turned by `yaw`.
+fn first_object(set: &str, yaw: f64) -> SceneObject {
+    let spec = Catalogue::standard().set(set).expect("set")[0].clone();
+    SceneObject { id: 0, pose: glint_shared::catalogue::resting_pose(&spec, 0.0, 0.0, yaw), spec, in_workspace: true }
 }
