@@ -17,6 +17,10 @@ pub struct MatchParams {
     pub window: usize,
     /// Side of the window's centre that must itself be lit, px (odd).
     pub centre: usize,
+    /// Shiftable windows: a pixel's score at a disparity is the best over the windows
+    /// whose centre lies within this many px of it (each axis), so a pixel beside a
+    /// depth edge is matched by a window wholly on its own surface (0 = centred only).
+    pub shift: usize,
     /// Disparity search band, px.
     pub d_min: i32,
     pub d_max: i32,
@@ -189,11 +193,17 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
         .map(|b| {
             let (y0, y1) = (b * BAND, ((b + 1) * BAND).min(h));
             let rows = y1 - y0;
-            let ra = y0 as i32 - r;
-            let rb = y1 as i32 + r;
+            // Scores are needed `shift` rows beyond the band, window sums r rows more.
+            let s = p.shift;
+            let (e0, e1) = (y0 as i32 - s as i32, y1 as i32 + s as i32);
+            let ne = (e1 - e0) as usize;
+            let ra = e0 - r;
+            let rb = e1 + r;
             let nr = (rb - ra) as usize;
             let mut hsum = vec![0f32; nr * w];
             let mut col = vec![0f32; w];
+            let mut score = vec![f32::NEG_INFINITY; ne * w];
+            let mut wide = vec![f32::NEG_INFINITY; ne * w];
             let mut srow = vec![0f32; w];
             // Per pixel, as d sweeps the band: the last two scores, the best peak (value,
             // index, its neighbours) and the second-best peak.
@@ -226,50 +236,83 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
                         }
                     }
                 }
+                // Every window's score at this disparity, on the band's rows and `shift`
+                // rows either side (-inf where no whole window fits or beyond the band).
                 col.iter_mut().for_each(|v| *v = 0.0);
                 for jj in 0..k - 1 {
                     for (c, v) in col.iter_mut().zip(&hsum[jj * w..(jj + 1) * w]) {
                         *c += v;
                     }
                 }
-                for y in y0..y1 {
-                    let j = y - y0;
-                    for (c, v) in col.iter_mut().zip(&hsum[(j + k - 1) * w..(j + k) * w]) {
+                for e in 0..ne {
+                    let yy = e0 + e as i32;
+                    for (c, v) in col.iter_mut().zip(&hsum[(e + k - 1) * w..(e + k) * w]) {
                         *c += v;
                     }
-                    if (y as i32) >= r && (y as i32) < h as i32 - r {
-                        if beyond {
-                            srow.iter_mut().for_each(|v| *v = f32::NEG_INFINITY);
-                        } else {
-                            let (mi, ii) = (&mu_i[y * w..(y + 1) * w], &inv_i[y * w..(y + 1) * w]);
-                            let (nm, ir_) =
-                                (&nmu_r[y * rw + off..y * rw + off + w], &inv_r[y * rw + off..y * rw + off + w]);
-                            let terms =
-                                col[xa..xb].iter().zip(&nm[xa..xb]).zip(&mi[xa..xb]).zip(&ii[xa..xb]).zip(&ir_[xa..xb]);
-                            for (o, ((((c, m), a), fi), fr)) in srow[xa..xb].iter_mut().zip(terms) {
-                                *o = (c - m * a) * fi * fr;
-                            }
-                        }
-                        let lo = j * w;
-                        for (x, &s) in srow.iter().enumerate().take(xb).skip(xa) {
-                            let li = lo + x;
-                            let (s1, s2) = (prev1[li], prev2[li]);
-                            // The score at d - 1 is a peak if it beats both neighbours.
-                            if s1 > s2 && s1 >= s {
-                                let bj = &mut best[li];
-                                if s1 > bj.0 {
-                                    second[li] = second[li].max(bj.0);
-                                    *bj = (s1, (di - 1) as u32, s2, s);
-                                } else {
-                                    second[li] = second[li].max(s1);
-                                }
-                            }
-                            prev2[li] = s1;
-                            prev1[li] = s;
+                    let out = &mut score[e * w..(e + 1) * w];
+                    if beyond || yy < r || yy >= h as i32 - r {
+                        out.iter_mut().for_each(|v| *v = f32::NEG_INFINITY);
+                    } else {
+                        let y = yy as usize;
+                        let (mi, ii) = (&mu_i[y * w..(y + 1) * w], &inv_i[y * w..(y + 1) * w]);
+                        let (nm, ir_) =
+                            (&nmu_r[y * rw + off..y * rw + off + w], &inv_r[y * rw + off..y * rw + off + w]);
+                        let terms =
+                            col[xa..xb].iter().zip(&nm[xa..xb]).zip(&mi[xa..xb]).zip(&ii[xa..xb]).zip(&ir_[xa..xb]);
+                        for (o, ((((c, m), a), fi), fr)) in out[xa..xb].iter_mut().zip(terms) {
+                            *o = (c - m * a) * fi * fr;
                         }
                     }
-                    for (c, v) in col.iter_mut().zip(&hsum[j * w..(j + 1) * w]) {
+                    for (c, v) in col.iter_mut().zip(&hsum[e * w..(e + 1) * w]) {
                         *c -= v;
+                    }
+                }
+                // Shiftable windows: the best score within `shift` px along x, then y.
+                if s > 0 {
+                    wide.copy_from_slice(&score);
+                    for e in 0..ne {
+                        let (src, dst) = (&score[e * w..(e + 1) * w], &mut wide[e * w..(e + 1) * w]);
+                        for o in 1..=s {
+                            for (d_, v) in dst[..w - o].iter_mut().zip(&src[o..]) {
+                                *d_ = d_.max(*v);
+                            }
+                            for (d_, v) in dst[o..].iter_mut().zip(&src[..w - o]) {
+                                *d_ = d_.max(*v);
+                            }
+                        }
+                    }
+                }
+                let line = if s > 0 { &wide } else { &score };
+                for y in y0..y1 {
+                    if (y as i32) < r || (y as i32) >= h as i32 - r {
+                        continue;
+                    }
+                    let j = y - y0;
+                    // Band row j is score row j + s; its shifts are rows j .. j + 2s.
+                    srow.copy_from_slice(&line[(j + s) * w..(j + s + 1) * w]);
+                    for e in j..=j + 2 * s {
+                        if e != j + s {
+                            for (d_, v) in srow.iter_mut().zip(&line[e * w..(e + 1) * w]) {
+                                *d_ = d_.max(*v);
+                            }
+                        }
+                    }
+                    let lo = j * w;
+                    for (x, &sc) in srow.iter().enumerate().take(xb).skip(xa) {
+                        let li = lo + x;
+                        let (s1, s2) = (prev1[li], prev2[li]);
+                        // The score at d - 1 is a peak if it beats both neighbours.
+                        if s1 > s2 && s1 >= sc {
+                            let bj = &mut best[li];
+                            if s1 > bj.0 {
+                                second[li] = second[li].max(bj.0);
+                                *bj = (s1, (di - 1) as u32, s2, sc);
+                            } else {
+                                second[li] = second[li].max(s1);
+                            }
+                        }
+                        prev2[li] = s1;
+                        prev1[li] = sc;
                     }
                 }
             }
@@ -388,6 +431,7 @@ mod tests {
         MatchParams {
             window: 9,
             centre: 5,
+            shift: 0,
             d_min: 40,
             d_max: 70,
             min_contrast: 5.0,
@@ -458,6 +502,38 @@ mod tests {
             assert!(v != Verdict::Matched || (d - 50.0).abs() < 0.5 || (d - 58.0).abs() < 0.5, "x {x}: {v:?} {d}");
         }
         assert!(m.verdict.iter().zip(&m.disparity).all(|(v, d)| (*v == Verdict::Matched) == (*d > 0.0)));
+    }
+
+    #[test]
+    fn shiftable_windows_match_the_pixels_beside_a_depth_step_on_their_own_side() {
+        // The same step as above: centred windows lose the pixels whose window straddles
+        // it; windows shifted up to 4 px keep them, each at its own side's disparity.
+        let (w, h) = (160, 60);
+        let pat = DotPattern::new(-100, -10, 300, 90, 3.0, 0.6);
+        let ir: Vec<f32> = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| 400.0 * pat.at(x as f64 - if x < 80 { 50.0 } else { 58.0 }, y as f64))
+            .collect();
+        let near_step = |shift: usize| {
+            let p = MatchParams { shift, min_ncc: 0.8, ..params() };
+            let m = match_ir(&ir, w, h, &Reference::new(&pat, w, h, &p), &p);
+            let mut right = 0;
+            for y in 10..h - 10 {
+                for x in 74..86 {
+                    let d = m.disparity[y * w + x];
+                    let own = if x < 80 { 50.0 } else { 58.0 };
+                    if d > 0.0 {
+                        assert!((d - own).abs() <= 0.5, "shift {shift}: ({x}, {y}) at {d}, its side is {own}");
+                        right += 1;
+                    }
+                }
+            }
+            right as f64 / (12 * (h - 20)) as f64
+        };
+        let (centred, shifted) = (near_step(0), near_step(4));
+        // At the step itself a pixel's two sides score alike (ambiguous): about one
+        // column in twelve.
+        assert!(centred < 0.7 && shifted > 0.85, "centred {centred}, shifted {shifted}");
     }
 
     #[test]

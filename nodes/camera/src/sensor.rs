@@ -28,6 +28,13 @@
 //!   1/z_table), 4-8 px for our objects) instead of filling it with the lit side's
 //!   depth: 0.3 leaves 1.3-1.7 px of a band, 0.4 3.6 px, 0.5 5.3 px; a uniqueness ratio
 //!   of 0.9 (a second peak that close is ambiguous) barely matters on opaque scenes;
+//! - centred windows only (`shift` 0), set by the projector-shadow bands: shiftable
+//!   windows (the best of the windows within `shift` px, a standard stereo remedy for
+//!   depth edges) match the edge ring of small objects (opaque within 1 cm 0.750 at 0,
+//!   0.866 at 2, 0.832 at 4) but fill the shadow bands that real sensors leave empty
+//!   (3.4 px on the far side at 0, 1.0 px at 2, 0.9 px at 4) and, as a prediction, read
+//!   the table through glass on far more pixels than real sensors do (behind the
+//!   surface 0.31 at 0, 0.53 at 2, 0.71 at 4, against about a quarter);
 //! - bent light is sampled by 2 x 2 projector sub-rays per projector pixel: a sampling
 //!   constant, set by convergence (3 x 3 changes no `glint check sensor` figure by more
 //!   than 0.002 and costs twice as much).
@@ -55,6 +62,8 @@ pub struct StructuredLight {
     pub search_far_m: f64,
     pub window: usize,
     pub centre: usize,
+    /// Shiftable windows, px (see [`MatchParams::shift`]).
+    pub shift: usize,
     pub min_contrast: f32,
     pub min_ncc: f32,
     pub uniqueness: f32,
@@ -76,6 +85,7 @@ impl Default for StructuredLight {
             search_far_m: 0.95,
             window: 9,
             centre: 5,
+            shift: 0,
             min_contrast: 30.0,
             min_ncc: 0.5,
             uniqueness: 0.9,
@@ -135,6 +145,7 @@ fn match_params(p: &StructuredLight, fb: f64) -> MatchParams {
     MatchParams {
         window: p.window,
         centre: p.centre,
+        shift: p.shift,
         d_min: (fb / p.search_far_m).floor() as i32,
         d_max: (fb / p.search_near_m).ceil() as i32,
         min_contrast: p.min_contrast,
@@ -158,8 +169,8 @@ mod tests {
         assert_eq!((p.speckle_shape, p.speckle_scale, p.read_mean, p.read_sigma), (4.54, 0.196, -0.126, 10.4));
         // Calibrated on opaque data (see the module doc).
         assert_eq!(
-            (p.dot_cell_px, p.dot_sigma_px, p.min_ncc, p.uniqueness, p.min_contrast),
-            (3.0, 0.9, 0.5, 0.9, 30.0)
+            (p.dot_cell_px, p.dot_sigma_px, p.min_ncc, p.uniqueness, p.min_contrast, p.centre, p.shift),
+            (3.0, 0.9, 0.5, 0.9, 30.0, 5, 0)
         );
         // Sampling of bent light, converged (see the module doc).
         assert_eq!((p.optics.photon_sub, p.optics.metal_rays, p.optics.photon_sigma_m), (2, 4, 5e-4));
