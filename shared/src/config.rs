@@ -312,6 +312,9 @@ pub struct LightingScenario {
     pub lamp_azimuth_deg: Option<f64>,
     /// Range the lamp illuminance is drawn from when `lamp_lux_max` > `lamp_lux`.
     pub lamp_lux_max: f64,
+    /// Panels on a dimmer: the overhead illuminance is drawn from the capture seed in
+    /// [`overhead_lux`, `overhead_lux_max`] when the latter is larger (0 = fixed).
+    pub overhead_lux_max: f64,
 }
 
 impl Default for LightingScenario {
@@ -323,6 +326,7 @@ impl Default for LightingScenario {
             lamp_distance_m: 1.0,
             lamp_azimuth_deg: None,
             lamp_lux_max: 0.0,
+            overhead_lux_max: 0.0,
         }
     }
 }
@@ -348,6 +352,19 @@ impl Default for LightingConfig {
                 lamp_height_m: 1.3,
                 lamp_distance_m: 0.9,
                 lamp_azimuth_deg: None,
+                overhead_lux_max: 0.0,
+            },
+        );
+        s.insert(
+            "pairs".to_string(),
+            LightingScenario {
+                overhead_lux: 100.0,
+                overhead_lux_max: 300.0,
+                lamp_lux: 52.0,
+                lamp_lux_max: 135.0,
+                lamp_height_m: 1.2,
+                lamp_distance_m: 1.0,
+                lamp_azimuth_deg: None,
             },
         );
         s.insert(
@@ -359,6 +376,7 @@ impl Default for LightingConfig {
                 lamp_height_m: 0.45,
                 lamp_distance_m: 1.1,
                 lamp_azimuth_deg: Some(60.0),
+                overhead_lux_max: 0.0,
             },
         );
         Self { ambient_fraction: 0.15, ceiling_height_m: 2.3, scenarios: s }
@@ -526,7 +544,12 @@ impl CellConfig {
         for (name, sc) in &l.scenarios {
             let f = |k: &str| format!("lighting.scenarios.{name}.{k}");
             for (k, v) in
-                [("overhead_lux", sc.overhead_lux), ("lamp_lux", sc.lamp_lux), ("lamp_lux_max", sc.lamp_lux_max)]
+                [
+                ("overhead_lux", sc.overhead_lux),
+                ("lamp_lux", sc.lamp_lux),
+                ("lamp_lux_max", sc.lamp_lux_max),
+                ("overhead_lux_max", sc.overhead_lux_max),
+            ]
             {
                 if !(v.is_finite() && v >= 0.0) {
                     return Err(invalid(&f(k), format!("must be >= 0, got {v}")));

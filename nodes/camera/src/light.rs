@@ -43,8 +43,12 @@ impl Lights {
     pub fn new(cfg: &LightingConfig, sc: &LightingScenario, seed: u64) -> Self {
         let mut points = Vec::new();
         let h = cfg.ceiling_height_m as f32;
-        if sc.overhead_lux > 0.0 {
-            let per = sc.overhead_lux as f32 / PANELS.len() as f32;
+        let mut overhead_lux = sc.overhead_lux;
+        if sc.overhead_lux_max > sc.overhead_lux {
+            overhead_lux = Rng::fork(seed, 0x0E4D).uniform(sc.overhead_lux, sc.overhead_lux_max);
+        }
+        if overhead_lux > 0.0 {
+            let per = overhead_lux as f32 / PANELS.len() as f32;
             for (x, y) in PANELS {
                 let p = Vector::new(x, y, h);
                 points.push(PointLight {
@@ -75,7 +79,7 @@ impl Lights {
                 size: 0.0,
             });
         }
-        let direct = (sc.overhead_lux + lamp_lux) as f32;
+        let direct = (overhead_lux + lamp_lux) as f32;
         let ambient_lux = direct * cfg.ambient_fraction as f32;
         Self { points, ambient_lux, centre_lux: direct + ambient_lux, room: 0.35 * (direct + ambient_lux) }
     }
@@ -96,6 +100,11 @@ mod tests {
             let b = lux("bright", s);
             assert!((748.0..=952.0).contains(&b), "bright {b}");
         }
+        // Paired training images (the paper: 175-500 lux), spread over the range.
+        let pairs: Vec<f32> = (0..60).map(|s| lux("pairs", s)).collect();
+        assert!(pairs.iter().all(|l| (174.0..=501.0).contains(l)), "{pairs:?}");
+        let (lo, hi) = pairs.iter().fold((f32::MAX, 0f32), |(a, b), l| (a.min(*l), b.max(*l)));
+        assert!(lo < 250.0 && hi > 420.0, "pairs span {lo}-{hi}");
         // The direct part adds up at the centre.
         let l = Lights::new(&cfg, cfg.scenario("standard").expect("scenario"), 0);
         let direct: f32 = l.points.iter().map(|p| normal_illuminance(p.position, p.intensity)).sum();
