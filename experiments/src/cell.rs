@@ -44,7 +44,18 @@ pub async fn run_node(node: NodeName, cfg: CellConfig) -> anyhow::Result<()> {
         NodeName::Perception => {
             let path = crate::teacher::resolve(&cfg.perception.teacher_weights);
             let w = crate::teacher::load_weights(&path)?;
-            let p = glint_perception::Perception::new(&cfg, &w)?;
+            let student = |p: &str| {
+                let path = crate::teacher::resolve(p);
+                match glint_perception::net::Weights::load(&path) {
+                    Ok(w) => Some(w),
+                    Err(e) => {
+                        tracing::warn!("{e}: its methods will answer that the weights are missing");
+                        None
+                    }
+                }
+            };
+            let (rgb, rgbd) = (student(&cfg.perception.rgb_st_weights), student(&cfg.perception.rgbd_st_weights));
+            let p = glint_perception::Perception::new(&cfg, &w)?.with_students(rgb.as_ref(), rgbd.as_ref())?;
             glint_perception::node::run(session, cfg, p).await
         }
         other => bail!("node {other} is not part of this build yet (available: camera, perception, planner, arm)"),

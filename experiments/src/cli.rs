@@ -96,6 +96,21 @@ pub enum Command {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// Paired RGB-D images of opaque training clutter for supervision transfer, captured
+    /// over Zenoh from a cell started here, filtered (D -> D') and labelled by the teacher.
+    CapturePairs {
+        #[arg(long, default_value = "data/pairs")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 200)]
+        train: usize,
+        #[arg(long, default_value_t = 50)]
+        val: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Clutter frames of each test set captured only to check the filter.
+        #[arg(long, default_value_t = 10)]
+        check: usize,
+    },
     /// Train a network.
     #[command(subcommand)]
     Train(Train),
@@ -148,6 +163,33 @@ pub enum Train {
         #[arg(long, default_value_t = 1e-3)]
         lr: f64,
     },
+    /// RGB-ST: the colour student, from `glint capture-pairs`'s folder.
+    RgbSt(StudentArgs),
+    /// RGBD-ST: the colour-and-depth student.
+    RgbdSt(StudentArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct StudentArgs {
+    #[arg(long, default_value = "data/pairs")]
+    pub data: PathBuf,
+    /// Output folder (default models/rgb-st or models/rgbd-st).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// At most this many epochs (training stops earlier when the validation loss has not
+    /// improved for two).
+    #[arg(long, default_value_t = 30)]
+    pub epochs: usize,
+    /// Augmented crops per epoch.
+    #[arg(long, default_value_t = 4096)]
+    pub crops: usize,
+    #[arg(long, default_value_t = 64)]
+    pub batch: usize,
+    /// Adam's learning rate (the paper: 1e-5).
+    #[arg(long, default_value_t = 1e-5)]
+    pub lr: f64,
 }
 
 #[derive(Debug, Args)]
@@ -411,6 +453,11 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 glint_perception::train::TrainConfig { seed, epochs, batch, learning_rate: lr, ..Default::default() };
             crate::teacher::train_teacher(&data, &out, &tc)?
         }
+        Command::CapturePairs { out, train, val, seed, check } => {
+            crate::pairs::capture_pairs(&cfg, &crate::pairs::PairArgs { out, train, val, seed, check }).await?
+        }
+        Command::Train(Train::RgbSt(a)) => student(&a, "rgb-st", 3)?,
+        Command::Train(Train::RgbdSt(a)) => student(&a, "rgbd-st", 4)?,
         Command::Check(Check::Kinematics { nx, ny, angles }) => crate::checks::kinematics(&cfg, nx, ny, angles)?,
         Command::Check(Check::Labels { grasps, threads, seed, verbose }) => {
             crate::checks::labels(&cfg, grasps, threads, seed, verbose)?
@@ -428,6 +475,19 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 
 /// The whole binary: logging, runtime, command line. Shared by `glint` and the test
 /// harness's copy of it.
+fn student(a: &StudentArgs, name: &str, channels: usize) -> anyhow::Result<bool> {
+    let sc = glint_perception::student::StudentConfig {
+        seed: a.seed,
+        epochs: a.epochs,
+        crops_per_epoch: a.crops,
+        batch: a.batch,
+        learning_rate: a.lr,
+        ..glint_perception::student::StudentConfig::new(channels)
+    };
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("models").join(name));
+    crate::pairs::train(&a.data, &out, name, &sc)
+}
+
 pub fn main_entry() -> ExitCode {
     let filter = tracing_subscriber::EnvFilter::try_from_env("GLINT_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,glint=info"));

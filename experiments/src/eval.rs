@@ -108,6 +108,13 @@ fn rates_by<K: Ord + std::fmt::Display>(rows: &[(K, bool)]) -> String {
         .join(", ")
 }
 
+/// Mean and (population) standard deviation.
+pub fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt())
+}
+
 pub async fn isolated(cfg: &CellConfig, o: &EvalOptions) -> anyhow::Result<bool> {
     let cell = RunningCell::start(cfg, &SIM_NODES).await?;
     cell.wait_ready(cfg, &SIM_NODES, Duration::from_secs(30)).await?;
@@ -120,6 +127,8 @@ pub async fn isolated(cfg: &CellConfig, o: &EvalOptions) -> anyhow::Result<bool>
     for set in &o.sets {
         let objects = cat.set(set).with_context(|| format!("unknown set {set}"))?;
         let (mut ok, mut n) = (0usize, 0usize);
+        // Trial t is attempt t on every object of the set (the paper's trials).
+        let mut per_trial = vec![(0usize, 0usize); o.per_object];
         let mut explained: Vec<(Evidence, f64, bool)> = Vec::new();
         for (i, obj) in objects.iter().enumerate() {
             let mut line = String::new();
@@ -133,6 +142,8 @@ pub async fn isolated(cfg: &CellConfig, o: &EvalOptions) -> anyhow::Result<bool>
                 let good = matches!(&r, Ok(out) if out.held && out.invalid.is_none());
                 ok += good as usize;
                 n += 1;
+                per_trial[t].0 += good as usize;
+                per_trial[t].1 += 1;
                 line.push(if good { '+' } else { '.' });
                 if let Some(renderer) = &renderer {
                     // The camera node renders the same scene with the same seed.
@@ -158,7 +169,8 @@ pub async fn isolated(cfg: &CellConfig, o: &EvalOptions) -> anyhow::Result<bool>
             println!("  {:<28} {line}", obj.name);
         }
         let rate = ok as f64 / n.max(1) as f64;
-        println!("{set:<18} {ok}/{n} = {rate:.3}");
+        let (mean, sd) = mean_sd(&per_trial.iter().map(|(k, m)| *k as f64 / (*m).max(1) as f64).collect::<Vec<_>>());
+        println!("{set:<18} {ok}/{n} = {rate:.3}; over {} trials {mean:.3} +- {sd:.3}", per_trial.len());
         if !explained.is_empty() {
             let by = |f: &dyn Fn(&(Evidence, f64, bool)) -> String| {
                 rates_by(&explained.iter().map(|x| (f(x), x.2)).collect::<Vec<_>>())
@@ -194,4 +206,13 @@ pub async fn isolated(cfg: &CellConfig, o: &EvalOptions) -> anyhow::Result<bool>
         if pass { "PASS" } else { "FAIL" }
     );
     Ok(pass)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn trials_are_summarised_by_their_mean_and_population_spread() {
+        let (m, sd) = super::mean_sd(&[0.8, 1.0, 0.8, 1.0]);
+        assert!((m - 0.9).abs() < 1e-12 && (sd - 0.1).abs() < 1e-12, "{m} {sd}");
+    }
 }

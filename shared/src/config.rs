@@ -28,11 +28,19 @@ pub struct CellConfig {
 pub struct PerceptionConfig {
     /// Weights of the depth teacher (relative paths from the working directory).
     pub teacher_weights: String,
+    /// Weights of the students (RGB-ST, RGBD-ST); a missing file leaves its methods
+    /// answering that the weights are missing, the node still serves the others.
+    pub rgb_st_weights: String,
+    pub rgbd_st_weights: String,
 }
 
 impl Default for PerceptionConfig {
     fn default() -> Self {
-        Self { teacher_weights: "models/teacher/weights.cbor".into() }
+        Self {
+            teacher_weights: "models/teacher/weights.cbor".into(),
+            rgb_st_weights: "models/rgb-st/weights.cbor".into(),
+            rgbd_st_weights: "models/rgbd-st/weights.cbor".into(),
+        }
     }
 }
 
@@ -543,14 +551,12 @@ impl CellConfig {
         }
         for (name, sc) in &l.scenarios {
             let f = |k: &str| format!("lighting.scenarios.{name}.{k}");
-            for (k, v) in
-                [
+            for (k, v) in [
                 ("overhead_lux", sc.overhead_lux),
                 ("lamp_lux", sc.lamp_lux),
                 ("lamp_lux_max", sc.lamp_lux_max),
                 ("overhead_lux_max", sc.overhead_lux_max),
-            ]
-            {
+            ] {
                 if !(v.is_finite() && v >= 0.0) {
                     return Err(invalid(&f(k), format!("must be >= 0, got {v}")));
                 }

@@ -16,7 +16,7 @@ pub const CELL_M: f64 = 0.003;
 
 /// A metric grid on the table plane: cell (r, c) spans x in [x0 + c·res, x0 + (c+1)·res) and
 /// y in [y0 + r·res, ...). Angles are measured from +x toward +y, in the world and on the grid.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Grid {
     pub x0: f64,
     pub y0: f64,
@@ -49,6 +49,8 @@ impl Grid {
 pub struct HeightMap {
     pub grid: Grid,
     pub h: Vec<f32>,
+    /// Cells that got a depth return (the rest were filled from their neighbours).
+    pub valid: Vec<bool>,
 }
 
 impl HeightMap {
@@ -132,8 +134,23 @@ impl HeightMap {
                 "no valid depth over the workspace (every pixel reads 0 or lies outside the grid)".into(),
             ));
         }
+        let mut valid: Vec<bool> = h.iter().map(|x| x.is_finite()).collect();
         fill_holes(&mut h, grid.rows, grid.cols);
-        Ok(Self { grid: *grid, h })
+        // A cell without a return of its own is valid when the pixel that sees it has
+        // depth: a camera coarser than the grid leaves cells between its pixels empty.
+        let cam = pose.inverse();
+        for (i, ok) in valid.iter_mut().enumerate().filter(|(_, ok)| !**ok) {
+            let (x, y) = grid.corner(i / grid.cols, i % grid.cols);
+            let p = cam * Point3::new(x + grid.res / 2.0, y + grid.res / 2.0, h[i] as f64);
+            if p.z <= 1e-6 {
+                continue;
+            }
+            let (u, v) = ((k.fx * p.x / p.z + k.cx).round(), (k.fy * p.y / p.z + k.cy).round());
+            if u >= 0.0 && v >= 0.0 && (u as usize) < w && (v as usize) < hgt {
+                *ok = depth[v as usize * w + u as usize] > 0.0;
+            }
+        }
+        Ok(Self { grid: *grid, h, valid })
     }
 }
 

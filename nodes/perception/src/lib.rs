@@ -1,22 +1,25 @@
 //! Glint perception: the depth teacher (an FC-GQCNN-style network in burn), the metric
 //! height map every frame is resampled to, the grasp policies, and the `propose` node.
 
+pub mod colour;
 pub mod heightmap;
 pub mod net;
 pub mod node;
+pub mod pairs;
 pub mod policy;
 pub mod propose;
+pub mod student;
 pub mod train;
 
 pub use heightmap::{Grid, HeightMap};
-pub use propose::{Choice, Perception, Policy};
+pub use propose::{Choice, METHODS, Method, Perception, Policy};
 
 /// What perception can fail on.
 #[derive(Debug, thiserror::Error)]
 pub enum PerceptionError {
     #[error("bad frame: {0}")]
     BadFrame(String),
-    #[error("unknown method {0:?} (known: fc-gqcnn)")]
+    #[error("unknown method {0:?} (known: fc-gqcnn, rgb-st, rgbd-st, rgbd-m, adaptive)")]
     UnknownMethod(String),
     #[error("unknown policy {0:?} (known: argmax, random-crop)")]
     UnknownPolicy(String),

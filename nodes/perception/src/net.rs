@@ -37,10 +37,17 @@ pub struct GraspNet {
 }
 
 impl GraspNet {
+    /// The depth teacher (one input channel).
     pub fn new(device: &Device) -> Self {
+        Self::with_inputs(device, 1)
+    }
+
+    /// The same network on `channels` input channels (3: RGB-ST, 4: RGBD-ST): only the
+    /// first layer widens, as in the paper's students.
+    pub fn with_inputs(device: &Device, channels: usize) -> Self {
         let c = |i: usize, o: usize, k: usize| Conv2dConfig::new([i, o], [k, k]).init(device);
         Self {
-            conv1: c(1, 16, 5),
+            conv1: c(channels, 16, 5),
             conv2: c(16, 32, 3),
             conv3: c(32, 32, 3),
             fc3: c(32, 64, 4),
@@ -50,7 +57,12 @@ impl GraspNet {
         }
     }
 
-    /// `[n, 1, h, w]` normalised input -> `[n, 16, (h - 32) / 4 + 1, ...]` logits.
+    /// Input channels of the first layer.
+    pub fn inputs(&self) -> usize {
+        self.conv1.weight.val().dims()[1]
+    }
+
+    /// `[n, c, h, w]` normalised input -> `[n, 16, (h - 32) / 4 + 1, ...]` logits.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let x = self.pool.forward(relu(self.conv1.forward(x)));
         let x = self.pool.forward(relu(self.conv2.forward(x)));
@@ -85,7 +97,22 @@ pub struct NamedTensor {
     pub values: Vec<u8>,
 }
 
+/// The teacher's architecture (depth only).
 pub const ARCH: &str = "glint-fcgq-32x3mm-v1";
+/// RGB-ST's (3 channels: colour on the workspace grid).
+pub const ARCH_RGB: &str = "glint-fcgq-32x3mm-rgb-v1";
+/// RGBD-ST's (4 channels: colour and the height map).
+pub const ARCH_RGBD: &str = "glint-fcgq-32x3mm-rgbd-v1";
+
+/// The architecture name of a network with `channels` inputs.
+pub fn arch_of(channels: usize) -> Option<&'static str> {
+    match channels {
+        1 => Some(ARCH),
+        3 => Some(ARCH_RGB),
+        4 => Some(ARCH_RGBD),
+        _ => None,
+    }
+}
 
 struct Collect(Vec<NamedTensor>);
 impl ModuleVisitor for Collect {
@@ -124,16 +151,25 @@ impl Weights {
     pub fn from_net(net: &GraspNet, input_mean: f32, input_std: f32) -> Self {
         let mut c = Collect(Vec::new());
         net.visit(&mut c);
-        Self { schema: 1, arch: ARCH.into(), input_mean, input_std, tensors: c.0 }
+        let arch = arch_of(net.inputs()).unwrap_or("glint-fcgq-32x3mm-unknown");
+        Self { schema: 1, arch: arch.into(), input_mean, input_std, tensors: c.0 }
+    }
+
+    /// Input channels of the architecture named in the file.
+    pub fn channels(&self) -> Result<usize, PerceptionError> {
+        (1..=4).find(|c| arch_of(*c) == Some(self.arch.as_str())).ok_or_else(|| {
+            PerceptionError::Weights(format!(
+                "architecture {:?}, this build runs {ARCH:?}, {ARCH_RGB:?} and {ARCH_RGBD:?}",
+                self.arch
+            ))
+        })
     }
 
     pub fn to_net(&self, device: &Device) -> Result<GraspNet, PerceptionError> {
-        if self.arch != ARCH {
-            return Err(PerceptionError::Weights(format!("architecture {:?}, this build runs {ARCH:?}", self.arch)));
-        }
+        let channels = self.channels()?;
         let n = self.tensors.len();
         let mut a = Assign { tensors: self.tensors.clone().into_iter(), error: None };
-        let net = GraspNet::new(device).map(&mut a);
+        let net = GraspNet::with_inputs(device, channels).map(&mut a);
         if let Some(e) = a.error {
             return Err(PerceptionError::Weights(e));
         }

@@ -95,3 +95,39 @@ impl Teacher {
         sigmoid(self.net.forward(input)).into_data().try_to_vec::<f32>().unwrap_or_default()
     }
 }
+
+/// A student network ready to run: RGB-ST (colour on the grid) or RGBD-ST (colour and
+/// the height map).
+#[derive(Debug)]
+pub struct Student {
+    pub net: GraspNet,
+    pub channels: usize,
+    pub device: Device,
+}
+
+impl Student {
+    pub fn from_weights(w: &Weights, device: Device) -> Result<Self, PerceptionError> {
+        let channels = w.channels()?;
+        if channels == 1 {
+            return Err(PerceptionError::Weights(format!("{:?} is the depth teacher, not a student", w.arch)));
+        }
+        Ok(Self { net: w.to_net(&device)?, channels, device })
+    }
+
+    /// Success probabilities `[ANGLES, oh, ow]` over the grid of `colour` (RGBD-ST also
+    /// reads `hm`, on the same grid).
+    pub fn score(
+        &self,
+        colour: &crate::colour::ColourMap,
+        hm: Option<&HeightMap>,
+    ) -> Result<Vec<f32>, PerceptionError> {
+        let g = colour.grid;
+        let mut x: Vec<f32> = colour.c.iter().map(|v| crate::pairs::colour_in(*v)).collect();
+        if self.channels == 4 {
+            let hm = hm.ok_or_else(|| PerceptionError::BadFrame("RGBD-ST needs the depth image".into()))?;
+            x.extend(hm.h.iter().map(|h| crate::pairs::height_in(*h)));
+        }
+        let input = Tensor::<4>::from_data(TensorData::new(x, [1, self.channels, g.rows, g.cols]), &self.device);
+        Ok(sigmoid(self.net.forward(input)).into_data().try_to_vec::<f32>().unwrap_or_default())
+    }
+}

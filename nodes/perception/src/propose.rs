@@ -7,9 +7,10 @@ use glint_shared::msg::{Grasp, Header, Proposal, RgbdFrame, SCHEMA_VERSION, Scor
 use glint_shared::rng::Rng;
 
 use crate::PerceptionError;
+use crate::colour::ColourMap;
 use crate::heightmap::{Grid, HeightMap};
 use crate::net::{ANGLES, CROP, Weights};
-use crate::policy::{ScoreMap, Teacher, bin_angle, depth_bins};
+use crate::policy::{ScoreMap, Student, Teacher, bin_angle, depth_bins};
 
 /// How one grasp is chosen from the dense scores.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,6 +33,50 @@ impl Policy {
     }
 }
 
+/// The grasp methods (the paper's four, and an adaptive fusion beyond it).
+pub const METHODS: [&str; 5] = ["fc-gqcnn", "rgb-st", "rgbd-st", "rgbd-m", "adaptive"];
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// The depth teacher alone, max over grasp heights.
+    FcGqcnn,
+    /// The colour student; no grasp height (guarded descent).
+    RgbSt,
+    /// The colour-and-depth student; no grasp height (guarded descent).
+    RgbdSt,
+    /// The paper's late fusion: (teacher + RGB-ST) / 2 per cell and angle.
+    RgbdM,
+    /// Fusion weighted per cell by the depth validity around the grasp centre.
+    Adaptive,
+}
+
+impl Method {
+    pub fn parse(name: &str) -> Result<Self, PerceptionError> {
+        Ok(match name {
+            "fc-gqcnn" => Self::FcGqcnn,
+            "rgb-st" => Self::RgbSt,
+            "rgbd-st" => Self::RgbdSt,
+            "rgbd-m" => Self::RgbdM,
+            "adaptive" => Self::Adaptive,
+            other => return Err(PerceptionError::UnknownMethod(other.into())),
+        })
+    }
+}
+
+/// Half side of the square of cells around a grasp centre whose depth validity weighs the
+/// modalities in `adaptive` (4 cells: a 27 mm square, the closed jaw's footprint).
+pub const VALIDITY_HALF: usize = 4;
+
+/// One method's dense scores: per angle bin k and output cell (i, j), at `(k oh + i) ow + j`,
+/// a probability and the grasp height it holds (`None`: the guarded descent).
+#[derive(Debug, Clone)]
+pub struct Dense {
+    pub oh: usize,
+    pub ow: usize,
+    pub p: Vec<f32>,
+    pub z: Vec<Option<f32>>,
+}
+
 /// What perception answers: the `perception/propose` reply itself (its header is filled
 /// by whoever sends it).
 pub type Choice = Proposal;
@@ -40,6 +85,9 @@ pub type Choice = Proposal;
 #[derive(Debug)]
 pub struct Perception {
     pub teacher: Teacher,
+    /// The students, when their weights were given ([`Perception::with_students`]).
+    pub rgb_st: Option<Student>,
+    pub rgbd_st: Option<Student>,
     pub grid: Grid,
     /// Lowest TCP height a grasp may ask for, m.
     pub min_tcp_m: f32,
@@ -64,6 +112,8 @@ impl Perception {
         let jaw = glint_shared::grasp_quality::Jaw::sawyer(&robot);
         Ok(Self {
             teacher: Teacher::from_weights(weights, crate::device())?,
+            rgb_st: None,
+            rgbd_st: None,
             grid: Grid::centred(hx, hy, CROP / 2),
             min_tcp_m: cfg.planner.min_tcp_height_m as f32,
             half_size: [hx - 0.01, hy - 0.01],
@@ -82,18 +132,101 @@ impl Perception {
         x.abs() + dx <= self.walls[0] - self.wall_margin_m && y.abs() + dy <= self.walls[1] - self.wall_margin_m
     }
 
+    /// Adds the students (either may be left out: their methods then answer that the
+    /// weights are missing).
+    pub fn with_students(mut self, rgb: Option<&Weights>, rgbd: Option<&Weights>) -> Result<Self, PerceptionError> {
+        let load = |w: Option<&Weights>, want: usize| -> Result<Option<Student>, PerceptionError> {
+            let Some(w) = w else { return Ok(None) };
+            let s = Student::from_weights(w, crate::device())?;
+            if s.channels != want {
+                return Err(PerceptionError::Weights(format!(
+                    "{:?} has {} input channels, {want} wanted",
+                    w.arch, s.channels
+                )));
+            }
+            Ok(Some(s))
+        };
+        self.rgb_st = load(rgb, 3)?;
+        self.rgbd_st = load(rgbd, 4)?;
+        Ok(self)
+    }
+
+    fn student(&self, m: Method) -> Result<&Student, PerceptionError> {
+        let (s, name) = match m {
+            Method::RgbdSt => (&self.rgbd_st, "rgbd-st"),
+            _ => (&self.rgb_st, "rgb-st"),
+        };
+        s.as_ref().ok_or_else(|| {
+            PerceptionError::Weights(format!("no {name} weights loaded (make them with `glint train {name}`)"))
+        })
+    }
+
+    /// The teacher's dense scores, max over grasp heights, with the height of the best.
+    fn teacher_dense(&self, hm: &HeightMap) -> (Dense, Vec<f32>) {
+        let zs = depth_bins(hm, self.min_tcp_m);
+        let s = self.teacher.score(hm, &zs);
+        let n = ANGLES * s.oh * s.ow;
+        let mut p = vec![f32::NEG_INFINITY; n];
+        let mut z = vec![None; n];
+        for (b, zb) in zs.iter().enumerate() {
+            for (q, (pp, zz)) in p.iter_mut().zip(z.iter_mut()).enumerate() {
+                let v = s.p[b * n + q];
+                if v > *pp {
+                    *pp = v;
+                    *zz = Some(*zb);
+                }
+            }
+        }
+        (Dense { oh: s.oh, ow: s.ow, p, z }, zs)
+    }
+
+    /// Share of cells with a depth return in the square of `VALIDITY_HALF` around corner (r, c).
+    fn validity(hm: &HeightMap, r: usize, c: usize) -> f32 {
+        let g = hm.grid;
+        let (r0, r1) = (r.saturating_sub(VALIDITY_HALF), (r + VALIDITY_HALF).min(g.rows));
+        let (c0, c1) = (c.saturating_sub(VALIDITY_HALF), (c + VALIDITY_HALF).min(g.cols));
+        let n = ((r1 - r0) * (c1 - c0)).max(1);
+        let ok = (r0..r1).map(|rr| (c0..c1).filter(|cc| hm.valid[rr * g.cols + cc]).count()).sum::<usize>();
+        ok as f32 / n as f32
+    }
+
     /// Chooses a grasp in `frame` with `method` and `policy`.
     pub fn propose(&self, frame: &RgbdFrame, method: &str, policy: Policy) -> Result<Choice, PerceptionError> {
-        if method != "fc-gqcnn" {
-            return Err(PerceptionError::UnknownMethod(method.into()));
-        }
+        let m = Method::parse(method)?;
         let hm = HeightMap::from_frame(frame, &self.grid, None)?;
         let pose = frame.camera_pose.to_isometry();
-        Ok(self.choose(&hm, policy, |x, y, z| {
+        let project = |x: f64, y: f64, z: f64| {
             let p = pose.inverse() * Point3::new(x, y, z);
             let k = &frame.intrinsics;
             ([k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy], p.z)
-        }))
+        };
+        if m == Method::FcGqcnn {
+            return Ok(self.choose(&hm, policy, project));
+        }
+        let colour = ColourMap::from_frame(frame, &self.grid)?;
+        let student = self.student(if m == Method::RgbdSt { Method::RgbdSt } else { Method::RgbSt })?;
+        let sp = student.score(&colour, Some(&hm))?;
+        let (oh, ow) = (crate::net::out_len(self.grid.rows), crate::net::out_len(self.grid.cols));
+        let dense = match m {
+            Method::RgbSt | Method::RgbdSt => Dense { oh, ow, z: vec![None; sp.len()], p: sp },
+            _ => {
+                let (t, _) = self.teacher_dense(&hm);
+                let mut d = Dense { oh, ow, p: vec![0.0; sp.len()], z: vec![None; sp.len()] };
+                for q in 0..sp.len() {
+                    let idx = q % (oh * ow);
+                    let (r, c) = ScoreMap::corner(idx / ow, idx % ow);
+                    let v = Self::validity(&hm, r, c);
+                    let w = if m == Method::RgbdM { 0.5 } else { v };
+                    d.p[q] = w * t.p[q] + (1.0 - w) * sp[q];
+                    // A grasp height only where the grasp centre itself has depth.
+                    let centre = (r.saturating_sub(1)..r + 1)
+                        .all(|rr| (c.saturating_sub(1)..c + 1).all(|cc| hm.valid[rr * hm.grid.cols + cc]));
+                    d.z[q] = if centre { t.z[q] } else { None };
+                }
+                d
+            }
+        };
+        Ok(self.choose_dense(&hm, &dense, None, policy, project))
     }
 
     /// Refines a chosen grasp below the dense map's 4-cell (12 mm) stride and its grasp-height
@@ -155,40 +288,48 @@ impl Perception {
         out
     }
 
-    /// Scores `hm` and applies the policy; `project` maps a world point to (pixel, depth).
+    /// FC-GQCNN: the teacher's scores over `hm`, grasp centres on the depth's object mask,
+    /// the choice refined between cells; `project` maps a world point to (pixel, depth).
     pub fn choose(&self, hm: &HeightMap, policy: Policy, project: impl Fn(f64, f64, f64) -> ([f64; 2], f64)) -> Choice {
-        let zs = depth_bins(hm, self.min_tcp_m);
-        let s = self.teacher.score(hm, &zs);
-        let g = hm.grid;
-        // Cells a grasp may be centred on: inside the workspace, on an object.
+        let (dense, zs) = self.teacher_dense(hm);
         let objects = object_mask(hm, self.min_object_m);
-        let allowed: Vec<bool> = (0..s.oh * s.ow)
+        let step = if zs.len() > 1 { zs[1] - zs[0] } else { 0.01 };
+        self.choose_dense(hm, &dense, Some((&objects, step)), policy, project)
+    }
+
+    /// Applies the policy to one method's dense scores. With `depth_mask` (the depth
+    /// method's object mask and its grasp-height step), grasp centres must lie on an object
+    /// and the choice is refined by the teacher; without it, any cell of the workspace may
+    /// hold a grasp (methods that read colour find objects by their own scores).
+    pub fn choose_dense(
+        &self,
+        hm: &HeightMap,
+        s: &Dense,
+        depth_mask: Option<(&[bool], f32)>,
+        policy: Policy,
+        project: impl Fn(f64, f64, f64) -> ([f64; 2], f64),
+    ) -> Choice {
+        let g = hm.grid;
+        let cells = s.oh * s.ow;
+        // Cells a grasp may be centred on: inside the workspace (and on an object).
+        let allowed: Vec<bool> = (0..cells)
             .map(|idx| {
                 let (r, c) = ScoreMap::corner(idx / s.ow, idx % s.ow);
                 let (x, y) = g.corner(r, c);
-                x.abs() <= self.half_size[0] && y.abs() <= self.half_size[1] && on_object(&objects, &g, r, c)
+                x.abs() <= self.half_size[0]
+                    && y.abs() <= self.half_size[1]
+                    && depth_mask.is_none_or(|(objects, _)| on_object(objects, &g, r, c))
             })
             .collect();
-        // Best (probability, bin, angle) per cell.
-        let mut best = vec![(f32::NEG_INFINITY, 0usize, 0usize); s.oh * s.ow];
-        let fit: Vec<bool> = (0..s.oh * s.ow * ANGLES)
-            .map(|i| {
-                let (idx, k) = (i / ANGLES, i % ANGLES);
-                let (r, c) = ScoreMap::corner(idx / s.ow, idx % s.ow);
-                let (x, y) = g.corner(r, c);
-                self.fits(x, y, k)
-            })
-            .collect();
-        for b in 0..zs.len() {
-            for k in 0..ANGLES {
-                for (idx, slot) in best.iter_mut().enumerate() {
-                    if !fit[idx * ANGLES + k] {
-                        continue;
-                    }
-                    let p = s.get(b, k, idx / s.ow, idx % s.ow);
-                    if p > slot.0 {
-                        *slot = (p, b, k);
-                    }
+        // Best (probability, angle) per cell over the angles whose fingers fit.
+        let mut best = vec![(f32::NEG_INFINITY, 0usize); cells];
+        for (idx, slot) in best.iter_mut().enumerate() {
+            let (r, c) = ScoreMap::corner(idx / s.ow, idx % s.ow);
+            let (x, y) = g.corner(r, c);
+            for k in (0..ANGLES).filter(|&k| self.fits(x, y, k)) {
+                let p = s.p[k * cells + idx];
+                if p > slot.0 {
+                    *slot = (p, k);
                 }
             }
         }
@@ -249,20 +390,26 @@ impl Perception {
                 score_map,
             };
         };
-        let (p, b, k) = best[c];
+        let (p, k) = best[c];
+        let z = s.z[k * cells + c];
         let (r, col) = ScoreMap::corner(c / s.ow, c % s.ow);
-        let step = if zs.len() > 1 { zs[1] - zs[0] } else { 0.01 };
-        let (p, r, col, k, z) =
-            if self.refine { self.refine(hm, &objects, (p, r, col, k, zs[b]), step) } else { (p, r, col, k, zs[b]) };
+        let (p, r, col, k, z) = match (depth_mask, z) {
+            (Some((objects, step)), Some(z)) if self.refine => {
+                let (p, r, col, k, z) = self.refine(hm, objects, (p, r, col, k, z), step);
+                (p, r, col, k, Some(z))
+            }
+            _ => (p, r, col, k, z),
+        };
         let (x, y) = g.corner(r, col);
         let angle = bin_angle(k);
-        let z = z as f64;
-        let (pixel, depth) = project(x, y, z);
-        let (p2, _) = project(x + 0.01 * angle.cos(), y + 0.01 * angle.sin(), z);
+        // Without a grasp height the pixel is taken at the top of what the cell holds.
+        let zp = z.unwrap_or_else(|| hm.at(r.min(g.rows - 1), col.min(g.cols - 1)).max(0.0)) as f64;
+        let (pixel, depth) = project(x, y, zp);
+        let (p2, _) = project(x + 0.01 * angle.cos(), y + 0.01 * angle.sin(), zp);
         Choice {
             schema: SCHEMA_VERSION,
             header: Header::new(0, "world"),
-            grasp: Some(Grasp { x_m: x, y_m: y, angle_rad: angle, z_m: Some(z), quality: Some(p as f64) }),
+            grasp: Some(Grasp { x_m: x, y_m: y, angle_rad: angle, z_m: z.map(|z| z as f64), quality: Some(p as f64) }),
             reason,
             pixel,
             image_angle_rad: (p2[1] - pixel[1]).atan2(p2[0] - pixel[0]),

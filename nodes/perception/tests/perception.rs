@@ -177,3 +177,58 @@ fn grasps_whose_fingers_meet_a_wall_are_not_proposed() {
     assert!(p.fits(x, 0.0, glint_perception::net::ANGLES / 2));
     assert!(p.fits(0.0, 0.0, 0));
 }
+
+#[test]
+fn every_method_answers_and_only_depth_gives_a_grasp_height_where_depth_is() {
+    let device = glint_perception::device();
+    device.seed(6);
+    let rgb = Weights::from_net(&GraspNet::with_inputs(&device, 3), 0.0, 0.05);
+    let rgbd = Weights::from_net(&GraspNet::with_inputs(&device, 4), 0.0, 0.05);
+    assert_eq!(
+        (rgb.arch.as_str(), rgbd.arch.as_str()),
+        (glint_perception::net::ARCH_RGB, glint_perception::net::ARCH_RGBD)
+    );
+    let bare = perception();
+    let f = frame(&depth_of_scene(0.05));
+    // Without student weights the student methods say what to run.
+    for m in ["rgb-st", "rgbd-st", "rgbd-m", "adaptive"] {
+        let e = bare.propose(&f, m, Policy::Argmax).expect_err("no weights");
+        assert!(e.to_string().contains("glint train"), "{m}: {e}");
+    }
+    let p = perception().with_students(Some(&rgb), Some(&rgbd)).expect("students");
+    // Teacher weights are not a student's, and a student's channels must fit its slot.
+    assert!(perception().with_students(Some(&rgbd), None).is_err());
+    for m in glint_perception::METHODS {
+        let c = p.propose(&f, m, Policy::Argmax).unwrap_or_else(|e| panic!("{m}: {e}"));
+        let g = c.grasp.unwrap_or_else(|| panic!("{m}: {}", c.reason));
+        match m {
+            // The students predict no height: the planner's guarded descent.
+            "rgb-st" | "rgbd-st" => assert!(g.z_m.is_none(), "{m}: {g:?}"),
+            "fc-gqcnn" => assert!(g.z_m.is_some(), "{m}: {g:?}"),
+            // Fusion holds a height where the grasp centre has depth (all of this frame).
+            _ => assert!(g.z_m.is_some(), "{m}: {g:?}"),
+        }
+    }
+    // Where the frame has no depth at all around the box, fusion keeps no height there.
+    let mut holes = depth_of_scene(0.05);
+    let pose = top_down();
+    for (i, d) in holes.iter_mut().enumerate() {
+        let (u, v) = ((i % K.width as usize) as f64, (i / K.width as usize) as f64);
+        let p = pose * Point3::new((u - K.cx) / K.fx * 0.65, (v - K.cy) / K.fy * 0.65, 0.65);
+        if p.x.abs() < 0.04 && p.y.abs() < 0.04 {
+            *d = 0.0;
+        }
+    }
+    let c = p.propose(&frame(&holes), "rgbd-m", Policy::Argmax).expect("rgbd-m");
+    let g = c.grasp.expect("grasp");
+    if g.x_m.abs() < 0.03 && g.y_m.abs() < 0.03 {
+        assert!(g.z_m.is_none(), "a grasp centred in the hole has no height: {g:?}");
+    }
+    // Unknown methods are named with the known ones; a frame without colour is refused.
+    let e = p.propose(&f, "dex-net", Policy::Argmax).expect_err("method");
+    assert!(glint_perception::METHODS.iter().all(|m| e.to_string().contains(m)), "{e}");
+    let mut no_colour = f.clone();
+    no_colour.rgb.clear();
+    let e = p.propose(&no_colour, "rgb-st", Policy::Argmax).expect_err("colour");
+    assert!(matches!(e, PerceptionError::BadFrame(_)) && e.to_string().contains("rgb"), "{e}");
+}

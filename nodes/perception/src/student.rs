@@ -1,0 +1,260 @@
+//! Training of the students (RGB-ST, RGBD-ST) on the teacher's labels of paired images:
+//! the teacher's architecture with its first layer widened to 3 or 4 channels, randomly
+//! initialised, soft binary cross-entropy against the labels, Adam.
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::activation::sigmoid;
+use burn::tensor::{Device, Tensor, TensorData};
+use serde::{Deserialize, Serialize};
+
+use glint_shared::rng::Rng;
+
+use crate::PerceptionError;
+use crate::net::{ANGLES, GraspNet, Weights, out_len, soft_bce_with_logits};
+use crate::pairs::{Augment, HEIGHT_STD, PairImage, PairSet, crop, object_cells};
+use crate::train::{Metrics, average_precision};
+
+/// A label at or above this counts as a good grasp for precision and AP (the teacher's
+/// own decision threshold).
+pub const GOOD: f32 = 0.5;
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StudentConfig {
+    /// 3 (RGB-ST) or 4 (RGBD-ST).
+    pub channels: usize,
+    pub seed: u64,
+    pub epochs: usize,
+    /// Augmented crops drawn per epoch.
+    pub crops_per_epoch: usize,
+    pub batch: usize,
+    pub learning_rate: f64,
+    /// Crop side, cells (96 cells = 29 cm, 17 x 17 output cells).
+    pub side: usize,
+    /// Validation crops per validation image (fixed by the seed, the same every epoch).
+    pub val_crops_per_image: usize,
+    /// Training stops when the validation loss has not improved for this many epochs
+    /// (or after `epochs`); the best epoch's weights are kept.
+    pub patience: usize,
+}
+
+impl StudentConfig {
+    pub fn new(channels: usize) -> Self {
+        Self {
+            channels,
+            seed: 7,
+            epochs: 30,
+            crops_per_epoch: 4096,
+            batch: 64,
+            learning_rate: 1e-5,
+            side: 96,
+            val_crops_per_image: 8,
+            patience: 2,
+        }
+    }
+}
+
+/// Progress after each batch.
+#[derive(Debug)]
+pub struct StudentProgress {
+    pub epoch: usize,
+    pub step: usize,
+    pub steps: usize,
+    pub loss: f64,
+    /// At the end of an epoch: its validation figures.
+    pub validation: Option<Metrics>,
+}
+
+fn tensors(crops: &[crate::pairs::Crop], cfg: &StudentConfig, device: &Device) -> (Tensor<4>, Tensor<4>, Tensor<4>) {
+    let (n, s, o) = (crops.len(), cfg.side, out_len(cfg.side));
+    let x: Vec<f32> = crops.iter().flat_map(|c| c.input.iter().copied()).collect();
+    let t: Vec<f32> = crops.iter().flat_map(|c| c.target.iter().copied()).collect();
+    let m: Vec<f32> = crops.iter().flat_map(|c| c.mask.iter().copied()).collect();
+    (
+        Tensor::from_data(TensorData::new(x, [n, cfg.channels, s, s]), device),
+        Tensor::from_data(TensorData::new(t, [n, ANGLES, o, o]), device),
+        Tensor::from_data(TensorData::new(m, [n, ANGLES, o, o]), device),
+    )
+}
+
+/// The validation crops: for each validation image, crops at seeded positions and
+/// rotations (no colour jitter), the same for every epoch and every student.
+pub fn validation_plan(set: &PairSet, per_image: usize, seed: u64) -> Vec<(usize, Augment)> {
+    let mut rng = Rng::fork(seed, 0x7A1);
+    let mut out = Vec::new();
+    for (i, im) in set.val.iter().enumerate() {
+        let near = object_cells(im, &set.grid, set.half_size);
+        for _ in 0..per_image {
+            let a = Augment::draw(&mut rng, set.half_size, &near);
+            out.push((i, Augment { brightness: 1.0, contrast: 1.0, gains: [1.0; 3], ..a }));
+        }
+    }
+    out
+}
+
+/// Loss and agreement with the teacher's labels on the validation crops.
+pub fn evaluate(
+    net: &GraspNet,
+    set: &PairSet,
+    plan: &[(usize, Augment)],
+    cfg: &StudentConfig,
+    device: &Device,
+) -> Metrics {
+    let mut scored = Vec::new();
+    let (mut loss, mut weight) = (0.0f64, 0.0f64);
+    for chunk in plan.chunks(32) {
+        let crops: Vec<_> =
+            chunk.iter().map(|(i, a)| crop(&set.val[*i], &set.grid, a, cfg.side, cfg.channels)).collect();
+        let (x, t, m) = tensors(&crops, cfg, device);
+        let logits = net.forward(x);
+        let msum: f64 = crops.iter().map(|c| c.mask.iter().sum::<f32>() as f64).sum();
+        loss += soft_bce_with_logits(logits.clone(), t, m).into_scalar::<f32>() as f64 * msum;
+        weight += msum;
+        let p: Vec<f32> = sigmoid(logits).into_data().try_to_vec::<f32>().unwrap_or_default();
+        let all = crops.iter().flat_map(|c| c.target.iter().zip(&c.mask));
+        for (pp, (t, m)) in p.iter().zip(all) {
+            if *m > 0.0 {
+                scored.push((*pp, *t >= GOOD));
+            }
+        }
+    }
+    let tp = scored.iter().filter(|s| s.0 >= GOOD && s.1).count();
+    let fp = scored.iter().filter(|s| s.0 >= GOOD && !s.1).count();
+    let fneg = scored.iter().filter(|s| s.0 < GOOD && s.1).count();
+    let n = scored.len();
+    Metrics {
+        samples: n,
+        positives: tp + fneg,
+        precision: tp as f64 / (tp + fp).max(1) as f64,
+        recall: tp as f64 / (tp + fneg).max(1) as f64,
+        accuracy: (n - fp - fneg) as f64 / n.max(1) as f64,
+        average_precision: average_precision(&mut scored),
+        loss: loss / weight.max(1.0),
+    }
+}
+
+/// Trains a student; returns the weights of the epoch with the lowest validation loss
+/// and the validation metrics after each epoch.
+pub fn train_student(
+    set: &PairSet,
+    cfg: &StudentConfig,
+    mut progress: impl FnMut(&StudentProgress),
+) -> Result<(Weights, Vec<Metrics>), PerceptionError> {
+    if !matches!(cfg.channels, 3 | 4) {
+        return Err(PerceptionError::Data(format!("a student has 3 or 4 input channels, not {}", cfg.channels)));
+    }
+    if set.train.is_empty() || set.val.is_empty() {
+        return Err(PerceptionError::Data(format!(
+            "{} training and {} validation images: both must be non-empty",
+            set.train.len(),
+            set.val.len()
+        )));
+    }
+    if cfg.side < 32 || cfg.batch == 0 {
+        return Err(PerceptionError::Data(format!("crop side {} (>= 32) and batch {} (>= 1)", cfg.side, cfg.batch)));
+    }
+    let plain = crate::device();
+    plain.seed(cfg.seed);
+    let device = crate::device().autodiff();
+    device.seed(cfg.seed);
+    let mut net = GraspNet::with_inputs(&device, cfg.channels);
+    let mut optim = AdamConfig::new().init();
+    let mut rng = Rng::fork(cfg.seed, 13);
+    let plan = validation_plan(set, cfg.val_crops_per_image, cfg.seed);
+    let steps = cfg.crops_per_epoch.div_ceil(cfg.batch);
+    let near: Vec<Vec<[f64; 2]>> = set.train.iter().map(|im| object_cells(im, &set.grid, set.half_size)).collect();
+    let mut history: Vec<Metrics> = Vec::new();
+    let mut best: Option<(f64, Weights)> = None;
+    for epoch in 0..cfg.epochs {
+        let mut running = 0.0;
+        for step in 0..steps {
+            let draws: Vec<(&PairImage, Augment)> = (0..cfg.batch)
+                .map(|_| {
+                    let i = rng.below(set.train.len() as u64) as usize;
+                    (&set.train[i], Augment::draw(&mut rng, set.half_size, &near[i]))
+                })
+                .collect();
+            let crops: Vec<_> = draws.iter().map(|(im, a)| crop(im, &set.grid, a, cfg.side, cfg.channels)).collect();
+            let (x, t, m) = tensors(&crops, cfg, &device);
+            let loss = soft_bce_with_logits(net.forward(x), t, m);
+            let l = loss.clone().into_scalar::<f32>() as f64;
+            running = if step == 0 { l } else { 0.95 * running + 0.05 * l };
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            net = optim.step(cfg.learning_rate, net, grads);
+            progress(&StudentProgress { epoch, step: step + 1, steps, loss: running, validation: None });
+        }
+        let w = Weights::from_net(&net, 0.0, HEIGHT_STD);
+        let m = evaluate(&w.to_net(&plain)?, set, &plan, cfg, &plain);
+        let loss = m.loss;
+        progress(&StudentProgress { epoch, step: steps, steps, loss: running, validation: Some(m.clone()) });
+        history.push(m);
+        if best.as_ref().is_none_or(|b| loss < b.0) {
+            best = Some((loss, w));
+        }
+        let best_epoch = history.iter().enumerate().min_by(|a, b| a.1.loss.total_cmp(&b.1.loss)).map_or(0, |b| b.0);
+        if epoch >= best_epoch + cfg.patience {
+            break;
+        }
+    }
+    let (_, w) = best.ok_or_else(|| PerceptionError::Data("no epoch was trained".into()))?;
+    Ok((w, history))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::heightmap::Grid;
+    use crate::net::out_len;
+
+    fn tiny_set() -> PairSet {
+        let grid = Grid { x0: -0.1, y0: -0.1, res: 0.003, cols: 66, rows: 66 };
+        let n = grid.rows * grid.cols;
+        let nl = ANGLES * out_len(grid.rows) * out_len(grid.cols);
+        let image = |seed: u64| {
+            let mut rng = Rng::new(seed);
+            PairImage {
+                seed,
+                objects: 1,
+                lux: 300.0,
+                validity: 1.0,
+                colour: (0..3 * n).map(|_| rng.below(256) as u8).collect(),
+                height_dmm: (0..n).map(|i| if i % 7 == 0 { 300 } else { 0 }).collect(),
+                labels: (0..nl).map(|_| rng.below(256) as u8).collect(),
+            }
+        };
+        PairSet { grid, half_size: [0.05, 0.05], train: vec![image(1), image(2)], val: vec![image(3)] }
+    }
+
+    #[test]
+    fn the_papers_training_settings_are_the_defaults() {
+        let c = StudentConfig::new(3);
+        // Adam 1e-5, batch 64 (protocols.md, Method); the teacher's decision threshold.
+        assert_eq!((c.learning_rate, c.batch, GOOD), (1e-5, 64, 0.5));
+        // Until the validation loss stops improving: two epochs without a new best.
+        assert_eq!(c.patience, 2);
+        assert_eq!(crate::pairs::ROTATIONS, 32);
+    }
+
+    #[test]
+    fn the_same_seed_gives_byte_identical_weights_and_another_seed_others() {
+        let set = tiny_set();
+        let cfg = StudentConfig {
+            side: 40,
+            batch: 4,
+            crops_per_epoch: 8,
+            epochs: 1,
+            val_crops_per_image: 2,
+            ..StudentConfig::new(4)
+        };
+        let bytes = |cfg: &StudentConfig| -> Vec<u8> {
+            let (w, h) = train_student(&set, cfg, |_| {}).expect("trains");
+            assert_eq!(h.len(), 1);
+            w.tensors.iter().flat_map(|t| t.values.clone()).collect()
+        };
+        let a = bytes(&cfg);
+        assert_eq!(a, bytes(&cfg));
+        assert_ne!(a, bytes(&StudentConfig { seed: 8, ..cfg.clone() }));
+        // Channels other than 3 or 4 are refused by name.
+        let e = train_student(&set, &StudentConfig { channels: 2, ..cfg }, |_| {}).unwrap_err();
+        assert!(e.to_string().contains("3 or 4"), "{e}");
+    }
+}
