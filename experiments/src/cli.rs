@@ -111,6 +111,13 @@ pub enum Command {
         #[arg(long, default_value_t = 10)]
         check: usize,
     },
+    /// The paper's Figure 4: colour, depth and every method's score map for test objects.
+    Heatmaps {
+        #[arg(long, default_value = "heatmaps.png")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 4)]
+        seed: u64,
+    },
     /// Train a network.
     #[command(subcommand)]
     Train(Train),
@@ -283,6 +290,8 @@ pub enum Check {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// RGB-ST's top grasp on the real PrimeSense colour frames.
+    Students,
     /// Depth and colour figures of the camera per object category.
     Sensor {
         #[arg(long, default_value_t = 20)]
@@ -456,6 +465,7 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::CapturePairs { out, train, val, seed, check } => {
             crate::pairs::capture_pairs(&cfg, &crate::pairs::PairArgs { out, train, val, seed, check }).await?
         }
+        Command::Heatmaps { out, seed } => crate::heatmaps::heatmaps(&cfg, &out, seed)?,
         Command::Train(Train::RgbSt(a)) => student(&a, "rgb-st", 3)?,
         Command::Train(Train::RgbdSt(a)) => student(&a, "rgbd-st", 4)?,
         Command::Check(Check::Kinematics { nx, ny, angles }) => crate::checks::kinematics(&cfg, nx, ny, angles)?,
@@ -465,6 +475,7 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Check(Check::Teacher { weights, scenes, threads }) => {
             crate::teacher::check_teacher(&cfg, &crate::teacher::resolve(&weights), scenes, threads)?
         }
+        Command::Check(Check::Students) => crate::pairs::check_students(&cfg, &crate::real::real_frames_dir())?,
         Command::Check(Check::Sensor { scenes }) => crate::sensor_check::sensor(&cfg, scenes)?,
         Command::Check(Check::Grasps { attempts, threads, seed, verbose }) => {
             crate::checks::grasps(&cfg, attempts, threads, seed, verbose)?

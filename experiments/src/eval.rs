@@ -132,7 +132,7 @@ pub async fn isolated(cfg: &CellConfig, o: &EvalOptions) -> anyhow::Result<bool>
         let mut explained: Vec<(Evidence, f64, bool)> = Vec::new();
         for (i, obj) in objects.iter().enumerate() {
             let mut line = String::new();
-            for t in 0..o.per_object {
+            for (t, trial) in per_trial.iter_mut().enumerate() {
                 let seed = o.seed + 1000 * i as u64 + t as u64;
                 let scene = client
                     .reset(seed, ObjectSelection::Named { names: vec![obj.name.clone()] })
@@ -142,8 +142,8 @@ pub async fn isolated(cfg: &CellConfig, o: &EvalOptions) -> anyhow::Result<bool>
                 let good = matches!(&r, Ok(out) if out.held && out.invalid.is_none());
                 ok += good as usize;
                 n += 1;
-                per_trial[t].0 += good as usize;
-                per_trial[t].1 += 1;
+                trial.0 += good as usize;
+                trial.1 += 1;
                 line.push(if good { '+' } else { '.' });
                 if let Some(renderer) = &renderer {
                     // The camera node renders the same scene with the same seed.

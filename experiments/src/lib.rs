@@ -10,6 +10,7 @@ pub mod checks;
 pub mod cli;
 pub mod client;
 pub mod eval;
+pub mod heatmaps;
 pub mod pairs;
 pub mod real;
 pub mod run;

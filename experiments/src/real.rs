@@ -90,6 +90,8 @@ pub struct RealFrame {
     pub depth: Vec<f32>,
     /// true = object.
     pub mask: Vec<bool>,
+    /// 8-bit RGB from `color_N.png`, when the folder has it.
+    pub colour: Option<Vec<u8>>,
 }
 
 /// Frame `i` of a folder, checked against the folder's intrinsics.
@@ -115,7 +117,23 @@ pub fn read_frame(dir: &Path, i: usize) -> anyhow::Result<RealFrame> {
         k.width,
         k.height
     );
-    Ok(RealFrame { index: i, intrinsics: k, depth, mask: m.pixels().map(|p| p.0[0] > 127).collect() })
+    let cpath = dir.join(format!("color_{i}.png"));
+    let colour = if cpath.exists() {
+        let c = image::open(&cpath).with_context(|| format!("reading {}", cpath.display()))?.to_rgb8();
+        anyhow::ensure!(
+            (c.width(), c.height()) == (k.width, k.height),
+            "{} is {} x {}, not {} x {}",
+            cpath.display(),
+            c.width(),
+            c.height(),
+            k.width,
+            k.height
+        );
+        Some(c.into_raw())
+    } else {
+        None
+    };
+    Ok(RealFrame { index: i, intrinsics: k, depth, mask: m.pixels().map(|p| p.0[0] > 127).collect(), colour })
 }
 
 /// Every frame 0, 1, ... of a folder until the first missing `depth_N.npy`.

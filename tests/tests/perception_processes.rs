@@ -73,7 +73,24 @@ async fn capture_propose_plan_execute_between_processes_and_bad_frames_are_refus
     assert!(k == "BadInput" && m.contains("depth"), "{k}: {m}");
     let (k, m) =
         remote(timeout(STEP, c.propose(frame.clone(), "dex-net", "argmax", 1)).await.expect("in time").unwrap_err());
-    assert!(k == "BadInput" && m.contains("unknown method"), "{k}: {m}");
+    assert!(k == "BadInput" && m.contains("unknown method") && m.contains("rgbd-m"), "{k}: {m}");
+    // The colour methods: no colour, colour of the wrong size, NaN depth for RGB-D.
+    let mut no_colour = frame.clone();
+    no_colour.rgb.clear();
+    let (k, m) =
+        remote(timeout(STEP, c.propose(no_colour, "rgb-st", "argmax", 1)).await.expect("in time").unwrap_err());
+    assert!(k == "BadInput" && m.contains("rgb has 0 bytes"), "{k}: {m}");
+    let mut wrong = frame.clone();
+    wrong.rgb.truncate(3 * 320 * 240);
+    let (k, m) = remote(timeout(STEP, c.propose(wrong, "rgbd-m", "argmax", 1)).await.expect("in time").unwrap_err());
+    assert!(k == "BadInput" && m.contains("rgb has 230400 bytes"), "{k}: {m}");
+    let mut nan = frame.clone();
+    nan.depth_m[800..804].copy_from_slice(&f32::NAN.to_le_bytes());
+    for method in ["rgbd-st", "rgbd-m", "adaptive"] {
+        let (k, m) =
+            remote(timeout(STEP, c.propose(nan.clone(), method, "argmax", 1)).await.expect("in time").unwrap_err());
+        assert!(k == "BadInput" && m.contains("non-finite"), "{method}: {k}: {m}");
+    }
     let (k, m) =
         remote(timeout(STEP, c.propose(frame.clone(), "fc-gqcnn", "greedy", 1)).await.expect("in time").unwrap_err());
     assert!(k == "BadInput" && m.contains("unknown policy"), "{k}: {m}");
@@ -85,9 +102,12 @@ async fn capture_propose_plan_execute_between_processes_and_bad_frames_are_refus
     let (k, m) = remote(garbage);
     assert!(k == "BadInput" && m.contains("ProposeRequest"), "{k}: {m}");
 
-    // Still serving, with the paper's policy too.
-    let p = timeout(STEP, c.propose(frame, "fc-gqcnn", "random-crop", 4)).await.expect("in time").expect("propose");
+    // Still serving, with the paper's policy too, and the shipped RGB-ST answers.
+    let p =
+        timeout(STEP, c.propose(frame.clone(), "fc-gqcnn", "random-crop", 4)).await.expect("in time").expect("propose");
     assert!(p.grasp.is_some() || p.reason.contains("random crops"), "{p:?}");
+    let p = timeout(STEP, c.propose(frame, "rgb-st", "argmax", 1)).await.expect("in time").expect("rgb-st");
+    assert!(p.grasp.is_some_and(|g| g.z_m.is_none()), "RGB-ST grasps with the guarded descent: {p:?}");
     for p in &mut procs.0 {
         assert!(p.try_wait().expect("status").is_none(), "a node process exited");
     }

@@ -190,6 +190,40 @@ impl Perception {
         ok as f32 / n as f32
     }
 
+    /// One method's dense scores over the frame's height map `hm` (every angle and output
+    /// cell, with the grasp height each holds): what the policies choose from and what the
+    /// heatmaps show.
+    pub fn dense_of(&self, frame: &RgbdFrame, hm: &HeightMap, m: Method) -> Result<Dense, PerceptionError> {
+        if m == Method::FcGqcnn {
+            return Ok(self.teacher_dense(hm).0);
+        }
+        let colour = ColourMap::from_frame(frame, &self.grid)?;
+        let student = self.student(if m == Method::RgbdSt { Method::RgbdSt } else { Method::RgbSt })?;
+        let sp = student.score(&colour, Some(hm))?;
+        let (oh, ow) = (crate::net::out_len(self.grid.rows), crate::net::out_len(self.grid.cols));
+        Ok(match m {
+            Method::FcGqcnn | Method::RgbSt | Method::RgbdSt => Dense { oh, ow, z: vec![None; sp.len()], p: sp },
+            _ => {
+                let (t, _) = self.teacher_dense(hm);
+                let mut d = Dense { oh, ow, p: vec![0.0; sp.len()], z: vec![None; sp.len()] };
+                let cells = oh * ow;
+                for idx in 0..cells {
+                    let (r, c) = ScoreMap::corner(idx / ow, idx % ow);
+                    let w = if m == Method::RgbdM { 0.5 } else { Self::validity(hm, r, c) };
+                    // A grasp height only where the grasp centre itself has depth.
+                    let centre = (r.saturating_sub(1)..r + 1)
+                        .all(|rr| (c.saturating_sub(1)..c + 1).all(|cc| hm.valid[rr * hm.grid.cols + cc]));
+                    for k in 0..ANGLES {
+                        let q = k * cells + idx;
+                        d.p[q] = w * t.p[q] + (1.0 - w) * sp[q];
+                        d.z[q] = if centre { t.z[q] } else { None };
+                    }
+                }
+                d
+            }
+        })
+    }
+
     /// Chooses a grasp in `frame` with `method` and `policy`.
     pub fn propose(&self, frame: &RgbdFrame, method: &str, policy: Policy) -> Result<Choice, PerceptionError> {
         let m = Method::parse(method)?;
@@ -203,29 +237,7 @@ impl Perception {
         if m == Method::FcGqcnn {
             return Ok(self.choose(&hm, policy, project));
         }
-        let colour = ColourMap::from_frame(frame, &self.grid)?;
-        let student = self.student(if m == Method::RgbdSt { Method::RgbdSt } else { Method::RgbSt })?;
-        let sp = student.score(&colour, Some(&hm))?;
-        let (oh, ow) = (crate::net::out_len(self.grid.rows), crate::net::out_len(self.grid.cols));
-        let dense = match m {
-            Method::RgbSt | Method::RgbdSt => Dense { oh, ow, z: vec![None; sp.len()], p: sp },
-            _ => {
-                let (t, _) = self.teacher_dense(&hm);
-                let mut d = Dense { oh, ow, p: vec![0.0; sp.len()], z: vec![None; sp.len()] };
-                for q in 0..sp.len() {
-                    let idx = q % (oh * ow);
-                    let (r, c) = ScoreMap::corner(idx / ow, idx % ow);
-                    let v = Self::validity(&hm, r, c);
-                    let w = if m == Method::RgbdM { 0.5 } else { v };
-                    d.p[q] = w * t.p[q] + (1.0 - w) * sp[q];
-                    // A grasp height only where the grasp centre itself has depth.
-                    let centre = (r.saturating_sub(1)..r + 1)
-                        .all(|rr| (c.saturating_sub(1)..c + 1).all(|cc| hm.valid[rr * hm.grid.cols + cc]));
-                    d.z[q] = if centre { t.z[q] } else { None };
-                }
-                d
-            }
-        };
+        let dense = self.dense_of(frame, &hm, m)?;
         Ok(self.choose_dense(&hm, &dense, None, policy, project))
     }
 
