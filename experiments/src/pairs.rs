@@ -279,3 +279,19 @@ pub fn check_students(cfg: &CellConfig, dir: &Path) -> anyhow::Result<bool> {
     println!("summary: RGB-ST's top grasp on the segmask in {on}/{n} real colour frames (no target)");
     Ok(n > 0)
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_filter_and_the_scene_sizes_are_the_documented_ones() {
+        // D -> D': 0.75, set from opaque frames only (docs/students.md); the paper's
+        // training clutter: 1 to 8 objects.
+        assert_eq!((super::MIN_VALIDITY, super::MAX_OBJECTS), (0.75, 8));
+        // The paper's data: 200 training and 50 validation images.
+        let cli = <crate::cli::Cli as clap::Parser>::try_parse_from(["glint", "capture-pairs"]).expect("parses");
+        match cli.command {
+            crate::cli::Command::CapturePairs { train, val, .. } => assert_eq!((train, val), (200, 50)),
+            other => panic!("{other:?}"),
+        }
+    }
+}

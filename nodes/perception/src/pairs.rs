@@ -311,6 +311,14 @@ mod tests {
     }
 
     #[test]
+    fn object_cells_and_input_scales_are_the_documented_ones() {
+        // An object stands 4 mm above the table (as perception's object mask); colour
+        // (c - 0.5) / 0.25, height h / 5 cm.
+        assert_eq!((OBJECT_M, COLOUR_MEAN, COLOUR_STD, HEIGHT_STD), (0.004, 0.5, 0.25, 0.05));
+        assert_eq!((colour_in(1.0), height_in(0.1)), (2.0, 2.0));
+    }
+
+    #[test]
     fn rotations_shift_the_angle_bins_by_one_per_step_and_mirrors_reverse_them() {
         assert_eq!(ROTATIONS, 32);
         let a = Augment { rotation: 3, ..Augment::plain([0.0, 0.0]) };

@@ -224,6 +224,8 @@ fn every_method_answers_and_only_depth_gives_a_grasp_height_where_depth_is() {
     if g.x_m.abs() < 0.03 && g.y_m.abs() < 0.03 {
         assert!(g.z_m.is_none(), "a grasp centred in the hole has no height: {g:?}");
     }
+    // The adaptive weight is the depth validity over the jaw's 27 mm footprint.
+    assert_eq!(glint_perception::propose::VALIDITY_HALF, 4);
     // Unknown methods are named with the known ones; a frame without colour is refused.
     let e = p.propose(&f, "dex-net", Policy::Argmax).expect_err("method");
     assert!(glint_perception::METHODS.iter().all(|m| e.to_string().contains(m)), "{e}");
