@@ -210,6 +210,8 @@ pub fn train(data: &Path, out: &Path, name: &str, sc: &StudentConfig) -> anyhow:
             m.samples
         );
     }
+    // The weights are those of the epoch with the lowest validation loss.
+    let best = history.iter().enumerate().min_by(|a, b| a.1.loss.total_cmp(&b.1.loss)).map_or(0, |b| b.0);
     std::fs::create_dir_all(out)?;
     w.save(&out.join("weights.cbor"))?;
     let prov = serde_json::json!({
@@ -218,6 +220,7 @@ pub fn train(data: &Path, out: &Path, name: &str, sc: &StudentConfig) -> anyhow:
         "architecture": arch_of(sc.channels),
         "data": std::fs::read_to_string(data.join("manifest.json")).ok().and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok()),
         "validation_metrics_per_epoch": history,
+        "shipped_epoch": best + 1,
         "seconds": t0.elapsed().as_secs_f64(),
     });
     std::fs::write(out.join(format!("{name}.json")), serde_json::to_string_pretty(&prov)?)?;
