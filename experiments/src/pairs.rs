@@ -264,12 +264,7 @@ pub fn check_students(cfg: &CellConfig, dir: &Path) -> anyhow::Result<bool> {
         };
         let c = p.propose(&frame, "rgb-st", Policy::Argmax)?;
         let [u, v] = c.pixel;
-        let hit = c.grasp.is_some()
-            && u >= 0.0
-            && v >= 0.0
-            && (u as u32) < k.width
-            && (v as u32) < k.height
-            && f.mask[v as usize * k.width as usize + u as usize];
+        let hit = c.grasp.is_some() && f.on_mask(c.pixel);
         println!(
             "  real frame {}: RGB-ST top grasp at pixel ({u:.0}, {v:.0}), p {:.3}: {}",
             f.index,

@@ -136,6 +136,18 @@ pub fn read_frame(dir: &Path, i: usize) -> anyhow::Result<RealFrame> {
     Ok(RealFrame { index: i, intrinsics: k, depth, mask: m.pixels().map(|p| p.0[0] > 127).collect(), colour })
 }
 
+impl RealFrame {
+    /// Whether image point `pixel` lies on the object's segmask (false outside the image).
+    pub fn on_mask(&self, [u, v]: [f64; 2]) -> bool {
+        let k = &self.intrinsics;
+        u >= 0.0
+            && v >= 0.0
+            && (u as u32) < k.width
+            && (v as u32) < k.height
+            && self.mask[v as usize * k.width as usize + u as usize]
+    }
+}
+
 /// Every frame 0, 1, ... of a folder until the first missing `depth_N.npy`.
 pub fn read_frames(dir: &Path) -> anyhow::Result<Vec<RealFrame>> {
     let mut out = Vec::new();

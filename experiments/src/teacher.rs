@@ -260,13 +260,7 @@ pub fn real_frame_grasps(cfg: &CellConfig, w: &Weights, dir: &Path) -> anyhow::R
             let q = inv * nalgebra::Point3::new(x, y, z);
             ([k.fx * q.x / q.z + k.cx, k.fy * q.y / q.z + k.cy], q.z)
         });
-        let [u, v] = c.pixel;
-        let on = c.grasp.is_some()
-            && u >= 0.0
-            && v >= 0.0
-            && (u as u32) < k.width
-            && (v as u32) < k.height
-            && f.mask[v as usize * k.width as usize + u as usize];
+        let on = c.grasp.is_some() && f.on_mask(c.pixel);
         out.push((i, c.pixel, on));
     }
     Ok(out)

@@ -107,7 +107,7 @@ async fn capture_propose_plan_execute_between_processes_and_bad_frames_are_refus
         timeout(STEP, c.propose(frame.clone(), "fc-gqcnn", "random-crop", 4)).await.expect("in time").expect("propose");
     assert!(p.grasp.is_some() || p.reason.contains("random crops"), "{p:?}");
     let p = timeout(STEP, c.propose(frame, "rgb-st", "argmax", 1)).await.expect("in time").expect("rgb-st");
-    assert!(p.grasp.is_some_and(|g| g.z_m.is_none()), "RGB-ST grasps with the guarded descent: {p:?}");
+    assert!(p.grasp.as_ref().is_some_and(|g| g.z_m.is_none()), "RGB-ST grasps with the guarded descent: {p:?}");
     for p in &mut procs.0 {
         assert!(p.try_wait().expect("status").is_none(), "a node process exited");
     }

@@ -481,16 +481,21 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_depth_step_gives_every_pixel_a_verdict_and_no_depth_in_between() {
-        // Left half of the image at disparity 50, right half at 58: windows straddling
-        // the step correlate with either depth over part of the window only.
+    /// A 160 x 60 IR image: the left half at disparity 50, the right half at 58.
+    fn depth_step() -> (usize, usize, DotPattern, Vec<f32>) {
         let (w, h) = (160, 60);
         let pat = DotPattern::new(-100, -10, 300, 90, 3.0, 0.6);
         let ir: Vec<f32> = (0..h)
             .flat_map(|y| (0..w).map(move |x| (x, y)))
             .map(|(x, y)| 400.0 * pat.at(x as f64 - if x < 80 { 50.0 } else { 58.0 }, y as f64))
             .collect();
+        (w, h, pat, ir)
+    }
+
+    #[test]
+    fn a_depth_step_gives_every_pixel_a_verdict_and_no_depth_in_between() {
+        // Windows straddling the step correlate with either depth over part of it only.
+        let (w, h, pat, ir) = depth_step();
         let m = match_ir(&ir, w, h, &Reference::new(&pat, w, h, &params()), &params());
         let row = 30 * w;
         assert_eq!(m.verdict[row + 40], Verdict::Matched);
@@ -508,12 +513,7 @@ mod tests {
     fn shiftable_windows_match_the_pixels_beside_a_depth_step_on_their_own_side() {
         // The same step as above: centred windows lose the pixels whose window straddles
         // it; windows shifted up to 4 px keep them, each at its own side's disparity.
-        let (w, h) = (160, 60);
-        let pat = DotPattern::new(-100, -10, 300, 90, 3.0, 0.6);
-        let ir: Vec<f32> = (0..h)
-            .flat_map(|y| (0..w).map(move |x| (x, y)))
-            .map(|(x, y)| 400.0 * pat.at(x as f64 - if x < 80 { 50.0 } else { 58.0 }, y as f64))
-            .collect();
+        let (w, h, pat, ir) = depth_step();
         let near_step = |shift: usize| {
             let p = MatchParams { shift, min_ncc: 0.8, ..params() };
             let m = match_ir(&ir, w, h, &Reference::new(&pat, w, h, &p), &p);
