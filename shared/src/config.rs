@@ -32,6 +32,11 @@ pub struct PerceptionConfig {
     /// answering that the weights are missing, the node still serves the others.
     pub rgb_st_weights: String,
     pub rgbd_st_weights: String,
+    /// Fusion (`rgbd-m`, `adaptive`) grasps at the teacher's grasp height where the grasp
+    /// centre has depth (true), or always with the guarded descent, as the paper's RGBD-M
+    /// (its fused grasps have no height; choosing one from both modalities is its named
+    /// future work).
+    pub fused_grasp_height: bool,
 }
 
 impl Default for PerceptionConfig {
@@ -40,6 +45,7 @@ impl Default for PerceptionConfig {
             teacher_weights: "models/teacher/weights.cbor".into(),
             rgb_st_weights: "models/rgb-st/weights.cbor".into(),
             rgbd_st_weights: "models/rgbd-st/weights.cbor".into(),
+            fused_grasp_height: true,
         }
     }
 }

@@ -103,6 +103,9 @@ pub struct Perception {
     pub walls: [f64; 2],
     pub finger_reach_m: f64,
     pub wall_margin_m: f64,
+    /// Fused grasps take the teacher's height where the grasp centre has depth
+    /// (`perception.fused_grasp_height`).
+    pub fused_height: bool,
 }
 
 impl Perception {
@@ -122,6 +125,7 @@ impl Perception {
             walls: [hx, hy],
             finger_reach_m: jaw.open_gap / 2.0 + jaw.finger_thickness,
             wall_margin_m: cfg.planner.collision_margin_m + jaw.finger_width / 2.0 + 0.002,
+            fused_height: cfg.perception.fused_grasp_height,
         })
     }
 
@@ -216,7 +220,7 @@ impl Perception {
                     for k in 0..ANGLES {
                         let q = k * cells + idx;
                         d.p[q] = w * t.p[q] + (1.0 - w) * sp[q];
-                        d.z[q] = if centre { t.z[q] } else { None };
+                        d.z[q] = if centre && self.fused_height { t.z[q] } else { None };
                     }
                 }
                 d

@@ -233,4 +233,9 @@ fn every_method_answers_and_only_depth_gives_a_grasp_height_where_depth_is() {
     no_colour.rgb.clear();
     let e = p.propose(&no_colour, "rgb-st", Policy::Argmax).expect_err("colour");
     assert!(matches!(e, PerceptionError::BadFrame(_)) && e.to_string().contains("rgb"), "{e}");
+    // The paper's RGBD-M: fused grasps without a height, whatever the depth.
+    let mut p = p;
+    p.fused_height = false;
+    let c = p.propose(&f, "rgbd-m", Policy::Argmax).expect("rgbd-m");
+    assert!(c.grasp.as_ref().is_some_and(|g| g.z_m.is_none()), "{c:?}");
 }
