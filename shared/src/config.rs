@@ -33,9 +33,9 @@ pub struct PerceptionConfig {
     pub rgb_st_weights: String,
     pub rgbd_st_weights: String,
     /// Fusion (`rgbd-m`, `adaptive`) grasps at the teacher's grasp height where the grasp
-    /// centre has depth (true), or always with the guarded descent, as the paper's RGBD-M
-    /// (its fused grasps have no height; choosing one from both modalities is its named
-    /// future work).
+    /// centre has depth (true), or always with the guarded descent (false, the default), as
+    /// the paper's RGBD-M (its fused grasps have no height; choosing one from both
+    /// modalities is its named future work).
     pub fused_grasp_height: bool,
 }
 
@@ -45,7 +45,7 @@ impl Default for PerceptionConfig {
             teacher_weights: "models/teacher/weights.cbor".into(),
             rgb_st_weights: "models/rgb-st/weights.cbor".into(),
             rgbd_st_weights: "models/rgbd-st/weights.cbor".into(),
-            fused_grasp_height: true,
+            fused_grasp_height: false,
         }
     }
 }

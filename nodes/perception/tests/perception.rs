@@ -195,7 +195,10 @@ fn every_method_answers_and_only_depth_gives_a_grasp_height_where_depth_is() {
         let e = bare.propose(&f, m, Policy::Argmax).expect_err("no weights");
         assert!(e.to_string().contains("glint train"), "{m}: {e}");
     }
-    let p = perception().with_students(Some(&rgb), Some(&rgbd)).expect("students");
+    let mut p = perception().with_students(Some(&rgb), Some(&rgbd)).expect("students");
+    // The paper's RGBD-M has no grasp height: the default.
+    assert!(!p.fused_height);
+    p.fused_height = true;
     // Teacher weights are not a student's, and a student's channels must fit its slot.
     assert!(perception().with_students(Some(&rgbd), None).is_err());
     for m in glint_perception::METHODS {
