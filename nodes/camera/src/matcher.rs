@@ -289,16 +289,20 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
                     }
                     let j = y - y0;
                     // Band row j is score row j + s; its shifts are rows j .. j + 2s.
-                    srow.copy_from_slice(&line[(j + s) * w..(j + s + 1) * w]);
-                    for e in j..=j + 2 * s {
-                        if e != j + s {
+                    let own = &line[(j + s) * w..(j + s + 1) * w];
+                    let row: &[f32] = if s == 0 {
+                        own
+                    } else {
+                        srow.copy_from_slice(own);
+                        for e in (j..=j + 2 * s).filter(|e| *e != j + s) {
                             for (d_, v) in srow.iter_mut().zip(&line[e * w..(e + 1) * w]) {
                                 *d_ = d_.max(*v);
                             }
                         }
-                    }
+                        &srow
+                    };
                     let lo = j * w;
-                    for (x, &sc) in srow.iter().enumerate().take(xb).skip(xa) {
+                    for (x, &sc) in row.iter().enumerate().take(xb).skip(xa) {
                         let li = lo + x;
                         let (s1, s2) = (prev1[li], prev2[li]);
                         // The score at d - 1 is a peak if it beats both neighbours.
