@@ -12,7 +12,7 @@ use glint_shared::rng::Rng;
 use crate::PerceptionError;
 use crate::net::{ANGLES, GraspNet, Weights, out_len, soft_bce_with_logits};
 use crate::pairs::{Augment, HEIGHT_STD, PairImage, PairSet, crop, object_cells};
-use crate::train::{Metrics, average_precision};
+use crate::train::Metrics;
 
 /// A label at or above this counts as a good grasp for precision and AP (the teacher's
 /// own decision threshold).
@@ -117,19 +117,8 @@ pub fn evaluate(
             }
         }
     }
-    let tp = scored.iter().filter(|s| s.0 >= GOOD && s.1).count();
-    let fp = scored.iter().filter(|s| s.0 >= GOOD && !s.1).count();
-    let fneg = scored.iter().filter(|s| s.0 < GOOD && s.1).count();
-    let n = scored.len();
-    Metrics {
-        samples: n,
-        positives: tp + fneg,
-        precision: tp as f64 / (tp + fp).max(1) as f64,
-        recall: tp as f64 / (tp + fneg).max(1) as f64,
-        accuracy: (n - fp - fneg) as f64 / n.max(1) as f64,
-        average_precision: average_precision(&mut scored),
-        loss: loss / weight.max(1.0),
-    }
+    // The teacher's decision threshold, GOOD, is the one `Metrics::of` calls a grasp good at.
+    Metrics::of(&mut scored, loss / weight.max(1.0))
 }
 
 /// Trains a student; returns the weights of the epoch with the lowest validation loss

@@ -272,19 +272,27 @@ pub fn evaluate(net: &GraspNet, ds: &Dataset, idx: &[usize], mean: f32, sd: f32,
             scored.push((p[j * ANGLES + s.angle as usize], s.quality >= ROBUST));
         }
     }
-    let tp = scored.iter().filter(|s| s.0 >= 0.5 && s.1).count();
-    let fp = scored.iter().filter(|s| s.0 >= 0.5 && !s.1).count();
-    let fneg = scored.iter().filter(|s| s.0 < 0.5 && s.1).count();
     let n = scored.len();
-    let positives = tp + fneg;
-    Metrics {
-        samples: n,
-        positives,
-        precision: tp as f64 / (tp + fp).max(1) as f64,
-        recall: tp as f64 / positives.max(1) as f64,
-        accuracy: (n - fp - fneg) as f64 / n.max(1) as f64,
-        average_precision: average_precision(&mut scored),
-        loss: loss / n.max(1) as f64,
+    Metrics::of(&mut scored, loss / n.max(1) as f64)
+}
+
+impl Metrics {
+    /// Figures of (score, label) pairs, a score >= 0.5 calling a grasp good, and the mean loss.
+    pub fn of(scored: &mut [(f32, bool)], loss: f64) -> Self {
+        let tp = scored.iter().filter(|s| s.0 >= 0.5 && s.1).count();
+        let fp = scored.iter().filter(|s| s.0 >= 0.5 && !s.1).count();
+        let fneg = scored.iter().filter(|s| s.0 < 0.5 && s.1).count();
+        let n = scored.len();
+        let positives = tp + fneg;
+        Self {
+            samples: n,
+            positives,
+            precision: tp as f64 / (tp + fp).max(1) as f64,
+            recall: tp as f64 / positives.max(1) as f64,
+            accuracy: (n - fp - fneg) as f64 / n.max(1) as f64,
+            average_precision: average_precision(scored),
+            loss,
+        }
     }
 }
 
