@@ -224,11 +224,13 @@ pub fn train(data: &Path, out: &Path, name: &str, sc: &StudentConfig) -> anyhow:
         "seconds": t0.elapsed().as_secs_f64(),
     });
     std::fs::write(out.join(format!("{name}.json")), serde_json::to_string_pretty(&prov)?)?;
-    let last = history.last().cloned().unwrap_or_default();
+    let m = &history[best];
     println!(
-        "summary: {name} validation loss {:.4}, AP {:.3}, {:.0} s -> {}",
-        last.loss,
-        last.average_precision,
+        "summary: {name} epoch {} of {} kept (lowest validation loss): loss {:.4}, AP {:.3}, {:.0} s -> {}",
+        best + 1,
+        history.len(),
+        m.loss,
+        m.average_precision,
         t0.elapsed().as_secs_f64(),
         out.display()
     );
