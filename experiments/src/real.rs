@@ -94,6 +94,21 @@ pub struct RealFrame {
     pub colour: Option<Vec<u8>>,
 }
 
+/// An image of the frame's size, or an error naming the file and both sizes.
+fn open_sized(path: &Path, k: &Intrinsics) -> anyhow::Result<image::DynamicImage> {
+    let img = image::open(path).with_context(|| format!("reading {}", path.display()))?;
+    anyhow::ensure!(
+        (img.width(), img.height()) == (k.width, k.height),
+        "{} is {} x {}, not {} x {}",
+        path.display(),
+        img.width(),
+        img.height(),
+        k.width,
+        k.height
+    );
+    Ok(img)
+}
+
 /// Frame `i` of a folder, checked against the folder's intrinsics.
 pub fn read_frame(dir: &Path, i: usize) -> anyhow::Result<RealFrame> {
     let k = read_intrinsics(dir)?;
@@ -106,33 +121,9 @@ pub fn read_frame(dir: &Path, i: usize) -> anyhow::Result<RealFrame> {
         k.width,
         k.height
     );
-    let mpath = dir.join(format!("segmask_{i}.png"));
-    let m = image::open(&mpath).with_context(|| format!("reading {}", mpath.display()))?.to_luma8();
-    anyhow::ensure!(
-        (m.width(), m.height()) == (k.width, k.height),
-        "{} is {} x {}, not {} x {}",
-        mpath.display(),
-        m.width(),
-        m.height(),
-        k.width,
-        k.height
-    );
+    let m = open_sized(&dir.join(format!("segmask_{i}.png")), &k)?.to_luma8();
     let cpath = dir.join(format!("color_{i}.png"));
-    let colour = if cpath.exists() {
-        let c = image::open(&cpath).with_context(|| format!("reading {}", cpath.display()))?.to_rgb8();
-        anyhow::ensure!(
-            (c.width(), c.height()) == (k.width, k.height),
-            "{} is {} x {}, not {} x {}",
-            cpath.display(),
-            c.width(),
-            c.height(),
-            k.width,
-            k.height
-        );
-        Some(c.into_raw())
-    } else {
-        None
-    };
+    let colour = if cpath.exists() { Some(open_sized(&cpath, &k)?.to_rgb8().into_raw()) } else { None };
     Ok(RealFrame { index: i, intrinsics: k, depth, mask: m.pixels().map(|p| p.0[0] > 127).collect(), colour })
 }
 

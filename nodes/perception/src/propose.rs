@@ -202,7 +202,7 @@ impl Perception {
             return Ok(self.teacher_dense(hm).0);
         }
         let colour = ColourMap::from_frame(frame, &self.grid)?;
-        let student = self.student(if m == Method::RgbdSt { Method::RgbdSt } else { Method::RgbSt })?;
+        let student = self.student(m)?;
         let sp = student.score(&colour, Some(hm))?;
         let (oh, ow) = (crate::net::out_len(self.grid.rows), crate::net::out_len(self.grid.cols));
         Ok(match m {
