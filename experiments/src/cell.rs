@@ -62,10 +62,11 @@ pub async fn run_node(node: NodeName, cfg: CellConfig) -> anyhow::Result<()> {
     }
 }
 
-/// A running cell: router session plus node tasks. Dropping it stops everything.
+/// A running cell: a session (the router's, or a client's when the cell joins another
+/// router) plus node tasks. Dropping it stops everything.
 #[derive(Debug)]
 pub struct RunningCell {
-    pub router: zenoh::Session,
+    pub session: zenoh::Session,
     pub nodes: JoinSet<anyhow::Result<()>>,
 }
 
@@ -73,12 +74,29 @@ impl RunningCell {
     /// Starts the router and `nodes` in this process.
     pub async fn start(cfg: &CellConfig, nodes: &[NodeName]) -> anyhow::Result<Self> {
         let router = open_router(cfg).await?;
-        let mut set = JoinSet::new();
+        let mut cell = Self { session: router, nodes: JoinSet::new() };
+        cell.add_cell(cfg, nodes);
+        Ok(cell)
+    }
+
+    /// Starts `nodes` in this process as clients of a router that is already running
+    /// (another process's `glint up` or `glint router`, or a router of another machine).
+    pub async fn join(cfg: &CellConfig, nodes: &[NodeName]) -> anyhow::Result<Self> {
+        let session = bus::open_client(&cfg.zenoh, CONNECT_WAIT)
+            .await
+            .with_context(|| format!("cannot reach the router at {}", cfg.zenoh.router))?;
+        let mut cell = Self { session, nodes: JoinSet::new() };
+        cell.add_cell(cfg, nodes);
+        Ok(cell)
+    }
+
+    /// Starts `nodes` of another cell (`cfg.cell.id`) on this router, in this process.
+    pub fn add_cell(&mut self, cfg: &CellConfig, nodes: &[NodeName]) {
         for &n in nodes {
             let c = cfg.clone();
-            set.spawn(async move { run_node(n, c).await.with_context(|| format!("node {n}")) });
+            let id = cfg.cell.id.clone();
+            self.nodes.spawn(async move { run_node(n, c).await.with_context(|| format!("cell {id}: node {n}")) });
         }
-        Ok(Self { router, nodes: set })
     }
 
     /// Waits until every node's liveliness token is visible, or fails after `wait`.
@@ -86,7 +104,7 @@ impl RunningCell {
         let keys = glint_shared::keys::Keys::new(&cfg.cell.id);
         let t0 = std::time::Instant::now();
         loop {
-            let live = bus::live_nodes(&self.router, &keys.alive_all(), Duration::from_millis(500)).await?;
+            let live = bus::live_nodes(&self.session, &keys.alive_all(), Duration::from_millis(500)).await?;
             if nodes.iter().all(|n| live.iter().any(|l| l == n.as_str())) {
                 return Ok(());
             }
@@ -97,11 +115,11 @@ impl RunningCell {
         }
     }
 
-    /// Stops the nodes and closes the router.
+    /// Stops the nodes and closes the session (the router, when this cell started it).
     pub async fn stop(mut self) {
         self.nodes.abort_all();
         while self.nodes.join_next().await.is_some() {}
-        let _ = self.router.close().await;
+        let _ = self.session.close().await;
     }
 }
 

@@ -44,8 +44,14 @@ pub struct Common {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run the whole simulated cell (router, planner, arm) in this process until Ctrl-C.
-    Up,
+    /// Run the whole simulated cell (router, camera, perception, planner, arm) in this
+    /// process until Ctrl-C.
+    Up {
+        /// Join the router on the configured endpoint instead of starting one (a second
+        /// cell in another process: `glint --cell cell2 up --join`).
+        #[arg(long)]
+        join: bool,
+    },
     /// Run only the cell's Zenoh router.
     Router,
     /// Run one node as its own process (a client of the router).
@@ -121,6 +127,16 @@ pub enum Command {
     /// Train a network.
     #[command(subcommand)]
     Train(Train),
+    /// Run an experiment file (`experiments/*.toml`) over Zenoh into its database.
+    #[command(subcommand)]
+    Experiment(ExperimentCmd),
+    /// Tables (Markdown, CSV) and a plot from an experiment's database, the paper beside.
+    Report {
+        /// An experiment name (its database `results/<name>.sqlite`) or a database path.
+        experiment: String,
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
     /// Success rates through a cell started in this process.
     #[command(subcommand)]
     Eval(Eval),
@@ -150,6 +166,27 @@ pub enum Eval {
         /// depth at the grasp centre, then success rates grouped by them.
         #[arg(long)]
         explain: bool,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCmd {
+    /// Run (or resume) an experiment: its trials are handed to the live cells.
+    Run {
+        file: PathBuf,
+        /// The database (default: results/<name>.sqlite); an existing one is resumed.
+        #[arg(long)]
+        db: Option<PathBuf>,
+        /// Simulated cells to start in this process, on one router.
+        #[arg(long, default_value_t = 1)]
+        cells: usize,
+        /// Start no cell: use the cells already on the configured router.
+        #[arg(long)]
+        attach: bool,
+        /// Use the configured router endpoint instead of a free loopback port (always so
+        /// with --attach).
+        #[arg(long)]
+        fixed_port: bool,
     },
 }
 
@@ -401,10 +438,19 @@ async fn grasp(cfg: &CellConfig, a: &GraspArgs) -> anyhow::Result<bool> {
 pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let mut cfg = load_config(&cli.common)?;
     let ok = match cli.command {
-        Command::Up => {
-            let cell = RunningCell::start(&cfg, &SIM_NODES).await?;
-            cell.wait_ready(&cfg, &SIM_NODES, Duration::from_secs(20)).await?;
-            println!("cell {} up: router on {}, nodes planner and arm; Ctrl-C to stop", cfg.cell.id, cfg.zenoh.router);
+        Command::Up { join } => {
+            let cell = if join {
+                RunningCell::join(&cfg, &SIM_NODES).await?
+            } else {
+                RunningCell::start(&cfg, &SIM_NODES).await?
+            };
+            cell.wait_ready(&cfg, &SIM_NODES, Duration::from_secs(30)).await?;
+            println!(
+                "cell {} up ({} {}): camera, perception, planner, arm; Ctrl-C to stop",
+                cfg.cell.id,
+                if join { "joined the router at" } else { "router on" },
+                cfg.zenoh.router
+            );
             wait_for_ctrl_c().await;
             cell.stop().await;
             true
@@ -464,6 +510,20 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::CapturePairs { out, train, val, seed, check } => {
             crate::pairs::capture_pairs(&cfg, &crate::pairs::PairArgs { out, train, val, seed, check }).await?
+        }
+        Command::Experiment(ExperimentCmd::Run { file, db, cells, attach, fixed_port }) => {
+            if !attach && !fixed_port && cli.common.router.is_none() {
+                cfg.zenoh.router = format!("tcp/127.0.0.1:{}", cell::free_loopback_port()?);
+            }
+            let how = if attach { crate::runner::Cells::Attach } else { crate::runner::Cells::Local(cells) };
+            crate::runner::run_file(&cfg, &file, db.as_deref(), how).await?;
+            true
+        }
+        Command::Report { experiment, out } => {
+            let db = crate::runner::report::resolve_db(&experiment);
+            print!("{}", crate::runner::report::write(&db, &out)?);
+            println!("(written to {})", out.display());
+            true
         }
         Command::Heatmaps { out, seed } => crate::heatmaps::heatmaps(&cfg, &out, seed)?,
         Command::Train(Train::RgbSt(a)) => student(&a, "rgb-st", 3)?,

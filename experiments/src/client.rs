@@ -17,6 +17,8 @@ pub struct CellClient {
     pub session: zenoh::Session,
     pub keys: Keys,
     pub timeout: Duration,
+    /// Random-crop parameters sent with each proposal (`None`: perception's, the paper's).
+    pub crop: Option<glint_shared::msg::CropPolicy>,
     seq: u64,
 }
 
@@ -32,6 +34,7 @@ impl CellClient {
             session,
             keys: Keys::new(&cfg.cell.id),
             timeout: Duration::from_millis(cfg.zenoh.query_timeout_ms),
+            crop: None,
             seq: 0,
         }
     }
@@ -75,6 +78,7 @@ impl CellClient {
             method: method.into(),
             policy: policy.into(),
             seed,
+            crop: self.crop,
         };
         request(&self.session, &self.keys.propose(), &req, self.timeout).await
     }

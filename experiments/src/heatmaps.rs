@@ -6,6 +6,8 @@
 use std::path::Path;
 
 use anyhow::Context;
+
+use crate::font::text;
 use image::{ImageBuffer, Rgb, RgbImage};
 use nalgebra::Point3;
 
@@ -30,59 +32,6 @@ fn ramp(p: f32) -> [u8; 3] {
     let i = (x.floor() as usize).min(STOPS.len() - 2);
     let f = x - i as f32;
     std::array::from_fn(|c| ((STOPS[i][c] * (1.0 - f) + STOPS[i + 1][c] * f) * 255.0).round() as u8)
-}
-
-/// 5 x 7 glyphs for the labels (bit 4 is the left column).
-fn glyph(c: char) -> [u8; 7] {
-    match c {
-        'A' => [14, 17, 17, 31, 17, 17, 17],
-        'B' => [30, 17, 17, 30, 17, 17, 30],
-        'C' => [14, 17, 16, 16, 16, 17, 14],
-        'D' => [30, 17, 17, 17, 17, 17, 30],
-        'E' => [31, 16, 16, 30, 16, 16, 31],
-        'F' => [31, 16, 16, 30, 16, 16, 16],
-        'G' => [14, 17, 16, 23, 17, 17, 15],
-        'H' => [17, 17, 17, 31, 17, 17, 17],
-        'I' => [14, 4, 4, 4, 4, 4, 14],
-        'L' => [16, 16, 16, 16, 16, 16, 31],
-        'M' => [17, 27, 21, 21, 17, 17, 17],
-        'N' => [17, 25, 21, 19, 17, 17, 17],
-        'O' => [14, 17, 17, 17, 17, 17, 14],
-        'P' => [30, 17, 17, 30, 16, 16, 16],
-        'Q' => [14, 17, 17, 17, 21, 18, 13],
-        'R' => [30, 17, 17, 30, 20, 18, 17],
-        'S' => [15, 16, 16, 14, 1, 1, 30],
-        'T' => [31, 4, 4, 4, 4, 4, 4],
-        'U' => [17, 17, 17, 17, 17, 17, 14],
-        'V' => [17, 17, 17, 17, 17, 10, 4],
-        '0' => [14, 17, 19, 21, 25, 17, 14],
-        '1' => [4, 12, 4, 4, 4, 4, 14],
-        '5' => [31, 16, 30, 1, 1, 17, 14],
-        '.' => [0, 0, 0, 0, 0, 12, 12],
-        '-' => [0, 0, 0, 31, 0, 0, 0],
-        _ => [0; 7],
-    }
-}
-
-/// Writes `text` at (x, y), each font pixel `scale` image pixels.
-fn text(img: &mut RgbImage, x: u32, y: u32, s: &str, scale: u32, colour: [u8; 3]) {
-    for (n, ch) in s.chars().enumerate() {
-        let g = glyph(ch.to_ascii_uppercase());
-        for (row, bits) in g.iter().enumerate() {
-            for col in 0..5u32 {
-                if bits >> (4 - col) & 1 == 1 {
-                    for dy in 0..scale {
-                        for dx in 0..scale {
-                            let (px, py) = (x + (n as u32 * 6 + col) * scale + dx, y + row as u32 * scale + dy);
-                            if px < img.width() && py < img.height() {
-                                img.put_pixel(px, py, Rgb(colour));
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
 }
 
 /// The angle bin whose closing axis looks horizontal in the image at the workspace centre.

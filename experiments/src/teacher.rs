@@ -28,7 +28,7 @@ pub struct DataArgs {
     pub threads: usize,
 }
 
-fn bar(n: u64, what: &str) -> ProgressBar {
+pub(crate) fn bar(n: u64, what: &str) -> ProgressBar {
     let b = ProgressBar::new(n);
     b.set_style(
         ProgressStyle::with_template(&format!("{what} {{bar:40}} {{pos}}/{{len}} [{{elapsed}} < {{eta}}] {{msg}}"))

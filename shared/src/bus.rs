@@ -193,12 +193,24 @@ pub async fn declare_alive(session: &Session, key: &str) -> Result<zenoh::liveli
 
 /// Names of the nodes whose liveliness tokens are visible under `glint/<cell>/alive/*`.
 pub async fn live_nodes(session: &Session, pattern: &str, timeout: Duration) -> Result<Vec<String>, BusError> {
+    let mut out: Vec<String> = live_tokens(session, pattern, timeout)
+        .await?
+        .iter()
+        .map(|k| k.rsplit('/').next().unwrap_or_default().to_string())
+        .collect();
+    out.sort();
+    out.dedup();
+    Ok(out)
+}
+
+/// The liveliness tokens matching `pattern`, whole keys, sorted.
+pub async fn live_tokens(session: &Session, pattern: &str, timeout: Duration) -> Result<Vec<String>, BusError> {
     let replies =
         session.liveliness().get(pattern).timeout(timeout).await.map_err(|e| BusError::Zenoh(e.to_string()))?;
     let mut out = Vec::new();
     while let Ok(r) = replies.recv_async().await {
         if let Ok(s) = r.result() {
-            out.push(s.key_expr().as_str().rsplit('/').next().unwrap_or_default().to_string());
+            out.push(s.key_expr().as_str().to_string());
         }
     }
     out.sort();

@@ -331,6 +331,30 @@ pub struct LightingScenario {
     pub overhead_lux_max: f64,
 }
 
+/// Where a scenario's floor lamp stands for one capture, and its direct illuminance at
+/// the workspace centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lamp {
+    /// Position relative to the workspace centre on the table, m.
+    pub position_m: [f64; 3],
+    pub lux: f64,
+}
+
+impl LightingScenario {
+    /// The lamp of a capture with `seed` (azimuth and illuminance drawn from it where the
+    /// scenario leaves them open); `None` when the scenario has no lamp.
+    pub fn lamp(&self, seed: u64) -> Option<Lamp> {
+        if self.lamp_lux <= 0.0 {
+            return None;
+        }
+        let mut r = crate::rng::Rng::fork(seed, 0x1A4B);
+        let az = self.lamp_azimuth_deg.map(|a| a.to_radians()).unwrap_or_else(|| r.uniform(0.0, std::f64::consts::TAU));
+        let lux = if self.lamp_lux_max > self.lamp_lux { r.uniform(self.lamp_lux, self.lamp_lux_max) } else { self.lamp_lux };
+        let position_m = [self.lamp_distance_m * az.cos(), self.lamp_distance_m * az.sin(), self.lamp_height_m];
+        Some(Lamp { position_m, lux })
+    }
+}
+
 impl Default for LightingScenario {
     fn default() -> Self {
         Self {

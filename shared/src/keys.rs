@@ -108,6 +108,10 @@ impl Keys {
     pub fn alive(&self, node: NodeName) -> String {
         format!("glint/{}/alive/{}", self.cell, node)
     }
+    /// Every liveliness token of every cell on the bus (`glint/<cell>/alive/<node>`).
+    pub fn alive_every_cell() -> &'static str {
+        "glint/*/alive/*"
+    }
     /// Every liveliness token of the cell.
     pub fn alive_all(&self) -> String {
         format!("glint/{}/alive/*", self.cell)

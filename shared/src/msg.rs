@@ -370,8 +370,20 @@ pub struct ProposeRequest {
     pub policy: String,
     /// Seed of the random-crop policy.
     pub seed: u64,
+    /// The random-crop policy's parameters; absent: the paper's (0.2 m, 0.4, 50 crops).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crop: Option<CropPolicy>,
 }
 message!(ProposeRequest, "ProposeRequest");
+
+/// Parameters of the random-crop policy: the best grasp inside a random `side_m` square of
+/// the workspace is taken when its probability reaches `threshold`; at most `max_crops`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CropPolicy {
+    pub side_m: f64,
+    pub threshold: f64,
+    pub max_crops: u32,
+}
 
 /// perception/propose reply.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

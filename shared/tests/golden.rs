@@ -181,6 +181,7 @@ fn every_message_type_has_pinned_bytes() {
             method: "fc-gqcnn".into(),
             policy: "argmax".into(),
             seed: 9,
+            crop: None,
         },
     );
     check(

@@ -59,19 +59,11 @@ impl Lights {
                 });
             }
         }
-        let mut lamp_lux = sc.lamp_lux;
-        if sc.lamp_lux > 0.0 {
-            let mut r = Rng::fork(seed, 0x1A4B);
-            let az =
-                sc.lamp_azimuth_deg.map(|a| a.to_radians()).unwrap_or_else(|| r.uniform(0.0, std::f64::consts::TAU));
-            if sc.lamp_lux_max > sc.lamp_lux {
-                lamp_lux = r.uniform(sc.lamp_lux, sc.lamp_lux_max);
-            }
-            let p = Vector::new(
-                (sc.lamp_distance_m * az.cos()) as f32,
-                (sc.lamp_distance_m * az.sin()) as f32,
-                sc.lamp_height_m as f32,
-            );
+        let mut lamp_lux = 0.0;
+        if let Some(lamp) = sc.lamp(seed) {
+            lamp_lux = lamp.lux;
+            let [x, y, z] = lamp.position_m;
+            let p = Vector::new(x as f32, y as f32, z as f32);
             points.push(PointLight {
                 position: p,
                 intensity: lamp_lux as f32 / normal_illuminance(p, 1.0),

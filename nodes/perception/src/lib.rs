@@ -23,6 +23,8 @@ pub enum PerceptionError {
     UnknownMethod(String),
     #[error("unknown policy {0:?} (known: argmax, random-crop)")]
     UnknownPolicy(String),
+    #[error("policy: {0}")]
+    BadPolicy(String),
     #[error("weights: {0}")]
     Weights(String),
     #[error("data: {0}")]

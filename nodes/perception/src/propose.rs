@@ -3,7 +3,7 @@
 use nalgebra::Point3;
 
 use glint_shared::config::CellConfig;
-use glint_shared::msg::{Grasp, Header, Proposal, RgbdFrame, SCHEMA_VERSION, ScoreMapMsg};
+use glint_shared::msg::{CropPolicy, Grasp, Header, Proposal, RgbdFrame, SCHEMA_VERSION, ScoreMapMsg};
 use glint_shared::rng::Rng;
 
 use crate::PerceptionError;
@@ -23,11 +23,32 @@ pub enum Policy {
     RandomCrop { side_m: f64, threshold: f32, max_crops: u32, seed: u64 },
 }
 
+/// The paper's random crops: 0.2 m squares, accepted at probability 0.4 (§ IV-B); 50
+/// crops at most per attempt (the paper does not say; after 50 the attempt finds no grasp).
+pub const PAPER_CROP: CropPolicy = CropPolicy { side_m: 0.2, threshold: 0.4, max_crops: 50 };
+
 impl Policy {
-    pub fn parse(name: &str, seed: u64) -> Result<Self, PerceptionError> {
+    /// The policy named in a request, with the random-crop parameters it carries (absent:
+    /// [`PAPER_CROP`]).
+    pub fn parse(name: &str, seed: u64, crop: Option<&CropPolicy>) -> Result<Self, PerceptionError> {
         match name {
+            "argmax" if crop.is_some() => {
+                Err(PerceptionError::BadPolicy("crop parameters were sent with the argmax policy".into()))
+            }
             "argmax" => Ok(Self::Argmax),
-            "random-crop" => Ok(Self::RandomCrop { side_m: 0.2, threshold: 0.4, max_crops: 50, seed }),
+            "random-crop" => {
+                let c = crop.unwrap_or(&PAPER_CROP);
+                if !(c.side_m.is_finite() && (0.02..=1.0).contains(&c.side_m)) {
+                    return Err(PerceptionError::BadPolicy(format!("crop side_m {} is outside 0.02..=1 m", c.side_m)));
+                }
+                if !(c.threshold.is_finite() && (0.0..=1.0).contains(&c.threshold)) {
+                    return Err(PerceptionError::BadPolicy(format!("crop threshold {} is not a probability", c.threshold)));
+                }
+                if !(1..=1000).contains(&c.max_crops) {
+                    return Err(PerceptionError::BadPolicy(format!("crop max_crops {} is outside 1..=1000", c.max_crops)));
+                }
+                Ok(Self::RandomCrop { side_m: c.side_m, threshold: c.threshold as f32, max_crops: c.max_crops, seed })
+            }
             other => Err(PerceptionError::UnknownPolicy(other.into())),
         }
     }

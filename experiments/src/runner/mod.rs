@@ -1,0 +1,84 @@
+//! Experiments as files, run over Zenoh, recorded in SQLite, reported as tables.
+//!
+//! - [`spec`]: the experiment files (`experiments/*.toml`), validated;
+//! - [`protocol`]: trials as pure state machines (which attempt next, stop rules);
+//! - [`store`]: the attempt records (SQLite, WAL, one transaction per attempt);
+//! - [`work`]: the runner, handing trials to live cells and driving attempts over Zenoh;
+//! - [`shadow`]: shadow grasps from the true scene and the capture's lamp;
+//! - [`report`]: tables (Markdown, CSV) and plots with the paper's numbers beside.
+
+pub mod paper;
+pub mod protocol;
+pub mod report;
+pub mod shadow;
+pub mod spec;
+pub mod store;
+pub mod work;
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::Context;
+
+use glint_shared::config::CellConfig;
+
+use crate::cell::{RunningCell, SIM_NODES};
+
+/// How `glint experiment` finds its cells.
+#[derive(Debug, Clone)]
+pub enum Cells {
+    /// Start this many simulated cells in this process (`<cell id>`, `<cell id>-1`, ...),
+    /// all on one router on the configured endpoint.
+    Local(usize),
+    /// Use the cells already on the configured router (`glint up --cell cellK`, other
+    /// machines' routers connected to it).
+    Attach,
+}
+
+/// The database an experiment file records into by default: `results/<name>.sqlite`.
+pub fn default_db(e: &spec::Experiment) -> PathBuf {
+    PathBuf::from("results").join(format!("{}.sqlite", e.name))
+}
+
+/// Runs an experiment file to the end (resuming what its database holds).
+pub async fn run_file(cfg: &CellConfig, file: &Path, db: Option<&Path>, cells: Cells) -> anyhow::Result<()> {
+    let e = spec::Experiment::load(file, cfg)?;
+    let db = db.map(Path::to_path_buf).unwrap_or_else(|| default_db(&e));
+    let store = store::Store::open(&db, &e)?;
+    let local = match cells {
+        Cells::Local(n) => {
+            let mut cell = RunningCell::start(cfg, &SIM_NODES).await?;
+            for k in 1..n.max(1) {
+                let mut c = cfg.clone();
+                c.cell.id = format!("{}-{k}", cfg.cell.id);
+                cell.add_cell(&c, &SIM_NODES);
+            }
+            Some(cell)
+        }
+        Cells::Attach => None,
+    };
+    let session = glint_shared::bus::open_client(&cfg.zenoh, Duration::from_secs(10))
+        .await
+        .with_context(|| format!("cannot reach the router at {}", cfg.zenoh.router))?;
+    let bar = crate::teacher::bar(0, &format!("{} trials", e.name));
+    let t0 = std::time::Instant::now();
+    let result = work::run(&e, cfg, session.clone(), store, &bar).await;
+    bar.finish_and_clear();
+    let _ = session.close().await;
+    if let Some(cell) = local {
+        cell.stop().await;
+    }
+    let r = result?;
+    println!(
+        "{}: {} attempts recorded now ({} before) over {} trials on cells {:?}, {} incidents, {:.0} s -> {}",
+        e.name,
+        r.attempts_recorded,
+        r.attempts_before,
+        r.trials,
+        r.cells_used,
+        r.incidents,
+        t0.elapsed().as_secs_f64(),
+        db.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,392 @@
+//! `glint report`: tables (Markdown, CSV) and a bar chart (PNG) from an experiment's
+//! database, the paper's figures beside.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use image::{Rgb, RgbImage};
+
+use super::paper;
+use super::spec::{Experiment, PaperTable, Protocol};
+use super::store::{AttemptRow, Store};
+use crate::eval::mean_sd;
+use crate::font::{ADVANCE, text};
+
+/// One method on one set under one lighting condition, over its trials.
+#[derive(Debug, Clone)]
+pub struct Cell {
+    pub method: String,
+    pub set: String,
+    pub lighting: String,
+    pub trials: usize,
+    pub attempts: usize,
+    pub successes: usize,
+    /// Success rate per trial: mean and population std.
+    pub success: (f64, f64),
+    /// Clutter: successes / objects per trial.
+    pub cleared: Option<(f64, f64)>,
+    /// Picks per hour of the robot's simulated motion time, and of the attempts' wall time.
+    pub mpph_sim: f64,
+    pub mpph_wall: f64,
+    /// Median perception + planning time per attempt, ms.
+    pub planning_ms: f64,
+    pub shadow_grasps: usize,
+    pub paper: Option<(f64, f64)>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+}
+
+/// The table of an experiment: one cell per method, lighting and set, in file order.
+pub fn cells(e: &Experiment, rows: &[AttemptRow]) -> Vec<Cell> {
+    let mut out = Vec::new();
+    for method in &e.methods {
+        for lighting in &e.lighting {
+            for set in &e.sets {
+                let mine: Vec<&AttemptRow> = rows
+                    .iter()
+                    .filter(|r| &r.key.method == method && &r.key.set == set && &r.key.lighting == lighting)
+                    .collect();
+                if mine.is_empty() {
+                    continue;
+                }
+                let mut trials: Vec<u32> = mine.iter().map(|r| r.key.trial).collect();
+                trials.dedup();
+                let per_trial = |f: &dyn Fn(&[&AttemptRow]) -> f64| -> Vec<f64> {
+                    trials
+                        .iter()
+                        .map(|t| {
+                            let v: Vec<&AttemptRow> = mine.iter().copied().filter(|r| r.key.trial == *t).collect();
+                            f(&v)
+                        })
+                        .collect()
+                };
+                let successes = |v: &[&AttemptRow]| v.iter().filter(|r| r.success).count() as f64;
+                let rate = per_trial(&|v| successes(v) / v.len().max(1) as f64);
+                let cleared = (e.protocol == Protocol::Clutter).then(|| {
+                    mean_sd(&per_trial(&|v| successes(v) / v.first().map_or(1, |r| r.objects_present.max(1)) as f64))
+                });
+                let ok = mine.iter().filter(|r| r.success).count();
+                let sim_h: f64 = mine.iter().map(|r| r.sim_time_s).sum::<f64>() / 3600.0;
+                let wall_h: f64 = mine.iter().map(|r| r.wall_ms).sum::<f64>() / 3.6e6;
+                out.push(Cell {
+                    method: method.clone(),
+                    set: set.clone(),
+                    lighting: lighting.clone(),
+                    trials: trials.len(),
+                    attempts: mine.len(),
+                    successes: ok,
+                    success: mean_sd(&rate),
+                    cleared,
+                    mpph_sim: if sim_h > 0.0 { ok as f64 / sim_h } else { 0.0 },
+                    mpph_wall: if wall_h > 0.0 { ok as f64 / wall_h } else { 0.0 },
+                    planning_ms: median(mine.iter().map(|r| r.step_ms[2] + r.step_ms[3]).collect()),
+                    shadow_grasps: mine.iter().filter(|r| r.shadow_grasp).count(),
+                    paper: paper::figure(e.paper_table, method, set, lighting),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Simulation and paper agree where they lie within one standard deviation (the larger of
+/// the two) of each other.
+pub fn agrees(sim: (f64, f64), paper: (f64, f64)) -> bool {
+    (sim.0 - paper.0).abs() <= sim.1.max(paper.1)
+}
+
+fn category(set: &str) -> &str {
+    set.trim_start_matches("test-")
+}
+
+fn pm(x: (f64, f64)) -> String {
+    format!("{:.2} ± {:.2}", x.0, x.1)
+}
+
+/// The Markdown report.
+pub fn markdown(e: &Experiment, cells: &[Cell], shadows: &[&AttemptRow], incidents: usize) -> String {
+    let mut s = String::new();
+    let table = match e.paper_table {
+        PaperTable::I => "Table I (isolated objects)",
+        PaperTable::II => "Table II (clutter, random crops)",
+        PaperTable::III => "Table III (clutter without random crops)",
+        PaperTable::Lighting => "the lighting table (RGBD-M, isolated objects)",
+        PaperTable::None => "no table of the paper",
+    };
+    let _ = writeln!(s, "# {}\n", e.name);
+    let _ = writeln!(
+        s,
+        "Protocol {:?}, policy {}, {} trials per method, set and lighting, seed {}; beside: the paper's {table} \
+         (real robot, mean ± std over 5 trials). Success is per trial, then mean ± population std over trials.\n",
+        e.protocol, e.policy.name, e.trials, e.seed
+    );
+    let clutter = e.protocol == Protocol::Clutter;
+    let _ = writeln!(
+        s,
+        "| method | lighting | category | success | paper | attempts | {}MPPH sim | MPPH wall | planning ms | shadow grasps |",
+        if clutter { "cleared | " } else { "" }
+    );
+    let _ = writeln!(s, "|{}", " --- |".repeat(if clutter { 11 } else { 10 }));
+    for c in cells {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {}{:.0} | {:.0} | {:.0} | {} |",
+            c.method,
+            c.lighting,
+            category(&c.set),
+            pm(c.success),
+            c.paper.map_or("-".into(), pm),
+            c.attempts,
+            c.cleared.map_or(String::new(), |x| format!("{} | ", pm(x))),
+            c.mpph_sim,
+            c.mpph_wall,
+            c.planning_ms,
+            c.shadow_grasps
+        );
+    }
+    let (agree, differ): (Vec<&Cell>, Vec<&Cell>) =
+        cells.iter().filter(|c| c.paper.is_some()).partition(|c| c.paper.is_some_and(|p| agrees(c.success, p)));
+    let name = |c: &Cell| format!("{} {} {}", c.method, c.lighting, category(&c.set));
+    let _ = writeln!(
+        s,
+        "\nSimulation and paper agree (within one std) on {}: {}. They differ on {}: {}.",
+        agree.len(),
+        if agree.is_empty() { "none".into() } else { agree.iter().map(|c| name(c)).collect::<Vec<_>>().join(", ") },
+        differ.len(),
+        if differ.is_empty() {
+            "none".into()
+        } else {
+            differ
+                .iter()
+                .map(|c| format!("{} ({:+.2})", name(c), c.success.0 - c.paper.map_or(0.0, |p| p.0)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    );
+    let _ = writeln!(
+        s,
+        "\nMPPH sim counts the robot's simulated motion time only; MPPH wall the whole attempt \
+         (reset, render, perception, planning, physics) on this machine. Planning = propose + plan."
+    );
+    let _ = writeln!(s, "\nShadow grasps (centre on no object, in an object's shadow from the lamp): {}.", shadows.len());
+    for r in shadows {
+        let g = r.grasp.unwrap_or([None; 4]);
+        let _ = writeln!(
+            s,
+            "- {} trial {} attempt {}: grasp at ({:.3}, {:.3}) m, {}",
+            r.key,
+            r.key.trial,
+            r.attempt,
+            g[0].unwrap_or(f64::NAN),
+            g[1].unwrap_or(f64::NAN),
+            if r.success { "held" } else { "failed" }
+        );
+    }
+    if incidents > 0 {
+        let _ = writeln!(s, "\nIncidents (steps without an answer, attempts run again): {incidents}.");
+    }
+    s
+}
+
+/// The CSV table: one row per method, lighting and set.
+pub fn csv(cells: &[Cell]) -> anyhow::Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "method",
+        "lighting",
+        "set",
+        "trials",
+        "attempts",
+        "successes",
+        "success_mean",
+        "success_std",
+        "cleared_mean",
+        "cleared_std",
+        "paper_mean",
+        "paper_std",
+        "mpph_sim",
+        "mpph_wall",
+        "planning_ms_median",
+        "shadow_grasps",
+    ])?;
+    let f = |x: Option<f64>| x.map_or(String::new(), |x| format!("{x:.4}"));
+    for c in cells {
+        w.write_record([
+            c.method.clone(),
+            c.lighting.clone(),
+            c.set.clone(),
+            c.trials.to_string(),
+            c.attempts.to_string(),
+            c.successes.to_string(),
+            f(Some(c.success.0)),
+            f(Some(c.success.1)),
+            f(c.cleared.map(|x| x.0)),
+            f(c.cleared.map(|x| x.1)),
+            f(c.paper.map(|x| x.0)),
+            f(c.paper.map(|x| x.1)),
+            f(Some(c.mpph_sim)),
+            f(Some(c.mpph_wall)),
+            f(Some(c.planning_ms)),
+            c.shadow_grasps.to_string(),
+        ])?;
+    }
+    Ok(String::from_utf8(w.into_inner().map_err(|e| anyhow::anyhow!("csv: {e}"))?)?)
+}
+
+/// A bar chart: per method and lighting a group of three categories, simulation (solid)
+/// beside the paper (pale), error bars one std.
+pub fn plot(cells: &[Cell]) -> RgbImage {
+    const COLOURS: [[u8; 3]; 3] = [[90, 90, 90], [40, 140, 220], [220, 150, 30]];
+    let groups: Vec<(String, String)> = {
+        let mut g: Vec<(String, String)> = cells.iter().map(|c| (c.method.clone(), c.lighting.clone())).collect();
+        g.dedup();
+        g
+    };
+    let (bar, gap, h, top, base) = (14u32, 24u32, 360u32, 40u32, 300u32);
+    let group_w = 6 * bar + gap;
+    let w = 60 + groups.len() as u32 * group_w + 20;
+    let mut img = RgbImage::from_pixel(w.max(300), h, Rgb([255, 255, 255]));
+    let y_of = |v: f64| base - ((v.clamp(0.0, 1.0)) * (base - top) as f64).round() as u32;
+    for t in 0..=4 {
+        let v = t as f64 / 4.0;
+        let y = y_of(v);
+        for x in 50..img.width() - 10 {
+            img.put_pixel(x, y, Rgb([225, 225, 225]));
+        }
+        text(&mut img, 10, y.saturating_sub(3), &format!("{v:.2}"), 1, [0, 0, 0]);
+    }
+    let fill = |img: &mut RgbImage, x0: u32, x1: u32, y0: u32, y1: u32, c: [u8; 3]| {
+        for x in x0..x1.min(img.width()) {
+            for y in y0..y1.min(img.height()) {
+                img.put_pixel(x, y, Rgb(c));
+            }
+        }
+    };
+    for (gi, (method, lighting)) in groups.iter().enumerate() {
+        let gx = 60 + gi as u32 * group_w;
+        for c in cells.iter().filter(|c| &c.method == method && &c.lighting == lighting) {
+            let Some(k) = paper::category(&c.set) else { continue };
+            let x = gx + 2 * k as u32 * bar;
+            let pale = COLOURS[k].map(|v| 255 - (255 - v) / 3);
+            let draw = |img: &mut RgbImage, x: u32, (m, sd): (f64, f64), colour: [u8; 3]| {
+                fill(img, x, x + bar - 2, y_of(m), base, colour);
+                let (hi, lo) = (y_of(m + sd), y_of(m - sd));
+                fill(img, x + bar / 2 - 2, x + bar / 2, hi, lo + 1, [0, 0, 0]);
+                fill(img, x + 2, x + bar - 4, hi, hi + 1, [0, 0, 0]);
+                fill(img, x + 2, x + bar - 4, lo, lo + 1, [0, 0, 0]);
+            };
+            draw(&mut img, x, c.success, COLOURS[k]);
+            if let Some(p) = c.paper {
+                draw(&mut img, x + bar, p, pale);
+            }
+        }
+        text(&mut img, gx, base + 8, method, 1, [0, 0, 0]);
+        if groups.iter().any(|g| &g.1 != lighting) || lighting != "standard" {
+            text(&mut img, gx, base + 20, lighting, 1, [80, 80, 80]);
+        }
+    }
+    let legend = [("opaque", 0usize), ("transparent", 1), ("specular", 2)];
+    let mut x = 60;
+    for (name, k) in legend {
+        fill(&mut img, x, x + 10, 12, 22, COLOURS[k]);
+        text(&mut img, x + 14, 14, name, 1, [0, 0, 0]);
+        x += 14 + ADVANCE * name.len() as u32 + 16;
+    }
+    text(&mut img, x, 14, "solid: simulation, pale: paper, bars: 1 std", 1, [0, 0, 0]);
+    img
+}
+
+/// Where an experiment's database is: a path to a `.sqlite` file, or an experiment name
+/// (then `results/<name>.sqlite`).
+pub fn resolve_db(arg: &str) -> PathBuf {
+    let p = PathBuf::from(arg);
+    if p.extension().is_some_and(|x| x == "sqlite") || p.exists() {
+        p
+    } else {
+        PathBuf::from("results").join(format!("{arg}.sqlite"))
+    }
+}
+
+/// Writes `<out>/<name>.md`, `.csv` and `.png`; returns the Markdown.
+pub fn write(db: &Path, out: &Path) -> anyhow::Result<String> {
+    let (store, e) = Store::open_read(db)?;
+    let rows = store.attempts()?;
+    let incidents = store.incidents()?.len();
+    let cells = cells(&e, &rows);
+    let shadows: Vec<&AttemptRow> = rows.iter().filter(|r| r.shadow_grasp).collect();
+    let md = markdown(&e, &cells, &shadows, incidents);
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let base = out.join(&e.name);
+    std::fs::write(base.with_extension("md"), &md).context("writing the Markdown report")?;
+    std::fs::write(base.with_extension("csv"), csv(&cells)?).context("writing the CSV table")?;
+    plot(&cells).save(base.with_extension("png")).context("writing the plot")?;
+    Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runner::protocol::TrialKey;
+
+    fn row(method: &str, set: &str, trial: u32, attempt: u32, success: bool) -> AttemptRow {
+        AttemptRow {
+            key: TrialKey { method: method.into(), set: set.into(), lighting: "standard".into(), trial },
+            attempt,
+            seed: 0,
+            objects_present: 1,
+            target: None,
+            grasp: None,
+            predicted: None,
+            crops: 0,
+            success,
+            held_object: None,
+            reason: String::new(),
+            outside: vec![],
+            stop: None,
+            sim_time_s: 10.0,
+            shadow_grasp: !success && attempt == 1,
+            cell: "c".into(),
+            step_ms: [0.0, 0.0, 100.0, 20.0, 0.0],
+            wall_ms: 2000.0,
+        }
+    }
+
+    #[test]
+    fn success_is_per_trial_then_mean_and_spread_and_the_paper_sits_beside() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/isolated.toml")).expect("file");
+        let e = Experiment::parse(&text, &glint_shared::config::CellConfig::default()).expect("parses");
+        // Trial 0: 2 of 2, trial 1: 1 of 2 -> 1.0 and 0.5 -> 0.75 +- 0.25.
+        let rows = vec![
+            row("fc-gqcnn", "test-transparent", 0, 0, true),
+            row("fc-gqcnn", "test-transparent", 0, 1, true),
+            row("fc-gqcnn", "test-transparent", 1, 0, true),
+            row("fc-gqcnn", "test-transparent", 1, 1, false),
+        ];
+        let c = cells(&e, &rows);
+        assert_eq!(c.len(), 1);
+        let c0 = &c[0];
+        assert_eq!((c0.trials, c0.attempts, c0.successes), (2, 4, 3));
+        assert!((c0.success.0 - 0.75).abs() < 1e-12 && (c0.success.1 - 0.25).abs() < 1e-12, "{:?}", c0.success);
+        assert_eq!(c0.paper, Some((0.40, 0.08)));
+        // 3 picks in 40 simulated seconds; 3 in 8 wall seconds.
+        assert!((c0.mpph_sim - 270.0).abs() < 1e-9 && (c0.mpph_wall - 1350.0).abs() < 1e-9);
+        assert_eq!((c0.planning_ms, c0.shadow_grasps), (120.0, 1));
+        assert!(!agrees(c0.success, c0.paper.expect("paper")), "0.75 +- 0.25 is 0.35 from 0.40");
+        assert!(agrees((0.45, 0.05), (0.40, 0.08)));
+        let md = markdown(&e, &c, &[], 0);
+        assert!(md.contains("| fc-gqcnn | standard | transparent | 0.75 ± 0.25 | 0.40 ± 0.08 | 4 |"), "{md}");
+        assert!(md.contains("They differ on 1: fc-gqcnn standard transparent (+0.35)"), "{md}");
+        let table = csv(&c).expect("csv");
+        assert!(table.lines().nth(1).expect("row").starts_with("fc-gqcnn,standard,test-transparent,2,4,3,0.7500"));
+        let img = plot(&c);
+        assert!(img.width() >= 300 && img.pixels().any(|p| p.0 == [40, 140, 220]), "the transparent bar is drawn");
+    }
+}

@@ -1,0 +1,342 @@
+//! The runner: hands an experiment's trials out to the live cells on the bus and drives
+//! each attempt over Zenoh only (reset, capture, propose, plan, execute), recording every
+//! attempt in the database in its own transaction.
+//!
+//! Resume: the trials' states are rebuilt from the recorded attempts, so a killed runner
+//! started again continues where the database ends. Each attempt is a function of its
+//! seed and the objects that remain, so the rows do not depend on which cell ran them,
+//! how many cells there were, or how often the runner was stopped.
+//!
+//! A step that gets no answer in its time is an *incident*, not an outcome: it is
+//! recorded in its own table, the worker waits for its cell's nodes to be alive again,
+//! and runs the same attempt again. A cell that stays silent for `timeouts.cell_lost_s`
+//! gives its trial back to the queue for another cell.
+
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+
+use glint_shared::bus;
+use glint_shared::catalogue::Catalogue;
+use glint_shared::config::CellConfig;
+use glint_shared::error::BusError;
+use glint_shared::keys::Keys;
+use glint_shared::msg::ObjectSelection;
+
+use super::protocol::{AttemptPlan, TrialKey, TrialState};
+use super::shadow::shadow_grasp;
+use super::spec::{Experiment, Protocol};
+use super::store::{AttemptRow, Store};
+use crate::cell::SIM_NODES;
+use crate::client::CellClient;
+
+/// A step that did not complete for want of a node (not an outcome of the attempt).
+#[derive(Debug)]
+struct Incident {
+    step: &'static str,
+    reason: String,
+}
+
+type Queue = Arc<Mutex<VecDeque<(TrialKey, TrialState)>>>;
+
+/// What a run did.
+#[derive(Debug, Clone, Default)]
+pub struct RunReport {
+    pub attempts_recorded: usize,
+    pub attempts_before: usize,
+    pub trials: usize,
+    pub cells_used: Vec<String>,
+    pub incidents: usize,
+}
+
+/// The cells on the bus whose four nodes are all alive.
+pub async fn live_cells(session: &zenoh::Session) -> anyhow::Result<Vec<String>> {
+    let tokens = bus::live_tokens(session, Keys::alive_every_cell(), Duration::from_millis(500)).await?;
+    let mut cells: Vec<String> = tokens.iter().filter_map(|k| k.split('/').nth(1).map(str::to_string)).collect();
+    cells.dedup();
+    Ok(cells
+        .into_iter()
+        .filter(|c| {
+            SIM_NODES.iter().all(|n| tokens.iter().any(|k| *k == format!("glint/{c}/alive/{}", n.as_str())))
+        })
+        .collect())
+}
+
+/// Rebuilds every trial's state from the database: the unfinished ones, in order.
+fn pending(e: &Experiment, store: &Store) -> anyhow::Result<(Vec<(TrialKey, TrialState)>, usize)> {
+    let cat = Catalogue::standard();
+    let rows = store.attempts()?;
+    let mut out = Vec::new();
+    for key in super::protocol::trials(e) {
+        let set: Vec<String> = cat
+            .set(&key.set)
+            .with_context(|| format!("unknown set {}", key.set))?
+            .iter()
+            .map(|o| o.name.clone())
+            .collect();
+        let mut state = TrialState::new(e, &key, &set);
+        for r in rows.iter().filter(|r| r.key == key) {
+            if r.attempt != state.attempts {
+                bail!("{key}: the database has attempt {} where {} comes next", r.attempt, state.attempts);
+            }
+            state.apply(&r.result());
+        }
+        if state.stop().is_none() {
+            out.push((key, state));
+        }
+    }
+    Ok((out, rows.len()))
+}
+
+/// Runs experiment `e` on every live cell reachable through `session`, recording into
+/// `store`. Returns when every trial has stopped.
+pub async fn run(
+    e: &Experiment,
+    cfg: &CellConfig,
+    session: zenoh::Session,
+    store: Store,
+    progress: &indicatif::ProgressBar,
+) -> anyhow::Result<RunReport> {
+    let (todo, before) = pending(e, &store)?;
+    let attempts_left: u64 = todo.len() as u64;
+    progress.set_length(super::protocol::trials(e).len() as u64);
+    progress.set_position(super::protocol::trials(e).len() as u64 - attempts_left);
+    let mut report = RunReport { attempts_before: before, trials: todo.len(), ..Default::default() };
+    let queue: Queue = Arc::new(Mutex::new(todo.into_iter().collect()));
+    let store = Arc::new(Mutex::new(store));
+    let mut workers: tokio::task::JoinSet<(String, anyhow::Result<usize>)> = tokio::task::JoinSet::new();
+    let mut busy: Vec<String> = Vec::new();
+    let mut last_live = Instant::now();
+    let lost = Duration::from_secs_f64(e.timeouts.cell_lost_s);
+    loop {
+        let remaining = queue.lock().map(|q| q.len()).unwrap_or(0);
+        if remaining == 0 && workers.is_empty() {
+            break;
+        }
+        for cell in live_cells(&session).await? {
+            if remaining > 0 && !busy.contains(&cell) {
+                busy.push(cell.clone());
+                if !report.cells_used.contains(&cell) {
+                    report.cells_used.push(cell.clone());
+                }
+                let mut c = cfg.clone();
+                c.cell.id = cell.clone();
+                let w = Worker {
+                    e: e.clone(),
+                    client: CellClient::with_session(session.clone(), &c),
+                    cell: cell.clone(),
+                    queue: queue.clone(),
+                    store: store.clone(),
+                    lighting: c.lighting.clone(),
+                    progress: progress.clone(),
+                };
+                workers.spawn(async move { (cell, w.run().await) });
+            }
+        }
+        if !busy.is_empty() {
+            last_live = Instant::now();
+        } else if last_live.elapsed() > lost {
+            bail!(
+                "no live cell for {:.0} s with {remaining} trials to go (what is recorded stays in the database)",
+                lost.as_secs_f64()
+            );
+        }
+        // Reap finished workers; a worker's error (the database, a bad reply) ends the run.
+        while let Some(done) = workers.try_join_next() {
+            let (cell, r) = done.context("a worker panicked")?;
+            busy.retain(|c| c != &cell);
+            report.attempts_recorded += r.with_context(|| format!("cell {cell}"))?;
+        }
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+    report.incidents = store.lock().map_err(|_| anyhow::anyhow!("store poisoned"))?.incidents()?.len();
+    Ok(report)
+}
+
+struct Worker {
+    e: Experiment,
+    client: CellClient,
+    cell: String,
+    queue: Queue,
+    store: Arc<Mutex<Store>>,
+    lighting: glint_shared::config::LightingConfig,
+    progress: indicatif::ProgressBar,
+}
+
+impl Worker {
+    fn lock(&self) -> anyhow::Result<std::sync::MutexGuard<'_, Store>> {
+        self.store.lock().map_err(|_| anyhow::anyhow!("store poisoned"))
+    }
+
+    /// Takes trials until the queue is empty (Ok) or the cell is lost (Ok, the trial
+    /// given back); returns how many attempts it recorded.
+    async fn run(mut self) -> anyhow::Result<usize> {
+        let mut recorded = 0;
+        loop {
+            let next = self.queue.lock().map_err(|_| anyhow::anyhow!("queue poisoned"))?.pop_front();
+            let Some((key, mut state)) = next else { return Ok(recorded) };
+            while let Some(plan) = state.next(key.trial) {
+                match self.attempt(&key, &plan).await? {
+                    Ok(mut row) => {
+                        let mut after = state.clone();
+                        after.apply(&row.result());
+                        row.stop = after.stop().map(|s| s.as_str());
+                        self.lock()?.record(&row)?;
+                        recorded += 1;
+                        state = after;
+                    }
+                    Err(inc) => {
+                        tracing::warn!(cell = %self.cell, step = inc.step, "{key} attempt {}: {}", plan.index, inc.reason);
+                        self.lock()?.incident(&self.cell, &key, plan.index, inc.step, &inc.reason)?;
+                        if !self.wait_alive().await {
+                            // Give the trial back (its recorded attempts stay) for another cell.
+                            self.queue.lock().map_err(|_| anyhow::anyhow!("queue poisoned"))?.push_front((key, state));
+                            return Ok(recorded);
+                        }
+                    }
+                }
+            }
+            self.progress.inc(1);
+        }
+    }
+
+    /// Waits until every node of the cell is alive again (true), or `cell_lost_s` passes.
+    async fn wait_alive(&self) -> bool {
+        let t0 = Instant::now();
+        while t0.elapsed().as_secs_f64() < self.e.timeouts.cell_lost_s {
+            if let Ok(live) = self.client.live_nodes().await
+                && SIM_NODES.iter().all(|n| live.iter().any(|l| l == n.as_str()))
+            {
+                return true;
+            }
+            tokio::time::sleep(Duration::from_millis(250)).await;
+        }
+        false
+    }
+
+    /// One attempt. Outer `Err`: the run cannot go on (a node refused a well-formed
+    /// request: the cell is misconfigured); inner `Err`: an incident.
+    async fn attempt(&mut self, key: &TrialKey, plan: &AttemptPlan) -> anyhow::Result<Result<AttemptRow, Incident>> {
+        let t = &self.e.timeouts;
+        let secs = Duration::from_secs_f64;
+        let t0 = Instant::now();
+        let mut step_ms = [0.0; 5];
+        let mut lap = {
+            let mut last = Instant::now();
+            move || {
+                let ms = last.elapsed().as_secs_f64() * 1e3;
+                last = Instant::now();
+                ms
+            }
+        };
+        let c = &mut self.client;
+        c.timeout = secs(t.reset_s);
+        let scene = match c.reset(plan.seed, ObjectSelection::Named { names: plan.objects.clone() }).await {
+            Ok(s) => s,
+            Err(e) => return incident_or_fatal("reset", e),
+        };
+        step_ms[0] = lap();
+        let mut outside: Vec<String> =
+            scene.objects.iter().filter(|o| !o.in_workspace).map(|o| o.spec.name.clone()).collect();
+        let mut row = AttemptRow {
+            key: key.clone(),
+            attempt: plan.index,
+            seed: plan.seed,
+            objects_present: scene.objects.iter().filter(|o| o.in_workspace).count() as u32,
+            target: (self.e.protocol == Protocol::Isolated).then(|| plan.objects[0].clone()),
+            grasp: None,
+            predicted: None,
+            crops: 0,
+            success: false,
+            held_object: None,
+            reason: String::new(),
+            outside: vec![],
+            stop: None,
+            sim_time_s: 0.0,
+            shadow_grasp: false,
+            cell: self.cell.clone(),
+            step_ms,
+            wall_ms: 0.0,
+        };
+        c.timeout = secs(t.capture_s);
+        let frame = match c.capture(&key.lighting, Some(plan.seed)).await {
+            Ok(f) => f,
+            Err(e) => return incident_or_fatal("capture", e),
+        };
+        step_ms[1] = lap();
+        c.timeout = secs(t.propose_s);
+        c.crop = self.e.crop();
+        let p = match c.propose(frame, &key.method, &self.e.policy.name, plan.seed).await {
+            Ok(p) => p,
+            Err(e) => return incident_or_fatal("propose", e),
+        };
+        step_ms[2] = lap();
+        row.crops = p.crops_tried;
+        match p.grasp {
+            None => row.reason = format!("no grasp: {}", p.reason),
+            Some(g) => {
+                row.grasp = Some([Some(g.x_m), Some(g.y_m), Some(g.angle_rad), g.z_m]);
+                row.predicted = Some(p.quality);
+                let lamp = self.lighting.scenarios.get(&key.lighting).and_then(|s| s.lamp(plan.seed));
+                row.shadow_grasp = shadow_grasp(&scene, lamp.as_ref(), g.x_m, g.y_m);
+                c.timeout = secs(t.plan_s);
+                match c.plan(g, Some(scene.joints_rad)).await {
+                    Err(BusError::Remote { message, .. }) => row.reason = format!("not planned: {message}"),
+                    Err(e) => return incident_or_fatal("plan", e),
+                    Ok(arm_plan) => {
+                        step_ms[3] = lap();
+                        c.timeout = secs(t.execute_s);
+                        let out = match c.execute(arm_plan).await {
+                            Ok(o) => o,
+                            // The arm refused the plan (a driver's own checks): a failed attempt.
+                            Err(BusError::Remote { kind, message, .. }) if kind != "NotReady" => {
+                                row.reason = format!("not executed: {kind}: {message}");
+                                row.outside = outside;
+                                row.step_ms = step_ms;
+                                row.wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+                                return Ok(Ok(row));
+                            }
+                            Err(e) => return incident_or_fatal("execute", e),
+                        };
+                        step_ms[4] = lap();
+                        row.sim_time_s = out.sim_time_s;
+                        row.success = out.held && out.invalid.is_none();
+                        if row.success {
+                            row.held_object = out.object_name.clone();
+                        } else {
+                            row.reason = out.invalid.clone().unwrap_or_else(|| "not held".into());
+                        }
+                        // Objects the attempt pushed out of the workspace.
+                        c.timeout = secs(t.reset_s);
+                        let after = match c.scene().await {
+                            Ok(s) => s,
+                            Err(e) => return incident_or_fatal("scene", e),
+                        };
+                        for o in after.objects.iter().filter(|o| !o.in_workspace) {
+                            let name = &o.spec.name;
+                            if Some(name) != row.held_object.as_ref() && !outside.contains(name) {
+                                outside.push(name.clone());
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        row.outside = outside;
+        row.step_ms = step_ms;
+        row.wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+        Ok(Ok(row))
+    }
+}
+
+/// A timeout or a node that is not ready is an incident; any other error reply to a
+/// request the runner built itself means the cell cannot run this experiment.
+fn incident_or_fatal(step: &'static str, e: BusError) -> anyhow::Result<Result<AttemptRow, Incident>> {
+    match &e {
+        BusError::Timeout { .. } | BusError::Zenoh(_) => Ok(Err(Incident { step, reason: e.to_string() })),
+        BusError::Remote { kind, .. } if kind == "NotReady" => Ok(Err(Incident { step, reason: e.to_string() })),
+        _ => Err(anyhow::anyhow!("{step}: {e}")),
+    }
+}
