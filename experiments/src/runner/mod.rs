@@ -48,10 +48,17 @@ pub async fn run_file(cfg: &CellConfig, file: &Path, db: Option<&Path>, cells: C
     let local = match cells {
         Cells::Local(n) => {
             let mut cell = RunningCell::start(cfg, &SIM_NODES).await?;
+            let mut ids = vec![cfg.clone()];
             for k in 1..n.max(1) {
                 let mut c = cfg.clone();
                 c.cell.id = format!("{}-{k}", cfg.cell.id);
                 cell.add_cell(&c, &SIM_NODES);
+                ids.push(c);
+            }
+            // Every local cell ready before the first trial is handed out, so the trials
+            // spread over all of them from the start.
+            for c in &ids {
+                cell.wait_ready(c, &SIM_NODES, Duration::from_secs(60)).await?;
             }
             Some(cell)
         }

@@ -90,6 +90,12 @@ pub struct AttemptRow {
 }
 
 impl AttemptRow {
+    /// The row without what depends on the machine rather than on the seeds: the cell that
+    /// ran it and the wall times (to compare runs).
+    pub fn outcome_only(&self) -> Self {
+        Self { cell: String::new(), step_ms: [0.0; 5], wall_ms: 0.0, ..self.clone() }
+    }
+
     pub fn result(&self) -> AttemptResult {
         AttemptResult { success: self.success, held: self.held_object.clone(), outside: self.outside.clone() }
     }
@@ -210,6 +216,11 @@ impl Store {
         let mut st = self.conn.prepare("SELECT cell, step, reason FROM incidents ORDER BY id")?;
         let rows = st.query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))?;
         Ok(rows.collect::<Result<_, _>>()?)
+    }
+
+    /// How many attempts are recorded.
+    pub fn count(&self) -> anyhow::Result<usize> {
+        Ok(self.conn.query_row("SELECT count(*) FROM attempts", [], |r| r.get::<_, i64>(0))? as usize)
     }
 
     /// Every recorded attempt, in trial and attempt order.

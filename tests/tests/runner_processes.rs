@@ -1,0 +1,127 @@
+//! The experiment runner as a user runs it: `glint experiment run` in its own process,
+//! killed with SIGKILL at random points and started again, and spread over two cells.
+//! Every run of the same file must leave the same attempts in its database, each once.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use glint_experiments::runner::store::{AttemptRow, Store};
+use glint_shared::rng::Rng;
+
+const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
+
+/// A small clutter experiment: 3 trials of 3 opaque objects, the paper's stop rule.
+const SMALL: &str = r#"
+name = "resume"
+protocol = "clutter"
+methods = ["fc-gqcnn"]
+sets = ["test-opaque"]
+trials = 3
+seed = 5
+[policy]
+name = "random-crop"
+crop_side_m = 0.2
+threshold = 0.4
+max_crops = 50
+[clutter]
+objects = 3
+consecutive_failures = 3
+max_attempts = 6
+"#;
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("glint-runner-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+fn spawn(file: &Path, db: &Path, extra: &[&str]) -> Child {
+    let cfg = glint_tests::test_config("resume");
+    Command::new(BIN)
+        .arg("--config")
+        .arg(glint_tests::cell_toml())
+        .args(["--router", &cfg.zenoh.router])
+        .args(["experiment", "run"])
+        .arg(file)
+        .arg("--db")
+        .arg(db)
+        .args(extra)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn glint experiment run")
+}
+
+fn finish(mut c: Child) {
+    let t0 = Instant::now();
+    loop {
+        if let Some(status) = c.try_wait().expect("wait") {
+            assert!(status.success(), "the runner failed: {status}");
+            return;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(600), "the runner did not finish in 600 s");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+fn count(db: &Path) -> usize {
+    Store::open_read(db).ok().and_then(|(s, _)| s.count().ok()).unwrap_or(0)
+}
+
+fn rows(db: &Path) -> Vec<AttemptRow> {
+    let (s, _) = Store::open_read(db).expect("database");
+    s.attempts().expect("rows").iter().map(AttemptRow::outcome_only).collect()
+}
+
+#[test]
+fn a_runner_killed_three_times_resumes_to_the_rows_of_an_uninterrupted_run_and_two_cells_give_them_too() {
+    let d = dir();
+    let file = d.join("resume.toml");
+    std::fs::write(&file, SMALL).expect("experiment file");
+
+    let whole = d.join("whole.sqlite");
+    finish(spawn(&file, &whole, &[]));
+    let want = rows(&whole);
+    let n = want.len();
+    assert!(n >= 6, "3 trials of 3 objects take at least 3 attempts each: {n}");
+    let stops = want.iter().filter(|r| r.stop.is_some()).count();
+    assert_eq!(stops, 3, "each trial ends once");
+
+    // Three kills, each after a random number of new attempts and a random moment inside
+    // the next one.
+    let killed = d.join("killed.sqlite");
+    let mut r = Rng::new(2026);
+    let mut kills = Vec::new();
+    for _ in 0..3 {
+        let before = count(&killed);
+        let target = (before + 1 + r.below(2) as usize).min(n - 1);
+        let mut c = spawn(&file, &killed, &[]);
+        let t0 = Instant::now();
+        while count(&killed) < target {
+            assert!(c.try_wait().expect("wait").is_none(), "the runner ended before it was killed");
+            assert!(t0.elapsed() < Duration::from_secs(300), "no progress");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        std::thread::sleep(Duration::from_millis(r.below(700)));
+        c.kill().expect("SIGKILL");
+        let _ = c.wait();
+        kills.push(count(&killed));
+    }
+    eprintln!("killed with {kills:?} of {n} attempts recorded");
+    assert!(kills.windows(2).all(|w| w[0] <= w[1]) && kills[2] < n, "killed mid-run each time: {kills:?}");
+    finish(spawn(&file, &killed, &[]));
+    let got = rows(&killed);
+    assert_eq!(got.len(), n, "every attempt once (killed after {kills:?})");
+    assert_eq!(got, want, "the resumed run's rows equal the uninterrupted run's");
+
+    let two = d.join("two.sqlite");
+    finish(spawn(&file, &two, &["--cells", "2"]));
+    let (s, _) = Store::open_read(&two).expect("two");
+    let cells: std::collections::BTreeSet<String> = s.attempts().expect("rows").into_iter().map(|r| r.cell).collect();
+    assert_eq!(cells.len(), 2, "both cells ran trials: {cells:?}");
+    assert_eq!(rows(&two), want, "two cells give the rows of one");
+    let _ = std::fs::remove_dir_all(&d);
+}
