@@ -40,6 +40,10 @@ pub struct Common {
     /// Override the cell id.
     #[arg(long, global = true)]
     pub cell: Option<String>,
+    /// Another router for this cell's router to connect to (repeatable): cells on other
+    /// machines joining one experiment.
+    #[arg(long, global = true)]
+    pub peer: Vec<String>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -130,6 +134,15 @@ pub enum Command {
     /// Run an experiment file (`experiments/*.toml`) over Zenoh into its database.
     #[command(subcommand)]
     Experiment(ExperimentCmd),
+    /// The whole paper from nothing: teacher data, teacher, pairs, students, every
+    /// experiment file, and the report, into one folder.
+    Reproduce {
+        #[arg(long, default_value = "reproduction")]
+        out: PathBuf,
+        /// Keep the steps whose output is already in the folder.
+        #[arg(long)]
+        reuse: bool,
+    },
     /// Tables (Markdown, CSV) and a plot from an experiment's database, the paper beside.
     Report {
         /// An experiment name (its database `results/<name>.sqlite`) or a database path.
@@ -361,6 +374,7 @@ pub fn load_config(c: &Common) -> anyhow::Result<CellConfig> {
     if let Some(id) = &c.cell {
         cfg.cell.id = id.clone();
     }
+    cfg.zenoh.peers.extend(c.peer.iter().cloned());
     cfg.validate()?;
     Ok(cfg)
 }
@@ -518,6 +532,9 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             let how = if attach { crate::runner::Cells::Attach } else { crate::runner::Cells::Local(cells) };
             crate::runner::run_file(&cfg, &file, db.as_deref(), how).await?;
             true
+        }
+        Command::Reproduce { out, reuse } => {
+            crate::reproduce::reproduce(&cfg, &out, reuse, &crate::reproduce::experiments_dir()).await?
         }
         Command::Report { experiment, out } => {
             let db = crate::runner::report::resolve_db(&experiment);

@@ -14,6 +14,7 @@ pub mod font;
 pub mod heatmaps;
 pub mod pairs;
 pub mod real;
+pub mod reproduce;
 pub mod run;
 pub mod sensor_check;
 pub mod teacher;

@@ -51,12 +51,16 @@ fn base_config(mode: &str) -> Result<zenoh::Config, BusError> {
     Ok(cfg)
 }
 
-/// Config of the cell router: listens on `router` only.
+/// Config of the cell router: listens on `router` only, connects to the `peers` routers
+/// (other machines' cells) only.
 pub fn router_config(z: &ZenohConfig) -> Result<zenoh::Config, BusError> {
     check_endpoint(&z.router, z.allow_non_loopback)?;
+    for p in &z.peers {
+        check_endpoint(p, z.allow_non_loopback)?;
+    }
     let mut cfg = base_config("router")?;
     insert(&mut cfg, "listen/endpoints", &serde_json::json!([z.router]).to_string())?;
-    insert(&mut cfg, "connect/endpoints", "[]")?;
+    insert(&mut cfg, "connect/endpoints", &serde_json::json!(z.peers).to_string())?;
     Ok(cfg)
 }
 

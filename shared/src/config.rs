@@ -73,11 +73,19 @@ pub struct ZenohConfig {
     pub query_timeout_ms: u64,
     /// Must be set to use an endpoint that is not loopback (a multi-machine deployment).
     pub allow_non_loopback: bool,
+    /// Other routers this cell's router connects to (other machines' cells joining one
+    /// experiment): explicit endpoints, checked like `router`; no scouting.
+    pub peers: Vec<String>,
 }
 
 impl Default for ZenohConfig {
     fn default() -> Self {
-        Self { router: "tcp/127.0.0.1:7447".into(), query_timeout_ms: 30_000, allow_non_loopback: false }
+        Self {
+            router: "tcp/127.0.0.1:7447".into(),
+            query_timeout_ms: 30_000,
+            allow_non_loopback: false,
+            peers: Vec::new(),
+        }
     }
 }
 
@@ -467,6 +475,13 @@ impl CellConfig {
         }
         crate::bus::check_endpoint(&self.zenoh.router, self.zenoh.allow_non_loopback)
             .map_err(|e| invalid("zenoh.router", e.to_string()))?;
+        for p in &self.zenoh.peers {
+            crate::bus::check_endpoint(p, self.zenoh.allow_non_loopback)
+                .map_err(|e| invalid("zenoh.peers", e.to_string()))?;
+            if *p == self.zenoh.router {
+                return Err(invalid("zenoh.peers", format!("{p} is this cell's own router")));
+            }
+        }
         if self.zenoh.query_timeout_ms == 0 {
             return Err(invalid("zenoh.query_timeout_ms", "must be > 0"));
         }

@@ -1,0 +1,169 @@
+//! `glint reproduce`: the whole paper from nothing, into one folder: the teacher's data
+//! and the teacher, the paired images and both students, every experiment file, and the
+//! report. `--reuse` keeps the steps whose output is already there (an experiment always
+//! resumes its database).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+
+use glint_shared::config::CellConfig;
+
+/// The experiment files the report covers, in the order they run.
+pub const EXPERIMENTS: [&str; 4] = ["isolated", "clutter", "clutter-nocrop", "lighting"];
+
+/// A step, with the time it took on this project's 2-core machine (seconds), which the
+/// progress line turns into an estimate of the time left.
+struct Step {
+    name: &'static str,
+    expected_s: f64,
+    /// Whether its output already exists (kept under `--reuse`).
+    done: Box<dyn Fn(&Path) -> bool>,
+}
+
+fn steps() -> Vec<Step> {
+    let exists = |rel: &'static str| -> Box<dyn Fn(&Path) -> bool> { Box::new(move |d: &Path| d.join(rel).exists()) };
+    let mut v = vec![
+        Step { name: "teacher data", expected_s: 684.0, done: exists("data/teacher/manifest.json") },
+        Step { name: "train teacher", expected_s: 2397.0, done: exists("models/teacher/teacher.json") },
+        Step { name: "capture pairs", expected_s: 136.0, done: exists("data/pairs/manifest.json") },
+        Step {
+            name: "train students",
+            expected_s: 1700.0,
+            done: Box::new(|d: &Path| {
+                d.join("models/rgb-st/rgb-st.json").exists() && d.join("models/rgbd-st/rgbd-st.json").exists()
+            }),
+        },
+    ];
+    // Experiments resume from their databases, so they are never skipped as a whole.
+    for (name, s) in EXPERIMENTS.iter().zip([700.0, 500.0, 500.0, 450.0]) {
+        v.push(Step { name, expected_s: s, done: Box::new(|_: &Path| false) });
+    }
+    v.push(Step { name: "report", expected_s: 5.0, done: Box::new(|_: &Path| false) });
+    v
+}
+
+/// The cell config of the reproduction: every model from the output folder.
+fn reproduction_config(cfg: &CellConfig, out: &Path) -> CellConfig {
+    let mut c = cfg.clone();
+    let p = |rel: &str| out.join(rel).to_string_lossy().into_owned();
+    c.perception.teacher_weights = p("models/teacher/weights.cbor");
+    c.perception.rgb_st_weights = p("models/rgb-st/weights.cbor");
+    c.perception.rgbd_st_weights = p("models/rgbd-st/weights.cbor");
+    c
+}
+
+fn fresh_port(cfg: &mut CellConfig) -> anyhow::Result<()> {
+    cfg.zenoh.router = format!("tcp/127.0.0.1:{}", crate::cell::free_loopback_port()?);
+    Ok(())
+}
+
+/// The students as shipped (`models/*/*.json` say so): lr 1e-3, stopped by the
+/// validation loss (two epochs without improvement), both trained side by side.
+fn train_students(out: &Path) -> anyhow::Result<()> {
+    let data = out.join("data/pairs");
+    let run = |name: &'static str, channels: usize| {
+        let data = data.clone();
+        let dir = out.join("models").join(name);
+        std::thread::spawn(move || -> anyhow::Result<bool> {
+            let sc = glint_perception::student::StudentConfig {
+                epochs: 40,
+                learning_rate: 1e-3,
+                ..glint_perception::student::StudentConfig::new(channels)
+            };
+            crate::pairs::train(&data, &dir, name, &sc)
+        })
+    };
+    let (a, b) = (run("rgb-st", 3), run("rgbd-st", 4));
+    for (name, h) in [("rgb-st", a), ("rgbd-st", b)] {
+        h.join().map_err(|_| anyhow::anyhow!("training {name} panicked"))?.with_context(|| name)?;
+    }
+    Ok(())
+}
+
+pub async fn reproduce(cfg: &CellConfig, out: &Path, reuse: bool, experiments_dir: &Path) -> anyhow::Result<bool> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let steps = steps();
+    let total: f64 = steps.iter().map(|s| s.expected_s).sum();
+    let mut left = total;
+    let t0 = Instant::now();
+    let mut times = Vec::new();
+    let rcfg = reproduction_config(cfg, out);
+    for (k, step) in steps.iter().enumerate() {
+        if reuse && (step.done)(out) {
+            println!("[{}/{}] {}: kept (--reuse)", k + 1, steps.len(), step.name);
+            left -= step.expected_s;
+            times.push((step.name, None));
+            continue;
+        }
+        println!(
+            "[{}/{}] {} (about {:.0} min; about {:.0} min left in all, {:.0} min so far)",
+            k + 1,
+            steps.len(),
+            step.name,
+            step.expected_s / 60.0,
+            left / 60.0,
+            t0.elapsed().as_secs_f64() / 60.0
+        );
+        let ts = Instant::now();
+        match step.name {
+            "teacher data" => {
+                let a = crate::teacher::DataArgs {
+                    out: out.join("data/teacher"),
+                    scenes: 1200,
+                    per_scene: 96,
+                    seed: 1,
+                    threads: 2,
+                };
+                crate::teacher::teacher_data(cfg, &a)?;
+            }
+            "train teacher" => {
+                let tc = glint_perception::train::TrainConfig {
+                    seed: 7,
+                    epochs: 6,
+                    batch: 64,
+                    learning_rate: 1e-3,
+                    ..Default::default()
+                };
+                crate::teacher::train_teacher(&out.join("data/teacher"), &out.join("models/teacher"), &tc)?;
+            }
+            "capture pairs" => {
+                let mut c = rcfg.clone();
+                fresh_port(&mut c)?;
+                let a = crate::pairs::PairArgs { out: out.join("data/pairs"), train: 200, val: 50, seed: 1, check: 20 };
+                crate::pairs::capture_pairs(&c, &a).await?;
+            }
+            "train students" => train_students(out)?,
+            "report" => {
+                let dbs: Vec<PathBuf> =
+                    EXPERIMENTS.iter().map(|n| out.join("results").join(format!("{n}.sqlite"))).collect();
+                crate::runner::report::write_all(&dbs, &out.join("report"))?;
+            }
+            name => {
+                let mut c = rcfg.clone();
+                fresh_port(&mut c)?;
+                let file = experiments_dir.join(format!("{name}.toml"));
+                let db = out.join("results").join(format!("{name}.sqlite"));
+                crate::runner::run_file(&c, &file, Some(&db), crate::runner::Cells::Local(1)).await?;
+            }
+        }
+        left -= step.expected_s;
+        times.push((step.name, Some(ts.elapsed().as_secs_f64())));
+    }
+    println!("reproduce: {:.0} s in all -> {}", t0.elapsed().as_secs_f64(), out.join("report").display());
+    for (name, s) in &times {
+        match s {
+            Some(s) => println!("  {name:<16} {s:>7.0} s"),
+            None => println!("  {name:<16}    kept"),
+        }
+    }
+    Ok(true)
+}
+
+/// Where the experiment files are: `experiments/` of the working directory, else of the
+/// source tree this binary was built from.
+pub fn experiments_dir() -> PathBuf {
+    let here = PathBuf::from("experiments");
+    if here.join("isolated.toml").exists() { here } else { PathBuf::from(env!("CARGO_MANIFEST_DIR")) }
+}

@@ -1,0 +1,122 @@
+//! One experiment over several cells the way a lab spreads it: a cell in its own process
+//! on the runner's router, a second process joining that router (`glint up --join`), and
+//! a third behind its own router connected to the first (a stand-in for another machine,
+//! on loopback). One cell is killed mid-run: its trial is taken back by the others, and
+//! the database ends with the rows of a run on one cell.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use glint_experiments::runner::store::{AttemptRow, Store};
+use glint_tests::Procs;
+
+const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
+
+/// 6 trials of 3 opaque objects; a lost cell is given up after 5 s.
+const SMALL: &str = r#"
+name = "cells"
+protocol = "clutter"
+methods = ["fc-gqcnn"]
+sets = ["test-opaque"]
+trials = 6
+seed = 8
+[policy]
+name = "argmax"
+[clutter]
+objects = 3
+consecutive_failures = 3
+max_attempts = 6
+[timeouts]
+reset_s = 30.0
+capture_s = 30.0
+propose_s = 30.0
+plan_s = 30.0
+execute_s = 60.0
+cell_lost_s = 5.0
+"#;
+
+fn glint(args: &[&str]) -> Child {
+    Command::new(BIN)
+        .arg("--config")
+        .arg(glint_tests::cell_toml())
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn glint")
+}
+
+fn wait_ok(mut c: Child, what: &str) {
+    let t0 = Instant::now();
+    loop {
+        if let Some(s) = c.try_wait().expect("wait") {
+            assert!(s.success(), "{what} failed: {s}");
+            return;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(600), "{what} did not finish");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+fn rows(db: &Path) -> Vec<AttemptRow> {
+    let (s, _) = Store::open_read(db).expect("database");
+    s.attempts().expect("rows")
+}
+
+fn count(db: &Path) -> usize {
+    Store::open_read(db).ok().and_then(|(s, _)| s.count().ok()).unwrap_or(0)
+}
+
+fn port() -> String {
+    format!("tcp/127.0.0.1:{}", glint_experiments::cell::free_loopback_port().expect("port"))
+}
+
+#[test]
+fn cells_in_other_processes_and_behind_another_router_share_an_experiment_and_a_lost_cell_gives_its_trial_back() {
+    let d: PathBuf = std::env::temp_dir().join(format!("glint-cells-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("dir");
+    let file = d.join("cells.toml");
+    std::fs::write(&file, SMALL).expect("file");
+    let f = file.to_str().expect("utf-8 path");
+
+    // The reference: one cell started by the runner itself.
+    let one = d.join("one.sqlite");
+    let one_s = one.to_str().expect("path");
+    wait_ok(glint(&["--router", &port(), "experiment", "run", f, "--db", one_s]), "the one-cell run");
+    let want: Vec<AttemptRow> = rows(&one).iter().map(AttemptRow::outcome_only).collect();
+
+    let (a, b) = (port(), port());
+    let mut procs = Procs::default();
+    procs.0.push(glint(&["--router", &a, "--cell", "cell-a", "up"]));
+    std::thread::sleep(Duration::from_millis(500));
+    procs.0.push(glint(&["--router", &a, "--cell", "cell-c", "up", "--join"]));
+    // "Another machine": its own router, connected to the first.
+    procs.0.push(glint(&["--router", &b, "--peer", &a, "--cell", "cell-b", "up"]));
+    let three = d.join("three.sqlite");
+    let three_s = three.to_str().expect("path");
+    // Give the cells time to come up before the runner looks (it takes whichever are live).
+    std::thread::sleep(Duration::from_secs(8));
+    let runner = glint(&["--router", &a, "experiment", "run", f, "--db", three_s, "--attach"]);
+    let t0 = Instant::now();
+    while count(&three) < 3 {
+        assert!(t0.elapsed() < Duration::from_secs(300), "no progress on three cells");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Kill the joined cell (cell-c) in the middle of whatever it is doing.
+    let mut c = procs.0.remove(1);
+    c.kill().expect("kill cell-c");
+    let _ = c.wait();
+    wait_ok(runner, "the three-cell run");
+    let got = rows(&three);
+    let cells: std::collections::BTreeSet<&str> = got.iter().map(|r| r.cell.as_str()).collect();
+    eprintln!("cells that recorded attempts: {cells:?}");
+    assert!(cells.contains("cell-b"), "the cell behind the second router ran trials: {cells:?}");
+    assert!(cells.len() >= 2, "{cells:?}");
+    let got: Vec<AttemptRow> = got.iter().map(AttemptRow::outcome_only).collect();
+    assert_eq!(got, want, "the same rows as on one cell, each attempt once");
+    drop(procs);
+    let _ = std::fs::remove_dir_all(&d);
+}
