@@ -80,4 +80,3 @@ pub fn text(img: &mut RgbImage, x: u32, y: u32, s: &str, scale: u32, colour: [u8
         }
     }
 }
-

@@ -16,7 +16,7 @@ pub mod pairs;
 pub mod real;
 pub mod reproduce;
 pub mod run;
+pub mod runner;
 pub mod sensor_check;
 pub mod teacher;
 pub mod trials;
-pub mod runner;

@@ -138,7 +138,7 @@ pub async fn reproduce(cfg: &CellConfig, out: &Path, reuse: bool, experiments_di
             "report" => {
                 let dbs: Vec<PathBuf> =
                     EXPERIMENTS.iter().map(|n| out.join("results").join(format!("{n}.sqlite"))).collect();
-                crate::runner::report::write_all(&dbs, &out.join("report"))?;
+                crate::runner::claims::write_all(&dbs, &out.join("report"))?;
             }
             name => {
                 let mut c = rcfg.clone();

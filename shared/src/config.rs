@@ -357,7 +357,8 @@ impl LightingScenario {
         }
         let mut r = crate::rng::Rng::fork(seed, 0x1A4B);
         let az = self.lamp_azimuth_deg.map(|a| a.to_radians()).unwrap_or_else(|| r.uniform(0.0, std::f64::consts::TAU));
-        let lux = if self.lamp_lux_max > self.lamp_lux { r.uniform(self.lamp_lux, self.lamp_lux_max) } else { self.lamp_lux };
+        let lux =
+            if self.lamp_lux_max > self.lamp_lux { r.uniform(self.lamp_lux, self.lamp_lux_max) } else { self.lamp_lux };
         let position_m = [self.lamp_distance_m * az.cos(), self.lamp_distance_m * az.sin(), self.lamp_height_m];
         Some(Lamp { position_m, lux })
     }

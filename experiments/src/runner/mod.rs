@@ -5,8 +5,10 @@
 //! - [`store`]: the attempt records (SQLite, WAL, one transaction per attempt);
 //! - [`work`]: the runner, handing trials to live cells and driving attempts over Zenoh;
 //! - [`shadow`]: shadow grasps from the true scene and the capture's lamp;
-//! - [`report`]: tables (Markdown, CSV) and plots with the paper's numbers beside.
+//! - [`report`]: tables (Markdown, CSV) and plots with the paper's numbers beside;
+//! - [`claims`]: the combined report, with the paper's qualitative claims checked.
 
+pub mod claims;
 pub mod paper;
 pub mod protocol;
 pub mod report;

@@ -27,8 +27,11 @@ pub const TABLE_III: [Row; 4] = [
     ("rgbd-m", [(0.75, 0.13), (0.60, 0.18), (0.47, 0.28)]),
 ];
 
-/// RGBD-M on isolated objects per lighting condition: (condition, transparent, specular).
-pub const LIGHTING: [(&str, (f64, f64), (f64, f64)); 3] = [
+/// (condition, transparent, specular).
+pub type LightingRow = (&'static str, (f64, f64), (f64, f64));
+
+/// RGBD-M on isolated objects per lighting condition.
+pub const LIGHTING: [LightingRow; 3] = [
     ("standard", (0.85, 0.06), (0.81, 0.07)),
     ("bright", (0.81, 0.12), (0.79, 0.09)),
     ("extreme", (0.52, 0.18), (0.60, 0.12)),

@@ -176,7 +176,8 @@ pub fn markdown(e: &Experiment, cells: &[Cell], shadows: &[&AttemptRow], inciden
         "\nMPPH sim counts the robot's simulated motion time only; MPPH wall the whole attempt \
          (reset, render, perception, planning, physics) on this machine. Planning = propose + plan."
     );
-    let _ = writeln!(s, "\nShadow grasps (centre on no object, in an object's shadow from the lamp): {}.", shadows.len());
+    let _ =
+        writeln!(s, "\nShadow grasps (centre on no object, in an object's shadow from the lamp): {}.", shadows.len());
     for r in shadows {
         let g = r.grasp.unwrap_or([None; 4]);
         let _ = writeln!(
@@ -389,76 +390,4 @@ mod tests {
         let img = plot(&c);
         assert!(img.width() >= 300 && img.pixels().any(|p| p.0 == [40, 140, 220]), "the transparent bar is drawn");
     }
-}
-
-/// The paper's qualitative claims, each checked on the simulated figures: `(claim, holds,
-/// the figures)`. `isolated` holds Table I's cells, `lighting` the lighting experiment's.
-pub fn claims(isolated: &[Cell], lighting: &[Cell]) -> Vec<(String, bool, String)> {
-    let get = |cells: &[Cell], m: &str, set: &str, l: &str| {
-        cells.iter().find(|c| c.method == m && c.set == set && c.lighting == l).map(|c| c.success.0)
-    };
-    let iso = |m: &str, set: &str| get(isolated, m, set, "standard");
-    let mut out = Vec::new();
-    if let (Some(o), Some(t), Some(s)) =
-        (iso("fc-gqcnn", "test-opaque"), iso("fc-gqcnn", "test-transparent"), iso("fc-gqcnn", "test-specular"))
-    {
-        out.push((
-            "depth-only (FC-GQCNN) fails on transparent and specular objects while opaque stays high".to_string(),
-            o >= 0.85 && t < o - 0.25 && s < o - 0.25,
-            format!("opaque {o:.2}, transparent {t:.2}, specular {s:.2} (paper 0.92 / 0.40 / 0.48)"),
-        ));
-    }
-    for m in ["rgb-st", "rgbd-m"] {
-        let (Some(dt), Some(ds)) = (iso("fc-gqcnn", "test-transparent"), iso("fc-gqcnn", "test-specular")) else {
-            continue;
-        };
-        if let (Some(t), Some(s)) = (iso(m, "test-transparent"), iso(m, "test-specular")) {
-            out.push((
-                format!("{m} lifts transparent and specular above depth-only"),
-                t > dt && s > ds,
-                format!("transparent {t:.2} vs {dt:.2} ({:+.2}), specular {s:.2} vs {ds:.2} ({:+.2})", t - dt, s - ds),
-            ));
-        }
-    }
-    let light = |l: &str| {
-        let v: Vec<f64> =
-            ["test-transparent", "test-specular"].iter().filter_map(|s| get(lighting, "rgbd-m", s, l)).collect();
-        (v.len() == 2).then(|| v.iter().sum::<f64>() / 2.0)
-    };
-    if let (Some(st), Some(br), Some(ex)) = (light("standard"), light("bright"), light("extreme")) {
-        let shadows: usize = lighting.iter().filter(|c| c.lighting == "extreme").map(|c| c.shadow_grasps).sum();
-        out.push((
-            "bright light costs little (within 0.1 of standard) and extreme light costs more".to_string(),
-            (st - br).abs() <= 0.1 && st - ex > (st - br).max(0.0),
-            format!(
-                "RGBD-M mean of transparent and specular: standard {st:.2}, bright {br:.2}, extreme {ex:.2} \
-                 (paper 0.83 / 0.80 / 0.56); shadow grasps in extreme light: {shadows}"
-            ),
-        ));
-    }
-    out
-}
-
-/// The whole report of `glint reproduce`: every experiment's tables, then the claims.
-pub fn write_all(dbs: &[PathBuf], out: &Path) -> anyhow::Result<String> {
-    let mut md = String::from("# Glint: the paper's experiments in simulation\n\n");
-    let (mut iso, mut light) = (Vec::new(), Vec::new());
-    for db in dbs {
-        let part = write(db, out)?;
-        let (store, e) = Store::open_read(db)?;
-        let c = cells(&e, &store.attempts()?);
-        match e.paper_table {
-            PaperTable::I => iso = c,
-            PaperTable::Lighting => light = c,
-            _ => {}
-        }
-        md.push_str(&part.replacen("# ", "## ", 1));
-        md.push('\n');
-    }
-    md.push_str("## The paper's claims, checked\n\n");
-    for (claim, holds, figures) in claims(&iso, &light) {
-        let _ = writeln!(md, "- {} {claim}: {figures}", if holds { "HOLDS:" } else { "DOES NOT HOLD:" });
-    }
-    std::fs::write(out.join("report.md"), &md).context("writing report.md")?;
-    Ok(md)
 }

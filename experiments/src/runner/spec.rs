@@ -126,7 +126,8 @@ fn bad(key: &str, why: impl std::fmt::Display) -> anyhow::Error {
 impl Experiment {
     /// Reads and validates an experiment file against the cell config.
     pub fn load(path: &Path, cfg: &CellConfig) -> anyhow::Result<Self> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read experiment {}", path.display()))?;
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("cannot read experiment {}", path.display()))?;
         Self::parse(&text, cfg).with_context(|| format!("experiment {}", path.display()))
     }
 
@@ -146,7 +147,10 @@ impl Experiment {
         }
         for m in &self.methods {
             if !glint_perception::propose::METHODS.contains(&m.as_str()) {
-                bail!(bad("methods", format!("unknown method {m:?} (known: {:?})", glint_perception::propose::METHODS)));
+                bail!(bad(
+                    "methods",
+                    format!("unknown method {m:?} (known: {:?})", glint_perception::propose::METHODS)
+                ));
             }
         }
         let cat = Catalogue::standard();
@@ -207,7 +211,10 @@ impl Experiment {
             "random-crop" => {
                 let side = p.crop_side_m.ok_or_else(|| bad("policy.crop_side_m", "missing (the paper: 0.2)"))?;
                 if !(side.is_finite() && (0.02..=0.38).contains(&side)) {
-                    bail!(bad("policy.crop_side_m", format!("{side} m is outside 0.02..=0.38 (the workspace's width)")));
+                    bail!(bad(
+                        "policy.crop_side_m",
+                        format!("{side} m is outside 0.02..=0.38 (the workspace's width)")
+                    ));
                 }
                 let th = p.threshold.ok_or_else(|| bad("policy.threshold", "missing (the paper: 0.4)"))?;
                 if !(th.is_finite() && (0.0..=1.0).contains(&th)) {
@@ -261,11 +268,7 @@ impl Experiment {
     /// The random-crop parameters sent with each proposal.
     pub fn crop(&self) -> Option<glint_shared::msg::CropPolicy> {
         let p = &self.policy;
-        Some(glint_shared::msg::CropPolicy {
-            side_m: p.crop_side_m?,
-            threshold: p.threshold?,
-            max_crops: p.max_crops?,
-        })
+        Some(glint_shared::msg::CropPolicy { side_m: p.crop_side_m?, threshold: p.threshold?, max_crops: p.max_crops? })
     }
 }
 

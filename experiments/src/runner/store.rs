@@ -240,7 +240,9 @@ impl Store {
                 seed: r.get::<_, i64>(5)? as u64,
                 objects_present: r.get(6)?,
                 target: r.get(7)?,
-                grasp: x.map(|x| -> rusqlite::Result<_> { Ok([Some(x), r.get(9)?, r.get(10)?, r.get(11)?]) }).transpose()?,
+                grasp: x
+                    .map(|x| -> rusqlite::Result<_> { Ok([Some(x), r.get(9)?, r.get(10)?, r.get(11)?]) })
+                    .transpose()?,
                 predicted: r.get(12)?,
                 crops: r.get(13)?,
                 success: r.get(14)?,

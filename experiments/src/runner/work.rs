@@ -58,9 +58,7 @@ pub async fn live_cells(session: &zenoh::Session) -> anyhow::Result<Vec<String>>
     cells.dedup();
     Ok(cells
         .into_iter()
-        .filter(|c| {
-            SIM_NODES.iter().all(|n| tokens.iter().any(|k| *k == format!("glint/{c}/alive/{}", n.as_str())))
-        })
+        .filter(|c| SIM_NODES.iter().all(|n| tokens.iter().any(|k| *k == format!("glint/{c}/alive/{}", n.as_str()))))
         .collect())
 }
 

@@ -6,7 +6,8 @@ use crate::{Perception, PerceptionError, Policy};
 
 /// Answers one propose request (decoded), or the error reply's kind and text.
 pub fn answer(p: &Perception, req: &ProposeRequest, seq: u64) -> Result<Proposal, (ErrorKind, String)> {
-    let policy = Policy::parse(&req.policy, req.seed, req.crop.as_ref()).map_err(|e| (ErrorKind::BadInput, e.to_string()))?;
+    let policy =
+        Policy::parse(&req.policy, req.seed, req.crop.as_ref()).map_err(|e| (ErrorKind::BadInput, e.to_string()))?;
     let mut c = p.propose(&req.frame, &req.method, policy).map_err(|e| {
         let kind = match e {
             PerceptionError::Weights(_) | PerceptionError::Data(_) => ErrorKind::Internal,

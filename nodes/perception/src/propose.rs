@@ -42,10 +42,16 @@ impl Policy {
                     return Err(PerceptionError::BadPolicy(format!("crop side_m {} is outside 0.02..=1 m", c.side_m)));
                 }
                 if !(c.threshold.is_finite() && (0.0..=1.0).contains(&c.threshold)) {
-                    return Err(PerceptionError::BadPolicy(format!("crop threshold {} is not a probability", c.threshold)));
+                    return Err(PerceptionError::BadPolicy(format!(
+                        "crop threshold {} is not a probability",
+                        c.threshold
+                    )));
                 }
                 if !(1..=1000).contains(&c.max_crops) {
-                    return Err(PerceptionError::BadPolicy(format!("crop max_crops {} is outside 1..=1000", c.max_crops)));
+                    return Err(PerceptionError::BadPolicy(format!(
+                        "crop max_crops {} is outside 1..=1000",
+                        c.max_crops
+                    )));
                 }
                 Ok(Self::RandomCrop { side_m: c.side_m, threshold: c.threshold as f32, max_crops: c.max_crops, seed })
             }
