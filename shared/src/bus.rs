@@ -109,11 +109,14 @@ pub async fn request_raw<Rep: Message>(
 ) -> Result<Rep, BusError> {
     let replies =
         session.get(key).payload(payload).timeout(timeout).await.map_err(|e| BusError::Zenoh(e.to_string()))?;
+    let t0 = std::time::Instant::now();
     let timed_out = || BusError::Timeout { key: key.to_string(), timeout_ms: timeout.as_millis() as u64 };
+    // The reply stream also ends early when no queryable serves the key (or it left
+    // mid-query): that is not a timeout, and says so.
     let reply = tokio::time::timeout(timeout + Duration::from_millis(500), replies.recv_async())
         .await
         .map_err(|_| timed_out())?
-        .map_err(|_| timed_out())?;
+        .map_err(|_| if t0.elapsed() < timeout { BusError::NoReply { key: key.to_string() } } else { timed_out() })?;
     match reply.result() {
         Ok(sample) => Ok(decode::<Rep>(&sample.payload().to_bytes())?),
         Err(err) => {

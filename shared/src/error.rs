@@ -60,6 +60,8 @@ pub enum BusError {
     Zenoh(String),
     #[error("no reply from {key} within {timeout_ms} ms")]
     Timeout { key: String, timeout_ms: u64 },
+    #[error("no reply from {key}: no node serves it (not running, or it left during the request)")]
+    NoReply { key: String },
     #[error("{key} replied with an error: {kind}: {message}")]
     Remote { key: String, kind: String, message: String },
     #[error(transparent)]

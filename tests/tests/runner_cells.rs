@@ -120,3 +120,70 @@ fn cells_in_other_processes_and_behind_another_router_share_an_experiment_and_a_
     drop(procs);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// 3 trials of 2 objects; a silent node is waited for up to 60 s.
+const NODE: &str = r#"
+name = "node"
+protocol = "clutter"
+methods = ["fc-gqcnn"]
+sets = ["test-specular"]
+trials = 3
+seed = 9
+[policy]
+name = "argmax"
+[clutter]
+objects = 2
+consecutive_failures = 3
+max_attempts = 4
+[timeouts]
+cell_lost_s = 60.0
+"#;
+
+#[test]
+fn a_node_that_stops_answering_is_an_incident_and_the_attempt_runs_again_when_it_is_back() {
+    let d: PathBuf = std::env::temp_dir().join(format!("glint-node-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("dir");
+    let file = d.join("node.toml");
+    std::fs::write(&file, NODE).expect("file");
+    let f = file.to_str().expect("utf-8 path");
+    let one = d.join("one.sqlite");
+    wait_ok(glint(&["--router", &port(), "experiment", "run", f, "--db", one.to_str().expect("p")]), "reference");
+    let want: Vec<AttemptRow> = rows(&one).iter().map(AttemptRow::outcome_only).collect();
+
+    // A cell of separate node processes, as on a real robot.
+    let r = port();
+    let node = |name: &str| glint(&["--router", &r, "--cell", "nodes", "node", name]);
+    let mut procs = Procs::default();
+    procs.0.push(glint(&["--router", &r, "--cell", "nodes", "router"]));
+    std::thread::sleep(Duration::from_millis(500));
+    for n in ["camera", "perception", "planner", "arm"] {
+        procs.0.push(node(n));
+    }
+    std::thread::sleep(Duration::from_secs(6));
+    let db = d.join("node.sqlite");
+    let runner = glint(&["--router", &r, "experiment", "run", f, "--db", db.to_str().expect("p"), "--attach"]);
+    let t0 = Instant::now();
+    while count(&db) < 2 {
+        assert!(t0.elapsed() < Duration::from_secs(300), "no progress");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Perception goes away for 3 s, then a new perception process takes its place.
+    let mut p = procs.0.remove(2);
+    p.kill().expect("kill perception");
+    let _ = p.wait();
+    std::thread::sleep(Duration::from_secs(3));
+    procs.0.push(node("perception"));
+    wait_ok(runner, "the run across the outage");
+    let (s, _) = Store::open_read(&db).expect("db");
+    let incidents = s.incidents().expect("incidents");
+    eprintln!("incidents: {incidents:?}");
+    let got: Vec<AttemptRow> = s.attempts().expect("rows").iter().map(AttemptRow::outcome_only).collect();
+    assert_eq!(got, want, "the outage changes no row");
+    // The runner kept proposing during the 3 s outage (an attempt takes about 1 s): each
+    // try found no perception, was an incident, and waited for the new process.
+    assert!(!incidents.is_empty(), "the outage was seen");
+    assert!(incidents.iter().all(|(c, step, _)| c == "nodes" && step == "propose"), "{incidents:?}");
+    drop(procs);
+    let _ = std::fs::remove_dir_all(&d);
+}
