@@ -98,3 +98,76 @@ pub fn remote_kind(e: &glint_shared::error::BusError) -> (String, String) {
         other => panic!("expected an error reply, got {other}"),
     }
 }
+
+/// Helpers for tests of `glint experiment run` as a process.
+pub mod runner {
+    use std::path::{Path, PathBuf};
+    use std::process::{Child, Command, Stdio};
+    use std::time::{Duration, Instant};
+
+    use glint_experiments::runner::store::{AttemptRow, Store};
+
+    /// A fresh temporary folder for one test.
+    pub fn temp_dir(what: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("glint-{what}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).expect("temp dir");
+        d
+    }
+
+    /// `bin --config cell.toml <args>`, quiet.
+    pub fn glint(bin: &str, args: &[&str]) -> Child {
+        Command::new(bin)
+            .arg("--config")
+            .arg(super::cell_toml())
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("spawn glint")
+    }
+
+    /// Waits (at most 600 s) for `c` to exit with success.
+    pub fn wait_ok(mut c: Child, what: &str) {
+        let t0 = Instant::now();
+        loop {
+            if let Some(s) = c.try_wait().expect("wait") {
+                assert!(s.success(), "{what} failed: {s}");
+                return;
+            }
+            assert!(t0.elapsed() < Duration::from_secs(600), "{what} did not finish in 600 s");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    /// Attempts recorded so far (0 while the database does not exist yet).
+    pub fn count(db: &Path) -> usize {
+        Store::open_read(db).ok().and_then(|(s, _)| s.count().ok()).unwrap_or(0)
+    }
+
+    /// Waits (at most 300 s) until `db` holds `n` attempts.
+    pub fn wait_for_attempts(db: &Path, n: usize) {
+        let t0 = Instant::now();
+        while count(db) < n {
+            assert!(t0.elapsed() < Duration::from_secs(300), "no progress: {} of {n} attempts", count(db));
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Every recorded attempt.
+    pub fn rows(db: &Path) -> Vec<AttemptRow> {
+        let (s, _) = Store::open_read(db).expect("database");
+        s.attempts().expect("rows")
+    }
+
+    /// The rows without the cell and the wall times (what the seeds decide).
+    pub fn outcomes(db: &Path) -> Vec<AttemptRow> {
+        rows(db).iter().map(AttemptRow::outcome_only).collect()
+    }
+
+    /// A free loopback endpoint.
+    pub fn endpoint() -> String {
+        format!("tcp/127.0.0.1:{}", glint_experiments::cell::free_loopback_port().expect("port"))
+    }
+}

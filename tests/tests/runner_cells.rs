@@ -4,12 +4,12 @@
 //! on loopback). One cell is killed mid-run: its trial is taken back by the others, and
 //! the database ends with the rows of a run on one cell.
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Child;
+use std::time::Duration;
 
-use glint_experiments::runner::store::{AttemptRow, Store};
+use glint_experiments::runner::store::Store;
 use glint_tests::Procs;
+use glint_tests::runner::{endpoint as port, outcomes, rows, temp_dir, wait_for_attempts, wait_ok};
 
 const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
 
@@ -37,47 +37,12 @@ cell_lost_s = 5.0
 "#;
 
 fn glint(args: &[&str]) -> Child {
-    Command::new(BIN)
-        .arg("--config")
-        .arg(glint_tests::cell_toml())
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn glint")
-}
-
-fn wait_ok(mut c: Child, what: &str) {
-    let t0 = Instant::now();
-    loop {
-        if let Some(s) = c.try_wait().expect("wait") {
-            assert!(s.success(), "{what} failed: {s}");
-            return;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(600), "{what} did not finish");
-        std::thread::sleep(Duration::from_millis(100));
-    }
-}
-
-fn rows(db: &Path) -> Vec<AttemptRow> {
-    let (s, _) = Store::open_read(db).expect("database");
-    s.attempts().expect("rows")
-}
-
-fn count(db: &Path) -> usize {
-    Store::open_read(db).ok().and_then(|(s, _)| s.count().ok()).unwrap_or(0)
-}
-
-fn port() -> String {
-    format!("tcp/127.0.0.1:{}", glint_experiments::cell::free_loopback_port().expect("port"))
+    glint_tests::runner::glint(BIN, args)
 }
 
 #[test]
 fn cells_in_other_processes_and_behind_another_router_share_an_experiment_and_a_lost_cell_gives_its_trial_back() {
-    let d: PathBuf = std::env::temp_dir().join(format!("glint-cells-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("dir");
+    let d = temp_dir("cells");
     let file = d.join("cells.toml");
     std::fs::write(&file, SMALL).expect("file");
     let f = file.to_str().expect("utf-8 path");
@@ -86,7 +51,7 @@ fn cells_in_other_processes_and_behind_another_router_share_an_experiment_and_a_
     let one = d.join("one.sqlite");
     let one_s = one.to_str().expect("path");
     wait_ok(glint(&["--router", &port(), "experiment", "run", f, "--db", one_s]), "the one-cell run");
-    let want: Vec<AttemptRow> = rows(&one).iter().map(AttemptRow::outcome_only).collect();
+    let want = outcomes(&one);
 
     let (a, b) = (port(), port());
     let mut procs = Procs::default();
@@ -100,11 +65,7 @@ fn cells_in_other_processes_and_behind_another_router_share_an_experiment_and_a_
     // Give the cells time to come up before the runner looks (it takes whichever are live).
     std::thread::sleep(Duration::from_secs(8));
     let runner = glint(&["--router", &a, "experiment", "run", f, "--db", three_s, "--attach"]);
-    let t0 = Instant::now();
-    while count(&three) < 3 {
-        assert!(t0.elapsed() < Duration::from_secs(300), "no progress on three cells");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_attempts(&three, 3);
     // Kill the joined cell (cell-c) in the middle of whatever it is doing.
     let mut c = procs.0.remove(1);
     c.kill().expect("kill cell-c");
@@ -115,8 +76,13 @@ fn cells_in_other_processes_and_behind_another_router_share_an_experiment_and_a_
     eprintln!("cells that recorded attempts: {cells:?}");
     assert!(cells.contains("cell-b"), "the cell behind the second router ran trials: {cells:?}");
     assert!(cells.len() >= 2, "{cells:?}");
-    let got: Vec<AttemptRow> = got.iter().map(AttemptRow::outcome_only).collect();
-    assert_eq!(got, want, "the same rows as on one cell, each attempt once");
+    assert_eq!(outcomes(&three), want, "the same rows as on one cell, each attempt once");
+    // cell-c was inside a trial (6 trials, 3 cells, 3 attempts done): its next request found
+    // no node, and after cell_lost_s its trial went back to the queue.
+    let (s, _) = Store::open_read(&three).expect("db");
+    let incidents = s.incidents().expect("incidents");
+    eprintln!("incidents: {incidents:?}");
+    assert!(incidents.iter().any(|(c, _, _)| c == "cell-c"), "{incidents:?}");
     drop(procs);
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -141,15 +107,13 @@ cell_lost_s = 60.0
 
 #[test]
 fn a_node_that_stops_answering_is_an_incident_and_the_attempt_runs_again_when_it_is_back() {
-    let d: PathBuf = std::env::temp_dir().join(format!("glint-node-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("dir");
+    let d = temp_dir("node");
     let file = d.join("node.toml");
     std::fs::write(&file, NODE).expect("file");
     let f = file.to_str().expect("utf-8 path");
     let one = d.join("one.sqlite");
     wait_ok(glint(&["--router", &port(), "experiment", "run", f, "--db", one.to_str().expect("p")]), "reference");
-    let want: Vec<AttemptRow> = rows(&one).iter().map(AttemptRow::outcome_only).collect();
+    let want = outcomes(&one);
 
     // A cell of separate node processes, as on a real robot.
     let r = port();
@@ -163,11 +127,7 @@ fn a_node_that_stops_answering_is_an_incident_and_the_attempt_runs_again_when_it
     std::thread::sleep(Duration::from_secs(6));
     let db = d.join("node.sqlite");
     let runner = glint(&["--router", &r, "experiment", "run", f, "--db", db.to_str().expect("p"), "--attach"]);
-    let t0 = Instant::now();
-    while count(&db) < 2 {
-        assert!(t0.elapsed() < Duration::from_secs(300), "no progress");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_attempts(&db, 2);
     // Perception goes away for 3 s, then a new perception process takes its place.
     let mut p = procs.0.remove(2);
     p.kill().expect("kill perception");
@@ -178,8 +138,7 @@ fn a_node_that_stops_answering_is_an_incident_and_the_attempt_runs_again_when_it
     let (s, _) = Store::open_read(&db).expect("db");
     let incidents = s.incidents().expect("incidents");
     eprintln!("incidents: {incidents:?}");
-    let got: Vec<AttemptRow> = s.attempts().expect("rows").iter().map(AttemptRow::outcome_only).collect();
-    assert_eq!(got, want, "the outage changes no row");
+    assert_eq!(outcomes(&db), want, "the outage changes no row");
     // The runner kept proposing during the 3 s outage (an attempt takes about 1 s): each
     // try found no perception, was an incident, and waited for the new process.
     assert!(!incidents.is_empty(), "the outage was seen");

@@ -2,12 +2,12 @@
 //! killed with SIGKILL at random points and started again, and spread over two cells.
 //! Every run of the same file must leave the same attempts in its database, each once.
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::path::Path;
+use std::process::Child;
 use std::time::{Duration, Instant};
 
-use glint_experiments::runner::store::{AttemptRow, Store};
 use glint_shared::rng::Rng;
+use glint_tests::runner::{count, endpoint, glint, outcomes, rows, temp_dir, wait_ok};
 
 const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
 
@@ -30,61 +30,23 @@ consecutive_failures = 3
 max_attempts = 6
 "#;
 
-fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("glint-runner-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
-}
-
 fn spawn(file: &Path, db: &Path, extra: &[&str]) -> Child {
-    let cfg = glint_tests::test_config("resume");
-    Command::new(BIN)
-        .arg("--config")
-        .arg(glint_tests::cell_toml())
-        .args(["--router", &cfg.zenoh.router])
-        .args(["experiment", "run"])
-        .arg(file)
-        .arg("--db")
-        .arg(db)
-        .args(extra)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn glint experiment run")
-}
-
-fn finish(mut c: Child) {
-    let t0 = Instant::now();
-    loop {
-        if let Some(status) = c.try_wait().expect("wait") {
-            assert!(status.success(), "the runner failed: {status}");
-            return;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(600), "the runner did not finish in 600 s");
-        std::thread::sleep(Duration::from_millis(100));
-    }
-}
-
-fn count(db: &Path) -> usize {
-    Store::open_read(db).ok().and_then(|(s, _)| s.count().ok()).unwrap_or(0)
-}
-
-fn rows(db: &Path) -> Vec<AttemptRow> {
-    let (s, _) = Store::open_read(db).expect("database");
-    s.attempts().expect("rows").iter().map(AttemptRow::outcome_only).collect()
+    let (f, d) = (file.to_str().expect("utf-8 path"), db.to_str().expect("utf-8 path"));
+    let router = endpoint();
+    let mut args = vec!["--router", &router, "experiment", "run", f, "--db", d];
+    args.extend_from_slice(extra);
+    glint(BIN, &args)
 }
 
 #[test]
 fn a_runner_killed_three_times_resumes_to_the_rows_of_an_uninterrupted_run_and_two_cells_give_them_too() {
-    let d = dir();
+    let d = temp_dir("runner");
     let file = d.join("resume.toml");
     std::fs::write(&file, SMALL).expect("experiment file");
 
     let whole = d.join("whole.sqlite");
-    finish(spawn(&file, &whole, &[]));
-    let want = rows(&whole);
+    wait_ok(spawn(&file, &whole, &[]), "the uninterrupted run");
+    let want = outcomes(&whole);
     let n = want.len();
     assert!(n >= 6, "3 trials of 3 objects take at least 3 attempts each: {n}");
     let stops = want.iter().filter(|r| r.stop.is_some()).count();
@@ -112,16 +74,15 @@ fn a_runner_killed_three_times_resumes_to_the_rows_of_an_uninterrupted_run_and_t
     }
     eprintln!("killed with {kills:?} of {n} attempts recorded");
     assert!(kills.windows(2).all(|w| w[0] <= w[1]) && kills[2] < n, "killed mid-run each time: {kills:?}");
-    finish(spawn(&file, &killed, &[]));
-    let got = rows(&killed);
+    wait_ok(spawn(&file, &killed, &[]), "the resumed run");
+    let got = outcomes(&killed);
     assert_eq!(got.len(), n, "every attempt once (killed after {kills:?})");
     assert_eq!(got, want, "the resumed run's rows equal the uninterrupted run's");
 
     let two = d.join("two.sqlite");
-    finish(spawn(&file, &two, &["--cells", "2"]));
-    let (s, _) = Store::open_read(&two).expect("two");
-    let cells: std::collections::BTreeSet<String> = s.attempts().expect("rows").into_iter().map(|r| r.cell).collect();
+    wait_ok(spawn(&file, &two, &["--cells", "2"]), "the two-cell run");
+    let cells: std::collections::BTreeSet<String> = rows(&two).into_iter().map(|r| r.cell).collect();
     assert_eq!(cells.len(), 2, "both cells ran trials: {cells:?}");
-    assert_eq!(rows(&two), want, "two cells give the rows of one");
+    assert_eq!(outcomes(&two), want, "two cells give the rows of one");
     let _ = std::fs::remove_dir_all(&d);
 }

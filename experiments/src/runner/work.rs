@@ -333,7 +333,9 @@ impl Worker {
 /// request the runner built itself means the cell cannot run this experiment.
 fn incident_or_fatal(step: &'static str, e: BusError) -> anyhow::Result<Result<AttemptRow, Incident>> {
     match &e {
-        BusError::Timeout { .. } | BusError::NoReply { .. } | BusError::Zenoh(_) => Ok(Err(Incident { step, reason: e.to_string() })),
+        BusError::Timeout { .. } | BusError::NoReply { .. } | BusError::Zenoh(_) => {
+            Ok(Err(Incident { step, reason: e.to_string() }))
+        }
         BusError::Remote { kind, .. } if kind == "NotReady" => Ok(Err(Incident { step, reason: e.to_string() })),
         _ => Err(anyhow::anyhow!("{step}: {e}")),
     }
