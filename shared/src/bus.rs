@@ -125,6 +125,9 @@ pub async fn request_raw<Rep: Message>(
                 Ok(e) => {
                     Err(BusError::Remote { key: key.to_string(), kind: format!("{:?}", e.kind), message: e.message })
                 }
+                // Zenoh itself answers a query that ran out of time with an error reply whose
+                // payload is "Timeout": that is our timeout, not the node's error.
+                Err(_) if &bytes[..] == b"Timeout" => Err(timed_out()),
                 Err(_) => Err(BusError::Remote {
                     key: key.to_string(),
                     kind: "undecodable".into(),

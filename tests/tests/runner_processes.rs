@@ -86,3 +86,32 @@ fn a_runner_killed_three_times_resumes_to_the_rows_of_an_uninterrupted_run_and_t
     assert_eq!(outcomes(&two), want, "two cells give the rows of one");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_step_that_never_answers_in_time_stops_the_run_after_five_incidents_with_the_reason() {
+    let d = temp_dir("stuck");
+    let file = d.join("stuck.toml");
+    // A frame takes about 0.5 s to render: a 0.1 s capture timeout never holds.
+    let text = SMALL.replace("name = \"resume\"", "name = \"stuck\"") + "[timeouts]\ncapture_s = 0.1\n";
+    std::fs::write(&file, text).expect("file");
+    let db = d.join("stuck.sqlite");
+    let out = std::process::Command::new(BIN)
+        .arg("--config")
+        .arg(glint_tests::cell_toml())
+        .args(["--router", &endpoint(), "experiment", "run"])
+        .arg(&file)
+        .arg("--db")
+        .arg(&db)
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "the run must fail");
+    assert!(
+        err.contains("5 incidents") && err.contains("capture") && err.contains("run the same command again"),
+        "{err}"
+    );
+    let (s, _) = glint_experiments::runner::store::Store::open_read(&db).expect("db");
+    assert_eq!(s.count().expect("count"), 0, "nothing recorded as an outcome");
+    assert_eq!(s.incidents().expect("incidents").len(), glint_experiments::runner::work::MAX_INCIDENTS);
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -212,6 +212,17 @@ impl Store {
         Ok(())
     }
 
+    /// How many incidents one attempt has had (on any cell).
+    pub fn incidents_of(&self, key: &TrialKey, attempt: u32) -> anyhow::Result<usize> {
+        let n: i64 = self.conn.query_row(
+            "SELECT count(*) FROM incidents WHERE method = ?1 AND object_set = ?2 AND lighting = ?3 AND trial = ?4
+             AND attempt = ?5",
+            params![key.method, key.set, key.lighting, key.trial, attempt],
+            |r| r.get(0),
+        )?;
+        Ok(n as usize)
+    }
+
     pub fn incidents(&self) -> anyhow::Result<Vec<(String, String, String)>> {
         let mut st = self.conn.prepare("SELECT cell, step, reason FROM incidents ORDER BY id")?;
         let rows = st.query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))?;

@@ -41,6 +41,10 @@ struct Incident {
 
 type Queue = Arc<Mutex<VecDeque<(TrialKey, TrialState)>>>;
 
+/// Incidents one attempt may have (on any cells) before the run stops with the last one's
+/// reason: a node that stays alive but never answers in time must not loop for ever.
+pub const MAX_INCIDENTS: usize = 5;
+
 /// What a run did.
 #[derive(Debug, Clone, Default)]
 pub struct RunReport {
@@ -187,7 +191,22 @@ impl Worker {
                     }
                     Err(inc) => {
                         tracing::warn!(cell = %self.cell, step = inc.step, "{key} attempt {}: {}", plan.index, inc.reason);
-                        self.lock()?.incident(&self.cell, &key, plan.index, inc.step, &inc.reason)?;
+                        let n = {
+                            let store = self.lock()?;
+                            store.incident(&self.cell, &key, plan.index, inc.step, &inc.reason)?;
+                            store.incidents_of(&key, plan.index)?
+                        };
+                        if n >= MAX_INCIDENTS {
+                            // A node that is alive but never answers in time would loop here.
+                            bail!(
+                                "{key} attempt {}: {n} incidents, the last at {} on cell {}: {} (what is recorded \
+                                 stays; fix the cell or the timeouts and run the same command again)",
+                                plan.index,
+                                inc.step,
+                                self.cell,
+                                inc.reason
+                            );
+                        }
                         if !self.wait_alive().await {
                             // Give the trial back (its recorded attempts stay) for another cell.
                             self.queue.lock().map_err(|_| anyhow::anyhow!("queue poisoned"))?.push_front((key, state));
