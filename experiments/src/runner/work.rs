@@ -215,6 +215,13 @@ impl Worker {
                     }
                 }
             }
+            tracing::info!(
+                cell = %self.cell,
+                "{key}: {} of {} attempts held, {}",
+                state.successes,
+                state.attempts,
+                state.stop().map(|s| s.as_str()).unwrap_or_default()
+            );
             self.progress.inc(1);
         }
     }
