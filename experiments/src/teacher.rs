@@ -137,7 +137,7 @@ pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
         maps.push(d.map);
         samples.extend(d.samples);
     }
-    let positives = samples.iter().filter(|s| s.quality >= ROBUST).count();
+    let positives = samples.iter().filter(|s| glint_perception::train::is_robust(s.quality)).count();
     let manifest = Manifest {
         schema: 1,
         made_by: format!("glint teacher-data --scenes {} --per-scene {} --seed {}", a.scenes, a.per_scene, a.seed),

@@ -22,6 +22,11 @@ use crate::net::{ANGLES, CROP, GraspNet, Weights, soft_bce_with_logits};
 /// Robustness at or above which a grasp is labelled good (Dex-Net: metric > 0.5).
 pub const ROBUST: f32 = 0.5;
 
+/// The teacher's label of a grasp: good when its robustness reaches [`ROBUST`].
+pub fn is_robust(quality: f32) -> bool {
+    quality >= ROBUST
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     pub scene: u32,
@@ -248,7 +253,7 @@ fn batch_tensors(
         let s = &ds.samples[i];
         x.extend(ds.crop(s).map(|h| (s.z_m - h - mean) / sd));
         let k = j * ANGLES + s.angle as usize;
-        t[k] = if s.quality >= ROBUST { 1.0 } else { 0.0 };
+        t[k] = if is_robust(s.quality) { 1.0 } else { 0.0 };
         m[k] = 1.0;
     }
     (
@@ -269,7 +274,7 @@ pub fn evaluate(net: &GraspNet, ds: &Dataset, idx: &[usize], mean: f32, sd: f32,
         let p: Vec<f32> = burn::tensor::activation::sigmoid(logits).into_data().try_to_vec::<f32>().unwrap_or_default();
         for (j, &i) in chunk.iter().enumerate() {
             let s = &ds.samples[i];
-            scored.push((p[j * ANGLES + s.angle as usize], s.quality >= ROBUST));
+            scored.push((p[j * ANGLES + s.angle as usize], is_robust(s.quality)));
         }
     }
     let n = scored.len();
@@ -348,4 +353,21 @@ pub fn train(
         history.push(evaluate(&eval_net, ds, &val_idx, mean, sd, &plain));
     }
     Ok((Weights::from_net(&net, mean, sd), history))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_grasp_is_labelled_good_at_robustness_one_half_and_metrics_call_scores_from_one_half() {
+        // Dex-Net's rule: robust quality > 0.5 is a good grasp (the boundary counts as good).
+        assert!(is_robust(0.5) && is_robust(0.9));
+        assert!(!is_robust(0.49) && !is_robust(0.2) && !is_robust(0.0));
+        // A score of 0.5 calls a grasp good; 0.45 does not.
+        let mut scored = vec![(0.5, true), (0.45, true), (0.6, false), (0.1, false)];
+        let m = Metrics::of(&mut scored, 0.0);
+        assert_eq!(m.positives, 2);
+        assert!((m.precision - 0.5).abs() < 1e-12 && (m.recall - 0.5).abs() < 1e-12, "{m:?}");
+    }
 }
