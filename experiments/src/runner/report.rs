@@ -182,9 +182,8 @@ pub fn markdown(e: &Experiment, cells: &[Cell], shadows: &[&AttemptRow], inciden
         let g = r.grasp.unwrap_or([None; 4]);
         let _ = writeln!(
             s,
-            "- {} trial {} attempt {}: grasp at ({:.3}, {:.3}) m, {}",
+            "- {} attempt {}: grasp at ({:.3}, {:.3}) m, {}",
             r.key,
-            r.key.trial,
             r.attempt,
             g[0].unwrap_or(f64::NAN),
             g[1].unwrap_or(f64::NAN),
