@@ -102,9 +102,9 @@ pub async fn run(
     progress: &indicatif::ProgressBar,
 ) -> anyhow::Result<RunReport> {
     let (todo, before) = pending(e, &store)?;
-    let attempts_left: u64 = todo.len() as u64;
+    let trials_left: u64 = todo.len() as u64;
     progress.set_length(super::protocol::trials(e).len() as u64);
-    progress.set_position(super::protocol::trials(e).len() as u64 - attempts_left);
+    progress.set_position(super::protocol::trials(e).len() as u64 - trials_left);
     let mut report = RunReport { attempts_before: before, trials: todo.len(), ..Default::default() };
     let queue: Queue = Arc::new(Mutex::new(todo.into_iter().collect()));
     let store = Arc::new(Mutex::new(store));
