@@ -312,36 +312,35 @@ impl Worker {
                     Ok(arm_plan) => {
                         step_ms[3] = lap();
                         c.timeout = secs(t.execute_s);
-                        let out = match c.execute(arm_plan).await {
-                            Ok(o) => o,
+                        let executed = match c.execute(arm_plan).await {
+                            Ok(o) => Some(o),
                             // The arm refused the plan (a driver's own checks): a failed attempt.
                             Err(BusError::Remote { kind, message, .. }) if kind != "NotReady" => {
                                 row.reason = format!("not executed: {kind}: {message}");
-                                row.outside = outside;
-                                row.step_ms = step_ms;
-                                row.wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-                                return Ok(Ok(row));
+                                None
                             }
                             Err(e) => return incident_or_fatal("execute", e),
                         };
-                        step_ms[4] = lap();
-                        row.sim_time_s = out.sim_time_s;
-                        row.success = out.held && out.invalid.is_none();
-                        if row.success {
-                            row.held_object = out.object_name.clone();
-                        } else {
-                            row.reason = out.invalid.clone().unwrap_or_else(|| "not held".into());
-                        }
-                        // Objects the attempt pushed out of the workspace.
-                        c.timeout = secs(t.reset_s);
-                        let after = match c.scene().await {
-                            Ok(s) => s,
-                            Err(e) => return incident_or_fatal("scene", e),
-                        };
-                        for o in after.objects.iter().filter(|o| !o.in_workspace) {
-                            let name = &o.spec.name;
-                            if Some(name) != row.held_object.as_ref() && !outside.contains(name) {
-                                outside.push(name.clone());
+                        if let Some(out) = executed {
+                            step_ms[4] = lap();
+                            row.sim_time_s = out.sim_time_s;
+                            row.success = out.held && out.invalid.is_none();
+                            if row.success {
+                                row.held_object = out.object_name.clone();
+                            } else {
+                                row.reason = out.invalid.clone().unwrap_or_else(|| "not held".into());
+                            }
+                            // Objects the attempt pushed out of the workspace.
+                            c.timeout = secs(t.reset_s);
+                            let after = match c.scene().await {
+                                Ok(s) => s,
+                                Err(e) => return incident_or_fatal("scene", e),
+                            };
+                            for o in after.objects.iter().filter(|o| !o.in_workspace) {
+                                let name = &o.spec.name;
+                                if Some(name) != row.held_object.as_ref() && !outside.contains(name) {
+                                    outside.push(name.clone());
+                                }
                             }
                         }
                     }
