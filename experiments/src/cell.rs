@@ -32,8 +32,13 @@ pub async fn run_node(node: NodeName, cfg: CellConfig) -> anyhow::Result<()> {
     let session = bus::open_client(&cfg.zenoh, CONNECT_WAIT)
         .await
         .with_context(|| format!("{node}: cannot reach the cell router at {}", cfg.zenoh.router))?;
+    use tracing::Instrument;
+    // The span routes the node's log lines to glint/<cell>/log/<node>.
     let span = tracing::info_span!("node", cell = %cfg.cell.id, node = %node);
-    let _g = span.enter();
+    run_node_inner(node, cfg, session).instrument(span).await
+}
+
+async fn run_node_inner(node: NodeName, cfg: CellConfig, session: zenoh::Session) -> anyhow::Result<()> {
     match node {
         NodeName::Planner => glint_planner::node::run(session, cfg).await,
         NodeName::Arm => {
@@ -41,25 +46,28 @@ pub async fn run_node(node: NodeName, cfg: CellConfig) -> anyhow::Result<()> {
             glint_arm::node::run(session, cfg, home).await
         }
         NodeName::Camera => glint_camera::node::run(session, cfg).await,
-        NodeName::Perception => {
-            let path = crate::teacher::resolve(&cfg.perception.teacher_weights);
-            let w = crate::teacher::load_weights(&path)?;
-            let student = |p: &str| {
-                let path = crate::teacher::resolve(p);
-                match glint_perception::net::Weights::load(&path) {
-                    Ok(w) => Some(w),
-                    Err(e) => {
-                        tracing::warn!("{e}: its methods will answer that the weights are missing");
-                        None
-                    }
-                }
-            };
-            let (rgb, rgbd) = (student(&cfg.perception.rgb_st_weights), student(&cfg.perception.rgbd_st_weights));
-            let p = glint_perception::Perception::new(&cfg, &w)?.with_students(rgb.as_ref(), rgbd.as_ref())?;
-            glint_perception::node::run(session, cfg, p).await
-        }
-        other => bail!("node {other} is not part of this build yet (available: camera, perception, planner, arm)"),
+        NodeName::Perception => glint_perception::node::run(session, cfg.clone(), load_perception(&cfg)?).await,
+        other => bail!("node {other} does not run in a cell's process (available: camera, perception, planner, arm)"),
     }
+}
+
+/// The perception node's networks from the config's weight files (a student whose
+/// weights are missing makes its methods answer so).
+pub fn load_perception(cfg: &CellConfig) -> anyhow::Result<glint_perception::Perception> {
+    let path = crate::teacher::resolve(&cfg.perception.teacher_weights);
+    let w = crate::teacher::load_weights(&path)?;
+    let student = |p: &str| {
+        let path = crate::teacher::resolve(p);
+        match glint_perception::net::Weights::load(&path) {
+            Ok(w) => Some(w),
+            Err(e) => {
+                tracing::warn!("{e}: its methods will answer that the weights are missing");
+                None
+            }
+        }
+    };
+    let (rgb, rgbd) = (student(&cfg.perception.rgb_st_weights), student(&cfg.perception.rgbd_st_weights));
+    Ok(glint_perception::Perception::new(cfg, &w)?.with_students(rgb.as_ref(), rgbd.as_ref())?)
 }
 
 /// A running cell: a session (the router's, or a client's when the cell joins another

@@ -62,6 +62,22 @@ pub enum Command {
     Node { name: String },
     /// List the live nodes of the cell.
     Status,
+    /// Record every message of the cell (or of every cell) to MCAP until Ctrl-C: raw
+    /// CBOR channels for replay plus Foxglove channels (images, scene, grasp, joints,
+    /// logs). Flushed at every attempt; a clean stop adds the nodes' own counts.
+    Record {
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+        /// Every cell on the bus instead of this one.
+        #[arg(long)]
+        all_cells: bool,
+        /// Start a new file past this size (MiB of messages).
+        #[arg(long, default_value_t = 2048)]
+        max_mb: u64,
+    },
+    /// Republish a recording onto the cell's keys, or re-run perception and planning on
+    /// its frames and compare (--check).
+    Replay(ReplayArgs),
     /// Ask the running cell for one grasp attempt and print the outcome.
     Grasp(GraspArgs),
     /// Start a cell in this process and run grasp trials over Zenoh.
@@ -81,6 +97,9 @@ pub enum Command {
         /// Use the configured router endpoint instead of a free loopback port.
         #[arg(long)]
         fixed_port: bool,
+        /// Also record every message into this folder (MCAP).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Render one RGB-D frame and save it as PNG files (colour, 16-bit depth in mm,
     /// depth preview) plus the intrinsics as JSON.
@@ -200,7 +219,30 @@ pub enum ExperimentCmd {
         /// with --attach).
         #[arg(long)]
         fixed_port: bool,
+        /// Also record every message of the run into this folder (MCAP).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// An MCAP file written by `glint record`.
+    pub file: PathBuf,
+    /// Only this trial (the runner's trial number; with several methods or sets in the
+    /// file, every trial of that number).
+    #[arg(long)]
+    pub trial: Option<u32>,
+    /// Re-run perception and planning on the recorded requests and compare the replies
+    /// bit for bit instead of republishing.
+    #[arg(long)]
+    pub check: bool,
+    /// Republish as fast as possible instead of with the recorded timing.
+    #[arg(long)]
+    pub fast: bool,
+    /// Republish onto this cell's keys (default: the cells recorded).
+    #[arg(long)]
+    pub to_cell: Option<String>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -379,6 +421,22 @@ pub fn load_config(c: &Common) -> anyhow::Result<CellConfig> {
     Ok(cfg)
 }
 
+/// Ctrl-C or SIGTERM (how a supervisor stops a recorder cleanly).
+async fn wait_for_stop() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        if let Ok(mut term) = signal(SignalKind::terminate()) {
+            tokio::select! {
+                _ = wait_for_ctrl_c() => {}
+                _ = term.recv() => {}
+            }
+            return;
+        }
+    }
+    wait_for_ctrl_c().await;
+}
+
 async fn wait_for_ctrl_c() {
     if let Err(e) = tokio::signal::ctrl_c().await {
         tracing::warn!(error = %e, "no Ctrl-C handler; running until killed");
@@ -477,7 +535,12 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             true
         }
         Command::Node { name } => {
-            let node = NodeName::parse(&name).with_context(|| format!("unknown node {name:?} (planner, arm)"))?;
+            let node = NodeName::parse(&name)
+                .with_context(|| format!("unknown node {name:?} (camera, perception, planner, arm, recorder)"))?;
+            if node == NodeName::Recorder {
+                let opts = crate::record::options(&cfg, &crate::record::default_dir(&cfg), false, 2048);
+                return Ok(code(crate::record::report(&crate::record::record(&cfg, opts, wait_for_stop()).await?)));
+            }
             tokio::select! {
                 r = cell::run_node(node, cfg.clone()) => r?,
                 _ = wait_for_ctrl_c() => {}
@@ -493,13 +556,17 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             println!("summary: {} live node(s) in cell {}", live.len(), cfg.cell.id);
             !live.is_empty()
         }
+        Command::Record { out, all_cells, max_mb } => {
+            let opts = crate::record::options(&cfg, &out, all_cells, max_mb);
+            crate::record::report(&crate::record::record(&cfg, opts, wait_for_stop()).await?)
+        }
+        Command::Replay(a) => crate::replay::replay(&cfg, &a).await?,
         Command::Grasp(a) => grasp(&cfg, &a).await?,
-        Command::Run { method, attempts, set, objects, seed, fixed_port } => {
+        Command::Run { method, attempts, set, objects, seed, fixed_port, record } => {
             if !fixed_port && cli.common.router.is_none() {
                 cfg.zenoh.router = format!("tcp/127.0.0.1:{}", cell::free_loopback_port()?);
             }
-            crate::run::run(&cfg, &crate::run::RunOptions { method, attempts, set, objects, seed }).await?;
-            true
+            crate::run::run(&cfg, &crate::run::RunOptions { method, attempts, set, objects, seed, record }).await?
         }
         Command::Capture(a) => crate::camera::capture(&cfg, &a).await?,
         Command::Catalogue { out, scenario } => crate::camera::catalogue(&cfg, &out, &scenario)?,
@@ -525,12 +592,12 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::CapturePairs { out, train, val, seed, check } => {
             crate::pairs::capture_pairs(&cfg, &crate::pairs::PairArgs { out, train, val, seed, check }).await?
         }
-        Command::Experiment(ExperimentCmd::Run { file, db, cells, attach, fixed_port }) => {
+        Command::Experiment(ExperimentCmd::Run { file, db, cells, attach, fixed_port, record }) => {
             if !attach && !fixed_port && cli.common.router.is_none() {
                 cfg.zenoh.router = format!("tcp/127.0.0.1:{}", cell::free_loopback_port()?);
             }
             let how = if attach { crate::runner::Cells::Attach } else { crate::runner::Cells::Local(cells) };
-            crate::runner::run_file(&cfg, &file, db.as_deref(), how).await?;
+            crate::runner::run_file(&cfg, &file, db.as_deref(), how, record.as_deref()).await?;
             true
         }
         Command::Reproduce { out, reuse } => {
@@ -558,7 +625,11 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             crate::checks::grasps(&cfg, attempts, threads, seed, verbose)?
         }
     };
-    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    Ok(code(ok))
+}
+
+fn code(ok: bool) -> ExitCode {
+    if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE }
 }
 
 /// The whole binary: logging, runtime, command line. Shared by `glint` and the test
@@ -576,14 +647,24 @@ fn student(a: &StudentArgs, name: &str, channels: usize) -> anyhow::Result<bool>
     crate::pairs::train(&a.data, &out, name, &sc)
 }
 
+/// Log lines to stderr (filtered by `GLINT_LOG`), and the nodes' own lines at info and
+/// above also to their `glint/<cell>/log/<node>` topics.
+fn init_logging(filter: tracing_subscriber::EnvFilter) {
+    use tracing_subscriber::Layer;
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    let stderr = tracing_subscriber::fmt::layer()
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_writer(std::io::stderr)
+        .with_filter(filter);
+    let bus = glint_shared::telemetry::BusLogLayer.with_filter(tracing_subscriber::filter::LevelFilter::INFO);
+    let _ = tracing_subscriber::registry().with(stderr).with(bus).try_init();
+}
+
 pub fn main_entry() -> ExitCode {
     let filter = tracing_subscriber::EnvFilter::try_from_env("GLINT_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,glint=info"));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .with_writer(std::io::stderr)
-        .init();
+    init_logging(filter);
     let cli = Cli::parse();
     let rt = match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
         Ok(rt) => rt,

@@ -14,6 +14,8 @@ pub mod font;
 pub mod heatmaps;
 pub mod pairs;
 pub mod real;
+pub mod record;
+pub mod replay;
 pub mod reproduce;
 pub mod run;
 pub mod runner;

@@ -146,7 +146,7 @@ pub async fn reproduce(cfg: &CellConfig, out: &Path, reuse: bool, experiments_di
                 fresh_port(&mut c)?;
                 let file = experiments_dir.join(format!("{name}.toml"));
                 let db = out.join("results").join(format!("{name}.sqlite"));
-                crate::runner::run_file(&c, &file, Some(&db), crate::runner::Cells::Local(1)).await?;
+                crate::runner::run_file(&c, &file, Some(&db), crate::runner::Cells::Local(1), None).await?;
             }
         }
         left -= step.expected_s;

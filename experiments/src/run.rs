@@ -24,11 +24,18 @@ pub struct RunOptions {
     pub set: String,
     pub objects: u32,
     pub seed: u64,
+    /// Also record every message into this folder (MCAP).
+    pub record: Option<std::path::PathBuf>,
 }
 
-pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<()> {
+/// Returns false when the recording (with `record`) lacks messages the nodes published.
+pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<bool> {
     let cell = RunningCell::start(cfg, &SIM_NODES).await?;
     cell.wait_ready(cfg, &SIM_NODES, Duration::from_secs(20)).await?;
+    let recorder = match &opts.record {
+        Some(dir) => Some(crate::record::Background::start(cfg, dir, false).await?),
+        None => None,
+    };
     let mut client = CellClient::connect(cfg, Duration::from_secs(5)).await?;
     println!("cell {} up on {}: nodes {:?}", cfg.cell.id, cfg.zenoh.router, client.live_nodes().await?);
     let max_w = glint_shared::robot::Sawyer::load()?.open_gap_m() - 0.004;
@@ -91,6 +98,10 @@ pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<()> {
         100.0 * held as f64 / tried.max(1) as f64,
         secs / tried.max(1) as f64
     );
+    let complete = match recorder {
+        Some(r) => r.finish().await?,
+        None => true,
+    };
     cell.stop().await;
-    Ok(())
+    Ok(complete)
 }

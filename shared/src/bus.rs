@@ -14,6 +14,7 @@ use crate::codec::{decode, encode};
 use crate::config::ZenohConfig;
 use crate::error::BusError;
 use crate::msg::{ErrorReply, Message};
+pub use crate::telemetry::{NodeBus, Topic};
 
 /// Accepts `tcp/127.x.y.z:port`, `tcp/localhost:port`, `tcp/[::1]:port` and
 /// `unixsock-stream/<path>`; anything else only with `allow_non_loopback`.
@@ -142,58 +143,96 @@ pub async fn request_raw<Rep: Message>(
 /// `Req`, runs `handler` on a blocking thread, and replies with the encoded `Rep`, or
 /// with an [`ErrorReply`] (via `reply_err`) naming the problem. Undecodable requests
 /// and panics inside the handler become error replies; the loop keeps serving.
-pub async fn serve<Req, Rep, F>(session: &Session, key: &str, mut handler: F) -> Result<(), BusError>
+pub async fn serve<Req, Rep, F>(session: &Session, key: &str, handler: F) -> Result<(), BusError>
+where
+    Req: Message,
+    Rep: Message,
+    F: FnMut(Req) -> Result<Rep, ErrorReply>,
+{
+    serve_traced(session, key, None, handler).await
+}
+
+/// [`serve`], also publishing every query answered as a [`crate::msg::QueryTrace`] on
+/// `trace` (the request's and reply's bytes as they crossed the bus).
+pub async fn serve_traced<Req, Rep, F>(
+    session: &Session,
+    key: &str,
+    trace: Option<&crate::telemetry::Topic>,
+    mut handler: F,
+) -> Result<(), BusError>
+where
+    Req: Message,
+    Rep: Message,
+    F: FnMut(Req) -> Result<Rep, ErrorReply>,
+{
+    let queryable = session.declare_queryable(key).await.map_err(|e| BusError::Zenoh(e.to_string()))?;
+    tracing::debug!(key, "serving");
+    while let Ok(query) = queryable.recv_async().await {
+        let t0 = std::time::Instant::now();
+        let request = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
+        let result = answer(key, query.payload().is_some(), &request, &mut handler);
+        let handler_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let (sent, reply, error) = match result {
+            Ok(bytes) => (query.reply(query.key_expr().clone(), bytes.clone()).await, bytes, None),
+            Err(err) => {
+                tracing::warn!(key, kind = ?err.kind, message = %err.message, "request refused");
+                (query.reply_err(encode(&err)?).await, Vec::new(), Some(err))
+            }
+        };
+        if let Err(e) = sent {
+            tracing::warn!(key, error = %e, "could not send reply");
+        }
+        if let Some(t) = trace {
+            let rec = crate::msg::QueryTrace {
+                schema: crate::msg::SCHEMA_VERSION,
+                header: crate::msg::Header::new(0, ""),
+                key: key.to_string(),
+                request,
+                reply,
+                error,
+                handler_ms,
+            };
+            if let Err(e) = t.put_async(&rec).await {
+                tracing::warn!(key, error = %e, "could not publish the query trace");
+            }
+        }
+    }
+    Ok(())
+}
+
+/// One request's reply bytes, or the error reply: decoding, then `handler` on a blocking
+/// thread with its panics caught.
+fn answer<Req, Rep, F>(key: &str, has_payload: bool, request: &[u8], handler: &mut F) -> Result<Vec<u8>, ErrorReply>
 where
     Req: Message,
     Rep: Message,
     F: FnMut(Req) -> Result<Rep, ErrorReply>,
 {
     use crate::msg::ErrorKind;
-    let queryable = session.declare_queryable(key).await.map_err(|e| BusError::Zenoh(e.to_string()))?;
-    tracing::debug!(key, "serving");
-    while let Ok(query) = queryable.recv_async().await {
-        let result = match query.payload() {
-            None => Err(ErrorReply::new(
-                ErrorKind::BadInput,
-                format!("empty request to {key}: expected a CBOR {}", Req::NAME),
-            )),
-            Some(p) => match decode::<Req>(&p.to_bytes()) {
-                Err(e) => {
-                    let kind = if matches!(e, crate::error::CodecError::SchemaVersion { .. }) {
-                        ErrorKind::SchemaVersion
-                    } else {
-                        ErrorKind::BadInput
-                    };
-                    Err(ErrorReply::new(kind, e.to_string()))
-                }
-                Ok(req) => {
-                    let run = std::panic::AssertUnwindSafe(|| handler(req));
-                    tokio::task::block_in_place(|| std::panic::catch_unwind(run)).unwrap_or_else(|panic| {
-                        let what = panic
-                            .downcast_ref::<&str>()
-                            .map(|s| s.to_string())
-                            .or_else(|| panic.downcast_ref::<String>().cloned())
-                            .unwrap_or_default();
-                        Err(ErrorReply::new(ErrorKind::Internal, format!("{key} failed internally: {what}")))
-                    })
-                }
-            },
-        };
-        let sent = match result {
-            Ok(rep) => match encode(&rep) {
-                Ok(bytes) => query.reply(query.key_expr().clone(), bytes).await,
-                Err(e) => query.reply_err(encode(&ErrorReply::new(ErrorKind::Internal, e.to_string()))?).await,
-            },
-            Err(err) => {
-                tracing::warn!(key, kind = ?err.kind, message = %err.message, "request refused");
-                query.reply_err(encode(&err)?).await
-            }
-        };
-        if let Err(e) = sent {
-            tracing::warn!(key, error = %e, "could not send reply");
-        }
+    if !has_payload {
+        return Err(ErrorReply::new(
+            ErrorKind::BadInput,
+            format!("empty request to {key}: expected a CBOR {}", Req::NAME),
+        ));
     }
-    Ok(())
+    let req = decode::<Req>(request).map_err(|e| {
+        let kind = if matches!(e, crate::error::CodecError::SchemaVersion { .. }) {
+            ErrorKind::SchemaVersion
+        } else {
+            ErrorKind::BadInput
+        };
+        ErrorReply::new(kind, e.to_string())
+    })?;
+    let run = std::panic::AssertUnwindSafe(|| handler(req));
+    let rep = tokio::task::block_in_place(|| std::panic::catch_unwind(run)).unwrap_or_else(|panic| {
+        let what = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        Err(ErrorReply::new(ErrorKind::Internal, format!("{key} failed internally: {what}")))
+    })?;
+    encode(&rep).map_err(|e| ErrorReply::new(ErrorKind::Internal, e.to_string()))
 }
 
 /// Declares the node's liveliness token; presence lasts as long as the token lives.
@@ -226,18 +265,4 @@ pub async fn live_tokens(session: &Session, pattern: &str, timeout: Duration) ->
     out.sort();
     out.dedup();
     Ok(out)
-}
-
-/// Publishes `msg` on `publisher` from a blocking context (a request handler); a failure
-/// is logged, never fatal: topics are for recorders, replies carry the results.
-pub fn publish<T: Message>(publisher: &zenoh::pubsub::Publisher<'_>, msg: &T) {
-    use zenoh::Wait;
-    match encode(msg) {
-        Ok(bytes) => {
-            if let Err(e) = publisher.put(bytes).wait() {
-                tracing::warn!(error = %e, what = T::NAME, "publish failed");
-            }
-        }
-        Err(e) => tracing::warn!(error = %e, what = T::NAME, "encode failed"),
-    }
 }

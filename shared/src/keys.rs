@@ -10,10 +10,12 @@ pub enum NodeName {
     Planner,
     Arm,
     Runner,
+    Recorder,
 }
 
 impl NodeName {
-    pub const ALL: [NodeName; 5] = [Self::Camera, Self::Perception, Self::Planner, Self::Arm, Self::Runner];
+    pub const ALL: [NodeName; 6] =
+        [Self::Camera, Self::Perception, Self::Planner, Self::Arm, Self::Runner, Self::Recorder];
 
     pub fn as_str(self) -> &'static str {
         match self {
@@ -22,6 +24,7 @@ impl NodeName {
             Self::Planner => "planner",
             Self::Arm => "arm",
             Self::Runner => "runner",
+            Self::Recorder => "recorder",
         }
     }
 
@@ -116,9 +119,30 @@ impl Keys {
     pub fn alive_all(&self) -> String {
         format!("glint/{}/alive/*", self.cell)
     }
-    /// Structured log topic of a node.
+    /// Structured log topic of a node ([`crate::msg::LogLine`]).
     pub fn log(&self, node: NodeName) -> String {
         format!("glint/{}/log/{}", self.cell, node)
+    }
+    /// Topic: every query the node answered on its queryable `name`
+    /// ([`crate::msg::QueryTrace`]).
+    pub fn trace(&self, node: NodeName, name: &str) -> String {
+        format!("glint/{}/trace/{}/{}", self.cell, node, name)
+    }
+    /// Queryable: [`crate::msg::StatsRequest`] -> [`crate::msg::PublishStats`].
+    pub fn stats(&self, node: NodeName) -> String {
+        format!("glint/{}/stats/{}", self.cell, node)
+    }
+    /// Every node's stats queryable of the cell.
+    pub fn stats_all(&self) -> String {
+        format!("glint/{}/stats/*", self.cell)
+    }
+    /// Topic: [`crate::msg::AttemptRecord`] after every attempt the runner finished here.
+    pub fn attempts(&self) -> String {
+        self.key(NodeName::Runner, "attempt")
+    }
+    /// Everything published under the cell (what a recorder subscribes to).
+    pub fn everything(&self) -> String {
+        format!("glint/{}/**", self.cell)
     }
 }
 
@@ -133,6 +157,9 @@ mod tests {
         assert_eq!(k.execute(), "glint/c1/arm/execute");
         assert_eq!(k.alive(NodeName::Arm), "glint/c1/alive/arm");
         assert_eq!(k.log(NodeName::Planner), "glint/c1/log/planner");
+        assert_eq!(k.trace(NodeName::Perception, "propose"), "glint/c1/trace/perception/propose");
+        assert_eq!(k.stats(NodeName::Arm), "glint/c1/stats/arm");
+        assert_eq!(k.attempts(), "glint/c1/runner/attempt");
         for n in NodeName::ALL {
             assert_eq!(NodeName::parse(n.as_str()), Some(n));
         }

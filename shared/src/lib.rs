@@ -4,6 +4,7 @@
 //! - [`keys`]: every Zenoh key expression;
 //! - [`config`]: the typed `cell.toml`;
 //! - [`bus`]: loopback-only Zenoh sessions and request helpers;
+//! - [`telemetry`]: counted topics, query traces, node log lines (what recorders read);
 //! - [`geometry`], [`scene`], [`catalogue`]: frames, objects and the object sets;
 //! - [`robot`]: the Sawyer URDF and its forward kinematics;
 //! - [`rng`]: the portable seeded generator behind every random choice.
@@ -23,5 +24,6 @@ pub mod rng;
 pub mod robot;
 pub mod scene;
 pub mod shapes;
+pub mod telemetry;
 
 pub use error::{BusError, CodecError, ConfigError, ModelError};

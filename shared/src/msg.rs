@@ -434,3 +434,86 @@ impl ErrorReply {
         Self { schema: SCHEMA_VERSION, header: Header::new(0, ""), kind, message: message.into() }
     }
 }
+
+/// `glint/<cell>/stats/<node>` request: what has the node published?
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StatsRequest {
+    pub schema: u32,
+    pub header: Header,
+}
+message!(StatsRequest, "StatsRequest");
+
+/// `glint/<cell>/stats/<node>` reply: every key the node has published on since it
+/// started, with the number of messages (a recorder checks it missed none).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PublishStats {
+    pub schema: u32,
+    pub header: Header,
+    pub node: String,
+    pub published: std::collections::BTreeMap<String, u64>,
+}
+message!(PublishStats, "PublishStats");
+
+/// Severity of a [`LogLine`] (the order of `tracing`'s levels).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LogLevel {
+    Trace,
+    Debug,
+    Info,
+    Warn,
+    Error,
+}
+
+/// `glint/<cell>/log/<node>`: one log line of a node.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LogLine {
+    pub schema: u32,
+    pub header: Header,
+    pub level: LogLevel,
+    /// The emitting module (`glint_arm::node`).
+    pub target: String,
+    /// The message followed by its fields as `name=value`.
+    pub message: String,
+    pub file: String,
+    pub line: u32,
+}
+message!(LogLine, "LogLine");
+
+/// `glint/<cell>/trace/<node>/<queryable>`: one query a node answered, the request's and
+/// the reply's bytes exactly as they crossed the bus (replay re-runs the request and
+/// compares the reply).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct QueryTrace {
+    pub schema: u32,
+    pub header: Header,
+    /// The queryable's key.
+    pub key: String,
+    #[serde(with = "serde_bytes")]
+    pub request: Vec<u8>,
+    /// The reply's bytes; empty when the node answered with an error.
+    #[serde(with = "serde_bytes")]
+    pub reply: Vec<u8>,
+    pub error: Option<ErrorReply>,
+    /// Time the node spent on it, ms.
+    pub handler_ms: f64,
+}
+message!(QueryTrace, "QueryTrace");
+
+/// `glint/<cell>/runner/attempt`: the experiment runner finished an attempt on this cell
+/// (a recorder flushes its file at each one; replay finds a trial's messages by them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AttemptRecord {
+    pub schema: u32,
+    pub header: Header,
+    pub experiment: String,
+    pub method: String,
+    pub set: String,
+    pub lighting: String,
+    pub trial: u32,
+    pub attempt: u32,
+    pub seed: u64,
+    pub success: bool,
+    pub reason: String,
+}
+message!(AttemptRecord, "AttemptRecord");

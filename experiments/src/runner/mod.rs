@@ -43,7 +43,15 @@ pub fn default_db(e: &spec::Experiment) -> PathBuf {
 }
 
 /// Runs an experiment file to the end (resuming what its database holds).
-pub async fn run_file(cfg: &CellConfig, file: &Path, db: Option<&Path>, cells: Cells) -> anyhow::Result<()> {
+/// `record`: also record every message of the run (every cell on the router) into that
+/// folder as MCAP.
+pub async fn run_file(
+    cfg: &CellConfig,
+    file: &Path,
+    db: Option<&Path>,
+    cells: Cells,
+    record: Option<&Path>,
+) -> anyhow::Result<()> {
     let e = spec::Experiment::load(file, cfg)?;
     let db = db.map(Path::to_path_buf).unwrap_or_else(|| default_db(&e));
     let store = store::Store::open(&db, &e)?;
@@ -66,6 +74,10 @@ pub async fn run_file(cfg: &CellConfig, file: &Path, db: Option<&Path>, cells: C
         }
         Cells::Attach => None,
     };
+    let recorder = match record {
+        Some(dir) => Some(crate::record::Background::start(cfg, dir, true).await?),
+        None => None,
+    };
     let session = glint_shared::bus::open_client(&cfg.zenoh, Duration::from_secs(10))
         .await
         .with_context(|| format!("cannot reach the router at {}", cfg.zenoh.router))?;
@@ -74,10 +86,17 @@ pub async fn run_file(cfg: &CellConfig, file: &Path, db: Option<&Path>, cells: C
     let result = work::run(&e, cfg, session.clone(), store, &bar).await;
     bar.finish_and_clear();
     let _ = session.close().await;
+    let recorded = match recorder {
+        Some(r) => Some(r.finish().await),
+        None => None,
+    };
     if let Some(cell) = local {
         cell.stop().await;
     }
     let r = result?;
+    if let Some(rec) = recorded {
+        anyhow::ensure!(rec?, "the recording lacks messages the nodes published (listed above)");
+    }
     println!(
         "{}: {} attempts recorded now ({} before) over {} trials on cells {:?}, {} incidents, {:.0} s -> {}",
         e.name,

@@ -22,8 +22,8 @@ use glint_shared::bus;
 use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
 use glint_shared::error::BusError;
-use glint_shared::keys::Keys;
-use glint_shared::msg::ObjectSelection;
+use glint_shared::keys::{Keys, NodeName};
+use glint_shared::msg::{AttemptRecord, Header, ObjectSelection, SCHEMA_VERSION};
 
 use super::protocol::{AttemptPlan, TrialKey, TrialState};
 use super::shadow::shadow_grasp;
@@ -111,6 +111,8 @@ pub async fn run(
     let mut workers: tokio::task::JoinSet<(String, anyhow::Result<usize>)> = tokio::task::JoinSet::new();
     let mut busy: Vec<String> = Vec::new();
     let mut last_live = Instant::now();
+    // Per cell: the runner's side of the bus there (its stats) and its attempt topic.
+    let mut announce: std::collections::HashMap<String, (bus::NodeBus, Arc<bus::Topic>)> = Default::default();
     let lost = Duration::from_secs_f64(e.timeouts.cell_lost_s);
     loop {
         let remaining = queue.lock().map(|q| q.len()).unwrap_or(0);
@@ -125,7 +127,15 @@ pub async fn run(
                 }
                 let mut c = cfg.clone();
                 c.cell.id = cell.clone();
+                if !announce.contains_key(&cell) {
+                    let keys = Keys::new(&cell);
+                    let nb = bus::NodeBus::start(&session, &keys, NodeName::Runner).await?;
+                    let topic = Arc::new(nb.topic(keys.attempts()).await?);
+                    announce.insert(cell.clone(), (nb, topic));
+                }
+                let attempts = announce.get(&cell).map(|(_, t)| t.clone());
                 let w = Worker {
+                    attempts,
                     e: e.clone(),
                     client: CellClient::with_session(session.clone(), &c),
                     cell: cell.clone(),
@@ -158,6 +168,8 @@ pub async fn run(
 }
 
 struct Worker {
+    /// Where each finished attempt is announced (recorders flush on it).
+    attempts: Option<Arc<bus::Topic>>,
     e: Experiment,
     client: CellClient,
     cell: String,
@@ -187,6 +199,22 @@ impl Worker {
                         row.stop = after.stop().map(|s| s.as_str());
                         self.lock()?.record(&row)?;
                         recorded += 1;
+                        if let Some(t) = &self.attempts {
+                            let rec = AttemptRecord {
+                                schema: SCHEMA_VERSION,
+                                header: Header::new(recorded as u64, "world"),
+                                experiment: self.e.name.clone(),
+                                method: key.method.clone(),
+                                set: key.set.clone(),
+                                lighting: key.lighting.clone(),
+                                trial: key.trial,
+                                attempt: row.attempt,
+                                seed: row.seed,
+                                success: row.success,
+                                reason: row.reason.clone(),
+                            };
+                            let _ = t.put_async(&rec).await;
+                        }
                         state = after;
                     }
                     Err(inc) => {

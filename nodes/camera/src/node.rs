@@ -22,7 +22,8 @@ use crate::render::Renderer;
 pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()> {
     let keys = Keys::new(&cfg.cell.id);
     let renderer = Renderer::new(&cfg).context("camera setup")?;
-    let publisher = session.declare_publisher(keys.frames()).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+    let bus_io = bus::NodeBus::start(&session, &keys, NodeName::Camera).await?;
+    let publisher = bus_io.topic(keys.frames()).await?;
     let _alive = bus::declare_alive(&session, &keys.alive(NodeName::Camera)).await?;
     tracing::info!(cell = %cfg.cell.id, "camera ready");
     let seq = Mutex::new(0u64);
@@ -42,7 +43,7 @@ pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()>
             ErrorReply::new(kind, e.to_string())
         })?;
         let frame = renderer.frame(&render, &req.scenario, seed, scene.seed, n);
-        bus::publish(&publisher, &frame);
+        publisher.put(&frame);
         Ok(frame)
     })
     .await?;

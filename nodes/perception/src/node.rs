@@ -29,14 +29,16 @@ pub async fn run(
     use glint_shared::keys::{Keys, NodeName};
     use glint_shared::msg::ErrorReply;
     let keys = Keys::new(&cfg.cell.id);
-    let publisher = session.declare_publisher(keys.proposals()).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+    let bus_io = bus::NodeBus::start(&session, &keys, NodeName::Perception).await?;
+    let publisher = bus_io.topic(keys.proposals()).await?;
+    let trace = bus_io.topic(keys.trace(NodeName::Perception, "propose")).await?;
     let _alive = bus::declare_alive(&session, &keys.alive(NodeName::Perception)).await?;
     tracing::info!(cell = %cfg.cell.id, "perception ready");
     let mut seq = 0u64;
-    bus::serve(&session, &keys.propose(), |req: ProposeRequest| -> Result<Proposal, ErrorReply> {
+    bus::serve_traced(&session, &keys.propose(), Some(&trace), |req: ProposeRequest| -> Result<Proposal, ErrorReply> {
         seq += 1;
         let p = answer(&perception, &req, seq).map_err(|(k, m)| ErrorReply::new(k, m))?;
-        bus::publish(&publisher, &p);
+        publisher.put(&p);
         Ok(p)
     })
     .await?;

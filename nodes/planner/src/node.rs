@@ -1,5 +1,6 @@
 //! The planner's Zenoh adapter: `glint/<cell>/planner/plan` (PlanRequest -> ArmPlan),
-//! every plan also published on `glint/<cell>/planner/plans`.
+//! every plan also published on `glint/<cell>/planner/plans` and every query on
+//! `glint/<cell>/trace/planner/plan`.
 
 use anyhow::Context;
 
@@ -14,15 +15,17 @@ use crate::plan::Planner;
 pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()> {
     let keys = Keys::new(&cfg.cell.id);
     let planner = Planner::new(&cfg).context("planner setup")?;
-    let publisher = session.declare_publisher(keys.plans()).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+    let bus_io = bus::NodeBus::start(&session, &keys, NodeName::Planner).await?;
+    let publisher = bus_io.topic(keys.plans()).await?;
+    let trace = bus_io.topic(keys.trace(NodeName::Planner, "plan")).await?;
     let _alive = bus::declare_alive(&session, &keys.alive(NodeName::Planner)).await?;
     tracing::info!(cell = %cfg.cell.id, "planner ready");
     let mut seq = 0u64;
-    bus::serve(&session, &keys.plan(), |req: PlanRequest| -> Result<ArmPlan, ErrorReply> {
+    bus::serve_traced(&session, &keys.plan(), Some(&trace), |req: PlanRequest| -> Result<ArmPlan, ErrorReply> {
         seq += 1;
         let mut plan = planner.plan(&req.grasp, req.start_rad).map_err(|e| ErrorReply::new(e.kind(), e.to_string()))?;
         plan.header = Header::new(seq, "world");
-        bus::publish(&publisher, &plan);
+        publisher.put(&plan);
         Ok(plan)
     })
     .await?;

@@ -1,0 +1,210 @@
+//! `glint replay FILE`: a recording back onto the bus, or (`--check`) perception and
+//! planning re-run on the recorded requests with the replies compared bit for bit.
+//!
+//! The raw channels of a recording (message encoding `cbor`) are read in file order; a
+//! file whose recorder was killed ends at its last flush, and is read up to there. A
+//! message belongs to the trial of the next `runner/attempt` record of its cell (an
+//! attempt's messages all precede its record), which is how `--trial` selects.
+//!
+//! What "bit for bit" compares: the reply's encoded bytes after clearing what is the
+//! wall clock, not the computation: every message header's time stamp and sequence number
+//! and the plan's `planning_ms`. Everything else (the grasp, its pixel and probability,
+//! the score map, every joint of every trajectory point) must be equal to the bit.
+
+use std::collections::{BTreeMap, HashMap};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+
+use glint_recorder::read::{Recorded, read};
+use glint_recorder::topics::{Kind, classify};
+use glint_shared::codec::{decode, encode};
+use glint_shared::config::CellConfig;
+use glint_shared::msg::{ArmPlan, AttemptRecord, Header, PlanRequest, Proposal, ProposeRequest, QueryTrace};
+
+use crate::cli::ReplayArgs;
+
+/// The trial of every message: that of the next attempt record of its cell (`None` after
+/// the last record, or for keys outside any cell).
+pub fn trials_of(msgs: &[Recorded]) -> Vec<Option<u32>> {
+    let mut out = vec![None; msgs.len()];
+    let mut next: HashMap<&str, u32> = HashMap::new();
+    for (i, m) in msgs.iter().enumerate().rev() {
+        let Some(t) = classify(&m.key) else { continue };
+        if t.kind == Kind::Attempt
+            && let Ok(a) = decode::<AttemptRecord>(&m.data)
+        {
+            next.insert(t.cell, a.trial);
+        }
+        out[i] = next.get(t.cell).copied();
+    }
+    out
+}
+
+/// What a re-run is compared on: the reply without its wall-clock fields.
+fn comparable_proposal(mut p: Proposal) -> anyhow::Result<Vec<u8>> {
+    p.header = Header::default();
+    Ok(encode(&p)?)
+}
+
+fn comparable_plan(mut p: ArmPlan) -> anyhow::Result<Vec<u8>> {
+    p.header = Header::default();
+    p.planning_ms = 0.0;
+    Ok(encode(&p)?)
+}
+
+/// The result of `--check`.
+#[derive(Debug, Default, Clone)]
+pub struct CheckReport {
+    pub proposals_same: usize,
+    pub plans_same: usize,
+    /// Replies that differ (or failed now and not then, or the other way): what and why.
+    pub differ: Vec<String>,
+}
+
+/// Re-runs every recorded `perception/propose` and `planner/plan` query (of `trial`, if
+/// given) and compares the replies.
+pub fn check(cfg: &CellConfig, msgs: &[Recorded], trial: Option<u32>) -> anyhow::Result<CheckReport> {
+    let trials = trials_of(msgs);
+    let mut perception = None;
+    let mut planners: HashMap<String, glint_planner::Planner> = HashMap::new();
+    let mut r = CheckReport::default();
+    for (m, t) in msgs.iter().zip(&trials) {
+        let Some(topic) = classify(&m.key) else { continue };
+        if topic.kind != Kind::Trace || (trial.is_some() && *t != trial) {
+            continue;
+        }
+        let trace =
+            decode::<QueryTrace>(&m.data).with_context(|| format!("{}: a trace that does not decode", m.key))?;
+        let what = format!("{} at {} ns", trace.key, m.log_time_ns);
+        match topic.detail {
+            "perception/propose" => {
+                let req = decode::<ProposeRequest>(&trace.request)?;
+                let p = match &mut perception {
+                    Some(p) => p,
+                    None => perception.insert(crate::cell::load_perception(cfg)?),
+                };
+                let now = glint_perception::node::answer(p, &req, 0);
+                match (now, trace.error) {
+                    (Ok(now), None) => {
+                        if comparable_proposal(now)? == comparable_proposal(decode::<Proposal>(&trace.reply)?)? {
+                            r.proposals_same += 1;
+                        } else {
+                            r.differ.push(format!(
+                                "{what}: {} {} seed {}: another proposal",
+                                req.method, req.policy, req.seed
+                            ));
+                        }
+                    }
+                    (Err((k, _)), Some(e)) if k == e.kind => r.proposals_same += 1,
+                    (now, then) => {
+                        r.differ.push(format!("{what}: now {:?}, recorded {:?}", now.err(), then.map(|e| e.message)))
+                    }
+                }
+            }
+            "planner/plan" => {
+                let req = decode::<PlanRequest>(&trace.request)?;
+                let planner = match planners.get_mut(topic.cell) {
+                    Some(p) => p,
+                    None => planners.entry(topic.cell.to_string()).or_insert(glint_planner::Planner::new(cfg)?),
+                };
+                match (planner.plan(&req.grasp, req.start_rad), trace.error) {
+                    (Ok(now), None) => {
+                        if comparable_plan(now)? == comparable_plan(decode::<ArmPlan>(&trace.reply)?)? {
+                            r.plans_same += 1;
+                        } else {
+                            r.differ.push(format!("{what}: another plan for grasp {:?}", req.grasp));
+                        }
+                    }
+                    (Err(e), Some(then)) if e.kind() == then.kind => r.plans_same += 1,
+                    (now, then) => r.differ.push(format!(
+                        "{what}: now {}, recorded {:?}",
+                        now.map(|_| "a plan".to_string()).unwrap_or_else(|e| e.to_string()),
+                        then.map(|e| e.message)
+                    )),
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(r)
+}
+
+/// Republishes the messages (of `trial`, if given) with their recorded spacing (or as
+/// fast as possible), onto their own keys or those of `to_cell`.
+pub async fn republish(
+    cfg: &CellConfig,
+    msgs: &[Recorded],
+    trial: Option<u32>,
+    fast: bool,
+    to_cell: Option<&str>,
+) -> anyhow::Result<BTreeMap<String, u64>> {
+    let session = glint_shared::bus::open_client(&cfg.zenoh, crate::cell::CONNECT_WAIT)
+        .await
+        .with_context(|| format!("replay: cannot reach the router at {}", cfg.zenoh.router))?;
+    let trials = trials_of(msgs);
+    let mut publishers: HashMap<String, zenoh::pubsub::Publisher<'static>> = HashMap::new();
+    let mut sent = BTreeMap::new();
+    let (t0, mut first) = (Instant::now(), None);
+    for (m, t) in msgs.iter().zip(&trials) {
+        if trial.is_some() && *t != trial {
+            continue;
+        }
+        let key = match (to_cell, classify(&m.key)) {
+            (Some(c), Some(topic)) => m.key.replacen(&format!("glint/{}/", topic.cell), &format!("glint/{c}/"), 1),
+            _ => m.key.clone(),
+        };
+        if !fast {
+            let start = *first.get_or_insert(m.log_time_ns);
+            let due = Duration::from_nanos(m.log_time_ns.saturating_sub(start));
+            if let Some(wait) = due.checked_sub(t0.elapsed()) {
+                tokio::time::sleep(wait).await;
+            }
+        }
+        if !publishers.contains_key(&key) {
+            let p = session.declare_publisher(key.clone()).await.map_err(|e| anyhow::anyhow!("{key}: {e}"))?;
+            publishers.insert(key.clone(), p);
+        }
+        if let Some(p) = publishers.get(&key) {
+            p.put(m.data.clone()).await.map_err(|e| anyhow::anyhow!("{key}: {e}"))?;
+            *sent.entry(key).or_default() += 1;
+        }
+    }
+    let _ = session.close().await;
+    Ok(sent)
+}
+
+/// `glint replay`.
+pub async fn replay(cfg: &CellConfig, a: &ReplayArgs) -> anyhow::Result<bool> {
+    let (msgs, cut) = read(&a.file)?;
+    if let Some(why) = &cut {
+        println!("{}: read up to its last flush ({} messages; then: {why})", a.file.display(), msgs.len());
+    }
+    if a.check {
+        let (c, msgs) = (cfg.clone(), msgs.clone());
+        let trial = a.trial;
+        let r = tokio::task::spawn_blocking(move || check(&c, &msgs, trial)).await??;
+        for d in &r.differ {
+            println!("DIFFERS {d}");
+        }
+        println!(
+            "summary: {} replies re-run the same bit for bit ({} proposals, {} plans), {} differ",
+            r.proposals_same + r.plans_same,
+            r.proposals_same,
+            r.plans_same,
+            r.differ.len()
+        );
+        anyhow::ensure!(
+            r.proposals_same + r.plans_same + r.differ.len() > 0,
+            "no propose or plan query recorded in {}",
+            a.file.display()
+        );
+        return Ok(r.differ.is_empty());
+    }
+    let sent = republish(cfg, &msgs, a.trial, a.fast, a.to_cell.as_deref()).await?;
+    for (k, n) in &sent {
+        println!("{n:>6}  {k}");
+    }
+    println!("summary: {} messages republished on {} keys", sent.values().sum::<u64>(), sent.len());
+    Ok(!sent.is_empty())
+}

@@ -1,0 +1,202 @@
+//! `glint-recorder`: records every message a cell (or every cell on the bus) publishes to
+//! MCAP files that the official readers and Foxglove open.
+//!
+//! - [`topics`]: what each key carries;
+//! - [`sink`]: the MCAP file (raw CBOR channels plus derived Foxglove channels, rolled by
+//!   size, flushed at every attempt);
+//! - [`derive`]: the Foxglove channels (images, calibration, scene, transforms, grasp,
+//!   joint states, logs);
+//! - [`run`]: the node: subscribes, writes on its own thread, and at a clean stop writes
+//!   the nodes' own publication counts (`glint/<cell>/stats/<node>`) as metadata, then the
+//!   summary.
+
+pub mod derive;
+pub mod read;
+pub mod sink;
+pub mod topics;
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use glint_shared::bus;
+use glint_shared::codec::{decode, encode};
+use glint_shared::config::CellConfig;
+use glint_shared::keys::{Keys, NodeName};
+use glint_shared::msg::{Header, PublishStats, SCHEMA_VERSION, StatsRequest};
+
+#[derive(Debug, thiserror::Error)]
+pub enum RecorderError {
+    #[error("recorder: {0}")]
+    Io(String),
+    #[error("recorder: MCAP: {0}")]
+    Mcap(String),
+    #[error("recorder: bus: {0}")]
+    Bus(String),
+}
+
+/// What to record and where.
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub out: PathBuf,
+    /// File names: `<prefix>-000.mcap`, ...
+    pub prefix: String,
+    /// A file is closed and the next begun past this many payload bytes.
+    pub max_bytes: u64,
+    /// One cell, or every cell on the bus (`None`).
+    pub cell: Option<String>,
+    /// Unflushed messages are flushed at least this often (besides every attempt).
+    pub flush_every: Duration,
+}
+
+impl Options {
+    pub fn new(out: PathBuf, cell: Option<String>) -> Self {
+        Self { out, prefix: "glint".into(), max_bytes: 2 << 30, cell, flush_every: Duration::from_secs(2) }
+    }
+}
+
+/// What a finished recording holds.
+#[derive(Debug, Clone, Default)]
+pub struct Summary {
+    pub files: Vec<PathBuf>,
+    /// Messages recorded per key.
+    pub written: BTreeMap<String, u64>,
+    /// Messages the nodes say they published per key while recording (end minus start).
+    pub published: BTreeMap<String, u64>,
+}
+
+impl Summary {
+    /// Keys whose recorded count differs from the published one: (key, published, recorded).
+    pub fn missing(&self) -> Vec<(String, u64, u64)> {
+        self.published
+            .iter()
+            .filter_map(|(k, &p)| {
+                let w = self.written.get(k).copied().unwrap_or(0);
+                (w != p).then(|| (k.clone(), p, w))
+            })
+            .collect()
+    }
+}
+
+fn now_ns() -> u64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0)
+}
+
+/// The publication counts of every node answering `pattern` (`glint/<cell>/stats/*`).
+pub async fn published(session: &zenoh::Session, pattern: &str) -> Result<BTreeMap<String, u64>, RecorderError> {
+    let req = StatsRequest { schema: SCHEMA_VERSION, header: Header::new(0, "") };
+    let bytes = encode(&req).map_err(|e| RecorderError::Bus(e.to_string()))?;
+    let replies = session
+        .get(pattern)
+        .payload(bytes)
+        // Every node's stats queryable answers, not only the best-matching one.
+        .target(zenoh::query::QueryTarget::All)
+        .consolidation(zenoh::query::ConsolidationMode::None)
+        .timeout(Duration::from_secs(5))
+        .await
+        .map_err(|e| RecorderError::Bus(e.to_string()))?;
+    let mut out = BTreeMap::new();
+    while let Ok(r) = replies.recv_async().await {
+        if let Ok(s) = r.result()
+            && let Ok(stats) = decode::<PublishStats>(&s.payload().to_bytes())
+        {
+            out.extend(stats.published);
+        }
+    }
+    Ok(out)
+}
+
+enum Work {
+    Sample(String, Vec<u8>, u64),
+    Stop(BTreeMap<String, BTreeMap<String, String>>),
+}
+
+/// Records until `stop` completes, then finishes the file with the nodes' counts.
+pub async fn run(
+    session: zenoh::Session,
+    cfg: &CellConfig,
+    opts: Options,
+    stop: impl std::future::Future<Output = ()>,
+) -> Result<Summary, RecorderError> {
+    let (pattern, stats_pattern) = match &opts.cell {
+        Some(c) => (Keys::new(c).everything(), Keys::new(c).stats_all()),
+        None => ("glint/**".to_string(), "glint/*/stats/*".to_string()),
+    };
+    let mut sink = sink::Sink::new(&opts.out, &opts.prefix, opts.max_bytes, cfg)?;
+    let (tx, rx) = std::sync::mpsc::channel::<Work>();
+    let flush_every = opts.flush_every;
+    let writer = std::thread::spawn(move || -> Result<sink::Sink, RecorderError> {
+        let mut dirty = false;
+        let mut last = Instant::now();
+        loop {
+            match rx.recv_timeout(flush_every) {
+                Ok(Work::Sample(key, payload, t)) => {
+                    let ends_attempt = sink.write(&key, &payload, t)?;
+                    dirty = true;
+                    if ends_attempt || last.elapsed() >= flush_every {
+                        sink.flush()?;
+                        (dirty, last) = (false, Instant::now());
+                    }
+                }
+                Ok(Work::Stop(meta)) => {
+                    sink.close(&meta)?;
+                    return Ok(sink);
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if dirty {
+                        sink.flush()?;
+                        (dirty, last) = (false, Instant::now());
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    sink.close(&BTreeMap::new())?;
+                    return Ok(sink);
+                }
+            }
+        }
+    });
+    let sample_tx = tx.clone();
+    let subscriber = session
+        .declare_subscriber(pattern.clone())
+        .callback(move |s| {
+            let _ = sample_tx.send(Work::Sample(
+                s.key_expr().as_str().to_string(),
+                s.payload().to_bytes().into_owned(),
+                now_ns(),
+            ));
+        })
+        .await
+        .map_err(|e| RecorderError::Bus(e.to_string()))?;
+    let alive_cell = opts.cell.clone().unwrap_or_else(|| cfg.cell.id.clone());
+    let _alive = bus::declare_alive(&session, &Keys::new(&alive_cell).alive(NodeName::Recorder))
+        .await
+        .map_err(|e| RecorderError::Bus(e.to_string()))?;
+    let start = published(&session, &stats_pattern).await?;
+    tracing::info!(pattern, out = %opts.out.display(), "recording");
+    stop.await;
+    let end = published(&session, &stats_pattern).await?;
+    // Samples published before the nodes answered may still be on their way.
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let _ = subscriber.undeclare().await;
+    let mut diff = BTreeMap::new();
+    for (k, &n) in &end {
+        let d = n.saturating_sub(start.get(k).copied().unwrap_or(0));
+        if d > 0 {
+            diff.insert(k.clone(), d);
+        }
+    }
+    let as_text = |m: &BTreeMap<String, u64>| m.iter().map(|(k, v)| (k.clone(), v.to_string())).collect();
+    let meta = BTreeMap::from([
+        ("glint.published.start".to_string(), as_text(&start)),
+        ("glint.published.end".to_string(), as_text(&end)),
+        ("glint.published".to_string(), as_text(&diff)),
+        ("glint.recorder".to_string(), BTreeMap::from([("pattern".to_string(), pattern.clone())])),
+    ]);
+    let _ = tx.send(Work::Stop(meta));
+    drop(tx);
+    let sink = tokio::task::spawn_blocking(move || writer.join())
+        .await
+        .map_err(|e| RecorderError::Io(e.to_string()))?
+        .map_err(|_| RecorderError::Io("the writer thread panicked".into()))??;
+    Ok(Summary { files: sink.files().to_vec(), written: sink.written.clone(), published: diff })
+}
