@@ -4,10 +4,14 @@
 set -euo pipefail
 glint="$1"
 venv="${GLINT_PY_VENV:-$HOME/.cache/glint/pyenv}"
+# The outside clients' packages (pinned): Zenoh and CBOR for the clients and drivers,
+# numpy and Pillow for the camera driver's frames on disk, the official MCAP reader and
+# the Foxglove schemas for checking recordings.
+packages="eclipse-zenoh==1.10.2 cbor2==6.3.0 numpy pillow mcap==1.6.0 foxglove-schemas-protobuf==0.4.0"
 if [ ! -x "$venv/bin/python" ]; then
   python3 -m venv "$venv"
-  "$venv/bin/pip" install --quiet eclipse-zenoh==1.10.2 cbor2
 fi
+"$venv/bin/pip" install --quiet $packages
 port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
 "$glint" --router "tcp/127.0.0.1:$port" --cell pycheck up > /dev/null 2>&1 &
 pid=$!

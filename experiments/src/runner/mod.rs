@@ -85,11 +85,13 @@ pub async fn run_file(
     let t0 = std::time::Instant::now();
     let result = work::run(&e, cfg, session.clone(), store, &bar).await;
     bar.finish_and_clear();
-    let _ = session.close().await;
+    // The recorder asks every node (the runner's stats on this session too) for its counts
+    // before anything closes.
     let recorded = match recorder {
         Some(r) => Some(r.finish().await),
         None => None,
     };
+    let _ = session.close().await;
     if let Some(cell) = local {
         cell.stop().await;
     }

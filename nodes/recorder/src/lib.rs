@@ -106,6 +106,14 @@ pub async fn published(session: &zenoh::Session, pattern: &str) -> Result<BTreeM
     Ok(out)
 }
 
+/// Keeps, per key, the highest count any answer gave (counts only grow while a node lives).
+fn merge(into: &mut BTreeMap<String, u64>, from: BTreeMap<String, u64>) {
+    for (k, v) in from {
+        let e = into.entry(k).or_default();
+        *e = (*e).max(v);
+    }
+}
+
 enum Work {
     Sample(String, Vec<u8>, u64),
     Stop(BTreeMap<String, BTreeMap<String, String>>),
@@ -135,6 +143,7 @@ pub async fn run(
                     dirty = true;
                     if ends_attempt || last.elapsed() >= flush_every {
                         sink.flush()?;
+                        tracing::debug!(raw = sink.written.values().sum::<u64>(), "flushed");
                         (dirty, last) = (false, Instant::now());
                     }
                 }
@@ -145,6 +154,7 @@ pub async fn run(
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                     if dirty {
                         sink.flush()?;
+                        tracing::debug!(raw = sink.written.values().sum::<u64>(), "flushed");
                         (dirty, last) = (false, Instant::now());
                     }
                 }
@@ -156,14 +166,18 @@ pub async fn run(
         }
     });
     let sample_tx = tx.clone();
+    // Asked for the nodes' counts at every attempt record (and every few seconds), so that
+    // a node that leaves before the stop (a runner in its own process) is still counted.
+    let ask = std::sync::Arc::new(tokio::sync::Notify::new());
+    let asked = ask.clone();
     let subscriber = session
         .declare_subscriber(pattern.clone())
         .callback(move |s| {
-            let _ = sample_tx.send(Work::Sample(
-                s.key_expr().as_str().to_string(),
-                s.payload().to_bytes().into_owned(),
-                now_ns(),
-            ));
+            let key = s.key_expr().as_str().to_string();
+            if key.ends_with("/runner/attempt") {
+                asked.notify_one();
+            }
+            let _ = sample_tx.send(Work::Sample(key, s.payload().to_bytes().into_owned(), now_ns()));
         })
         .await
         .map_err(|e| RecorderError::Bus(e.to_string()))?;
@@ -173,8 +187,24 @@ pub async fn run(
         .map_err(|e| RecorderError::Bus(e.to_string()))?;
     let start = published(&session, &stats_pattern).await?;
     tracing::info!(pattern, out = %opts.out.display(), "recording");
-    stop.await;
-    let end = published(&session, &stats_pattern).await?;
+    let mut latest = start.clone();
+    let poll = async {
+        loop {
+            tokio::select! {
+                _ = ask.notified() => {}
+                _ = tokio::time::sleep(Duration::from_secs(2)) => {}
+            }
+            if let Ok(now) = published(&session, &stats_pattern).await {
+                merge(&mut latest, now);
+            }
+        }
+    };
+    tokio::select! {
+        _ = stop => {}
+        _ = poll => {}
+    }
+    let mut end = latest;
+    merge(&mut end, published(&session, &stats_pattern).await?);
     // Samples published before the nodes answered may still be on their way.
     tokio::time::sleep(Duration::from_millis(300)).await;
     let _ = subscriber.undeclare().await;
