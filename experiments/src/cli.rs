@@ -523,14 +523,14 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 if join { "joined the router at" } else { "router on" },
                 cfg.zenoh.router
             );
-            wait_for_ctrl_c().await;
+            wait_for_stop().await;
             cell.stop().await;
             true
         }
         Command::Router => {
             let s = cell::open_router(&cfg).await?;
             println!("router for cell {} listening on {}; Ctrl-C to stop", cfg.cell.id, cfg.zenoh.router);
-            wait_for_ctrl_c().await;
+            wait_for_stop().await;
             let _ = s.close().await;
             true
         }
@@ -543,7 +543,7 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             }
             tokio::select! {
                 r = cell::run_node(node, cfg.clone()) => r?,
-                _ = wait_for_ctrl_c() => {}
+                _ = wait_for_stop() => {}
             }
             true
         }

@@ -91,6 +91,23 @@ impl Watched {
     }
 }
 
+/// Kills the process when the test ends, however it ends (no cell left behind by a panic).
+struct Reaped(Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Drop for Watched {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
 fn interrupt(c: &Child) {
     let ok = Command::new("kill").args(["-INT", &c.id().to_string()]).status().expect("kill -INT");
     assert!(ok.success(), "kill -INT failed");
@@ -115,12 +132,12 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
     std::fs::write(&file, ONE_TRIAL).expect("experiment file");
     let router = endpoint();
     let (clean_dir, killed_dir) = (d.join("clean"), d.join("killed"));
-    let cell = glint(BIN, &["--router", &router, "--cell", "rec", "up"]);
+    let cell = Reaped(glint(BIN, &["--router", &router, "--cell", "rec", "up"]));
     let rec = |dir: &Path| {
         let dir = dir.to_str().expect("utf-8").to_string();
         Watched::spawn(&["--router", &router, "--cell", "rec", "record", "--out", &dir], "warn,glint_recorder=debug")
     };
-    let (clean, mut killed) = (rec(&clean_dir), rec(&killed_dir));
+    let (mut clean, mut killed) = (rec(&clean_dir), rec(&killed_dir));
     clean.wait_for("recording", Duration::from_secs(60));
     killed.wait_for("recording", Duration::from_secs(60));
 
@@ -184,7 +201,6 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
 
     // The cleanly stopped one: every message, and the replay check.
     interrupt(&clean.child);
-    let mut clean = clean;
     let status = clean.child.wait().expect("wait");
     let lines = clean.lines();
     assert!(status.success(), "the recorder failed: {lines:?}");
@@ -235,7 +251,5 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
     assert_eq!(r.differ.len(), 1, "one changed plan is found: {:?}", r.differ);
     assert!(r.proposals_same >= 3 && r.plans_same >= 2, "{r:?}");
 
-    interrupt(&cell);
-    let mut cell = cell;
-    let _ = cell.wait();
+    interrupt(&cell.0);
 }

@@ -1,0 +1,65 @@
+"""Shared helpers of Glint's outside clients in Python (eclipse-zenoh + cbor2): a
+loopback-only client session, message headers, and a queryable loop that answers
+every request with a reply or an ErrorReply naming the problem (docs/wire.md)."""
+import json
+import sys
+import time
+
+import cbor2
+import zenoh
+
+SCHEMA = 1
+
+
+def header(seq, frame_id="world"):
+    return {"seq": seq, "stamp_ns": time.time_ns(), "frame_id": frame_id}
+
+
+def error_reply(kind, message):
+    return {"schema": SCHEMA, "header": header(0, ""), "kind": kind, "message": message}
+
+
+class BadInput(Exception):
+    """A request that cannot be served: answered as an ErrorReply of kind bad_input."""
+
+
+def open_session(router, user=None, password=None):
+    if not (router.startswith("tcp/127.") or router.startswith("tcp/localhost")):
+        sys.exit(f"{router}: these drivers connect to loopback routers only")
+    conf = {
+        "mode": "client",
+        "connect": {"endpoints": [router]},
+        "listen": {"endpoints": []},
+        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+    }
+    if user is not None:
+        conf["transport"] = {"auth": {"usrpwd": {"user": user, "password": password}}}
+    return zenoh.open(zenoh.Config.from_json5(json.dumps(conf)))
+
+
+def serve(session, key, handler, log):
+    """Declares a queryable on `key`: handler(request dict) -> reply dict."""
+
+    def on_query(query):
+        try:
+            payload = query.payload
+            if payload is None:
+                raise BadInput(f"empty request to {key}")
+            try:
+                req = cbor2.loads(payload.to_bytes())
+            except Exception as e:  # noqa: BLE001 - any decoding failure is bad input
+                raise BadInput(f"request to {key} is not CBOR: {e}") from e
+            if not isinstance(req, dict):
+                raise BadInput(f"request to {key} is not a CBOR map")
+            if req.get("schema") != SCHEMA:
+                query.reply_err(cbor2.dumps(error_reply("schema_version", f"schema {req.get('schema')!r}, this driver speaks {SCHEMA}")))
+                return
+            query.reply(key, cbor2.dumps(handler(req)))
+        except BadInput as e:
+            log(f"refused: {e}")
+            query.reply_err(cbor2.dumps(error_reply("bad_input", str(e))))
+        except Exception as e:  # noqa: BLE001 - a driver never dies on one request
+            log(f"failed: {e!r}")
+            query.reply_err(cbor2.dumps(error_reply("internal", f"{key}: {e!r}")))
+
+    return session.declare_queryable(key, on_query)
