@@ -28,7 +28,9 @@ pub async fn open_router(cfg: &CellConfig) -> anyhow::Result<zenoh::Session> {
 }
 
 /// Runs one node until its session closes.
-pub async fn run_node(node: NodeName, cfg: CellConfig) -> anyhow::Result<()> {
+pub async fn run_node(node: NodeName, mut cfg: CellConfig) -> anyhow::Result<()> {
+    // With access control on, the node speaks with its own identity.
+    cfg.zenoh.identity = Some(node.as_str().to_string());
     let session = bus::open_client(&cfg.zenoh, CONNECT_WAIT)
         .await
         .with_context(|| format!("{node}: cannot reach the cell router at {}", cfg.zenoh.router))?;

@@ -418,6 +418,7 @@ pub fn load_config(c: &Common) -> anyhow::Result<CellConfig> {
     }
     cfg.zenoh.peers.extend(c.peer.iter().cloned());
     cfg.validate()?;
+    cfg.resolve_access()?;
     Ok(cfg)
 }
 

@@ -26,7 +26,9 @@ pub async fn record(
     opts: Options,
     stop: impl std::future::Future<Output = ()>,
 ) -> anyhow::Result<Summary> {
-    let session = bus::open_client(&cfg.zenoh, CONNECT_WAIT)
+    let mut z = cfg.zenoh.clone();
+    z.identity = Some(glint_shared::keys::NodeName::Recorder.as_str().to_string());
+    let session = bus::open_client(&z, CONNECT_WAIT)
         .await
         .with_context(|| format!("recorder: cannot reach the cell router at {}", cfg.zenoh.router))?;
     let summary = glint_recorder::run(session.clone(), cfg, opts, stop).await?;

@@ -62,6 +62,14 @@ pub fn router_config(z: &ZenohConfig) -> Result<zenoh::Config, BusError> {
     let mut cfg = base_config("router")?;
     insert(&mut cfg, "listen/endpoints", &serde_json::json!([z.router]).to_string())?;
     insert(&mut cfg, "connect/endpoints", &serde_json::json!(z.peers).to_string())?;
+    if z.access_control {
+        let (path, _) = z
+            .secrets
+            .as_ref()
+            .ok_or_else(|| BusError::Config("zenoh.access_control is on but the credentials were not loaded".into()))?;
+        insert(&mut cfg, "transport/auth/usrpwd/dictionary_file", &serde_json::json!(path).to_string())?;
+        insert(&mut cfg, "access_control", &crate::access::acl().to_string())?;
+    }
     Ok(cfg)
 }
 
@@ -73,6 +81,18 @@ pub fn client_config(z: &ZenohConfig, connect_wait: Duration) -> Result<zenoh::C
     insert(&mut cfg, "listen/endpoints", "[]")?;
     insert(&mut cfg, "connect/endpoints", &serde_json::json!([z.router]).to_string())?;
     insert(&mut cfg, "connect/timeout_ms", &connect_wait.as_millis().to_string())?;
+    if z.access_control {
+        let user = z.identity.as_deref().unwrap_or("runner");
+        let (path, map) = z
+            .secrets
+            .as_ref()
+            .ok_or_else(|| BusError::Config("zenoh.access_control is on but the credentials were not loaded".into()))?;
+        let password = map
+            .get(user)
+            .ok_or_else(|| BusError::Config(format!("{}: no password for the identity {user}", path.display())))?;
+        insert(&mut cfg, "transport/auth/usrpwd/user", &serde_json::json!(user).to_string())?;
+        insert(&mut cfg, "transport/auth/usrpwd/password", &serde_json::json!(password).to_string())?;
+    }
     Ok(cfg)
 }
 

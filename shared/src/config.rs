@@ -76,6 +76,22 @@ pub struct ZenohConfig {
     /// Other routers this cell's router connects to (other machines' cells joining one
     /// experiment): explicit endpoints, checked like `router`; no scouting.
     pub peers: Vec<String>,
+    /// Zenoh's own user/password authentication and access control on the router: one
+    /// identity per node, `arm/execute` and `arm/reset` only for the planner and the
+    /// runner, the camera publishing only its frames (see `docs/nodes.md`).
+    pub access_control: bool,
+    /// `user:password` per line, one per identity (camera, perception, planner, arm,
+    /// runner, recorder). Empty: `$XDG_CONFIG_HOME/glint/<cell>.credentials` (else
+    /// `~/.config/glint/...`), generated with random passwords on first use. Keep it
+    /// outside the repository.
+    pub credentials: String,
+    /// The identity this process's sessions use (set per node; `runner` for the command
+    /// line's clients). Not read from the file.
+    #[serde(skip)]
+    pub identity: Option<String>,
+    /// The credentials file in use and its entries, once loaded ([`CellConfig::resolve_access`]).
+    #[serde(skip)]
+    pub secrets: Option<(std::path::PathBuf, std::collections::BTreeMap<String, String>)>,
 }
 
 impl Default for ZenohConfig {
@@ -85,6 +101,10 @@ impl Default for ZenohConfig {
             query_timeout_ms: 30_000,
             allow_non_loopback: false,
             peers: Vec::new(),
+            access_control: false,
+            credentials: String::new(),
+            identity: None,
+            secrets: None,
         }
     }
 }
@@ -469,6 +489,45 @@ impl CellConfig {
         Ok(cfg)
     }
 
+    /// With `zenoh.access_control`, loads the credentials file (generating the default one
+    /// with random passwords if it does not exist yet); every identity must be in it.
+    pub fn resolve_access(&mut self) -> Result<(), ConfigError> {
+        if !self.zenoh.access_control || self.zenoh.secrets.is_some() {
+            return Ok(());
+        }
+        let path = if self.zenoh.credentials.is_empty() {
+            let base = std::env::var_os("XDG_CONFIG_HOME")
+                .map(std::path::PathBuf::from)
+                .or_else(|| std::env::var_os("HOME").map(|h| std::path::PathBuf::from(h).join(".config")))
+                .ok_or_else(|| invalid("zenoh.credentials", "empty, and neither XDG_CONFIG_HOME nor HOME is set"))?;
+            let path = base.join("glint").join(format!("{}.credentials", self.cell.id));
+            if !path.exists() {
+                generate_credentials(&path)?;
+            }
+            path
+        } else {
+            std::path::PathBuf::from(&self.zenoh.credentials)
+        };
+        let p = path.display().to_string();
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| ConfigError::Read { path: p.clone(), reason: e.to_string() })?;
+        let mut map = std::collections::BTreeMap::new();
+        for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#')) {
+            let (u, pw) = line
+                .split_once(':')
+                .filter(|(u, pw)| !u.is_empty() && !pw.is_empty())
+                .ok_or_else(|| invalid("zenoh.credentials", format!("{p} line {}: not user:password", n + 1)))?;
+            map.insert(u.to_string(), pw.to_string());
+        }
+        for id in crate::keys::NodeName::ALL {
+            if !map.contains_key(id.as_str()) {
+                return Err(invalid("zenoh.credentials", format!("{p} has no entry for the identity {id}")));
+            }
+        }
+        self.zenoh.secrets = Some((path, map));
+        Ok(())
+    }
+
     pub fn validate(&self) -> Result<(), ConfigError> {
         let id = &self.cell.id;
         if id.is_empty() || !id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
@@ -482,6 +541,12 @@ impl CellConfig {
             if *p == self.zenoh.router {
                 return Err(invalid("zenoh.peers", format!("{p} is this cell's own router")));
             }
+        }
+        if self.zenoh.access_control && !self.zenoh.peers.is_empty() {
+            return Err(invalid(
+                "zenoh.access_control",
+                "not supported with zenoh.peers yet (the routers would need identities of their own)",
+            ));
         }
         if self.zenoh.query_timeout_ms == 0 {
             return Err(invalid("zenoh.query_timeout_ms", "must be > 0"));
@@ -647,4 +712,30 @@ mod tests {
         let e = CellConfig::load(Path::new("/nonexistent/cell.toml")).unwrap_err();
         assert!(e.to_string().contains("/nonexistent/cell.toml"), "{e}");
     }
+}
+
+/// Writes a credentials file with a random 128-bit password per identity, readable by
+/// its owner only.
+fn generate_credentials(path: &Path) -> Result<(), ConfigError> {
+    use std::io::Read;
+    let p = path.display().to_string();
+    let err = |e: std::io::Error| ConfigError::Read { path: p.clone(), reason: e.to_string() };
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(err)?;
+    }
+    let mut random = std::fs::File::open("/dev/urandom").map_err(err)?;
+    let mut text = String::from("# Glint cell credentials (user:password), generated; keep outside the repository.\n");
+    for id in crate::keys::NodeName::ALL {
+        let mut b = [0u8; 16];
+        random.read_exact(&mut b).map_err(err)?;
+        let hex: String = b.iter().map(|x| format!("{x:02x}")).collect();
+        text.push_str(&format!("{id}:{hex}\n"));
+    }
+    let mut opts = std::fs::OpenOptions::new();
+    opts.write(true).create_new(true);
+    #[cfg(unix)]
+    std::os::unix::fs::OpenOptionsExt::mode(&mut opts, 0o600);
+    let mut f = opts.open(path).map_err(err)?;
+    std::io::Write::write_all(&mut f, text.as_bytes()).map_err(err)?;
+    Ok(())
 }

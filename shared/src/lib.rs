@@ -9,6 +9,7 @@
 //! - [`robot`]: the Sawyer URDF and its forward kinematics;
 //! - [`rng`]: the portable seeded generator behind every random choice.
 
+pub mod access;
 pub mod bus;
 pub mod catalogue;
 pub mod cell;

@@ -232,7 +232,9 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
     let mut tampered = msgs.clone();
     let m = tampered
         .iter_mut()
-        .find(|m| m.key.ends_with("trace/planner/plan") && decode::<QueryTrace>(&m.data).is_ok_and(|t| t.error.is_none()))
+        .find(|m| {
+            m.key.ends_with("trace/planner/plan") && decode::<QueryTrace>(&m.data).is_ok_and(|t| t.error.is_none())
+        })
         .expect("a plan trace");
     let mut trace = decode::<QueryTrace>(&m.data).expect("trace");
     let mut plan = decode::<ArmPlan>(&trace.reply).expect("plan");
