@@ -214,4 +214,59 @@ fn every_message_type_has_pinned_bytes() {
             message: "grasp outside".into(),
         },
     );
+    check("StatsRequest", &StatsRequest { schema: SCHEMA_VERSION, header: header() });
+    check(
+        "PublishStats",
+        &PublishStats {
+            schema: SCHEMA_VERSION,
+            header: header(),
+            node: "arm".into(),
+            published: [("glint/cell0/arm/scene".to_string(), 12u64)].into_iter().collect(),
+        },
+    );
+    check(
+        "LogLine",
+        &LogLine {
+            schema: SCHEMA_VERSION,
+            header: header(),
+            level: LogLevel::Warn,
+            target: "glint_planner::node".into(),
+            message: "request refused kind=Unreachable".into(),
+            file: "nodes/planner/src/node.rs".into(),
+            line: 21,
+        },
+    );
+    check(
+        "QueryTrace",
+        &QueryTrace {
+            schema: SCHEMA_VERSION,
+            header: header(),
+            key: "glint/cell0/planner/plan".into(),
+            request: vec![0xa1, 0x61, 0x61, 0x01],
+            reply: vec![],
+            error: Some(ErrorReply {
+                schema: SCHEMA_VERSION,
+                header: header(),
+                kind: ErrorKind::Unreachable,
+                message: "no IK".into(),
+            }),
+            handler_ms: 0.25,
+        },
+    );
+    check(
+        "AttemptRecord",
+        &AttemptRecord {
+            schema: SCHEMA_VERSION,
+            header: header(),
+            experiment: "clutter".into(),
+            method: "fc-gqcnn".into(),
+            set: "test-opaque".into(),
+            lighting: "standard".into(),
+            trial: 2,
+            attempt: 3,
+            seed: 99,
+            success: true,
+            reason: String::new(),
+        },
+    );
 }

@@ -14,6 +14,7 @@ use glint_shared::msg::{
 };
 use glint_shared::rng::Rng;
 use glint_shared::robot::{ARM_JOINTS, ARM_LINKS, DOF, Sawyer};
+use glint_shared::scene::ObjectSpec;
 
 use crate::world::{CellWorld, Part};
 
@@ -90,7 +91,14 @@ impl ArmSim {
     /// Empties the workspace and drops the selected objects into it from a box above,
     /// with random orientations, then lets them settle ("shaken and emptied").
     pub fn reset(&mut self, seed: u64, selection: &ObjectSelection) -> Result<SceneState, ArmError> {
-        let specs = match selection {
+        let specs = self.select(seed, selection)?;
+        self.build(seed, &specs)
+    }
+
+    /// The objects a reset's selection names (the set and count, or the names), checked:
+    /// what a reset validates before it builds anything.
+    pub fn select(&self, seed: u64, selection: &ObjectSelection) -> Result<Vec<ObjectSpec>, ArmError> {
+        Ok(match selection {
             ObjectSelection::FromSet { set, count } => {
                 let all =
                     self.catalogue.set(set).ok_or_else(|| ArmError::Unknown { what: "set", name: set.clone() })?;
@@ -125,7 +133,10 @@ impl ArmSim {
                     })
                     .collect::<Result<Vec<_>, _>>()?
             }
-        };
+        })
+    }
+
+    fn build(&mut self, seed: u64, specs: &[ObjectSpec]) -> Result<SceneState, ArmError> {
         let mut w = self.fresh_world()?;
         let s = &self.cfg.sim;
         let mut r = Rng::fork(seed, 2);
@@ -237,7 +248,9 @@ impl ArmSim {
     }
 }
 
-fn validate_plan(plan: &ArmPlan) -> Result<(), ArmError> {
+/// Everything checked before a plan runs: steps present, every trajectory sampled at a
+/// sane period, not absurdly long and finite, gripper commands in range.
+pub fn validate_plan(plan: &ArmPlan) -> Result<(), ArmError> {
     if plan.steps.is_empty() {
         return Err(ArmError::BadInput("plan has no steps".into()));
     }

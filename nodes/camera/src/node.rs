@@ -18,6 +18,15 @@ use glint_shared::msg::{
 
 use crate::render::Renderer;
 
+/// Everything checked before a capture renders: the lighting scenario must be one of the
+/// cell's (bad input otherwise).
+pub fn validate_request(
+    lighting: &glint_shared::config::LightingConfig,
+    req: &CaptureRequest,
+) -> Result<(), crate::CameraError> {
+    lighting.scenario(&req.scenario).map(|_| ()).map_err(|e| crate::CameraError::Scenario(e.to_string()))
+}
+
 /// Runs the camera node until the session closes.
 pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()> {
     let keys = Keys::new(&cfg.cell.id);

@@ -77,6 +77,14 @@ impl HeightMap {
         Self::from_depth(&depth, &frame.intrinsics, &pose, grid)
     }
 
+    /// Everything [`from_frame`](Self::from_frame) checks before it projects: buffer sizes,
+    /// the camera pose, the intrinsics and every depth value.
+    pub fn check_frame(frame: &RgbdFrame) -> Result<(), PerceptionError> {
+        frame.validate().map_err(PerceptionError::BadFrame)?;
+        frame.camera_pose.validate().map_err(|e| PerceptionError::BadFrame(format!("camera pose: {e}")))?;
+        check_depth(&frame.depth_values(), &frame.intrinsics)
+    }
+
     /// As [`from_frame`](Self::from_frame), from raw depth (metres, 0 = no reading).
     pub fn from_depth(
         depth: &[f32],
@@ -85,31 +93,7 @@ impl HeightMap {
         grid: &Grid,
     ) -> Result<Self, PerceptionError> {
         let (w, hgt) = (k.width as usize, k.height as usize);
-        if depth.len() != w * hgt {
-            return Err(PerceptionError::BadFrame(format!(
-                "depth has {} values, {}x{} needs {}",
-                depth.len(),
-                w,
-                hgt,
-                w * hgt
-            )));
-        }
-        if !(k.fx > 0.0 && k.fy > 0.0 && k.cx.is_finite() && k.cy.is_finite()) {
-            return Err(PerceptionError::BadFrame(format!(
-                "intrinsics fx {} fy {} cx {} cy {} are not a camera",
-                k.fx, k.fy, k.cx, k.cy
-            )));
-        }
-        if let Some(i) = depth.iter().position(|d| !d.is_finite() || *d < 0.0) {
-            let bad = depth.iter().filter(|d| !d.is_finite() || **d < 0.0).count();
-            return Err(PerceptionError::BadFrame(format!(
-                "depth has {bad} non-finite or negative values (first at pixel x {} y {}: {}); \
-                 use 0 for no reading",
-                i % w,
-                i / w,
-                depth[i]
-            )));
-        }
+        check_depth(depth, k)?;
         let n = grid.rows * grid.cols;
         let mut h = vec![f32::NEG_INFINITY; n];
         for v in 0..hgt {
@@ -193,6 +177,36 @@ fn fill_holes(h: &mut [f32], rows: usize, cols: usize) {
     for x in h.iter_mut().filter(|x| !x.is_finite()) {
         *x = 0.0;
     }
+}
+
+/// Depth of the intrinsics' size, a pinhole camera, every value finite and >= 0.
+fn check_depth(depth: &[f32], k: &Intrinsics) -> Result<(), PerceptionError> {
+    let (w, hgt) = (k.width as usize, k.height as usize);
+    if depth.len() != w * hgt {
+        return Err(PerceptionError::BadFrame(format!(
+            "depth has {} values, {}x{} needs {}",
+            depth.len(),
+            w,
+            hgt,
+            w * hgt
+        )));
+    }
+    if !(k.fx > 0.0 && k.fy > 0.0 && k.fx.is_finite() && k.fy.is_finite() && k.cx.is_finite() && k.cy.is_finite()) {
+        return Err(PerceptionError::BadFrame(format!(
+            "intrinsics fx {} fy {} cx {} cy {} are not a camera",
+            k.fx, k.fy, k.cx, k.cy
+        )));
+    }
+    if let Some(i) = depth.iter().position(|d| !d.is_finite() || *d < 0.0) {
+        let bad = depth.iter().filter(|d| !d.is_finite() || **d < 0.0).count();
+        return Err(PerceptionError::BadFrame(format!(
+            "depth has {bad} non-finite or negative values (first at pixel x {} y {}: {}); use 0 for no reading",
+            i % w,
+            i / w,
+            depth[i]
+        )));
+    }
+    Ok(())
 }
 
 /// A camera pose estimated from the table: the dominant plane of the depth image (iterated

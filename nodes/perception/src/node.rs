@@ -4,6 +4,15 @@ use glint_shared::msg::{ErrorKind, Header, Proposal, ProposeRequest};
 
 use crate::{Perception, PerceptionError, Policy};
 
+/// Everything checked before any network runs: the method, the policy and its crop
+/// parameters, and the frame (sizes, pose, intrinsics, depth values). All of it is bad
+/// input when it fails.
+pub fn validate_request(req: &ProposeRequest) -> Result<(), PerceptionError> {
+    crate::propose::Method::parse(&req.method)?;
+    Policy::parse(&req.policy, req.seed, req.crop.as_ref())?;
+    crate::heightmap::HeightMap::check_frame(&req.frame)
+}
+
 /// Answers one propose request (decoded), or the error reply's kind and text.
 pub fn answer(p: &Perception, req: &ProposeRequest, seq: u64) -> Result<Proposal, (ErrorKind, String)> {
     let policy =

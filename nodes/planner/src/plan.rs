@@ -150,6 +150,12 @@ impl Planner {
         Ok(PlanStep::Move { label: label.into(), trajectory, guarded })
     }
 
+    /// Everything checked before planning: a finite grasp below the ceiling, inside the
+    /// workspace, from a start configuration within the joint limits.
+    pub fn validate_request(&self, req: &glint_shared::msg::PlanRequest) -> Result<(), PlanError> {
+        self.validate(&req.grasp, &req.start_rad.unwrap_or(self.home))
+    }
+
     fn validate(&self, g: &Grasp, start: &[f64; DOF]) -> Result<(), PlanError> {
         for (name, v) in [("x_m", g.x_m), ("y_m", g.y_m), ("angle_rad", g.angle_rad)] {
             if !v.is_finite() {
