@@ -162,7 +162,11 @@ pub async fn republish(
             }
         }
         if !publishers.contains_key(&key) {
-            let p = session.declare_publisher(key.clone()).await.map_err(|e| anyhow::anyhow!("{key}: {e}"))?;
+            let p = session
+                .declare_publisher(key.clone())
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .await
+                .map_err(|e| anyhow::anyhow!("{key}: {e}"))?;
             publishers.insert(key.clone(), p);
         }
         if let Some(p) = publishers.get(&key) {

@@ -46,7 +46,13 @@ pub struct Topic {
 
 impl Topic {
     pub async fn declare(session: &Session, key: String, counts: &Counts) -> Result<Self, BusError> {
-        let publisher = session.declare_publisher(key.clone()).await.map_err(|e| BusError::Zenoh(e.to_string()))?;
+        // Block, not drop, when a subscriber's queue is full: a recorder must see every
+        // message (a slow recorder slows the cell instead of losing data).
+        let publisher = session
+            .declare_publisher(key.clone())
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .await
+            .map_err(|e| BusError::Zenoh(e.to_string()))?;
         Ok(Self { publisher, key, counts: counts.clone() })
     }
 
