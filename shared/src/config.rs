@@ -684,6 +684,32 @@ impl CellConfig {
     }
 }
 
+/// Writes a credentials file with a random 128-bit password per identity, readable by
+/// its owner only.
+fn generate_credentials(path: &Path) -> Result<(), ConfigError> {
+    use std::io::Read;
+    let p = path.display().to_string();
+    let err = |e: std::io::Error| ConfigError::Read { path: p.clone(), reason: e.to_string() };
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(err)?;
+    }
+    let mut random = std::fs::File::open("/dev/urandom").map_err(err)?;
+    let mut text = String::from("# Glint cell credentials (user:password), generated; keep outside the repository.\n");
+    for id in crate::keys::NodeName::ALL {
+        let mut b = [0u8; 16];
+        random.read_exact(&mut b).map_err(err)?;
+        let hex: String = b.iter().map(|x| format!("{x:02x}")).collect();
+        text.push_str(&format!("{id}:{hex}\n"));
+    }
+    let mut opts = std::fs::OpenOptions::new();
+    opts.write(true).create_new(true);
+    #[cfg(unix)]
+    std::os::unix::fs::OpenOptionsExt::mode(&mut opts, 0o600);
+    let mut f = opts.open(path).map_err(err)?;
+    std::io::Write::write_all(&mut f, text.as_bytes()).map_err(err)?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -712,30 +738,35 @@ mod tests {
         let e = CellConfig::load(Path::new("/nonexistent/cell.toml")).unwrap_err();
         assert!(e.to_string().contains("/nonexistent/cell.toml"), "{e}");
     }
-}
 
-/// Writes a credentials file with a random 128-bit password per identity, readable by
-/// its owner only.
-fn generate_credentials(path: &Path) -> Result<(), ConfigError> {
-    use std::io::Read;
-    let p = path.display().to_string();
-    let err = |e: std::io::Error| ConfigError::Read { path: p.clone(), reason: e.to_string() };
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(err)?;
+    #[test]
+    fn access_control_loads_credentials_and_generates_a_default_file_with_every_identity() {
+        let dir = std::env::temp_dir().join(format!("glint-creds-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut cfg = CellConfig::default();
+        cfg.zenoh.access_control = true;
+        cfg.zenoh.credentials = dir.join("given").display().to_string();
+        let e = cfg.clone().resolve_access().unwrap_err();
+        assert!(e.to_string().contains("given"), "a missing file is named: {e}");
+        std::fs::create_dir_all(&dir).expect("dir");
+        std::fs::write(dir.join("given"), "camera:a\nplanner:b\n").expect("write");
+        let e = cfg.clone().resolve_access().unwrap_err();
+        assert!(e.to_string().contains("no entry for the identity perception"), "{e}");
+        // The generated default: every identity, 32 hex digits each, owner-only.
+        let path = dir.join("generated");
+        generate_credentials(&path).expect("generate");
+        cfg.zenoh.credentials = path.display().to_string();
+        cfg.resolve_access().expect("loads");
+        let (_, map) = cfg.zenoh.secrets.as_ref().expect("secrets");
+        assert_eq!(map.len(), crate::keys::NodeName::ALL.len());
+        assert!(map.values().all(|p| p.len() == 32 && p.chars().all(|c| c.is_ascii_hexdigit())));
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&path).expect("meta").permissions().mode() & 0o777;
+            assert_eq!(mode, 0o600);
+        }
+        assert!(generate_credentials(&path).is_err(), "an existing file is never overwritten");
+        std::fs::remove_dir_all(&dir).ok();
     }
-    let mut random = std::fs::File::open("/dev/urandom").map_err(err)?;
-    let mut text = String::from("# Glint cell credentials (user:password), generated; keep outside the repository.\n");
-    for id in crate::keys::NodeName::ALL {
-        let mut b = [0u8; 16];
-        random.read_exact(&mut b).map_err(err)?;
-        let hex: String = b.iter().map(|x| format!("{x:02x}")).collect();
-        text.push_str(&format!("{id}:{hex}\n"));
-    }
-    let mut opts = std::fs::OpenOptions::new();
-    opts.write(true).create_new(true);
-    #[cfg(unix)]
-    std::os::unix::fs::OpenOptionsExt::mode(&mut opts, 0o600);
-    let mut f = opts.open(path).map_err(err)?;
-    std::io::Write::write_all(&mut f, text.as_bytes()).map_err(err)?;
-    Ok(())
 }

@@ -109,10 +109,10 @@ impl Prims {
             Shape::Box { half_extents_m: h } => self.cube(pose, [2.0 * h[0], 2.0 * h[1], 2.0 * h[2]], color),
             Shape::Cylinder { radius_m, half_height_m } => self.cylinder(pose, *radius_m, 2.0 * half_height_m, color),
             Shape::Capsule { radius_m, half_height_m } => {
-                self.cylinder(pose, *radius_m, 2.0 * half_height_m, color.clone());
+                self.cylinder(pose, *radius_m, 2.0 * half_height_m, color);
                 for s in [-1.0, 1.0] {
                     let end = pose * Isometry3::translation(0.0, 0.0, s * half_height_m);
-                    self.primitive(&end, &Primitive::Sphere { radius: *radius_m }, color.clone());
+                    self.primitive(&end, &Primitive::Sphere { radius: *radius_m }, color);
                 }
             }
             Shape::ConvexHull { points_m } => {
@@ -126,7 +126,7 @@ impl Prims {
             }
             Shape::Compound { parts } => {
                 for (p, s) in parts {
-                    self.shape(&(pose * p.to_isometry()), s, color.clone());
+                    self.shape(&(pose * p.to_isometry()), s, color);
                 }
             }
             Shape::Revolved { profile_m, .. } => {
@@ -241,12 +241,8 @@ impl Deriver {
         let wall = rgba(0.75, 0.75, 0.78, 1.0);
         let (hx, hy, t, h) = (w.size_m[0] / 2.0, w.size_m[1] / 2.0, w.wall_thickness_m, w.wall_height_m);
         for sx in [-1.0, 1.0] {
-            fixed.cube(
-                &Isometry3::translation(sx * (hx + t / 2.0), 0.0, h / 2.0),
-                [t, 2.0 * (hy + t), h],
-                wall.clone(),
-            );
-            fixed.cube(&Isometry3::translation(0.0, sx * (hy + t / 2.0), h / 2.0), [2.0 * hx, t, h], wall.clone());
+            fixed.cube(&Isometry3::translation(sx * (hx + t / 2.0), 0.0, h / 2.0), [t, 2.0 * (hy + t), h], wall);
+            fixed.cube(&Isometry3::translation(0.0, sx * (hy + t / 2.0), h / 2.0), [2.0 * hx, t, h], wall);
         }
         let mut entities = vec![fixed.entity(cell, "workspace".into(), time_ns)];
         for o in &s.objects {
@@ -260,7 +256,7 @@ impl Deriver {
             let grey = rgba(0.8, 0.1, 0.1, 1.0);
             let parts = |colliders: &[Collider], at: &Isometry3<f64>, robot: &mut Prims, color: Option<fx::Color>| {
                 for c in colliders {
-                    robot.primitive(&(at * c.origin), &c.primitive, color.clone());
+                    robot.primitive(&(at * c.origin), &c.primitive, color);
                 }
             };
             for link in &s.links {
@@ -268,18 +264,18 @@ impl Deriver {
                 transforms.push(transform(cell, &link.name, &at, time_ns));
                 let Some(i) = ARM_LINKS.iter().position(|n| *n == link.name) else { continue };
                 if let Some(c) = sawyer.link_colliders.get(i) {
-                    parts(c, &at, &mut robot, grey.clone());
+                    parts(c, &at, &mut robot, grey);
                 }
                 if link.name == "right_hand" {
                     let dark = rgba(0.2, 0.2, 0.2, 1.0);
-                    parts(&sawyer.gripper_body, &at, &mut robot, dark.clone());
+                    parts(&sawyer.gripper_body, &at, &mut robot, dark);
                     let open = ((s.finger_gap_m - sawyer.closed_gap_m) / 2.0).max(0.0);
                     for side in [1.0, -1.0] {
                         let finger = at * sawyer.hand_to_finger * Isometry3::translation(0.0, side * open, 0.0);
                         for c in &sawyer.finger {
                             let mut o = c.origin;
                             o.translation.vector.y *= side;
-                            robot.primitive(&(finger * o), &c.primitive, dark.clone());
+                            robot.primitive(&(finger * o), &c.primitive, dark);
                         }
                     }
                 }
@@ -305,10 +301,10 @@ impl Deriver {
             g.cube(
                 &(tcp * Isometry3::translation(0.0, side * (open / 2.0 + 0.005), -0.02)),
                 [0.012, 0.01, 0.045],
-                green.clone(),
+                green,
             );
         }
-        g.cube(&(tcp * Isometry3::translation(0.0, 0.0, -0.0475)), [0.02, open + 0.02, 0.01], green.clone());
+        g.cube(&(tcp * Isometry3::translation(0.0, 0.0, -0.0475)), [0.02, open + 0.02, 0.01], green);
         let mut e = g.entity(cell, "grasp".into(), time_ns);
         // An arrow (along its own x) down the approach, ending at the TCP.
         let arrow = tcp
