@@ -10,8 +10,6 @@ and `arm/reset` is refused (a real cell is reset by hand).
 
     python3 scripts/arm_stub.py --router tcp/127.0.0.1:7447 --cell cell0
 """
-import argparse
-import signal
 import math
 import threading
 import time
@@ -55,19 +53,8 @@ def check_plan(plan):
     return moves
 
 
-def stop(*_):
-    raise KeyboardInterrupt
-
-
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--router", default="tcp/127.0.0.1:7447")
-    ap.add_argument("--cell", default="cell0")
-    ap.add_argument("--user")
-    ap.add_argument("--password")
-    a = ap.parse_args()
-    # Stopped by SIGTERM as well as Ctrl-C (a background job of a script ignores SIGINT).
-    signal.signal(signal.SIGTERM, stop)
+    a = gb.driver_args()
     log = lambda m: print(f"arm stub: {m}", flush=True)  # noqa: E731
     base = f"glint/{a.cell}"
     state = {"q": list(NEUTRAL), "gap": OPEN_GAP, "t": 0.0, "seq": 0, "executed": 0}

@@ -14,8 +14,6 @@ cell chose on it and whether it lies on the object's segmask.
 
     python3 scripts/camera_driver.py --router tcp/127.0.0.1:7447 --cell cell0 --frames DIR
 """
-import argparse
-import signal
 import glob
 import json
 import os
@@ -112,20 +110,8 @@ def load_frames(d):
     return k, frames
 
 
-def stop(*_):
-    raise KeyboardInterrupt
-
-
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--router", default="tcp/127.0.0.1:7447")
-    ap.add_argument("--cell", default="cell0")
-    ap.add_argument("--frames", required=True)
-    ap.add_argument("--user")
-    ap.add_argument("--password")
-    a = ap.parse_args()
-    # Stopped by SIGTERM as well as Ctrl-C (a background job of a script ignores SIGINT).
-    signal.signal(signal.SIGTERM, stop)
+    a = gb.driver_args(lambda ap: ap.add_argument("--frames", required=True))
     k, frames = load_frames(a.frames)
     log = lambda m: print(f"camera driver: {m}", flush=True)  # noqa: E731
     base = f"glint/{a.cell}"

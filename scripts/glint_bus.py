@@ -1,7 +1,9 @@
 """Shared helpers of Glint's outside clients in Python (eclipse-zenoh + cbor2): a
 loopback-only client session, message headers, and a queryable loop that answers
 every request with a reply or an ErrorReply naming the problem (docs/wire.md)."""
+import argparse
 import json
+import signal
 import sys
 import time
 
@@ -63,3 +65,22 @@ def serve(session, key, handler, log):
             query.reply_err(cbor2.dumps(error_reply("internal", f"{key}: {e!r}")))
 
     return session.declare_queryable(key, on_query)
+
+
+def _stop(*_):
+    raise KeyboardInterrupt
+
+
+def driver_args(extra=None):
+    """The command line every driver shares (router, cell, identity), plus `extra(ap)`;
+    SIGTERM then stops the driver like Ctrl-C (a script's background job ignores SIGINT)."""
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--router", default="tcp/127.0.0.1:7447")
+    ap.add_argument("--cell", default="cell0")
+    ap.add_argument("--user", help="identity, when the router has access control on")
+    ap.add_argument("--password")
+    if extra:
+        extra(ap)
+    a = ap.parse_args()
+    signal.signal(signal.SIGTERM, _stop)
+    return a

@@ -253,5 +253,34 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
     assert_eq!(r.differ.len(), 1, "one changed plan is found: {:?}", r.differ);
     assert!(r.proposals_same >= 3 && r.plans_same >= 2, "{r:?}");
 
+    // Republished as fast as possible onto another cell's keys: every raw message arrives.
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("runtime");
+    let got = rt.block_on(async {
+        let mut z = cfg.zenoh.clone();
+        z.router = router.clone();
+        let session = glint_shared::bus::open_client(&z, Duration::from_secs(10)).await.expect("session");
+        let n = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let counted = n.clone();
+        let sub = session
+            .declare_subscriber("glint/again/**")
+            .callback(move |_| {
+                counted.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            })
+            .await
+            .expect("subscriber");
+        let out = Command::new(BIN)
+            .arg("--config")
+            .arg(glint_tests::cell_toml())
+            .args(["--router", &router, "replay", cfile.to_str().expect("utf-8"), "--fast", "--to-cell", "again"])
+            .output()
+            .expect("glint replay");
+        assert!(out.status.success(), "replay: {}", String::from_utf8_lossy(&out.stderr));
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        let _ = sub.undeclare().await;
+        let _ = session.close().await;
+        n.load(std::sync::atomic::Ordering::Relaxed)
+    });
+    assert_eq!(got, msgs.len(), "every recorded message republished on glint/again/...");
+
     interrupt(&cell.0);
 }
