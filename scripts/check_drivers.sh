@@ -84,3 +84,32 @@ grep -q "executed a plan" "$log/arm-b.log" || { echo "the arm stub executed noth
 grep -q "reset by hand" "$log/reset-b.log" || { echo "reset refusal not reported:"; cat "$log/reset-b.log"; exit 1; }
 grep "executed a plan" "$log/arm-b.log"
 echo "summary: (b) the arm stub took the plan's joint trajectories, published joint states and reported the outcome"
+
+echo "-- (c) the camera driver under access control, with the camera's identity"
+r="tcp/127.0.0.1:$(free_port)"
+creds="$log/acl.credentials"
+for id in camera perception planner arm runner recorder; do echo "$id:$(python3 -c 'import secrets; print(secrets.token_hex(16))')"; done > "$creds"
+sed -e 's/^access_control = false/access_control = true/' -e "s|^credentials = \"\"|credentials = \"$creds\"|" \
+  "$here/../cell.toml" > "$log/acl.toml"
+grep -q "^access_control = true" "$log/acl.toml" || { echo "could not switch access control on"; exit 1; }
+acl=(--config "$log/acl.toml" --router "$r" --cell acl)
+start "$glint" "${acl[@]}" router
+for n in perception planner arm; do start "$glint" "${acl[@]}" node $n; done
+pw=$(grep '^camera:' "$creds" | cut -d: -f2)
+"$py" "$here/camera_driver.py" --router "$r" --cell acl --frames "$frames" --user camera --password "$pw" > "$log/camera-c.log" 2>&1 & pids+=($!)
+for _ in $(seq 1 300); do
+  st=$("$glint" "${acl[@]}" status 2>/dev/null || true)
+  [ "$(echo "$st" | grep -cE '^(camera|perception|planner|arm) +alive')" = 4 ] && break
+  sleep 0.2
+done
+"$glint" "${acl[@]}" grasp --seed 0 --method fc-gqcnn > "$log/grasp-c.log" 2>&1 || true
+grep -q "^outcome" "$log/grasp-c.log" || { echo "no attempt through the authenticated camera driver:"; cat "$log/grasp-c.log" "$log/camera-c.log"; exit 1; }
+# (The ACL lets the camera subscribe to nothing, so it cannot watch the proposals here.)
+grep "served frame" "$log/camera-c.log"
+# Without the password the router refuses the driver.
+if timeout 20 "$py" "$here/camera_driver.py" --router "$r" --cell acl --frames "$frames" > "$log/camera-nopw.log" 2>&1; then
+  echo "a driver without credentials was let in"; exit 1
+fi
+grep -q "serving" "$log/camera-nopw.log" && { echo "a driver without credentials served"; exit 1; }
+echo "summary: (c) the camera driver authenticated as camera served a frame under the cell's ACL; without credentials it was refused"
+
