@@ -104,16 +104,7 @@ def main():
 
         qs = [gb.serve(s, f"{base}/arm/execute", execute, log), gb.serve(s, f"{base}/arm/scene/get", scene, log),
               gb.serve(s, f"{base}/arm/reset", reset, log)]
-        token = s.liveliness().declare_token(f"{base}/alive/arm")
-        log(f"serving {base}/arm/execute")
-        try:
-            while True:
-                time.sleep(1)
-        except KeyboardInterrupt:
-            pass
-        token.undeclare()
-        for q in qs:
-            q.undeclare()
+        gb.run_until_stopped(s, f"{base}/alive/arm", qs, log, f"serving {base}/arm/execute")
 
 
 if __name__ == "__main__":

@@ -18,7 +18,6 @@ import glob
 import json
 import os
 import threading
-import time
 
 import cbor2
 import numpy as np
@@ -154,16 +153,8 @@ def main():
 
         sub = s.declare_subscriber(f"{base}/perception/proposals", on_proposal)
         q = gb.serve(s, f"{base}/camera/capture", capture, log)
-        token = s.liveliness().declare_token(f"{base}/alive/camera")
-        log(f"serving {base}/camera/capture from {len(frames)} frames of {a.frames}")
-        try:
-            while True:
-                time.sleep(1)
-        except KeyboardInterrupt:
-            pass
-        token.undeclare()
-        q.undeclare()
-        sub.undeclare()
+        gb.run_until_stopped(s, f"{base}/alive/camera", [q, sub], log,
+                             f"serving {base}/camera/capture from {len(frames)} frames of {a.frames}")
 
 
 if __name__ == "__main__":

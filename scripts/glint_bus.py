@@ -84,3 +84,18 @@ def driver_args(extra=None):
     a = ap.parse_args()
     signal.signal(signal.SIGTERM, _stop)
     return a
+
+
+def run_until_stopped(session, alive_key, declared, log, what):
+    """Declares the node's liveliness token, then serves until Ctrl-C or SIGTERM, and
+    undeclares the token and everything in `declared` (queryables, subscribers)."""
+    token = session.liveliness().declare_token(alive_key)
+    log(what)
+    try:
+        while True:
+            time.sleep(1)
+    except KeyboardInterrupt:
+        pass
+    token.undeclare()
+    for d in declared:
+        d.undeclare()
