@@ -189,11 +189,16 @@ where
     tracing::debug!(key, "serving");
     while let Ok(query) = queryable.recv_async().await {
         let t0 = std::time::Instant::now();
-        let request = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
-        let result = answer(key, query.payload().is_some(), &request, &mut handler);
+        let payload = query.payload().map(|p| p.to_bytes());
+        let request: &[u8] = payload.as_deref().unwrap_or_default();
+        let result = answer(key, payload.is_some(), request, &mut handler);
         let handler_ms = t0.elapsed().as_secs_f64() * 1e3;
         let (sent, reply, error) = match result {
-            Ok(bytes) => (query.reply(query.key_expr().clone(), bytes.clone()).await, bytes, None),
+            Ok(bytes) => {
+                // A copy of the reply only when it is traced.
+                let kept = trace.map(|_| bytes.clone()).unwrap_or_default();
+                (query.reply(query.key_expr().clone(), bytes).await, kept, None)
+            }
             Err(err) => {
                 tracing::warn!(key, kind = ?err.kind, message = %err.message, "request refused");
                 (query.reply_err(encode(&err)?).await, Vec::new(), Some(err))
@@ -207,7 +212,7 @@ where
                 schema: crate::msg::SCHEMA_VERSION,
                 header: crate::msg::Header::new(0, ""),
                 key: key.to_string(),
-                request,
+                request: request.to_vec(),
                 reply,
                 error,
                 handler_ms,
