@@ -166,6 +166,36 @@ pub mod runner {
         rows(db).iter().map(AttemptRow::outcome_only).collect()
     }
 
+    /// A small fc-gqcnn clutter experiment file with the paper's stop rule (3 consecutive
+    /// failures): `trials` of `objects` from `set`, at most `max_attempts` per trial, the
+    /// paper's random crops (`crops`) or argmax, and `extra` lines appended (timeouts).
+    #[derive(Debug)]
+    pub struct Clutter<'a> {
+        pub name: &'a str,
+        pub set: &'a str,
+        pub trials: u32,
+        pub seed: u64,
+        pub objects: u32,
+        pub max_attempts: u32,
+        pub crops: bool,
+        pub extra: &'a str,
+    }
+
+    impl Clutter<'_> {
+        pub fn text(&self) -> String {
+            let policy = if self.crops {
+                "name = \"random-crop\"\ncrop_side_m = 0.2\nthreshold = 0.4\nmax_crops = 50"
+            } else {
+                "name = \"argmax\""
+            };
+            format!(
+                "name = {:?}\nprotocol = \"clutter\"\nmethods = [\"fc-gqcnn\"]\nsets = [{:?}]\ntrials = {}\nseed = {}\n\
+                 [policy]\n{policy}\n[clutter]\nobjects = {}\nconsecutive_failures = 3\nmax_attempts = {}\n{}",
+                self.name, self.set, self.trials, self.seed, self.objects, self.max_attempts, self.extra
+            )
+        }
+    }
+
     /// A free loopback endpoint.
     pub fn endpoint() -> String {
         format!("tcp/127.0.0.1:{}", glint_experiments::cell::free_loopback_port().expect("port"))

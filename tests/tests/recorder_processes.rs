@@ -15,28 +15,24 @@ use std::time::{Duration, Instant};
 use glint_recorder::read::read;
 use glint_shared::codec::{decode, encode};
 use glint_shared::msg::{ArmPlan, PlanStep, QueryTrace};
-use glint_tests::runner::{endpoint, glint, temp_dir, wait_ok};
+use glint_tests::runner::{Clutter, endpoint, glint, temp_dir, wait_ok};
 
 const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
 
 /// One clutter trial of five opaque objects with the paper's rules.
-const ONE_TRIAL: &str = r#"
-name = "recorded"
-protocol = "clutter"
-methods = ["fc-gqcnn"]
-sets = ["test-opaque"]
-trials = 1
-seed = 2
-[policy]
-name = "random-crop"
-crop_side_m = 0.2
-threshold = 0.4
-max_crops = 50
-[clutter]
-objects = 5
-consecutive_failures = 3
-max_attempts = 15
-"#;
+fn one_trial() -> String {
+    Clutter {
+        name: "recorded",
+        set: "test-opaque",
+        trials: 1,
+        seed: 2,
+        objects: 5,
+        max_attempts: 15,
+        crops: true,
+        extra: "",
+    }
+    .text()
+}
 
 /// A `glint` process whose stdout and stderr lines are collected as they come.
 struct Watched {
@@ -129,7 +125,7 @@ fn python_check(file: &Path, extra: &[String]) {
 fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_and_survives_sigkill() {
     let d = temp_dir("recorder");
     let file = d.join("one.toml");
-    std::fs::write(&file, ONE_TRIAL).expect("experiment file");
+    std::fs::write(&file, one_trial()).expect("experiment file");
     let router = endpoint();
     let (clean_dir, killed_dir) = (d.join("clean"), d.join("killed"));
     let cell = Reaped(glint(BIN, &["--router", &router, "--cell", "rec", "up"]));

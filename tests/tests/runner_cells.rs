@@ -9,32 +9,23 @@ use std::time::Duration;
 
 use glint_experiments::runner::store::Store;
 use glint_tests::Procs;
-use glint_tests::runner::{endpoint as port, outcomes, rows, temp_dir, wait_for_attempts, wait_ok};
+use glint_tests::runner::{Clutter, endpoint as port, outcomes, rows, temp_dir, wait_for_attempts, wait_ok};
 
 const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
 
 /// 6 trials of 3 opaque objects; a lost cell is given up after 5 s.
-const SMALL: &str = r#"
-name = "cells"
-protocol = "clutter"
-methods = ["fc-gqcnn"]
-sets = ["test-opaque"]
-trials = 6
-seed = 8
-[policy]
-name = "argmax"
-[clutter]
-objects = 3
-consecutive_failures = 3
-max_attempts = 6
-[timeouts]
-reset_s = 30.0
-capture_s = 30.0
-propose_s = 30.0
-plan_s = 30.0
-execute_s = 60.0
-cell_lost_s = 5.0
-"#;
+fn small() -> String {
+    Clutter {
+        name: "cells",
+        set: "test-opaque",
+        trials: 6,
+        seed: 8,
+        objects: 3,
+        max_attempts: 6,
+        crops: false,
+        extra: "[timeouts]\nreset_s = 30.0\ncapture_s = 30.0\npropose_s = 30.0\nplan_s = 30.0\nexecute_s = 60.0\ncell_lost_s = 5.0\n",
+    }.text()
+}
 
 fn glint(args: &[&str]) -> Child {
     glint_tests::runner::glint(BIN, args)
@@ -44,7 +35,7 @@ fn glint(args: &[&str]) -> Child {
 fn cells_in_other_processes_and_behind_another_router_share_an_experiment_and_a_lost_cell_gives_its_trial_back() {
     let d = temp_dir("cells");
     let file = d.join("cells.toml");
-    std::fs::write(&file, SMALL).expect("file");
+    std::fs::write(&file, small()).expect("file");
     let f = file.to_str().expect("utf-8 path");
 
     // The reference: one cell started by the runner itself.
@@ -88,28 +79,25 @@ fn cells_in_other_processes_and_behind_another_router_share_an_experiment_and_a_
 }
 
 /// 3 trials of 2 objects; a silent node is waited for up to 60 s.
-const NODE: &str = r#"
-name = "node"
-protocol = "clutter"
-methods = ["fc-gqcnn"]
-sets = ["test-specular"]
-trials = 3
-seed = 9
-[policy]
-name = "argmax"
-[clutter]
-objects = 2
-consecutive_failures = 3
-max_attempts = 4
-[timeouts]
-cell_lost_s = 60.0
-"#;
+fn node() -> String {
+    Clutter {
+        name: "node",
+        set: "test-specular",
+        trials: 3,
+        seed: 9,
+        objects: 2,
+        max_attempts: 4,
+        crops: false,
+        extra: "[timeouts]\ncell_lost_s = 60.0\n",
+    }
+    .text()
+}
 
 #[test]
 fn a_node_that_stops_answering_is_an_incident_and_the_attempt_runs_again_when_it_is_back() {
     let d = temp_dir("node");
     let file = d.join("node.toml");
-    std::fs::write(&file, NODE).expect("file");
+    std::fs::write(&file, node()).expect("file");
     let f = file.to_str().expect("utf-8 path");
     let one = d.join("one.sqlite");
     wait_ok(glint(&["--router", &port(), "experiment", "run", f, "--db", one.to_str().expect("p")]), "reference");

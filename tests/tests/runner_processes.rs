@@ -7,28 +7,24 @@ use std::process::Child;
 use std::time::{Duration, Instant};
 
 use glint_shared::rng::Rng;
-use glint_tests::runner::{count, endpoint, glint, outcomes, rows, temp_dir, wait_ok};
+use glint_tests::runner::{Clutter, count, endpoint, glint, outcomes, rows, temp_dir, wait_ok};
 
 const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
 
 /// A small clutter experiment: 3 trials of 3 opaque objects, the paper's stop rule.
-const SMALL: &str = r#"
-name = "resume"
-protocol = "clutter"
-methods = ["fc-gqcnn"]
-sets = ["test-opaque"]
-trials = 3
-seed = 5
-[policy]
-name = "random-crop"
-crop_side_m = 0.2
-threshold = 0.4
-max_crops = 50
-[clutter]
-objects = 3
-consecutive_failures = 3
-max_attempts = 6
-"#;
+fn small() -> String {
+    Clutter {
+        name: "resume",
+        set: "test-opaque",
+        trials: 3,
+        seed: 5,
+        objects: 3,
+        max_attempts: 6,
+        crops: true,
+        extra: "",
+    }
+    .text()
+}
 
 fn spawn(file: &Path, db: &Path, extra: &[&str]) -> Child {
     let (f, d) = (file.to_str().expect("utf-8 path"), db.to_str().expect("utf-8 path"));
@@ -42,7 +38,7 @@ fn spawn(file: &Path, db: &Path, extra: &[&str]) -> Child {
 fn a_runner_killed_three_times_resumes_to_the_rows_of_an_uninterrupted_run_and_two_cells_give_them_too() {
     let d = temp_dir("runner");
     let file = d.join("resume.toml");
-    std::fs::write(&file, SMALL).expect("experiment file");
+    std::fs::write(&file, small()).expect("experiment file");
 
     let whole = d.join("whole.sqlite");
     wait_ok(spawn(&file, &whole, &[]), "the uninterrupted run");
@@ -92,7 +88,7 @@ fn a_step_that_never_answers_in_time_stops_the_run_after_five_incidents_with_the
     let d = temp_dir("stuck");
     let file = d.join("stuck.toml");
     // A frame takes about 0.5 s to render: a 0.1 s capture timeout never holds.
-    let text = SMALL.replace("name = \"resume\"", "name = \"stuck\"") + "[timeouts]\ncapture_s = 0.1\n";
+    let text = small().replace("name = \"resume\"", "name = \"stuck\"") + "[timeouts]\ncapture_s = 0.1\n";
     std::fs::write(&file, text).expect("file");
     let db = d.join("stuck.sqlite");
     let out = std::process::Command::new(BIN)
