@@ -6,7 +6,7 @@ would (docs/nodes.md, camera). Each capture returns the next frame, in turn.
 
 The camera's pose comes from the table: the dominant plane of the depth image (iterated
 least squares on the points within 1.5 cm of it) becomes the world's z = 0, world x along
-image x, the origin where the optical axis meets the table (a real install would use its
+image y and world y along image x (as the cell's camera is mounted), the origin where the optical axis meets the table (a real install would use its
 hand-eye calibration instead).
 
 It also watches `perception/proposals` and prints, for every frame served, the grasp the
@@ -61,7 +61,7 @@ def table_pose(depth, k):
         n = n / np.linalg.norm(n)
         dist = n @ c
     z = n
-    x = np.array([1.0, 0.0, 0.0]) - z * z[0]
+    x = np.array([0.0, 1.0, 0.0]) - z * z[1]
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
     rot = np.stack([x, y, z], axis=1)  # columns: world axes in the optical frame

@@ -389,6 +389,14 @@ pub enum Check {
         #[arg(long, default_value_t = 20)]
         scenes: usize,
     },
+    /// How visible each category is in colour; the colour camera against the real frames.
+    Colour {
+        #[arg(long, default_value_t = 20)]
+        scenes: usize,
+        /// First scene seed (the renders use seed + 100 + i).
+        #[arg(long, default_value_t = 5000)]
+        seed: u64,
+    },
     /// Ground-truth and deliberately bad grasps in physics.
     Grasps {
         #[arg(long, default_value_t = 150)]
@@ -622,6 +630,7 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Check(Check::Students) => crate::pairs::check_students(&cfg, &crate::real::real_frames_dir())?,
         Command::Check(Check::Sensor { scenes }) => crate::sensor_check::sensor(&cfg, scenes)?,
+        Command::Check(Check::Colour { scenes, seed }) => crate::colour_check::colour(&cfg, scenes, seed)?,
         Command::Check(Check::Grasps { attempts, threads, seed, verbose }) => {
             crate::checks::grasps(&cfg, attempts, threads, seed, verbose)?
         }

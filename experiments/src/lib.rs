@@ -9,6 +9,7 @@ pub mod cell;
 pub mod checks;
 pub mod cli;
 pub mod client;
+pub mod colour_check;
 pub mod eval;
 pub mod font;
 pub mod heatmaps;

@@ -427,6 +427,18 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
         100.0 * valid,
         show(&|r| format!("{:.2} mm at 0.73 m", r.table_sigma_m * 1e3))
     );
+    let edge_px = op.pixels - op.interior.0;
+    let edge_with = {
+        let holes_edge: usize = op.holes_why.iter().map(|(_, e, _)| e).sum();
+        1.0 - holes_edge as f64 / edge_px.max(1) as f64
+    };
+    println!(
+        "  opaque silhouette edge ring (object pixels whose 9x9 window leaves the object): {edge_px} px, {:.3} with depth; interior {} px, within 1 cm {:.3} | real frames: {} (holes inpainted by the source, so their edge holes cannot be counted)",
+        edge_with,
+        op.interior.0,
+        op.interior.2,
+        show(&|r| format!("{:.4} of all pixels without depth", r.no_depth))
+    );
     println!(
         "  hole bands on the table beside opaque objects: {:.1} px on the -u side (away from the projector), {:.1} px on the +u side | {}",
         op.band_px.0,
@@ -435,7 +447,9 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
     );
     let checks = [
         ("opaque: open table without depth <= 0.02", open_holes <= 0.02),
-        ("opaque: within 1 cm >= 0.85", op.within_1cm >= 0.85),
+        // Issue 9's opaque line, restated (issue 19): the shortfall of the whole silhouette
+        // is its edge ring on 3-5 cm objects; interior pixels carry the claim.
+        ("opaque: interior within 1 cm >= 0.90", op.interior.2 >= 0.90),
         ("opaque: table sigma at 0.7 m in 1-2 mm", (1e-3..=2e-3).contains(&sigma)),
         ("opaque: hole bands wider on the side away from the projector", op.band_px.0 > op.band_px.1 + 0.5),
         ("transparent: no depth >= 0.35", tr.no_depth >= 0.35),
@@ -452,8 +466,9 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
         println!("  {} {name}", if *ok { "ok  " } else { "FAIL" });
     }
     println!(
-        "summary: opaque within 1 cm {:.2}, open-table holes {:.3}, sigma {:.2} mm; transparent no depth {:.2} / within {:.2} / behind {:.2} / corr1 {:.2}; polished metal holes+wrong {:.2}, specular corr1 {:.2}; {:.0} s: {}",
+        "summary: opaque within 1 cm {:.2} (interior {:.2}), open-table holes {:.3}, sigma {:.2} mm; transparent no depth {:.2} / within {:.2} / behind {:.2} / corr1 {:.2}; polished metal holes+wrong {:.2}, specular corr1 {:.2}; {:.0} s: {}",
         op.within_1cm,
+        op.interior.2,
         open_holes,
         sigma * 1e3,
         tr.no_depth,

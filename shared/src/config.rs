@@ -291,8 +291,14 @@ pub struct CameraConfig {
     pub exposure: Exposure,
     /// Fixed exposure: illuminance at which a white (0.8) surface reads 0.8 linear, lux.
     pub reference_lux: f64,
-    /// Sensor full-well capacity at code 1.0, electrons (sets the shot noise).
+    /// Electrons at code 1.0 (sets the shot noise; 700 matches the red channel's noise on
+    /// the real PrimeSense frames' board, docs/camera.md).
     pub full_well_e: f64,
+    /// Read noise, electrons.
+    pub read_noise_e: f64,
+    /// Blur of the lens and the optical low-pass filter before the Bayer mosaic
+    /// (Gaussian sigma, px); demosaicing adds its own.
+    pub lens_blur_px: f64,
 }
 
 /// Exposure mode of the colour camera.
@@ -321,10 +327,15 @@ impl Default for CameraConfig {
             max_range_m: 3.5,
             exposure: Exposure::Fixed,
             reference_lux: 500.0,
-            full_well_e: 6000.0,
+            full_well_e: 700.0,
+            read_noise_e: 5.0,
+            lens_blur_px: 0.3,
         }
     }
 }
+
+/// The work-surface families the colour camera renders (`glint_camera::table::Family`).
+pub const TABLE_SURFACES: [&str; 5] = ["oak", "walnut", "laminate", "fabric", "board"];
 
 /// Lighting: named scenarios, each overhead lights plus an optional floor lamp.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -335,6 +346,13 @@ pub struct LightingConfig {
     pub ambient_fraction: f64,
     /// Height of the ceiling (overhead panels), m above the table.
     pub ceiling_height_m: f64,
+    /// The work surface the colour camera sees: one of the families of
+    /// `glint_camera::table` (oak, walnut, laminate, fabric, board).
+    pub table_surface: String,
+    /// Correlated colour temperature of the overhead panels (the camera is white-balanced
+    /// to them) and of the floor lamp, K.
+    pub panel_kelvin: f64,
+    pub lamp_kelvin: f64,
     pub scenarios: std::collections::BTreeMap<String, LightingScenario>,
 }
 
@@ -357,6 +375,10 @@ pub struct LightingScenario {
     /// Panels on a dimmer: the overhead illuminance is drawn from the capture seed in
     /// [`overhead_lux`, `overhead_lux_max`] when the latter is larger (0 = fixed).
     pub overhead_lux_max: f64,
+    /// Domain randomisation of the colour image (the paired training captures): the table
+    /// surface, the lamp's colour temperature and the camera's white balance are drawn
+    /// from the capture seed (ranges in `glint_camera::light`).
+    pub randomise: bool,
 }
 
 /// Where a scenario's floor lamp stands for one capture, and its direct illuminance at
@@ -394,6 +416,7 @@ impl Default for LightingScenario {
             lamp_azimuth_deg: None,
             lamp_lux_max: 0.0,
             overhead_lux_max: 0.0,
+            randomise: false,
         }
     }
 }
@@ -420,6 +443,7 @@ impl Default for LightingConfig {
                 lamp_distance_m: 0.9,
                 lamp_azimuth_deg: None,
                 overhead_lux_max: 0.0,
+                randomise: false,
             },
         );
         s.insert(
@@ -432,6 +456,7 @@ impl Default for LightingConfig {
                 lamp_height_m: 1.2,
                 lamp_distance_m: 1.0,
                 lamp_azimuth_deg: None,
+                randomise: true,
             },
         );
         s.insert(
@@ -444,9 +469,17 @@ impl Default for LightingConfig {
                 lamp_distance_m: 1.1,
                 lamp_azimuth_deg: Some(60.0),
                 overhead_lux_max: 0.0,
+                randomise: false,
             },
         );
-        Self { ambient_fraction: 0.15, ceiling_height_m: 2.3, scenarios: s }
+        Self {
+            ambient_fraction: 0.15,
+            ceiling_height_m: 2.3,
+            table_surface: "oak".into(),
+            panel_kelvin: 4000.0,
+            lamp_kelvin: 2700.0,
+            scenarios: s,
+        }
     }
 }
 
@@ -630,6 +663,12 @@ impl CellConfig {
         ] {
             positive(f, v)?;
         }
+        for (f, v, max) in [("camera.read_noise_e", c.read_noise_e, 1e4), ("camera.lens_blur_px", c.lens_blur_px, 5.0)]
+        {
+            if !(0.0..=max).contains(&v) {
+                return Err(invalid(f, format!("must be in [0, {max}], got {v}")));
+            }
+        }
         finite("camera.cx_px/cy_px", &[c.cx_px, c.cy_px, c.projector_baseline_m, c.min_range_m])?;
         finite("camera.position_m", &c.position_m)?;
         finite("camera.look_at_m", &c.look_at_m)?;
@@ -657,6 +696,17 @@ impl CellConfig {
             return Err(invalid("lighting.ambient_fraction", "must be in [0, 1]"));
         }
         positive("lighting.ceiling_height_m", l.ceiling_height_m)?;
+        if !TABLE_SURFACES.contains(&l.table_surface.as_str()) {
+            return Err(invalid(
+                "lighting.table_surface",
+                format!("{:?} is not one of {TABLE_SURFACES:?}", l.table_surface),
+            ));
+        }
+        for (k, v) in [("lighting.panel_kelvin", l.panel_kelvin), ("lighting.lamp_kelvin", l.lamp_kelvin)] {
+            if !(1000.0..=20000.0).contains(&v) {
+                return Err(invalid(k, format!("must be a colour temperature in 1000-20000 K, got {v}")));
+            }
+        }
         if l.scenarios.is_empty() {
             return Err(invalid("lighting.scenarios", "at least one scenario is needed"));
         }

@@ -2,7 +2,8 @@
 //! 3 specular household objects) with the arm at home. Target (issue 9): median <= 250 ms
 //! on a 2-core machine, structured-light depth included. The matcher alone and the
 //! projector's photon trace alone are timed too; the per-pixel pass (colour and IR share
-//! their camera rays) is the frame less those two.
+//! their camera rays) is the frame less those two; the colour pass is the frame less the
+//! depth-only render.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
@@ -67,6 +68,8 @@ fn bench(c: &mut Criterion) {
             b.iter(|| r.render(&scene, scenario, 1, None).expect("render"))
         });
     }
+    // The depth side alone (no colour): the colour pass is the frame less this.
+    g.bench_function("depth_only_640x480_10_objects", |b| b.iter(|| r.render_depth(&scene, 1).expect("render")));
     let f = r.render(&scene, "standard", 1, None).expect("render");
     let ir: Vec<f32> = f.ir.iter().map(|v| *v as f32).collect();
     let mp = r.sensor.match_params();

@@ -16,19 +16,18 @@
 //!
 //! Radiance is in 10-bit IR units before noise; the noise model is Landau et al. 2016's.
 
-use std::collections::HashMap;
-
 use parry3d::math::Vector;
 use rayon::prelude::*;
 
 use glint_shared::rng::Rng;
 
 use crate::model::CameraModel;
+use crate::optics::{NUDGE, reflect, rough_reflect, schlick, specular_lobe, through_glass};
 use crate::pattern::DotPattern;
+use crate::photons::{Photon, PhotonMap};
 use crate::scene::{Hit, Optics, RenderScene};
 
 const FAR: f32 = 10.0;
-const NUDGE: f32 = 2e-4;
 /// Optical interactions after which a path is dropped.
 const MAX_BOUNCES: u32 = 6;
 /// GGX roughness of a polished glass surface.
@@ -48,15 +47,6 @@ pub struct IrOptics {
     pub min_weight: f32,
     /// Camera sub-rays for a rough mirror (metal) reflection.
     pub metal_rays: usize,
-}
-
-/// A projector ray's landing on a diffuse surface after glass or metal.
-#[derive(Debug, Clone, Copy)]
-struct Photon {
-    p: Vector,
-    n: Vector,
-    /// Radiant flux in units of `power` x sr.
-    flux: f32,
 }
 
 /// The projector: where it is, how it maps world points to pattern pixels.
@@ -120,21 +110,6 @@ impl<'a> Projector<'a> {
     }
 }
 
-fn reflect(d: Vector, n: Vector) -> Vector {
-    d - n * (2.0 * d.dot(n))
-}
-
-/// Refracts unit `d` through a surface with unit normal `n` facing `d`'s origin side.
-fn refract(d: Vector, n: Vector, eta: f32) -> Option<Vector> {
-    let cos_i = -n.dot(d);
-    let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
-    (k >= 0.0).then(|| d * eta + n * (eta * cos_i - k.sqrt()))
-}
-
-fn schlick(cos: f32, f0: f32) -> f32 {
-    f0 + (1.0 - f0) * (1.0 - cos.clamp(0.0, 1.0)).powi(5)
-}
-
 /// Near-IR reflectance of a metal at normal incidence: its reflectance rises toward the
 /// red, so the reddest channel of the visible F0 stands in for 830 nm.
 fn metal_f0_ir(f0: [f32; 3]) -> f32 {
@@ -149,141 +124,11 @@ pub fn ir_albedo(visible: [f32; 3]) -> f32 {
     0.25 + 0.5 * lum.clamp(0.0, 1.0)
 }
 
-/// A direction reflected about a microfacet normal drawn around `n` (angular sigma =
-/// roughness); falls back to the mirror if it would leave below the surface.
-fn rough_reflect(d: Vector, n: Vector, roughness: f32, rng: &mut Rng) -> Vector {
-    let mirror = reflect(d, n);
-    if roughness <= 0.0 {
-        return mirror;
-    }
-    let a = if n.x.abs() < 0.9 { Vector::X } else { Vector::Y };
-    let t1 = n.cross(a).normalize();
-    let t2 = n.cross(t1);
-    let (g1, g2) = rng.normal_pair();
-    let m = (n + t1 * (roughness * g1 as f32) + t2 * (roughness * g2 as f32)).normalize();
-    let r = reflect(d, m);
-    if r.dot(n) > 0.0 { r } else { mirror }
-}
-
-/// GGX specular reflection of the projector at a point toward the camera (direction
-/// `v` from the point), in radiance per unit `power`.
-fn specular_lobe(n: Vector, l: Vector, v: Vector, alpha: f32, f0: f32) -> f32 {
-    let (nl, nv) = (n.dot(l), n.dot(v));
-    if nl <= 0.0 || nv <= 0.0 {
-        return 0.0;
-    }
-    let h = (l + v).normalize();
-    let nh = n.dot(h);
-    let a2 = alpha * alpha;
-    let den = nh * nh * (a2 - 1.0) + 1.0;
-    let d = a2 / (std::f32::consts::PI * den * den);
-    let k = alpha / 2.0;
-    let g = (nl / (nl * (1.0 - k) + k)) * (nv / (nv * (1.0 - k) + k));
-    d * g * schlick(v.dot(h), f0) / (4.0 * nl * nv)
-}
-
-/// A cheap, fixed hash for grid cells (multiply and fold): the map's order never
-/// matters, only its speed.
-#[derive(Debug, Default, Clone, Copy)]
-struct CellHasher(u64);
-
-impl std::hash::Hasher for CellHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 = (self.0.rotate_left(8) ^ *b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        }
-    }
-    fn write_i32(&mut self, v: i32) {
-        self.0 = (self.0.rotate_left(21) ^ v as u32 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    }
-}
-
-type CellMap = HashMap<(i32, i32, i32), (u32, u32), std::hash::BuildHasherDefault<CellHasher>>;
-
-/// Photons in a hash grid of cells of 6 sigma: the 3 sigma kernel around a point lies
-/// in the 2 x 2 x 2 cells nearest to it.
-#[derive(Debug, Default)]
-pub struct PhotonMap {
-    photons: Vec<Photon>,
-    cells: CellMap,
-    cell_m: f32,
-    sigma: f32,
-    /// Bounds of all photons, widened by the kernel's reach.
-    lo: Vector,
-    hi: Vector,
-}
-
-impl PhotonMap {
-    pub fn len(&self) -> usize {
-        self.photons.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.photons.is_empty()
-    }
-
-    fn build(mut photons: Vec<Photon>, sigma: f32) -> Self {
-        let cell_m = 6.0 * sigma;
-        let key =
-            |p: Vector| ((p.x / cell_m).floor() as i32, (p.y / cell_m).floor() as i32, (p.z / cell_m).floor() as i32);
-        // A stable sort keeps each cell's photons in emission order: sums are the same
-        // on every run.
-        photons.sort_by_key(|ph| key(ph.p));
-        let mut cells = CellMap::default();
-        let mut start = 0;
-        while start < photons.len() {
-            let k = key(photons[start].p);
-            let mut end = start + 1;
-            while end < photons.len() && key(photons[end].p) == k {
-                end += 1;
-            }
-            cells.insert(k, (start as u32, end as u32));
-            start = end;
-        }
-        let reach = Vector::splat(3.0 * sigma);
-        let lo = photons.iter().fold(Vector::splat(f32::INFINITY), |a, ph| a.min(ph.p)) - reach;
-        let hi = photons.iter().fold(Vector::splat(f32::NEG_INFINITY), |a, ph| a.max(ph.p)) + reach;
-        Self { photons, cells, cell_m, sigma, lo, hi }
-    }
-
-    /// Irradiance at p (normal n) from the stored photons, in units of `power`.
-    fn irradiance(&self, p: Vector, n: Vector) -> f32 {
-        if self.photons.is_empty() || p.cmplt(self.lo).any() || p.cmpgt(self.hi).any() {
-            return 0.0;
-        }
-        // The cells whose corner is nearest to p: the kernel's reach (3 sigma, half a
-        // cell) lies within them.
-        let corner = |v: f32| (v / self.cell_m + 0.5).floor() as i32 - 1;
-        let (kx, ky, kz) = (corner(p.x), corner(p.y), corner(p.z));
-        let inv2s2 = 1.0 / (2.0 * self.sigma * self.sigma);
-        let norm = inv2s2 / std::f32::consts::PI;
-        let cut = (3.0 * self.sigma).powi(2);
-        let mut e = 0.0;
-        for dx in 0..=1 {
-            for dy in 0..=1 {
-                for dz in 0..=1 {
-                    let Some(&(a, b)) = self.cells.get(&(kx + dx, ky + dy, kz + dz)) else { continue };
-                    for ph in &self.photons[a as usize..b as usize] {
-                        let r2 = (ph.p - p).length_squared();
-                        if r2 < cut && ph.n.dot(n) > 0.5 {
-                            e += ph.flux * norm * (-r2 * inv2s2).exp();
-                        }
-                    }
-                }
-            }
-        }
-        e
-    }
-}
-
 /// The IR side of one render: the projector, the photon map, the optics.
 #[derive(Debug)]
 pub struct IrScene<'a> {
     pub projector: Projector<'a>,
-    pub photons: PhotonMap,
+    pub photons: PhotonMap<f32>,
     pub optics: IrOptics,
 }
 
@@ -349,7 +194,8 @@ impl<'a> IrScene<'a> {
                     l += f * self.trace(scene, h.point + n * NUDGE, reflect(d, n), bounce + 1, w * f, rng);
                 }
                 if let Some(i) = h.item {
-                    for (q, o, t) in through_glass(scene, i, h.point, d, n, *ior) {
+                    for x in through_glass(scene, i, h.point, d, n, *ior) {
+                        let (q, o, t) = (x.point, x.dir, x.share);
                         if w * (1.0 - f) * t > self.optics.min_weight {
                             l += (1.0 - f) * t * self.trace(scene, q, o, bounce + 1, w * (1.0 - f) * t, rng);
                         }
@@ -383,47 +229,6 @@ impl<'a> IrScene<'a> {
     }
 }
 
-/// Rays leaving a glass body entered at p (ray d, outward-facing normal n): each exit
-/// point, direction and the share of the entering light that leaves there (Fresnel at
-/// the exit; total internal reflection keeps the light inside). At most four internal
-/// reflections are followed.
-fn through_glass(
-    scene: &RenderScene,
-    i: usize,
-    p: Vector,
-    d: Vector,
-    n: Vector,
-    ior: f32,
-) -> Vec<(Vector, Vector, f32)> {
-    let mut out = Vec::new();
-    let Some(t_in) = refract(d, n, 1.0 / ior) else { return out };
-    let mut p = p - n * NUDGE;
-    let mut dir = t_in;
-    let mut share = 1.0f32;
-    for _ in 0..5 {
-        let Some((t, n_out)) = scene.exit(i, p, dir) else { break };
-        p += dir * t;
-        match refract(dir, -n_out, ior) {
-            Some(o) => {
-                let f0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
-                let f = schlick(o.dot(n_out), f0);
-                let mut q = p + n_out * NUDGE;
-                // A face resting on the table lets the light out at the table top.
-                q.z = q.z.max(1e-4);
-                out.push((q, o, share * (1.0 - f)));
-                share *= f;
-                if share < 0.02 {
-                    break;
-                }
-                dir = reflect(dir, -n_out);
-            }
-            None => dir = reflect(dir, -n_out),
-        }
-        p -= n_out * NUDGE;
-    }
-    out
-}
-
 /// Follows one projector ray (flux `flux`) until it lands on a diffuse surface after at
 /// least one glass or metal interaction; landings go to `out`.
 #[allow(clippy::too_many_arguments)]
@@ -435,7 +240,7 @@ fn follow(
     bounce: u32,
     min_flux: f32,
     rng: &mut Rng,
-    out: &mut Vec<Photon>,
+    out: &mut Vec<Photon<f32>>,
 ) {
     let Some(h) = scene.cast(o, d, FAR, None) else { return };
     let n = h.normal;
@@ -450,7 +255,8 @@ fn follow(
                 follow(scene, h.point + n * NUDGE, reflect(d, n), flux * f, bounce + 1, min_flux, rng, out);
             }
             if let Some(i) = h.item {
-                for (q, dir, t) in through_glass(scene, i, h.point, d, n, *ior) {
+                for x in through_glass(scene, i, h.point, d, n, *ior) {
+                    let (q, dir, t) = (x.point, x.dir, x.share);
                     let fl = flux * (1.0 - f) * t;
                     if fl > min_flux {
                         follow(scene, q, dir, fl, bounce + 1, min_flux, rng, out);
@@ -479,7 +285,7 @@ fn follow(
 /// Projector rays over every projector pixel that sees a glass or metal item, `sub` x
 /// `sub` per pixel, each from its own random stream (the same photons whatever the
 /// thread count).
-fn trace_photons(scene: &RenderScene, proj: &Projector, optics: &IrOptics, seed: u64) -> Vec<Photon> {
+fn trace_photons(scene: &RenderScene, proj: &Projector, optics: &IrOptics, seed: u64) -> Vec<Photon<f32>> {
     let pat = proj.pattern;
     let (w, h) = (pat.width, pat.height);
     let mut want = vec![false; w * h];
@@ -565,6 +371,7 @@ fn gamma(shape: f64, rng: &mut Rng) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::optics::refract;
 
     #[test]
     fn gamma_speckle_has_the_published_mean_and_spread() {

@@ -3,7 +3,13 @@
 //! - [`model`]: the pinhole camera and its IR projector;
 //! - [`scene`]: the scene state as ray-castable surfaces with optics;
 //! - [`light`]: lighting scenarios as calibrated point lights;
-//! - [`shade`]: colour (diffuse with shadows, glass, metal);
+//! - [`shade`]: colour (diffuse with soft shadows, glass, metal);
+//! - [`room`]: the lab around the cell that reflections and refractions see;
+//! - [`table`]: procedural work surfaces (wood, laminate, fabric, board);
+//! - [`caustics`]: the lights' light bent by glass and metal onto the table;
+//! - [`optics`]: reflection, refraction, Fresnel, the walk through a glass body;
+//! - [`photons`]: photon maps (IR and colour);
+//! - [`rgb`]: the colour camera (lens blur, Bayer noise, demosaicing, white balance);
 //! - [`sensor`]: the structured-light depth sensor and its constants;
 //! - [`pattern`]: the projector's dot pattern;
 //! - [`ir`]: the IR image under the projector (glass, metal, photons, noise);
@@ -12,18 +18,24 @@
 //! - [`output`]: PNG and JSON files people can open;
 //! - [`node`]: the Zenoh adapter (`camera/capture`).
 
+pub mod caustics;
 pub mod ir;
 pub mod light;
 pub mod matcher;
 pub mod model;
 pub mod node;
+pub mod optics;
 pub mod output;
 pub mod pattern;
+pub mod photons;
 pub mod render;
 pub mod revolved;
+pub mod rgb;
+pub mod room;
 pub mod scene;
 pub mod sensor;
 pub mod shade;
+pub mod table;
 
 pub use render::{Render, Renderer};
 

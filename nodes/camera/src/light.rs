@@ -1,10 +1,19 @@
 //! Lighting: overhead panels and an optional floor lamp as point lights calibrated in
-//! lux at the workspace centre, plus shadowless ambient light.
+//! lux at the workspace centre, plus shadowless ambient light; their colour temperatures,
+//! the camera's white balance and the table surface of one capture (drawn from its seed
+//! where the scenario randomises them).
 
 use parry3d::math::Vector;
 
 use glint_shared::config::{LightingConfig, LightingScenario};
 use glint_shared::rng::Rng;
+
+use crate::table::{Family, TableSurface};
+
+/// Domain randomisation: the lamp's colour temperature range, K (warm tungsten to a
+/// daylight LED) and the camera's white-balance error (relative gain of red and blue).
+pub const RANDOM_LAMP_KELVIN: (f64, f64) = (2700.0, 6500.0);
+pub const RANDOM_WHITE_BALANCE: f64 = 0.10;
 
 /// A point light: `intensity` in candela (lux at 1 m, normal incidence).
 #[derive(Debug, Clone, Copy)]
@@ -15,6 +24,8 @@ pub struct PointLight {
     pub radius: f32,
     /// Side of a square area light (0 = a point), m.
     pub size: f32,
+    /// Relative colour of its light (linear RGB, green = 1).
+    pub rgb: [f32; 3],
 }
 
 #[derive(Debug, Clone)]
@@ -24,8 +35,24 @@ pub struct Lights {
     pub ambient_lux: f32,
     /// Total illuminance at the workspace centre (direct + ambient), lux.
     pub centre_lux: f32,
-    /// Brightness of the room seen in reflections (lux-albedo units).
-    pub room: f32,
+    /// Colour of the ambient light: the mean of the lights' colours weighted by their
+    /// illuminance at the centre.
+    pub ambient_rgb: [f32; 3],
+    /// The colour camera's white-balance gains (linear RGB) for this capture.
+    pub white_balance: [f32; 3],
+    /// The table surface the colour camera sees.
+    pub table: TableSurface,
+}
+
+/// The colour of a black body at `kelvin` in linear RGB, green = 1: Planck's law at the
+/// dominant wavelengths of the sRGB primaries (610, 550 and 465 nm).
+pub fn kelvin_rgb(kelvin: f64) -> [f32; 3] {
+    let planck = |nm: f64| {
+        let l = nm * 1e-9;
+        1.0 / (l.powi(5) * ((1.438_777e-2 / (l * kelvin)).exp() - 1.0))
+    };
+    let g = planck(550.0);
+    [(planck(610.0) / g) as f32, 1.0, (planck(465.0) / g) as f32]
 }
 
 /// Overhead panel positions relative to the workspace centre (x, y), m.
@@ -43,6 +70,11 @@ impl Lights {
     pub fn new(cfg: &LightingConfig, sc: &LightingScenario, seed: u64) -> Self {
         let mut points = Vec::new();
         let h = cfg.ceiling_height_m as f32;
+        let mut dr = Rng::fork(seed, 0xD0_4A1E);
+        let panel_rgb = kelvin_rgb(cfg.panel_kelvin);
+        let lamp_kelvin =
+            if sc.randomise { dr.uniform(RANDOM_LAMP_KELVIN.0, RANDOM_LAMP_KELVIN.1) } else { cfg.lamp_kelvin };
+        let lamp_rgb = kelvin_rgb(lamp_kelvin);
         let mut overhead_lux = sc.overhead_lux;
         if sc.overhead_lux_max > sc.overhead_lux {
             overhead_lux = Rng::fork(seed, 0x0E4D).uniform(sc.overhead_lux, sc.overhead_lux_max);
@@ -56,6 +88,7 @@ impl Lights {
                     intensity: per / normal_illuminance(p, 1.0),
                     radius: 0.3,
                     size: 0.6,
+                    rgb: panel_rgb,
                 });
             }
         }
@@ -69,11 +102,30 @@ impl Lights {
                 intensity: lamp_lux as f32 / normal_illuminance(p, 1.0),
                 radius: 0.08,
                 size: 0.0,
+                rgb: lamp_rgb,
             });
         }
         let direct = (overhead_lux + lamp_lux) as f32;
         let ambient_lux = direct * cfg.ambient_fraction as f32;
-        Self { points, ambient_lux, centre_lux: direct + ambient_lux, room: 0.35 * (direct + ambient_lux) }
+        let mix = |k: usize| {
+            let w = (overhead_lux as f32, lamp_lux as f32);
+            if direct > 0.0 { (w.0 * panel_rgb[k] + w.1 * lamp_rgb[k]) / direct } else { 1.0 }
+        };
+        let ambient_rgb = [mix(0), mix(1), mix(2)];
+        // The camera balances the light that reaches the table (grey world of the lights),
+        // off by up to RANDOM_WHITE_BALANCE in red and blue when randomised.
+        let mut white_balance = ambient_rgb.map(|c| 1.0 / c.max(1e-3));
+        if sc.randomise {
+            let e = RANDOM_WHITE_BALANCE;
+            white_balance[0] *= dr.uniform(1.0 - e, 1.0 + e) as f32;
+            white_balance[2] *= dr.uniform(1.0 - e, 1.0 + e) as f32;
+        }
+        let table = if sc.randomise {
+            TableSurface::random(seed)
+        } else {
+            TableSurface::nominal(Family::parse(&cfg.table_surface).unwrap_or(Family::Oak))
+        };
+        Self { points, ambient_lux, centre_lux: direct + ambient_lux, ambient_rgb, white_balance, table }
     }
 }
 
@@ -101,5 +153,41 @@ mod tests {
         let l = Lights::new(&cfg, cfg.scenario("standard").expect("scenario"), 0);
         let direct: f32 = l.points.iter().map(|p| normal_illuminance(p.position, p.intensity)).sum();
         assert!((direct + l.ambient_lux - 500.0).abs() < 2.0);
+    }
+
+    #[test]
+    fn colour_temperatures_and_white_balance() {
+        // A tungsten lamp is redder than the office panels, daylight bluer.
+        let (t, o, d) = (kelvin_rgb(2700.0), kelvin_rgb(4000.0), kelvin_rgb(6500.0));
+        assert!(t[0] > o[0] && o[0] > d[0] && t[2] < o[2] && o[2] < d[2], "{t:?} {o:?} {d:?}");
+        assert!((d[0] / d[2] - 1.0).abs() < 0.25, "6500 K is near white: {d:?}");
+        let cfg = LightingConfig::default();
+        // Panels only: the camera's balance makes them neutral; the table is the cell's.
+        let std = Lights::new(&cfg, cfg.scenario("standard").expect("scenario"), 4);
+        for k in 0..3 {
+            assert!((std.white_balance[k] * std.points[0].rgb[k] - 1.0).abs() < 1e-5);
+        }
+        assert_eq!(std.table, TableSurface::nominal(Family::Oak));
+        // Randomised captures: the lamp's colour, the balance error and the table vary
+        // within the pinned ranges.
+        let sc = cfg.scenario("pairs").expect("scenario");
+        assert!(sc.randomise);
+        let (mut warm, mut cool, mut tables) = (0, 0, std::collections::BTreeSet::new());
+        for s in 0..100 {
+            let l = Lights::new(&cfg, sc, s);
+            let lamp = l.points.iter().find(|p| p.size == 0.0).expect("pairs have a lamp");
+            let (lo, hi) = (kelvin_rgb(RANDOM_LAMP_KELVIN.1), kelvin_rgb(RANDOM_LAMP_KELVIN.0));
+            assert!(lamp.rgb[0] >= lo[0] - 1e-5 && lamp.rgb[0] <= hi[0] + 1e-5);
+            let neutral: Vec<f32> = (0..3).map(|k| 1.0 / l.ambient_rgb[k]).collect();
+            for k in [0, 2] {
+                let err = l.white_balance[k] / neutral[k] - 1.0;
+                assert!(err.abs() <= RANDOM_WHITE_BALANCE as f32 + 1e-5, "{err}");
+            }
+            warm += (lamp.rgb[0] > 1.3) as usize;
+            cool += (lamp.rgb[0] < 1.1) as usize;
+            tables.insert(l.table.family.name());
+        }
+        assert!(warm > 10 && cool > 10, "lamp colours {warm} warm, {cool} cool");
+        assert_eq!(tables.len(), 5, "{tables:?}");
     }
 }

@@ -1,12 +1,14 @@
 //! The frame renderer: one camera ray per pixel, parallel over rows, each pixel's
 //! randomness from its own stream of the frame seed (so frames are byte-identical for
-//! a seed, whatever the thread count).
+//! a seed, whatever the thread count). The camera ray's first hit is shared by the
+//! colour ([`crate::shade`]) and the IR ([`crate::ir`]) paths; the colour camera's
+//! noise and demosaicing are [`crate::rgb`].
 
 use parry3d::math::Vector;
 use rayon::prelude::*;
 
 use glint_shared::cell::CellGeometry;
-use glint_shared::config::{CameraConfig, CellConfig, Exposure, LightingConfig};
+use glint_shared::config::{CameraConfig, CellConfig, LightingConfig};
 use glint_shared::geometry::Pose;
 use glint_shared::msg::{Header, RgbdFrame, SCHEMA_VERSION, SceneState};
 use glint_shared::rng::Rng;
@@ -19,7 +21,7 @@ use crate::matcher::match_ir;
 use crate::model::CameraModel;
 use crate::scene::RenderScene;
 use crate::sensor::{Sensor, StructuredLight};
-use crate::shade;
+use crate::shade::Shader;
 
 /// Everything one render produced, including ground truth for metrics.
 #[derive(Debug, Clone)]
@@ -37,8 +39,10 @@ pub struct Render {
     /// Photons the projector's bent light left on diffuse surfaces.
     pub photons: usize,
     /// Wall-clock seconds of the stages: projector photons, the per-pixel pass (colour
-    /// and IR together, they share their camera rays), IR noise and matching.
-    pub timings: [f64; 3],
+    /// and IR together, they share their camera rays), IR noise and matching, and the
+    /// colour side alone (the lights' photons, shading and the colour camera; part of the
+    /// first two).
+    pub timings: [f64; 4],
     /// Noise-free depth of the first surface along each ray (m, 0 = nothing).
     pub truth_depth: Vec<f32>,
     /// What each pixel sees first (see [`crate::scene::Surface::code`]).
@@ -62,20 +66,13 @@ pub struct Renderer {
     pub camera: CameraConfig,
     pub lighting: LightingConfig,
     pub sensor: Sensor,
+    /// A table surface for the colour image in place of the scenario's (calibration).
+    pub table: Option<crate::table::TableSurface>,
     robot: Sawyer,
     cell: CellGeometry,
 }
 
-/// sRGB transfer function.
-fn srgb(x: f32) -> f32 {
-    if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 }
-}
-
-/// Inverse sRGB transfer function (8-bit value to linear).
-pub fn linear_of(code: u8) -> f32 {
-    let c = code as f32 / 255.0;
-    if c <= 0.040_45 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
-}
+pub use crate::rgb::linear_of;
 
 impl Renderer {
     pub fn new(cfg: &CellConfig) -> Result<Self, CameraError> {
@@ -87,6 +84,7 @@ impl Renderer {
             camera: cfg.camera.clone(),
             lighting: cfg.lighting.clone(),
             sensor,
+            table: None,
             robot,
             cell: CellGeometry::new(cfg),
         })
@@ -119,10 +117,19 @@ impl Renderer {
         colour: bool,
     ) -> Result<Render, CameraError> {
         let sc = self.lighting.scenario(scenario).map_err(|e| CameraError::Scenario(e.to_string()))?;
-        let lights = Lights::new(&self.lighting, sc, seed);
+        let mut lights = Lights::new(&self.lighting, sc, seed);
+        if let Some(t) = self.table {
+            lights.table = t;
+        }
         let scene = RenderScene::new(state, &self.cell, &self.robot, skip).map_err(CameraError::Scene)?;
         let t0 = std::time::Instant::now();
         let ir_scene = IrScene::new(&scene, &self.model, &self.sensor.pattern, self.sensor.params.optics, seed);
+        let tc = std::time::Instant::now();
+        let cam = self.model.pose.translation.vector;
+        let shader = colour.then(|| {
+            let camera = Vector::new(cam.x as f32, cam.y as f32, cam.z as f32);
+            Shader::new(&scene, &lights, self.lighting.ceiling_height_m as f32, camera)
+        });
         let t1 = std::time::Instant::now();
         let (w, h) = (self.model.intrinsics.width as usize, self.model.intrinsics.height as usize);
         let rows: Vec<Vec<Pixel>> = (0..h)
@@ -130,9 +137,8 @@ impl Renderer {
             .map(|y| {
                 (0..w)
                     .map(|x| {
-                        let mut rng = Rng::fork(seed, (y * w + x) as u64);
                         let mut ir_rng = Rng::fork(seed ^ 0x1B_0B5E, (y * w + x) as u64);
-                        self.pixel(&scene, &ir_scene, &lights, x as f64, y as f64, colour, &mut rng, &mut ir_rng)
+                        self.pixel(&scene, &ir_scene, shader.as_ref(), x as f64, y as f64, &mut ir_rng)
                     })
                     .collect()
             })
@@ -148,13 +154,19 @@ impl Renderer {
             truth.push(t);
             mask.push(m);
         }
-        let rgb = if colour { self.expose(&linear, seed) } else { vec![0; 3 * n] };
+        let te = std::time::Instant::now();
+        let rgb = if colour {
+            crate::rgb::expose(&self.camera, &linear, w, h, lights.white_balance, seed)
+        } else {
+            vec![0; 3 * n]
+        };
+        let colour_s = (t1 - tc).as_secs_f64() + te.elapsed().as_secs_f64();
         let t2 = std::time::Instant::now();
         let ir = self.ir_noise(&radiance, seed);
         let irf: Vec<f32> = ir.iter().map(|v| *v as f32).collect();
         let matched = match_ir(&irf, w, h, &self.sensor.reference, &self.sensor.match_params());
         let depth = matched.disparity.iter().map(|d| self.sensor.depth(&self.model, *d)).collect();
-        let timings = [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), t2.elapsed().as_secs_f64()];
+        let timings = [(tc - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), t2.elapsed().as_secs_f64(), colour_s];
         Ok(Render {
             width: w as u32,
             height: h as u32,
@@ -178,22 +190,16 @@ impl Renderer {
         &self,
         scene: &RenderScene,
         ir: &IrScene,
-        lights: &Lights,
+        shader: Option<&Shader>,
         u: f64,
         v: f64,
-        colour: bool,
-        rng: &mut Rng,
         ir_rng: &mut Rng,
     ) -> Pixel {
         let (o, d) = self.model.ray(u, v);
         let o = Vector::new(o.x as f32, o.y as f32, o.z as f32);
         let d = Vector::new(d.x as f32, d.y as f32, d.z as f32);
         let hit = scene.cast(o, d, 10.0, None);
-        let colour = match &hit {
-            _ if !colour => [0.0; 3],
-            Some(h) => shade::shade_hit(scene, lights, h, d, 0, rng),
-            None => shade::environment(lights, o, d),
-        };
+        let colour = shader.map_or([0.0; 3], |s| s.along(o, d, hit.as_ref()));
         let radiance = ir.radiance(scene, d, hit.as_ref(), ir_rng);
         let (truth, code) = match &hit {
             Some(h) => {
@@ -218,35 +224,6 @@ impl Renderer {
                 noisy(*e, p.speckle_shape, p.speckle_scale, p.read_mean, p.read_sigma, &mut rng)
             })
             .collect()
-    }
-
-    /// Exposure, shot and read noise, sRGB encoding.
-    fn expose(&self, linear: &[[f32; 3]], seed: u64) -> Vec<u8> {
-        let gain = match self.camera.exposure {
-            Exposure::Fixed => 1.0,
-            Exposure::Auto => {
-                let mean = linear.iter().map(|c| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]).sum::<f32>()
-                    / linear.len().max(1) as f32;
-                // Hold the mean near 18% grey, within a 16x gain range.
-                (0.18 / mean.max(1e-6)).clamp(1.0 / 16.0, 16.0)
-            }
-        };
-        let well = self.camera.full_well_e as f32;
-        let read_e = 5.0f32;
-        // sRGB encoding through a table: 4096 linear steps are finer than 8-bit output.
-        let lut: Vec<u8> = (0..4096).map(|i| (srgb(i as f32 / 4095.0) * 255.0).round() as u8).collect();
-        let mut out = vec![0u8; linear.len() * 3];
-        out.par_chunks_mut(3).zip(linear.par_iter()).enumerate().for_each(|(i, (px, c))| {
-            let mut rng = Rng::fork(seed ^ 0x5EED_C010, i as u64);
-            let (n0, n1) = rng.normal_pair();
-            let noise = [n0, n1, rng.normal()];
-            for k in 0..3 {
-                let e = c[k].max(0.0) * well;
-                let noisy = (e + (e + read_e * read_e).sqrt() * noise[k] as f32) / well;
-                px[k] = lut[((noisy * gain).clamp(0.0, 1.0) * 4095.0).round() as usize];
-            }
-        });
-        out
     }
 
     /// Packs a render as a wire frame.

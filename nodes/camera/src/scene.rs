@@ -276,44 +276,41 @@ impl RenderScene {
         Some((t, n))
     }
 
-    /// Light transmission from p to q (1 = clear, 0 = blocked): glass passes 85% of
-    /// its tint, everything else blocks.
-    pub fn transmission(&self, p: Vector, q: Vector) -> [f32; 3] {
-        let d = q - p;
-        let len = d.length();
+    /// Whether anything might stand between p and some point of a horizontal square
+    /// light of half side `half` centred at q (conservative: false means every segment
+    /// from p to the square is clear). The cone from p to the square is widened around
+    /// the axis p -> q by the square's half diagonal, in proportion to the distance.
+    pub fn may_block_area(&self, p: Vector, q: Vector, half: f32) -> bool {
+        let axis = q - p;
+        let len = axis.length();
         if len < EPS {
-            return [1.0; 3];
+            return false;
         }
-        let d = d / len;
-        let mut t = [1.0f32; 3];
-        if d.z < 0.0 && p.z > 0.0 && -p.z / d.z < len {
-            let h = p + d * (-p.z / d.z);
-            if h.x.abs() <= self.table_half[0] && h.y.abs() <= self.table_half[1] {
-                return [0.0; 3];
+        let d = axis / len;
+        let spread = half * std::f32::consts::SQRT_2 / len;
+        let sphere = |c: Vector, r: f32| {
+            let oc = c - p;
+            let tc = oc.dot(d);
+            if tc < -r || tc - r > len {
+                return false;
             }
+            let reach = r + spread * (tc + r).clamp(0.0, len);
+            oc.length_squared() - tc * tc <= reach * reach
+        };
+        if self.walls.iter().any(|w| {
+            let top = if d.z > 1e-6 { ((w.hi.z - p.z) / d.z).clamp(0.0, len) } else { len };
+            let grow = Vector::new(spread * top, spread * top, 0.0);
+            let s = Slab { lo: w.lo - grow, hi: w.hi + grow };
+            inside(&s, p) || slab_hit(&s, p, d, len).is_some()
+        }) {
+            return true;
         }
-        for w in &self.walls {
-            if slab_hit(w, p, d, len).is_some() {
-                return [0.0; 3];
-            }
-        }
-        for i in self.candidates(p, d) {
-            let it = &self.items[i];
-            if !sphere_hit(it.center, it.radius, p, d, len) {
-                continue;
-            }
-            if it.geom.hits(&it.pose, p, d, len) {
-                match &it.optics {
-                    Optics::Glass { tint, .. } => {
-                        for k in 0..3 {
-                            t[k] *= 0.85 * tint[k];
-                        }
-                    }
-                    _ => return [0.0; 3],
-                }
-            }
-        }
-        t
+        // Objects; the robot's parts only where their link's sphere is in the cone.
+        self.items[..self.robot_from].iter().any(|it| sphere(it.center, it.radius))
+            || self
+                .robot_groups
+                .iter()
+                .any(|(a, b, c, r)| sphere(*c, *r) && self.items[*a..*b].iter().any(|it| sphere(it.center, it.radius)))
     }
 
     /// Whether the straight segment p -> q meets any surface at all (glass included):
@@ -401,6 +398,10 @@ fn item(geom: Geom, pose: Pose, frame: Pose, optics: Optics, surface: Surface) -
         }
     };
     Item { geom, pose, frame, center, radius: radius + 1e-4, optics, surface }
+}
+
+fn inside(s: &Slab, p: Vector) -> bool {
+    (0..3).all(|k| p[k] >= s.lo[k] && p[k] <= s.hi[k])
 }
 
 /// Ray vs axis-aligned box: entry distance and face normal.

@@ -1,238 +1,272 @@
-//! Colour: diffuse shading with shadows from every light, glass (Fresnel reflection,
-//! refraction through both walls, Beer-Lambert tint) and metal (mirror reflection
-//! blurred by roughness, highlights). Values are linear, in lux-albedo units.
+//! Colour: diffuse surfaces lit by every light with soft, noise-free shadows and the
+//! light that glass and metal bend onto them ([`crate::caustics`]); glass as a smooth
+//! dielectric (the reflected and the refracted ray at every interface, Fresnel-weighted,
+//! total internal reflection, Beer-Lambert tint), metal as a mirror widened by its
+//! roughness (fixed lobe directions, no random numbers anywhere in the colour path);
+//! rays that leave the cell see the room ([`crate::room`]) with its lights, so
+//! the lights' highlights on glass and metal are their mirrored images. A path ends when
+//! its weight falls below [`MIN_WEIGHT`]. Values are linear, in lux-albedo units.
+//!
+//! Shadows of the overhead panels: a conservative cone test tells whether anything can
+//! stand between a point and a panel; where it can, the panel's visibility is measured
+//! on a fixed [`crate::caustics::PANEL_GRID`]-square grid of its area (the same grid for every
+//! pixel, so penumbrae are smooth steps, not sampling noise). Glass blocks the straight
+//! line: the light it lets through arrives bent, as caustic photons.
 
 use parry3d::math::Vector;
+use rayon::prelude::*;
 
-use glint_shared::rng::Rng;
-
+use crate::caustics::{Caustics, PANEL_GRID, beer, panel_points};
 use crate::light::Lights;
-use crate::scene::{Hit, Optics, RenderScene};
+use crate::optics::{NUDGE, dielectric_f0, reflect, schlick, through_glass};
+use crate::room::Room;
+use crate::scene::{Hit, Optics, RenderScene, Surface};
 
-const MAX_DEPTH: u32 = 4;
+/// A path whose weight (the product of its Fresnel and transmission factors) falls below
+/// this ends: a panel seen at this weight adds at most a few 8-bit steps.
+pub const MIN_WEIGHT: f32 = 0.003;
+/// A guard against pathological loops only; the weight ends paths long before.
+const MAX_DEPTH: u32 = 32;
 const FAR: f32 = 10.0;
+/// Above this roughness metal seen directly is blurred by four fixed lobe directions.
+const POLISHED: f32 = 0.03;
 
-fn reflect(d: Vector, n: Vector) -> Vector {
-    d - n * (2.0 * d.dot(n))
+/// Spacing of the table's panel-visibility grid, m: the table top is by far the most
+/// shaded surface, and a panel's visibility there varies over centimetres (an object's
+/// penumbra under a 0.6 m panel 2.3 m up is about 0.26 of its height wide), so it is
+/// measured on this grid and read bilinearly.
+pub const TABLE_SHADOW_M: f32 = 0.004;
+
+/// The visibility of each panel from the table top, on a grid.
+#[derive(Debug, Default)]
+struct TableShadow {
+    x0: f32,
+    y0: f32,
+    cols: usize,
+    rows: usize,
+    /// Per panel (index into the lights), row-major visibility in [0, 1].
+    vis: Vec<Option<Vec<f32>>>,
 }
 
-/// Refracts unit `d` through a surface with unit normal `n` facing `d`'s origin side.
-fn refract(d: Vector, n: Vector, eta: f32) -> Option<Vector> {
-    let cos_i = -n.dot(d);
-    let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
-    if k < 0.0 { None } else { Some(d * eta + n * (eta * cos_i - k.sqrt())) }
-}
-
-fn schlick(cos: f32, f0: f32) -> f32 {
-    f0 + (1.0 - f0) * (1.0 - cos.clamp(0.0, 1.0)).powi(5)
+/// The colour side of one render.
+#[derive(Debug)]
+pub struct Shader<'a> {
+    pub scene: &'a RenderScene,
+    pub lights: &'a Lights,
+    pub room: Room,
+    pub caustics: Caustics,
+    shadow: TableShadow,
 }
 
 fn add(a: [f32; 3], b: [f32; 3], s: f32) -> [f32; 3] {
     [a[0] + b[0] * s, a[1] + b[1] * s, a[2] + b[2] * s]
 }
 
-/// Illuminance arriving at p (normal n) from every light, with shadows, plus ambient.
-/// Point lights are each tested for shadow. The area lights (overhead panels) share one
-/// shadow ray per evaluation: one panel is drawn with probability proportional to its
-/// unshadowed contribution, at a random point of its area, and weighted back. Fully lit
-/// and fully shadowed points come out exact; penumbrae are soft and slightly noisy.
-pub fn irradiance(scene: &RenderScene, lights: &Lights, p: Vector, n: Vector, rng: &mut Rng) -> [f32; 3] {
-    let amb = lights.ambient_lux * (0.75 + 0.25 * n.z.max(-1.0));
-    let mut e = [amb; 3];
-    let origin = p + n * 2e-4;
-    let direct = |l: &crate::light::PointLight, pos: Vector| -> f32 {
-        let to = pos - p;
-        let d2 = to.length_squared();
-        let cos = n.dot(to) / d2.sqrt();
-        if cos <= 0.0 { 0.0 } else { l.intensity * cos / d2 }
-    };
-    let mut area_total = 0.0f32;
-    let mut shares = [0.0f32; 8];
-    for (k, l) in lights.points.iter().enumerate() {
-        if l.size == 0.0 {
-            let de = direct(l, l.position);
-            if de > 0.0 {
-                e = add(e, scene.transmission(origin, l.position), de);
-            }
-        } else if k < shares.len() {
-            shares[k] = direct(l, l.position);
-            area_total += shares[k];
+fn mul(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] * b[0], a[1] * b[1], a[2] * b[2]]
+}
+
+impl<'a> Shader<'a> {
+    /// Traces the lights through the scene's glass and metal and builds the room.
+    pub fn new(scene: &'a RenderScene, lights: &'a Lights, ceiling_m: f32, camera: Vector) -> Self {
+        let mut me = Self {
+            scene,
+            lights,
+            room: Room::new(lights, ceiling_m, camera),
+            caustics: Caustics::new(scene, lights),
+            shadow: TableShadow::default(),
+        };
+        me.shadow = me.table_shadow();
+        me
+    }
+
+    /// Each panel's visibility over the table top (the part the camera can see through
+    /// the workspace and its surroundings: 1.2 x 1.2 m around the centre).
+    fn table_shadow(&self) -> TableShadow {
+        let half = 0.6f32;
+        let n = (2.0 * half / TABLE_SHADOW_M).ceil() as usize + 1;
+        let (x0, y0) = (-half, -half);
+        let vis = self
+            .lights
+            .points
+            .iter()
+            .map(|l| {
+                (l.size > 0.0).then(|| {
+                    let mut v = vec![1.0f32; n * n];
+                    v.par_chunks_mut(n).enumerate().for_each(|(r, row)| {
+                        for (c, out) in row.iter_mut().enumerate() {
+                            let p = Vector::new(x0 + c as f32 * TABLE_SHADOW_M, y0 + r as f32 * TABLE_SHADOW_M, 0.0);
+                            let origin = p + Vector::Z * NUDGE;
+                            if self.scene.may_block_area(origin, l.position, l.size / 2.0) {
+                                *out = self.panel_visibility(origin, Vector::Z, l.position, l.size, PANEL_GRID);
+                            }
+                        }
+                    });
+                    v
+                })
+            })
+            .collect();
+        TableShadow { x0, y0, cols: n, rows: n, vis }
+    }
+
+    /// Panel `k`'s visibility from table point (x, y), when the grid covers it.
+    fn table_visibility(&self, k: usize, x: f32, y: f32) -> Option<f32> {
+        let t = &self.shadow;
+        let v = t.vis.get(k)?.as_ref()?;
+        let (gx, gy) = ((x - t.x0) / TABLE_SHADOW_M, (y - t.y0) / TABLE_SHADOW_M);
+        if gx < 0.0 || gy < 0.0 || gx >= (t.cols - 1) as f32 || gy >= (t.rows - 1) as f32 {
+            return None;
+        }
+        let (c, r) = (gx as usize, gy as usize);
+        let (fx, fy) = (gx - c as f32, gy - r as f32);
+        let at = |r: usize, c: usize| v[r * t.cols + c];
+        Some(
+            (at(r, c) * (1.0 - fx) + at(r, c + 1) * fx) * (1.0 - fy)
+                + (at(r + 1, c) * (1.0 - fx) + at(r + 1, c + 1) * fx) * fy,
+        )
+    }
+
+    /// Colour seen along o + t d whose first hit is `hit`.
+    pub fn along(&self, o: Vector, d: Vector, hit: Option<&Hit>) -> [f32; 3] {
+        match hit {
+            Some(h) => self.shade(h, d, 1.0, 0),
+            None => self.room.radiance(o, d),
         }
     }
-    if area_total > 0.0 {
-        let jitter = |l: &crate::light::PointLight, rng: &mut Rng| {
-            let h = (l.size / 2.0) as f64;
-            l.position + Vector::new(rng.uniform(-h, h) as f32, rng.uniform(-h, h) as f32, 0.0)
-        };
-        let mut pick = rng.unit() as f32 * area_total;
-        let k = shares.iter().position(|s| {
-            pick -= *s;
-            pick <= 0.0 && *s > 0.0
-        });
-        if let Some(l) = k.map(|k| &lights.points[k]) {
-            let t = scene.transmission(origin, jitter(l, rng));
-            if t[0] >= 1.0 && t[1] >= 1.0 && t[2] >= 1.0 {
-                e = add(e, t, area_total);
+
+    fn trace(&self, o: Vector, d: Vector, w: f32, depth: u32) -> [f32; 3] {
+        if depth > MAX_DEPTH {
+            return [0.0; 3];
+        }
+        match self.scene.cast(o, d, FAR, None) {
+            Some(h) => self.shade(&h, d, w, depth),
+            None => self.room.radiance(o, d),
+        }
+    }
+
+    fn shade(&self, h: &Hit, d: Vector, w: f32, depth: u32) -> [f32; 3] {
+        match h.item.map(|i| &self.scene.items[i].optics) {
+            Some(Optics::Glass { ior, tint }) => self.glass(h, d, *ior, *tint, w, depth),
+            Some(Optics::Metal { f0, roughness }) => self.metal(h, d, *f0, *roughness, w, depth),
+            _ => mul(self.albedo(h), self.irradiance_at(h.point, h.normal, depth)),
+        }
+    }
+
+    /// Albedo of a diffuse hit: the capture's table surface, or the scene's own.
+    pub fn albedo(&self, h: &Hit) -> [f32; 3] {
+        match h.surface {
+            Surface::Table => self.lights.table.albedo(h.point.x, h.point.y),
+            _ => self.scene.albedo(h),
+        }
+    }
+
+    /// Illuminance at p (normal n), per channel: ambient, every light with its shadow,
+    /// and the light glass and metal bend there.
+    pub fn irradiance(&self, p: Vector, n: Vector) -> [f32; 3] {
+        self.irradiance_at(p, n, 0)
+    }
+
+    /// As [`Self::irradiance`] for a point seen after `depth` interactions: points seen
+    /// through glass or in a mirror measure the panels on a 2 x 2 grid instead of the full
+    /// one (their image is bent and blurred anyway; a glass pixel reaches ten or more).
+    fn irradiance_at(&self, p: Vector, n: Vector, depth: u32) -> [f32; 3] {
+        let amb = self.lights.ambient_lux * (0.75 + 0.25 * n.z.max(-1.0));
+        let mut e = self.lights.ambient_rgb.map(|c| c * amb);
+        let origin = p + n * NUDGE;
+        let on_table = p.z.abs() < 1e-4 && n.z > 0.999;
+        for (k, l) in self.lights.points.iter().enumerate() {
+            let to = l.position - p;
+            let d2 = to.length_squared();
+            let cos = n.dot(to) / d2.sqrt();
+            if cos <= 0.0 {
+                continue;
+            }
+            let direct = l.intensity * cos / d2;
+            let seen = if l.size == 0.0 {
+                if self.scene.blocked(origin, l.position) { 0.0 } else { 1.0 }
+            } else if let Some(v) = on_table.then(|| self.table_visibility(k, p.x, p.y)).flatten() {
+                v
+            } else if !self.scene.may_block_area(origin, l.position, l.size / 2.0) {
+                1.0
             } else {
-                // In a penumbra (or full shadow): two stratified rays to each panel (one
-                // per half), weighted by its share, so shadow edges are smooth rather
-                // than speckled.
-                let mut acc = [0.0f32; 3];
-                for (k, l) in lights.points.iter().enumerate().filter(|(k, _)| *k < shares.len() && shares[*k] > 0.0) {
-                    let (q, h) = ((l.size / 4.0) as f64, (l.size / 2.0) as f64);
-                    for sx in [-1.0, 1.0] {
-                        let off = Vector::new((sx * q + rng.uniform(-q, q)) as f32, rng.uniform(-h, h) as f32, 0.0);
-                        acc = add(acc, scene.transmission(origin, l.position + off), 0.5 * shares[k]);
-                    }
-                }
-                e = add(e, acc, 1.0);
+                let grid = if depth == 0 { PANEL_GRID } else { 2 };
+                self.panel_visibility(origin, n, l.position, l.size, grid)
+            };
+            e = add(e, l.rgb, direct * seen);
+        }
+        let c = self.caustics.irradiance(p, n);
+        add(e, c, 1.0)
+    }
+
+    /// The share of a panel's light that reaches `origin`, each grid point weighted by
+    /// its own cos / r^2.
+    fn panel_visibility(&self, origin: Vector, n: Vector, centre: Vector, size: f32, grid: usize) -> f32 {
+        let (mut seen, mut all) = (0.0f32, 0.0f32);
+        for q in panel_points(centre, size, grid) {
+            let to = q - origin;
+            let d2 = to.length_squared();
+            let w = (n.dot(to) / d2.sqrt()).max(0.0) / d2;
+            all += w;
+            if w > 0.0 && !self.scene.blocked(origin, q) {
+                seen += w;
             }
         }
+        if all > 0.0 { seen / all } else { 0.0 }
     }
-    e
-}
 
-/// The room seen along a ray that leaves the scene: a grey room, the floor darker, the
-/// lights as bright discs.
-pub fn environment(lights: &Lights, o: Vector, d: Vector) -> [f32; 3] {
-    let mut c = if d.z > 0.0 { lights.room } else { 0.4 * lights.room };
-    for l in &lights.points {
-        let to = l.position - o;
-        let dist = to.length();
-        let cos = to.dot(d) / dist;
-        if cos > 0.0 && dist * (1.0 - cos * cos).max(0.0).sqrt() < l.radius {
-            // A diffusing panel: luminance about intensity / area.
-            c += l.intensity / (std::f32::consts::PI * l.radius * l.radius) * 0.5;
+    fn glass(&self, h: &Hit, d: Vector, ior: f32, tint: [f32; 3], w: f32, depth: u32) -> [f32; 3] {
+        let n = h.normal;
+        let f = schlick(-d.dot(n), dielectric_f0(ior));
+        let mut c = [0.0f32; 3];
+        if w * f > MIN_WEIGHT {
+            c = add(c, self.trace(h.point + n * NUDGE, reflect(d, n), w * f, depth + 1), f);
         }
-    }
-    [c; 3]
-}
-
-/// Colour seen along the ray o + t d (d unit).
-pub fn trace(scene: &RenderScene, lights: &Lights, o: Vector, d: Vector, depth: u32, rng: &mut Rng) -> [f32; 3] {
-    match scene.cast(o, d, FAR, None) {
-        Some(h) => shade_hit(scene, lights, &h, d, depth, rng),
-        None => environment(lights, o, d),
-    }
-}
-
-/// Colour of a hit seen from direction d.
-pub fn shade_hit(scene: &RenderScene, lights: &Lights, h: &Hit, d: Vector, depth: u32, rng: &mut Rng) -> [f32; 3] {
-    let optics = h.item.map(|i| &scene.items[i].optics);
-    match optics {
-        Some(Optics::Glass { ior, tint }) if depth < MAX_DEPTH => glass(scene, lights, h, d, *ior, *tint, depth, rng),
-        Some(Optics::Metal { f0, roughness }) if depth < MAX_DEPTH => {
-            metal(scene, lights, h, d, *f0, *roughness, depth, rng)
-        }
-        _ => {
-            let a = scene.albedo(h);
-            let e = irradiance(scene, lights, h.point, h.normal, rng);
-            [a[0] * e[0], a[1] * e[1], a[2] * e[2]]
-        }
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-fn glass(
-    scene: &RenderScene,
-    lights: &Lights,
-    h: &Hit,
-    d: Vector,
-    ior: f32,
-    tint: [f32; 3],
-    depth: u32,
-    rng: &mut Rng,
-) -> [f32; 3] {
-    let n = h.normal;
-    let cos = -d.dot(n);
-    let f0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
-    let f = schlick(cos, f0);
-    let r = reflect(d, n);
-    let refl = trace(scene, lights, h.point + n * 2e-4, r, depth + 1, rng);
-    let Some(i) = h.item else { return refl };
-    let mut trans = [0.0f32; 3];
-    if let Some(t_in) = refract(d, n, 1.0 / ior) {
-        // Through the body: exit (or one internal reflection, then give up to the room).
-        let mut p = h.point - n * 2e-4;
-        let mut dir = t_in;
-        let mut path = 0.0;
-        let mut out = None;
-        for _ in 0..3 {
-            let Some((t, n_out)) = scene.exit(i, p, dir) else { break };
-            path += t;
-            p += dir * t;
-            match refract(dir, -n_out, ior) {
-                Some(o) => {
-                    // A face resting on the table leaves the ray at the table top.
-                    let mut q = p + n_out * 2e-4;
-                    q.z = q.z.max(1e-4);
-                    out = Some((q, o));
-                    break;
-                }
-                None => {
-                    dir = reflect(dir, -n_out);
-                    p -= n_out * 2e-4;
-                }
+        let Some(i) = h.item else { return c };
+        for x in through_glass(self.scene, i, h.point, d, n, ior) {
+            let s = (1.0 - f) * x.share;
+            if w * s <= MIN_WEIGHT {
+                continue;
             }
+            let seen = self.trace(x.point, x.dir, w * s, depth + 1);
+            c = add(c, [0, 1, 2].map(|k| seen[k] * beer(tint[k], x.path_m)), s);
         }
-        let seen = match out {
-            Some((q, o)) => trace(scene, lights, q, o, depth + 1, rng),
-            None => environment(lights, p, dir),
+        c
+    }
+
+    fn metal(&self, h: &Hit, d: Vector, f0: [f32; 3], rough: f32, w: f32, depth: u32) -> [f32; 3] {
+        let n = h.normal;
+        let cos = -d.dot(n);
+        let f = [0, 1, 2].map(|k| schlick(cos, f0[k]));
+        let fw = f[0].max(f[1]).max(f[2]);
+        if w * fw <= MIN_WEIGHT {
+            return [0.0; 3];
+        }
+        let mirror = reflect(d, n);
+        // Brushed metal seen directly: the lobe by four fixed microfacet normals at
+        // (+-1, +-1) roughness (the 4-point rule of a 2-D Gaussian), the same for every
+        // pixel, so the metal carries no sampling noise; deeper bounces take the mirror
+        // (several rays there would multiply: a polished bowl reflects itself with
+        // weight 0.9 per bounce).
+        let dirs: Vec<Vector> = if rough > POLISHED && depth == 0 {
+            let a = if n.x.abs() < 0.9 { Vector::X } else { Vector::Y };
+            let t1 = n.cross(a).normalize();
+            let t2 = n.cross(t1);
+            [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+                .iter()
+                .map(|(a, b)| {
+                    let m = (n + t1 * (rough * a) + t2 * (rough * b)).normalize();
+                    let r = reflect(d, m);
+                    if r.dot(n) > 0.0 { r } else { mirror }
+                })
+                .collect()
+        } else {
+            vec![mirror]
         };
-        // Beer-Lambert: the tint is the colour after 2 cm of material.
-        for k in 0..3 {
-            trans[k] = seen[k] * tint[k].max(1e-3).powf(path / 0.02);
+        let k = dirs.len() as f32;
+        let mut acc = [0.0f32; 3];
+        for r in dirs {
+            acc = add(acc, self.trace(h.point + n * NUDGE, r, w * fw, depth + 1), 1.0 / k);
         }
+        mul(acc, f)
     }
-    let mut c = [0.0; 3];
-    for k in 0..3 {
-        c[k] = f * refl[k] + (1.0 - f) * trans[k];
-    }
-    c
-}
-
-#[allow(clippy::too_many_arguments)]
-fn metal(
-    scene: &RenderScene,
-    lights: &Lights,
-    h: &Hit,
-    d: Vector,
-    f0: [f32; 3],
-    rough: f32,
-    depth: u32,
-    rng: &mut Rng,
-) -> [f32; 3] {
-    let n = h.normal;
-    // One reflection ray, its direction jittered by the roughness.
-    let jitter = Vector::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32) * (0.5 * rough);
-    let mut r = (reflect(d, n) + jitter).normalize();
-    if r.dot(n) <= 0.0 {
-        r = reflect(d, n);
-    }
-    let cos = -d.dot(n);
-    let seen = trace(scene, lights, h.point + n * 2e-4, r, depth + 1, rng);
-    let mut c = [0.0; 3];
-    for k in 0..3 {
-        c[k] = seen[k] * schlick(cos, f0[k]);
-    }
-    // Highlights of the point lights (normalised Blinn-Phong lobe); the area panels are
-    // already seen by the reflection ray.
-    let s = (2.0 / (rough * rough).max(1e-3) - 2.0).min(2000.0);
-    for l in lights.points.iter().filter(|l| l.size == 0.0) {
-        let to = l.position - h.point;
-        let d2 = to.length_squared();
-        let lv = to / d2.sqrt();
-        let cos_l = n.dot(lv);
-        if cos_l <= 0.0 {
-            continue;
-        }
-        let half = (lv - d).normalize();
-        let lobe = (s + 2.0) / 8.0 * n.dot(half).max(0.0).powf(s);
-        let t = scene.transmission(h.point + n * 2e-4, l.position);
-        let e = l.intensity * cos_l / d2;
-        for k in 0..3 {
-            c[k] += f0[k] * lobe * e * t[k];
-        }
-    }
-    c
 }

@@ -274,3 +274,58 @@ fn first_object(set: &str, yaw: f64) -> SceneObject {
     let spec = Catalogue::standard().set(set).expect("set")[0].clone();
     SceneObject { id: 0, pose: glint_shared::catalogue::resting_pose(&spec, 0.0, 0.0, yaw), spec, in_workspace: true }
 }
+
+/// Luminance of the linear image at pixel i.
+fn lum(r: &glint_camera::Render, i: usize) -> f64 {
+    let c = r.linear[i];
+    0.2126 * c[0] as f64 + 0.7152 * c[1] as f64 + 0.0722 * c[2] as f64
+}
+
+#[test]
+fn a_glass_shadow_has_a_caustic_brighter_than_the_lit_table_and_dark_edges() {
+    // A drinking glass under the low lamp alone: the light it lets through arrives bent,
+    // so its shadow on the table holds spots brighter than the unshadowed table (the
+    // curved glass focuses the lamp) and others darker than a straight-line filter would
+    // leave (light sent away by refraction and total internal reflection).
+    let cfg = CellConfig::default();
+    let r = Renderer::new(&cfg).expect("renderer");
+    let glass = first_object("test-transparent", 0.3);
+    let with = r.render(&scene(vec![glass.clone()]), "extreme", 4, None).expect("render");
+    let without = r.render(&scene(vec![]), "extreme", 4, None).expect("render");
+    let ratios: Vec<f64> = (0..with.mask.len())
+        .filter(|i| with.mask[*i] == 0 && without.mask[*i] == 0 && lum(&without, *i) > 0.05)
+        .map(|i| lum(&with, i) / lum(&without, i))
+        .filter(|q| (q - 1.0).abs() > 0.02)
+        .collect();
+    assert!(ratios.len() > 200, "the glass changes the light on {} table pixels", ratios.len());
+    let max = ratios.iter().copied().fold(0.0, f64::max);
+    let min = ratios.iter().copied().fold(f64::MAX, f64::min);
+    println!("glass shadow under the lamp: {} pixels changed, ratio {min:.2}-{max:.2}", ratios.len());
+    assert!(max > 1.15, "a caustic brighter than the lit table: max ratio {max}");
+    assert!(min < 0.6, "dark edges: min ratio {min}");
+}
+
+#[test]
+fn soft_shadows_carry_no_sampling_noise() {
+    // Under the overhead panels an opaque box casts soft shadows whose visibility is
+    // measured on one fixed grid of each panel for every pixel: the linear image (before
+    // the camera's own noise) is the same for any noise seed, penumbra included. Shadow
+    // rays drawn at random per pixel would make it differ from seed to seed.
+    let r = Renderer::new(&CellConfig::default()).expect("renderer");
+    let s = scene(vec![box_at(0.0, 0.0, [0.03, 0.03, 0.05], Category::Opaque)]);
+    let (a, b) =
+        (r.render(&s, "standard", 2, None).expect("render"), r.render(&s, "standard", 3, None).expect("render"));
+    let empty = r.render(&scene(vec![]), "standard", 2, None).expect("render");
+    // The penumbra: table pixels darkened by the box but not fully.
+    let pen = (0..a.mask.len())
+        .filter(|i| {
+            a.mask[*i] == 0 && {
+                let q = lum(&a, *i) / lum(&empty, *i);
+                (0.3..0.97).contains(&q)
+            }
+        })
+        .count();
+    assert!(pen > 2000, "a soft shadow of {pen} px");
+    assert!(a.linear == b.linear, "the linear image depends on the noise seed");
+    assert_ne!(a.rgb, b.rgb, "the camera's noise does");
+}

@@ -259,9 +259,11 @@ pub fn pose_from_table(depth: &[f32], k: &Intrinsics) -> Result<Isometry3<f64>, 
         n = m.normalize();
         d = n.dot(&c);
     }
-    // World axes in the optical frame: z = n (up, toward the camera), x along image x.
+    // World axes in the optical frame: z = n (up, toward the camera), x along image y
+    // (down the image) and y along image x, as the cell's own camera is mounted: the
+    // workspace's long axis (world y) lies along the image's long side.
     let z = n;
-    let x = (Vector3::x() - z * z.x).normalize();
+    let x = (Vector3::y() - z * z.y).normalize();
     let y = z.cross(&x);
     let rot = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[x, y, z]));
     // The point of the plane on the optical axis is the world origin.

@@ -166,17 +166,39 @@ pub struct Augment {
     pub mirror: bool,
     /// Crop centre, world m.
     pub centre: [f64; 2],
-    /// Colour jitter: brightness gain, contrast about mid-grey, per-channel gains (a hue
-    /// and white-balance shift).
+    /// Colour jitter (the paper's hue, brightness and contrast): brightness gain,
+    /// contrast about mid-grey, a hue rotation about the grey axis (rad), per-channel
+    /// gains (a white-balance shift).
     pub brightness: f32,
     pub contrast: f32,
+    pub hue_rad: f32,
     pub gains: [f32; 3],
+}
+
+/// The ranges of the colour jitter: brightness and contrast x [1 - a, 1 + a], hue
+/// +-18 degrees (TransCG's +-0.05 of the hue circle, reference/sensor.md 4), channel gains
+/// x [1 - a, 1 + a].
+pub const BRIGHTNESS_JITTER: f64 = 0.3;
+pub const CONTRAST_JITTER: f64 = 0.3;
+pub const HUE_JITTER_RAD: f64 = std::f64::consts::PI / 10.0;
+pub const GAIN_JITTER: f64 = 0.1;
+
+/// Rotates an RGB colour by `angle` about the grey axis (a hue shift that keeps grey).
+pub fn rotate_hue(c: [f32; 3], angle: f32) -> [f32; 3] {
+    if angle == 0.0 {
+        return c;
+    }
+    let (s, co) = angle.sin_cos();
+    let k = (1.0 - co) / 3.0;
+    let r3 = s / 3f32.sqrt();
+    let (a, b, d) = (co + k, k - r3, k + r3);
+    [a * c[0] + b * c[1] + d * c[2], d * c[0] + a * c[1] + b * c[2], b * c[0] + d * c[1] + a * c[2]]
 }
 
 impl Augment {
     /// No rotation, mirror or jitter, centred at `centre`.
     pub fn plain(centre: [f64; 2]) -> Self {
-        Self { rotation: 0, mirror: false, centre, brightness: 1.0, contrast: 1.0, gains: [1.0; 3] }
+        Self { rotation: 0, mirror: false, centre, brightness: 1.0, contrast: 1.0, hue_rad: 0.0, gains: [1.0; 3] }
     }
 
     /// A random draw: centred within 2 cm of a random cell of `near` (the image's object
@@ -194,9 +216,10 @@ impl Augment {
             rotation: rng.below(ROTATIONS as u64) as u32,
             mirror: rng.below(2) == 1,
             centre,
-            brightness: rng.uniform(0.7, 1.3) as f32,
-            contrast: rng.uniform(0.7, 1.3) as f32,
-            gains: [rng.uniform(0.9, 1.1) as f32, rng.uniform(0.9, 1.1) as f32, rng.uniform(0.9, 1.1) as f32],
+            brightness: rng.uniform(1.0 - BRIGHTNESS_JITTER, 1.0 + BRIGHTNESS_JITTER) as f32,
+            contrast: rng.uniform(1.0 - CONTRAST_JITTER, 1.0 + CONTRAST_JITTER) as f32,
+            hue_rad: rng.uniform(-HUE_JITTER_RAD, HUE_JITTER_RAD) as f32,
+            gains: [0; 3].map(|_| rng.uniform(1.0 - GAIN_JITTER, 1.0 + GAIN_JITTER) as f32),
         }
     }
 
@@ -251,11 +274,14 @@ pub fn crop(im: &PairImage, grid: &Grid, a: &Augment, side: usize, channels: usi
             // Cell coordinates with centres at integers.
             let (gr, gc) = ((y - grid.y0) / res - 0.5, (x - grid.x0) / res - 0.5);
             let o = r * side + c;
-            for ch in 0..3 {
+            let rgb = [0, 1, 2].map(|ch| {
                 let v =
                     bilinear(|i| im.colour[ch * n + i] as f32 / 255.0, grid.rows, grid.cols, gr, gc).unwrap_or(UNSEEN);
-                let v = (((v - 0.5) * a.contrast + 0.5) * a.brightness * a.gains[ch]).clamp(0.0, 1.0);
-                input[ch * side * side + o] = colour_in(v);
+                ((v - 0.5) * a.contrast + 0.5) * a.brightness
+            });
+            let rgb = rotate_hue(rgb, a.hue_rad);
+            for ch in 0..3 {
+                input[ch * side * side + o] = colour_in((rgb[ch] * a.gains[ch]).clamp(0.0, 1.0));
             }
             if channels == 4 {
                 let h = bilinear(|i| im.height_dmm[i] as f32 * 1e-4, grid.rows, grid.cols, gr, gc).unwrap_or(0.0);
@@ -360,6 +386,26 @@ mod tests {
         assert_eq!(plain.target, bright.target);
         assert_eq!(plain.input[3 * side * side..], bright.input[3 * side * side..], "height untouched");
         assert!(plain.input[..side * side] != bright.input[..side * side]);
+    }
+
+    #[test]
+    fn the_colour_jitter_keeps_to_the_papers_ranges() {
+        let mut rng = Rng::new(5);
+        let (mut hue, mut bright) = ((0f32, 0f32), (2f32, 0f32));
+        for _ in 0..2000 {
+            let a = Augment::draw(&mut rng, [0.1, 0.1], &[]);
+            assert!((0.7..=1.3).contains(&a.brightness) && (0.7..=1.3).contains(&a.contrast), "{a:?}");
+            assert!(a.hue_rad.abs() <= 18f32.to_radians() + 1e-6, "{a:?}");
+            assert!(a.gains.iter().all(|g| (0.9..=1.1).contains(g)), "{a:?}");
+            hue = (hue.0.min(a.hue_rad), hue.1.max(a.hue_rad));
+            bright = (bright.0.min(a.brightness), bright.1.max(a.brightness));
+        }
+        assert!(hue.0 < -0.29 && hue.1 > 0.29 && bright.0 < 0.72 && bright.1 > 1.28, "{hue:?} {bright:?}");
+        // A hue rotation keeps grey grey and moves red toward green by its angle.
+        let g = rotate_hue([0.4; 3], 0.3);
+        assert!(g.iter().all(|v| (v - 0.4).abs() < 1e-6), "{g:?}");
+        let r = rotate_hue([1.0, 0.0, 0.0], 120f32.to_radians());
+        assert!(r[1] > 0.99 && r[0].abs() < 1e-5 && r[2].abs() < 1e-5, "a third of the circle: red to green {r:?}");
     }
 
     #[test]

@@ -32,8 +32,10 @@ pub struct StudentConfig {
     pub side: usize,
     /// Validation crops per validation image (fixed by the seed, the same every epoch).
     pub val_crops_per_image: usize,
-    /// Training stops when the validation loss has not improved for this many epochs
-    /// (or after `epochs`); the best epoch's weights are kept.
+    /// Training stops when the validation AP against the teacher's labels (what the
+    /// policy uses: the ranking of cells) has not improved for this many epochs (or after
+    /// `epochs`); the best epoch's weights are kept. The validation loss is dominated by
+    /// the 99.7% of near-zero labels and stopped training while the AP still rose.
     pub patience: usize,
 }
 
@@ -48,7 +50,7 @@ impl StudentConfig {
             learning_rate: 1e-5,
             side: 96,
             val_crops_per_image: 8,
-            patience: 2,
+            patience: 3,
         }
     }
 }
@@ -85,7 +87,7 @@ pub fn validation_plan(set: &PairSet, per_image: usize, seed: u64) -> Vec<(usize
         let near = object_cells(im, &set.grid, set.half_size);
         for _ in 0..per_image {
             let a = Augment::draw(&mut rng, set.half_size, &near);
-            out.push((i, Augment { brightness: 1.0, contrast: 1.0, gains: [1.0; 3], ..a }));
+            out.push((i, Augment { brightness: 1.0, contrast: 1.0, hue_rad: 0.0, gains: [1.0; 3], ..a }));
         }
     }
     out
@@ -121,7 +123,25 @@ pub fn evaluate(
     Metrics::of(&mut scored, loss / weight.max(1.0))
 }
 
-/// Trains a student; returns the weights of the epoch with the lowest validation loss
+/// The epoch with the highest validation AP (the first of equals).
+pub fn best_epoch(history: &[Metrics]) -> Option<usize> {
+    history
+        .iter()
+        .enumerate()
+        .fold(None, |best: Option<(usize, f64)>, (i, m)| match best {
+            Some((_, ap)) if m.average_precision <= ap => best,
+            _ => Some((i, m.average_precision)),
+        })
+        .map(|b| b.0)
+}
+
+/// Whether training stops after the last epoch of `history`: `patience` epochs without a
+/// new best validation AP.
+pub fn should_stop(history: &[Metrics], patience: usize) -> bool {
+    best_epoch(history).is_some_and(|b| history.len() > b + patience)
+}
+
+/// Trains a student; returns the weights of the epoch with the highest validation AP
 /// and the validation metrics after each epoch.
 pub fn train_student(
     set: &PairSet,
@@ -152,7 +172,7 @@ pub fn train_student(
     let steps = cfg.crops_per_epoch.div_ceil(cfg.batch);
     let near: Vec<Vec<[f64; 2]>> = set.train.iter().map(|im| object_cells(im, &set.grid, set.half_size)).collect();
     let mut history: Vec<Metrics> = Vec::new();
-    let mut best: Option<(f64, Weights)> = None;
+    let mut best: Option<Weights> = None;
     for epoch in 0..cfg.epochs {
         let mut running = 0.0;
         for step in 0..steps {
@@ -173,18 +193,16 @@ pub fn train_student(
         }
         let w = Weights::from_net(&net, 0.0, HEIGHT_STD);
         let m = evaluate(&w.to_net(&plain)?, set, &plan, cfg, &plain);
-        let loss = m.loss;
         progress(&StudentProgress { epoch, step: steps, steps, loss: running, validation: Some(m.clone()) });
         history.push(m);
-        if best.as_ref().is_none_or(|b| loss < b.0) {
-            best = Some((loss, w));
+        if best_epoch(&history) == Some(epoch) {
+            best = Some(w);
         }
-        let best_epoch = history.iter().enumerate().min_by(|a, b| a.1.loss.total_cmp(&b.1.loss)).map_or(0, |b| b.0);
-        if epoch >= best_epoch + cfg.patience {
+        if should_stop(&history, cfg.patience) {
             break;
         }
     }
-    let (_, w) = best.ok_or_else(|| PerceptionError::Data("no epoch was trained".into()))?;
+    let w = best.ok_or_else(|| PerceptionError::Data("no epoch was trained".into()))?;
     Ok((w, history))
 }
 
@@ -218,9 +236,32 @@ mod tests {
         let c = StudentConfig::new(3);
         // Adam 1e-5, batch 64 (protocols.md, Method); the teacher's decision threshold.
         assert_eq!((c.learning_rate, c.batch, GOOD), (1e-5, 64, 0.5));
-        // Until the validation loss stops improving: two epochs without a new best.
-        assert_eq!(c.patience, 2);
+        // Until the validation AP stops improving: three epochs without a new best.
+        assert_eq!(c.patience, 3);
         assert_eq!(crate::pairs::ROTATIONS, 32);
+    }
+
+    #[test]
+    fn training_stops_on_the_validation_ap_not_the_loss() {
+        let m = |ap: f64, loss: f64| Metrics { average_precision: ap, loss, ..Metrics::default() };
+        // The loss bottoms out at epoch 1 while the AP still rises until epoch 4 (the
+        // shipped students' history had this shape: AP 0.431 at 17, 0.440 at 19).
+        let h: Vec<Metrics> =
+            [(0.30, 0.10), (0.35, 0.08), (0.38, 0.09), (0.40, 0.09), (0.42, 0.10), (0.41, 0.11), (0.41, 0.12)]
+                .iter()
+                .map(|(a, l)| m(*a, *l))
+                .collect();
+        assert_eq!(best_epoch(&h), Some(4));
+        assert!(!should_stop(&h[..4], 3), "the AP is still rising");
+        assert!(!should_stop(&h[..7], 3), "two epochs after the best");
+        let mut more = h.clone();
+        more.push(m(0.40, 0.12));
+        assert!(should_stop(&more, 3), "three epochs after the best");
+        // Equal AP is no improvement.
+        let flat = vec![m(0.3, 0.1); 4];
+        assert_eq!(best_epoch(&flat), Some(0));
+        assert!(should_stop(&flat, 3));
+        assert!(!should_stop(&flat[..3], 3));
     }
 
     #[test]

@@ -77,6 +77,10 @@ fn table_plane_pose_matches_the_true_pose_heights() {
     assert!((max - 0.03).abs() < 0.003, "box top {max} above the fitted table");
     // The camera ends up 0.7 m above the fitted table.
     assert!((pose.translation.vector.z - 0.7).abs() < 0.005, "{:?}", pose.translation);
+    // Oriented as the cell's camera: down the image is world +x, image right world +y
+    // (the workspace's long axis along the image's long side).
+    let (down, right) = (pose.rotation * nalgebra::Vector3::y(), pose.rotation * nalgebra::Vector3::x());
+    assert!(down.x > 0.99 && right.y > 0.99, "down {down:?}, right {right:?}");
 }
 
 #[test]

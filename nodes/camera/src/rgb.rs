@@ -1,0 +1,179 @@
+//! The colour camera: the lens and its optical low-pass filter blur the image, a Bayer
+//! (RGGB) mosaic samples one channel per pixel with shot noise (Poisson, as a Gaussian of
+//! variance = signal) and read noise, bilinear demosaicing fills the other two, then
+//! white balance, exposure gain and the sRGB curve. The constants (`camera.full_well_e`,
+//! `read_noise_e`, `lens_blur_px`) are set on the flat board of the real PrimeSense colour
+//! frames (`glint check colour` prints both side by side).
+
+use rayon::prelude::*;
+
+use glint_shared::config::{CameraConfig, Exposure};
+use glint_shared::rng::Rng;
+
+/// sRGB transfer function.
+fn srgb(x: f32) -> f32 {
+    if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 }
+}
+
+/// Inverse sRGB transfer function (8-bit value to linear).
+pub fn linear_of(code: u8) -> f32 {
+    let c = code as f32 / 255.0;
+    if c <= 0.040_45 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+}
+
+/// Which channel the RGGB mosaic samples at (x, y).
+pub fn bayer(x: usize, y: usize) -> usize {
+    match (x & 1, y & 1) {
+        (0, 0) => 0,
+        (1, 1) => 2,
+        _ => 1,
+    }
+}
+
+/// A separable Gaussian blur of one channel plane (edges clamped).
+fn blur(plane: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+    if sigma <= 0.0 {
+        return plane.to_vec();
+    }
+    let r = (3.0 * sigma).ceil() as isize;
+    let k: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+    let sum: f32 = k.iter().sum();
+    let k: Vec<f32> = k.iter().map(|v| v / sum).collect();
+    let pass = |src: &[f32], along_x: bool| -> Vec<f32> {
+        let mut out = vec![0.0f32; w * h];
+        out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            for (x, o) in row.iter_mut().enumerate() {
+                let mut acc = 0.0;
+                for (j, kv) in k.iter().enumerate() {
+                    let off = j as isize - r;
+                    let (xx, yy) = if along_x {
+                        ((x as isize + off).clamp(0, w as isize - 1) as usize, y)
+                    } else {
+                        (x, (y as isize + off).clamp(0, h as isize - 1) as usize)
+                    };
+                    acc += kv * src[yy * w + xx];
+                }
+                *o = acc;
+            }
+        });
+        out
+    };
+    pass(&pass(plane, true), false)
+}
+
+/// Exposes a linear image (w x h, lux-albedo over the reference illuminance) into 8-bit
+/// sRGB, with the capture's white balance and noise seed.
+pub fn expose(
+    cam: &CameraConfig,
+    linear: &[[f32; 3]],
+    w: usize,
+    h: usize,
+    white_balance: [f32; 3],
+    seed: u64,
+) -> Vec<u8> {
+    let n = w * h;
+    let gain = match cam.exposure {
+        Exposure::Fixed => 1.0,
+        Exposure::Auto => {
+            let mean = linear
+                .iter()
+                .map(|c| {
+                    0.2126 * c[0] * white_balance[0]
+                        + 0.7152 * c[1] * white_balance[1]
+                        + 0.0722 * c[2] * white_balance[2]
+                })
+                .sum::<f32>()
+                / n.max(1) as f32;
+            // Hold the mean near 18% grey, within a 16x gain range.
+            (0.18 / mean.max(1e-6)).clamp(1.0 / 16.0, 16.0)
+        }
+    };
+    let well = cam.full_well_e as f32;
+    let read = cam.read_noise_e as f32;
+    // The mosaic: each pixel's own channel, blurred by the lens, with its noise.
+    let planes: Vec<Vec<f32>> = (0..3)
+        .map(|k| blur(&linear.iter().map(|c| c[k].max(0.0)).collect::<Vec<_>>(), w, h, cam.lens_blur_px as f32))
+        .collect();
+    let mut raw = vec![0.0f32; n];
+    raw.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, v) in row.iter_mut().enumerate() {
+            let i = y * w + x;
+            let mut rng = Rng::fork(seed ^ 0x5EED_C010, i as u64);
+            let e = planes[bayer(x, y)][i] * well;
+            *v = (e + (e + read * read).sqrt() * rng.normal() as f32) / well;
+        }
+    });
+    // sRGB encoding through a table: 4096 linear steps are finer than 8-bit output.
+    let lut: Vec<u8> = (0..4096).map(|i| (srgb(i as f32 / 4095.0) * 255.0).round() as u8).collect();
+    let mut out = vec![0u8; 3 * n];
+    out.par_chunks_mut(3 * w).enumerate().for_each(|(y, row)| {
+        for x in 0..w {
+            for k in 0..3 {
+                let v = demosaic(&raw, w, h, x, y, k);
+                let g = (v * white_balance[k] * gain).clamp(0.0, 1.0);
+                row[3 * x + k] = lut[(g * 4095.0).round() as usize];
+            }
+        }
+    });
+    out
+}
+
+/// Bilinear demosaicing: channel k at (x, y), from the mosaic's samples of k around it.
+fn demosaic(raw: &[f32], w: usize, h: usize, x: usize, y: usize, k: usize) -> f32 {
+    if bayer(x, y) == k {
+        return raw[y * w + x];
+    }
+    let (mut s, mut c) = (0.0f32, 0u32);
+    for dy in -1isize..=1 {
+        for dx in -1isize..=1 {
+            let (xx, yy) = (x as isize + dx, y as isize + dy);
+            if (dx, dy) == (0, 0) || xx < 0 || yy < 0 || xx >= w as isize || yy >= h as isize {
+                continue;
+            }
+            let (xx, yy) = (xx as usize, yy as usize);
+            // Green: the four edge neighbours; red and blue: the nearest samples.
+            let edge = dx == 0 || dy == 0;
+            if bayer(xx, yy) == k && (k != 1 || edge) {
+                s += raw[yy * w + xx];
+                c += 1;
+            }
+        }
+    }
+    if c == 0 { raw[y * w + x] } else { s / c as f32 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_flat_grey_comes_out_grey_with_shot_noise_that_grows_with_the_signal() {
+        let cam = CameraConfig { lens_blur_px: 0.0, ..CameraConfig::default() };
+        let (w, h) = (64, 64);
+        let spread = |v: f32| {
+            let img = expose(&cam, &vec![[v; 3]; w * h], w, h, [1.0; 3], 7);
+            let g: Vec<f32> = img.chunks(3).map(|p| linear_of(p[1])).collect();
+            let m = g.iter().sum::<f32>() / g.len() as f32;
+            (m, (g.iter().map(|x| (x - m).powi(2)).sum::<f32>() / g.len() as f32).sqrt())
+        };
+        let (m_lo, s_lo) = spread(0.05);
+        let (m_hi, s_hi) = spread(0.5);
+        assert!((m_lo - 0.05).abs() < 0.005 && (m_hi - 0.5).abs() < 0.01, "{m_lo} {m_hi}");
+        // Poisson: the std grows as the square root of the signal (x 3.2 for x 10).
+        let ratio = s_hi / s_lo;
+        assert!((2.2..4.0).contains(&ratio), "std {s_lo} -> {s_hi}");
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_bytes_and_blur_spreads_an_edge() {
+        let cam = CameraConfig::default();
+        let (w, h) = (32, 8);
+        let img: Vec<[f32; 3]> = (0..w * h).map(|i| if i % w < 16 { [0.05; 3] } else { [0.6; 3] }).collect();
+        let a = expose(&cam, &img, w, h, [1.0; 3], 3);
+        assert_eq!(a, expose(&cam, &img, w, h, [1.0; 3], 3));
+        assert_ne!(a, expose(&cam, &img, w, h, [1.0; 3], 4));
+        let sharp = expose(&CameraConfig { lens_blur_px: 0.0, ..cam.clone() }, &img, w, h, [1.0; 3], 3);
+        let mid = |im: &[u8]| (0..h).map(|y| im[3 * (y * w + 15) + 1] as f32).sum::<f32>() / h as f32;
+        assert!(mid(&a) > mid(&sharp) + 5.0, "the blurred edge is brighter on its dark side");
+    }
+}
