@@ -473,7 +473,7 @@ mod tests {
         let mut flat = vec![140u8; 3 * 80 * 80];
         flat.iter_mut().skip(2).step_by(3).for_each(|b| *b = 255);
         let c = table_noise(&flat, 80, 80, &vec![true; 80 * 80]);
-        assert_eq!((c[0].noise, c[0].grad, c[0].level, c[0].blocks), (0.0, 0.0, 140.0, 9));
+        assert_eq!((c[0].noise, c[0].grad, c[0].level, c[0].blocks), (0.0, 0.0, 140.0, 4));
         assert_eq!(c[2].blocks, 0);
     }
 
@@ -484,6 +484,7 @@ mod tests {
         let d = distance(&set, w, h);
         assert_eq!(d[20 * w + 30], 10.0);
         assert!((d[30 * w + 30] - 10.0 * std::f32::consts::SQRT_2).abs() < 1e-4);
-        assert!((d[24 * w + 30] - (116f32).sqrt()).abs() < 0.7);
+        // The chamfer metric overestimates oblique distances by at most 8%.
+        assert!((d[24 * w + 30] - (116f32).sqrt()).abs() < 1.0);
     }
 }

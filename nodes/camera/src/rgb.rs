@@ -166,7 +166,7 @@ mod tests {
 
     #[test]
     fn the_same_seed_gives_the_same_bytes_and_blur_spreads_an_edge() {
-        let cam = CameraConfig::default();
+        let cam = CameraConfig { lens_blur_px: 1.0, ..CameraConfig::default() };
         let (w, h) = (32, 8);
         let img: Vec<[f32; 3]> = (0..w * h).map(|i| if i % w < 16 { [0.05; 3] } else { [0.6; 3] }).collect();
         let a = expose(&cam, &img, w, h, [1.0; 3], 3);

@@ -11,6 +11,7 @@
 use parry3d::math::Vector;
 
 use crate::light::Lights;
+use crate::scene::{Slab, slab_hit};
 
 /// Half sizes of the room around the workspace centre (x, y), m, and the floor below the
 /// table top, m.
@@ -227,35 +228,9 @@ fn emitter_hit(e: &Emitter, o: Vector, d: Vector) -> Option<f32> {
     }
 }
 
-/// Ray vs an axis-aligned box from outside: entry distance and face normal.
+/// Ray vs a block from outside: entry distance and face normal.
 fn box_hit(b: &Block, o: Vector, d: Vector) -> Option<(f32, Vector)> {
-    let (mut t0, mut t1, mut axis) = (0.0f32, f32::INFINITY, 0);
-    for k in 0..3 {
-        if d[k].abs() < 1e-9 {
-            if o[k] < b.lo[k] || o[k] > b.hi[k] {
-                return None;
-            }
-            continue;
-        }
-        let (mut a, mut c) = ((b.lo[k] - o[k]) / d[k], (b.hi[k] - o[k]) / d[k]);
-        if a > c {
-            std::mem::swap(&mut a, &mut c);
-        }
-        if a > t0 {
-            t0 = a;
-            axis = k;
-        }
-        t1 = t1.min(c);
-        if t0 > t1 {
-            return None;
-        }
-    }
-    if t0 <= 1e-4 {
-        return None;
-    }
-    let mut n = Vector::ZERO;
-    n[axis] = -d[axis].signum();
-    Some((t0, n))
+    slab_hit(&Slab { lo: b.lo, hi: b.hi }, o, d, f32::INFINITY)
 }
 
 fn cell_hash(a: i32, b: i32, c: u32) -> f32 {

@@ -107,9 +107,9 @@ pub struct Hit {
 
 /// Axis-aligned box (walls).
 #[derive(Debug, Clone, Copy)]
-struct Slab {
-    lo: Vector,
-    hi: Vector,
+pub(crate) struct Slab {
+    pub lo: Vector,
+    pub hi: Vector,
 }
 
 #[derive(Debug, Clone)]
@@ -405,7 +405,7 @@ fn inside(s: &Slab, p: Vector) -> bool {
 }
 
 /// Ray vs axis-aligned box: entry distance and face normal.
-fn slab_hit(s: &Slab, o: Vector, d: Vector, max_t: f32) -> Option<(f32, Vector)> {
+pub(crate) fn slab_hit(s: &Slab, o: Vector, d: Vector, max_t: f32) -> Option<(f32, Vector)> {
     let (mut t0, mut t1) = (0.0f32, max_t);
     let mut axis = 0;
     for k in 0..3 {
@@ -452,7 +452,8 @@ fn hash(ix: i32, iy: i32) -> f32 {
     (h & 0xFFFF) as f32 / 65535.0
 }
 
-fn value_noise(x: f32, y: f32) -> f32 {
+/// Smooth value noise in [0, 1] on a unit lattice.
+pub(crate) fn value_noise(x: f32, y: f32) -> f32 {
     let (ix, iy) = (x.floor() as i32, y.floor() as i32);
     let (fx, fy) = (x - ix as f32, y - iy as f32);
     let s = |t: f32| t * t * (3.0 - 2.0 * t);

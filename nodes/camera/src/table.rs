@@ -153,22 +153,9 @@ fn hsv(h: f32, s: f32, v: f32) -> [f32; 3] {
     [f(5.0), f(3.0), f(1.0)]
 }
 
-fn hash(ix: i32, iy: i32) -> f32 {
-    let mut h = (ix as u32).wrapping_mul(0x8da6_b343) ^ (iy as u32).wrapping_mul(0xd816_3841);
-    h ^= h >> 13;
-    h = h.wrapping_mul(0x2c1b_3c6d);
-    h ^= h >> 16;
-    (h & 0xFFFF) as f32 / 65535.0
-}
-
-/// Smooth value noise in [0, 1].
+/// Smooth value noise in [0, 1] (the scene's own).
 fn noise(x: f32, y: f32) -> f32 {
-    let (ix, iy) = (x.floor() as i32, y.floor() as i32);
-    let (fx, fy) = (x - ix as f32, y - iy as f32);
-    let s = |t: f32| t * t * (3.0 - 2.0 * t);
-    let (a, b, c, d) = (hash(ix, iy), hash(ix + 1, iy), hash(ix, iy + 1), hash(ix + 1, iy + 1));
-    let (u, v) = (s(fx), s(fy));
-    a + (b - a) * u + (c - a) * v + (a - b - c + d) * u * v
+    crate::scene::value_noise(x, y)
 }
 
 /// Three octaves of value noise, in [0, 1].
