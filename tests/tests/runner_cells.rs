@@ -116,19 +116,26 @@ fn a_node_that_stops_answering_is_an_incident_and_the_attempt_runs_again_when_it
     let db = d.join("node.sqlite");
     let runner = glint(&["--router", &r, "experiment", "run", f, "--db", db.to_str().expect("p"), "--attach"]);
     wait_for_attempts(&db, 2);
-    // Perception goes away for 3 s, then a new perception process takes its place.
+    // Perception goes away until the runner has met the outage (at least 3 s, and until
+    // an incident is recorded: a slow frame can keep the runner in other steps for the
+    // first seconds), then a new perception process takes its place.
     let mut p = procs.0.remove(2);
     p.kill().expect("kill perception");
     let _ = p.wait();
+    let t0 = std::time::Instant::now();
     std::thread::sleep(Duration::from_secs(3));
+    while Store::open_read(&db).ok().and_then(|(s, _)| s.incidents().ok()).is_none_or(|i| i.is_empty()) {
+        assert!(t0.elapsed() < Duration::from_secs(180), "the runner never met the outage");
+        std::thread::sleep(Duration::from_millis(100));
+    }
     procs.0.push(node("perception"));
     wait_ok(runner, "the run across the outage");
     let (s, _) = Store::open_read(&db).expect("db");
     let incidents = s.incidents().expect("incidents");
     eprintln!("incidents: {incidents:?}");
     assert_eq!(outcomes(&db), want, "the outage changes no row");
-    // The runner kept proposing during the 3 s outage (an attempt takes about 1 s): each
-    // try found no perception, was an incident, and waited for the new process.
+    // The runner kept proposing during the outage: each try found no perception, was an
+    // incident, and waited for the new process.
     assert!(!incidents.is_empty(), "the outage was seen");
     assert!(incidents.iter().all(|(c, step, _)| c == "nodes" && step == "propose"), "{incidents:?}");
     drop(procs);
