@@ -432,10 +432,7 @@ pub fn colour(cfg: &CellConfig, scenes: usize, seed: u64) -> anyhow::Result<bool
             grad_ok && !both.is_empty(),
         ));
     }
-    let failed: Vec<&str> = checks.iter().filter(|c| !c.1).map(|c| c.0).collect();
-    for (name, ok) in &checks {
-        println!("  {} {name}", if *ok { "ok  " } else { "FAIL" });
-    }
+    let failed = crate::sensor_check::print_checks(&checks);
     let vis = |k: usize| mean_of(&by_cat[k], |o| o.visible);
     println!(
         "summary: visible opaque {:.2} / transparent {:.2} / specular {:.2}; board R noise {:.2} (real {}); {:.0} s: {}",

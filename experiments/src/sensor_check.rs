@@ -363,6 +363,14 @@ fn plane_residual(p: &[(f64, f64, f64)]) -> f64 {
     (p.iter().map(|q| (q.2 - a * q.0 - b * q.1 - c).powi(2)).sum::<f64>() / n).sqrt()
 }
 
+/// Prints a check's lines (ok / FAIL) and returns the names of those that failed.
+pub fn print_checks<'a>(checks: &[(&'a str, bool)]) -> Vec<&'a str> {
+    for (name, ok) in checks {
+        println!("  {} {name}", if *ok { "ok  " } else { "FAIL" });
+    }
+    checks.iter().filter(|c| !c.1).map(|c| c.0).collect()
+}
+
 /// `glint check sensor`.
 pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
     let t0 = std::time::Instant::now();
@@ -461,10 +469,7 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
         ("colour: transparent and specular change >= 10/255", tr.colour_change >= 10.0 && sp.colour_change >= 10.0),
         ("at least 20 scenes per category", scenes >= 20),
     ];
-    let failed: Vec<&str> = checks.iter().filter(|c| !c.1).map(|c| c.0).collect();
-    for (name, ok) in &checks {
-        println!("  {} {name}", if *ok { "ok  " } else { "FAIL" });
-    }
+    let failed = print_checks(&checks);
     println!(
         "summary: opaque within 1 cm {:.2} (interior {:.2}), open-table holes {:.3}, sigma {:.2} mm; transparent no depth {:.2} / within {:.2} / behind {:.2} / corr1 {:.2}; polished metal holes+wrong {:.2}, specular corr1 {:.2}; {:.0} s: {}",
         op.within_1cm,

@@ -239,7 +239,7 @@ fn aim(
                 if h.item != Some(i) {
                     continue;
                 }
-                follow(scene, src, d, rgb.map(|c| c * flux), 0, flux * MIN_SHARE, &mut out);
+                land(scene, &h, d, rgb.map(|c| c * flux), 0, flux * MIN_SHARE, &mut out);
             }
             out
         })
@@ -257,7 +257,21 @@ fn follow(
     min_flux: f32,
     out: &mut Vec<Photon<[f32; 3]>>,
 ) {
-    let Some(h) = scene.cast(o, d, 10.0, None) else { return };
+    if let Some(h) = scene.cast(o, d, 10.0, None) {
+        land(scene, &h, d, flux, bounce, min_flux, out);
+    }
+}
+
+/// What a ray of light arriving along `d` does at its hit `h` (see [`follow`]).
+fn land(
+    scene: &RenderScene,
+    h: &crate::scene::Hit,
+    d: Vector,
+    flux: [f32; 3],
+    bounce: u32,
+    min_flux: f32,
+    out: &mut Vec<Photon<[f32; 3]>>,
+) {
     let n = h.normal;
     let big = |f: [f32; 3]| f[0].max(f[1]).max(f[2]) > min_flux;
     match h.item.map(|i| &scene.items[i].optics) {
