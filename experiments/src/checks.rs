@@ -186,6 +186,7 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, first_seed: u64, 
                     angle_rad: r.uniform(0.0, std::f64::consts::PI),
                     z_m: Some((top - r.uniform(0.0, 0.04)).max(cfg.planner.min_tcp_height_m)),
                     quality: None,
+                    ray_from_m: None,
                 }
             };
             let Ok(plan) = planner.plan(&g, None) else { continue };

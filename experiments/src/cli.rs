@@ -397,6 +397,12 @@ pub enum Check {
         #[arg(long, default_value_t = 5000)]
         seed: u64,
     },
+    /// How far the students' labels lie from the object's colour (tall objects at the
+    /// workspace's edge), before and after the labels are put on the camera's rays.
+    Parallax {
+        #[arg(long, default_value_t = 4000)]
+        seed: u64,
+    },
     /// Ground-truth and deliberately bad grasps in physics.
     Grasps {
         #[arg(long, default_value_t = 150)]
@@ -486,7 +492,7 @@ async fn grasp(cfg: &CellConfig, a: &GraspArgs) -> anyhow::Result<bool> {
         truth_grasps(target, max_w, cfg.planner.min_tcp_height_m).into_iter().take(8).map(|t| t.grasp).collect()
     } else {
         let (Some(x), Some(y)) = (a.x, a.y) else { bail!("give --x and --y, or --truth") };
-        vec![Grasp { x_m: x, y_m: y, angle_rad: a.angle, z_m: a.z, quality: None }]
+        vec![Grasp { x_m: x, y_m: y, angle_rad: a.angle, z_m: a.z, quality: None, ray_from_m: None }]
     };
     let mut last = None;
     for g in grasps {
@@ -631,6 +637,7 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Check(Check::Students) => crate::pairs::check_students(&cfg, &crate::real::real_frames_dir())?,
         Command::Check(Check::Sensor { scenes }) => crate::sensor_check::sensor(&cfg, scenes)?,
         Command::Check(Check::Colour { scenes, seed }) => crate::colour_check::colour(&cfg, scenes, seed)?,
+        Command::Check(Check::Parallax { seed }) => crate::parallax::parallax(&cfg, seed)?,
         Command::Check(Check::Grasps { attempts, threads, seed, verbose }) => {
             crate::checks::grasps(&cfg, attempts, threads, seed, verbose)?
         }

@@ -14,6 +14,7 @@ pub mod eval;
 pub mod font;
 pub mod heatmaps;
 pub mod pairs;
+pub mod parallax;
 pub mod real;
 pub mod record;
 pub mod replay;

@@ -9,8 +9,9 @@ use anyhow::Context;
 use glint_perception::colour::ColourMap;
 use glint_perception::heightmap::HeightMap;
 use glint_perception::net::arch_of;
-use glint_perception::pairs::{PairImage, PairSet, labels_from, object_validity};
+use glint_perception::pairs::{PairImage, PairSet, labels_on_rays, object_validity};
 use glint_perception::policy::{DEPTH_BINS, Teacher, depth_bins};
+use glint_perception::seen::Rays;
 use glint_perception::student::{StudentConfig, train_student};
 use glint_shared::config::CellConfig;
 use glint_shared::keys::NodeName;
@@ -67,14 +68,17 @@ async fn capture_one(
     let t = Instant::now();
     let colour = ColourMap::from_frame(&frame, &grid)?;
     let map = teacher.score(&hm, &depth_bins(&hm, cfg.planner.min_tcp_height_m as f32));
+    // Labels and heights on the rays the colour is read along (no parallax).
+    let rays = Rays::new(&hm, &frame.camera_pose.to_isometry());
+    let seen = rays.seen_heights();
     let image = PairImage {
         seed,
         objects,
         lux: frame.lux as f32,
         validity,
         colour: colour.c.iter().map(|v| (v * 255.0).round() as u8).collect(),
-        height_dmm: hm.h.iter().map(|h| (h * 1e4).round().clamp(-32768.0, 32767.0) as i16).collect(),
-        labels: labels_from(&map, DEPTH_BINS),
+        height_dmm: seen.h.iter().map(|h| (h * 1e4).round().clamp(-32768.0, 32767.0) as i16).collect(),
+        labels: labels_on_rays(&map, DEPTH_BINS, &rays.output_cells(map.oh, map.ow)),
     };
     Ok(Captured { validity, image: Some(image), label_s: t.elapsed().as_secs_f64() })
 }

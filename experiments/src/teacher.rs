@@ -43,6 +43,36 @@ pub fn cell_grid(cfg: &CellConfig) -> Grid {
     Grid::centred(hx, hy, CROP / 2)
 }
 
+/// Where a scene's k-th labelled grasp is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SampleKind {
+    /// A ground-truth grasp of an object, perturbed (mostly positives).
+    Truth,
+    /// Anywhere within 5 cm of an object (its rims, the table beside it, shadow holes).
+    Near,
+    /// Anywhere in the workspace: bare table far from every object and the sensor's holes
+    /// there, which the teacher otherwise never saw (issue 19: it scored bare table at a
+    /// median 0.11 and in-front readings at up to 0.58, where its labels say nothing).
+    Anywhere,
+}
+
+/// One grasp in `ANYWHERE_EVERY` is drawn anywhere in the workspace.
+pub const ANYWHERE_EVERY: usize = 4;
+
+impl SampleKind {
+    /// Even grasps are perturbed ground truth, the rest near an object, except every
+    /// `ANYWHERE_EVERY`-th, which lies anywhere.
+    pub fn of(k: usize) -> Self {
+        if k % ANYWHERE_EVERY == ANYWHERE_EVERY - 1 {
+            Self::Anywhere
+        } else if k.is_multiple_of(2) {
+            Self::Truth
+        } else {
+            Self::Near
+        }
+    }
+}
+
 struct SceneData {
     info: SceneInfo,
     map: Vec<f32>,
@@ -59,6 +89,7 @@ pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
     let renderer = Renderer::new(cfg)?;
     let grid = cell_grid(cfg);
     let min_tcp = cfg.planner.min_tcp_height_m;
+    let half_size = glint_shared::cell::CellGeometry::new(cfg).half_size;
     let held_from = a.scenes - (a.scenes * 15).div_ceil(100);
     let t0 = std::time::Instant::now();
     let pb = bar(a.scenes as u64, "teacher data");
@@ -82,12 +113,20 @@ pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
             }
             let o = objs[r.below(objs.len() as u64) as usize];
             let truth = truth_grasps(o, planner.robot.open_gap_m() - 0.004, min_tcp);
-            let (x, y, angle, zb) = if k % 2 == 0 && !truth.is_empty() {
+            let kind = SampleKind::of(k);
+            let (x, y, angle, zb) = if kind == SampleKind::Truth && !truth.is_empty() {
                 let t = &truth[r.below(truth.len() as u64) as usize].grasp;
                 let tz = t.z_m.unwrap_or(min_tcp) as f32;
                 let near = (0..zs.len()).min_by(|&i, &j| (zs[i] - tz).abs().total_cmp(&(zs[j] - tz).abs()));
                 let zb = if r.below(2) == 0 { near.unwrap_or(0) } else { r.below(zs.len() as u64) as usize };
                 (t.x_m + 0.006 * r.normal(), t.y_m + 0.006 * r.normal(), t.angle_rad + 0.15 * r.normal(), zb)
+            } else if kind == SampleKind::Anywhere {
+                (
+                    r.uniform(-half_size[0], half_size[0]),
+                    r.uniform(-half_size[1], half_size[1]),
+                    r.uniform(0.0, std::f64::consts::PI),
+                    r.below(zs.len() as u64) as usize,
+                )
             } else {
                 let p = o.pose.position_m;
                 (
@@ -104,7 +143,14 @@ pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
             }
             let bin = angle_bin(angle);
             let (gx, gy) = grid.corner(row as usize, col as usize);
-            let g = Grasp { x_m: gx, y_m: gy, angle_rad: bin_angle(bin), z_m: Some(zs[zb] as f64), quality: None };
+            let g = Grasp {
+                x_m: gx,
+                y_m: gy,
+                angle_rad: bin_angle(bin),
+                z_m: Some(zs[zb] as f64),
+                quality: None,
+                ray_from_m: None,
+            };
             let q = robust_quality(&metric, &g, &jaw, &params, seed * 131 + k as u64) as f32;
             samples.push(Sample {
                 scene: s as u32,
@@ -283,6 +329,7 @@ pub fn check_teacher(cfg: &CellConfig, weights: &Path, scenes: usize, threads: u
         "held-out opaque scenes (seed {}): {} grasps, {} robust: AP {:.3}, precision {:.3}, recall {:.3}, accuracy {:.3}",
         a.seed, m.samples, m.positives, m.average_precision, m.precision, m.recall, m.accuracy
     );
+    print_background(&background(cfg, &w, BACKGROUND_SCENES, 8_000)?);
     let dir = crate::real::real_frames_dir();
     let real = if dir.join("depth_0.npy").exists() {
         let r = real_frame_grasps(cfg, &w, &dir)?;
@@ -307,4 +354,184 @@ pub fn check_teacher(cfg: &CellConfig, weights: &Path, scenes: usize, threads: u
         if pass { "PASS" } else { "FAIL" }
     );
     Ok(pass)
+}
+
+/// The teacher's score where there is nothing to grasp, and what its label metric says
+/// there: per category, the best score over angles and grasp heights of every output cell
+/// whose grasp centre lies on bare table (the truth), split into cells with a sound depth
+/// reading and no object within `BARE_CLEAR_M`, and cells at a sensor artefact (a hole or a
+/// reading more than `ARTEFACT_M` from the truth in the 2 x 2 cells at the centre).
+#[derive(Debug, Clone, Default)]
+pub struct Background {
+    pub bare: Vec<f32>,
+    pub artefact: Vec<f32>,
+    /// The label metric's robustness of each cell's best grasp, same order.
+    pub bare_label: Vec<f32>,
+    pub artefact_label: Vec<f32>,
+}
+
+/// Single-object scenes per category for the background figures of `glint check teacher`.
+pub const BACKGROUND_SCENES: usize = 8;
+/// Bare-table cells lie this far from every object cell (beyond an open jaw's reach).
+pub const BARE_CLEAR_M: f64 = 0.06;
+/// A reading this far from the true height is an artefact, m.
+pub const ARTEFACT_M: f32 = 0.01;
+
+/// [`Background`] over `scenes` single-object scenes of each test category.
+pub fn background(
+    cfg: &CellConfig,
+    w: &Weights,
+    scenes: usize,
+    seed: u64,
+) -> anyhow::Result<Vec<(String, Background)>> {
+    use glint_perception::net::ANGLES;
+    use glint_perception::pairs::OBJECT_M;
+    use glint_perception::policy::{ScoreMap, Teacher};
+    let planner = Planner::new(cfg)?;
+    let jaw = Jaw::sawyer(&planner.robot);
+    let params = QualityParams::default();
+    let renderer = Renderer::new(cfg)?;
+    let grid = cell_grid(cfg);
+    let half_size = glint_shared::cell::CellGeometry::new(cfg).half_size;
+    let teacher = Teacher::from_weights(w, glint_perception::device())?;
+    let min_tcp = cfg.planner.min_tcp_height_m as f32;
+    let cat = glint_shared::catalogue::Catalogue::standard();
+    let clear = (BARE_CLEAR_M / grid.res).ceil() as i64;
+    let mut out = Vec::new();
+    for name in ["opaque", "transparent", "specular"] {
+        let set = cat.set(&format!("test-{name}")).unwrap_or_default();
+        anyhow::ensure!(!set.is_empty(), "no test set for category {name}");
+        let mut b = Background::default();
+        for s in 0..scenes {
+            let spec = &set[s % set.len()];
+            let sseed = seed + s as u64;
+            let scene = ArmSim::new(cfg, planner.home)
+                .reset(sseed, &ObjectSelection::Named { names: vec![spec.name.clone()] })?;
+            let render = renderer.render_depth(&scene, sseed)?;
+            let frame = renderer.frame(&render, "standard", sseed, sseed, 0);
+            let hm = HeightMap::from_frame(&frame, &grid, None)?;
+            let pose = frame.camera_pose.to_isometry();
+            let truth = HeightMap::from_depth(&render.truth_depth, &frame.intrinsics, &pose, &grid)?;
+            let metric = MetricScene::new(&scene.objects).map_err(anyhow::Error::msg)?;
+            let zs = depth_bins(&hm, min_tcp);
+            let map = teacher.score(&hm, &zs);
+            let object = |r: i64, c: i64| {
+                r >= 0
+                    && c >= 0
+                    && (r as usize) < grid.rows
+                    && (c as usize) < grid.cols
+                    && truth.at(r as usize, c as usize) > OBJECT_M
+            };
+            for i in 0..map.oh {
+                for j in 0..map.ow {
+                    let (r, c) = ScoreMap::corner(i, j);
+                    let (x, y) = grid.corner(r, c);
+                    if x.abs() > half_size[0] || y.abs() > half_size[1] {
+                        continue;
+                    }
+                    let centre = [(r - 1, c - 1), (r - 1, c), (r, c - 1), (r, c)];
+                    if centre.iter().any(|&(rr, cc)| object(rr as i64, cc as i64)) {
+                        continue;
+                    }
+                    let artefact = centre.iter().any(|&(rr, cc)| {
+                        let q = rr * grid.cols + cc;
+                        !hm.valid[q] || (hm.h[q] - truth.h[q]).abs() > ARTEFACT_M
+                    });
+                    let near =
+                        (-clear..=clear).any(|dr| (-clear..=clear).any(|dc| object(r as i64 + dr, c as i64 + dc)));
+                    if !artefact && near {
+                        continue;
+                    }
+                    let (mut p, mut best) = (f32::NEG_INFINITY, (0, 0));
+                    for (zb, _) in zs.iter().enumerate() {
+                        for k in 0..ANGLES {
+                            let v = map.get(zb, k, i, j);
+                            if v > p {
+                                (p, best) = (v, (zb, k));
+                            }
+                        }
+                    }
+                    let g = Grasp {
+                        x_m: x,
+                        y_m: y,
+                        angle_rad: bin_angle(best.1),
+                        z_m: Some(zs[best.0] as f64),
+                        quality: None,
+                        ray_from_m: None,
+                    };
+                    let label =
+                        robust_quality(&metric, &g, &jaw, &params, sseed * 131 + (i * map.ow + j) as u64) as f32;
+                    if artefact {
+                        b.artefact.push(p);
+                        b.artefact_label.push(label);
+                    } else {
+                        b.bare.push(p);
+                        b.bare_label.push(label);
+                    }
+                }
+            }
+        }
+        out.push((name.to_string(), b));
+    }
+    Ok(out)
+}
+
+/// The `q`-quantile of `v` (nearest rank), NaN when empty.
+pub fn quantile(v: &[f32], q: f64) -> f32 {
+    let mut s = v.to_vec();
+    s.sort_by(f32::total_cmp);
+    if s.is_empty() {
+        return f32::NAN;
+    }
+    s[((q * (s.len() - 1) as f64).round() as usize).min(s.len() - 1)]
+}
+
+/// Prints [`background`]'s figures.
+pub fn print_background(bg: &[(String, Background)]) {
+    println!("teacher on bare table (nothing under the jaw; best score over angles and heights per cell):");
+    println!(
+        "  {:<12} {:>7} {:>7} {:>7} {:>7} {:>9}   {:>9} {:>7} {:>7} {:>7} {:>9}",
+        "category", "bare", "median", "p95", "max", "label>=.5", "artefact", "median", "p95", "max", "label>=.5"
+    );
+    for (name, b) in bg {
+        let robust = |l: &[f32]| l.iter().filter(|v| **v >= ROBUST).count();
+        println!(
+            "  {name:<12} {:>7} {:>7.3} {:>7.3} {:>7.3} {:>9}   {:>9} {:>7.3} {:>7.3} {:>7.3} {:>9}",
+            b.bare.len(),
+            quantile(&b.bare, 0.5),
+            quantile(&b.bare, 0.95),
+            quantile(&b.bare, 1.0),
+            robust(&b.bare_label),
+            b.artefact.len(),
+            quantile(&b.artefact, 0.5),
+            quantile(&b.artefact, 0.95),
+            quantile(&b.artefact, 1.0),
+            robust(&b.artefact_label)
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_grasp_in_four_lies_anywhere_half_are_perturbed_truth() {
+        let kinds: Vec<_> = (0..8).map(SampleKind::of).collect();
+        use SampleKind::*;
+        assert_eq!(kinds, [Truth, Near, Truth, Anywhere, Truth, Near, Truth, Anywhere]);
+    }
+
+    #[test]
+    fn quantiles_are_nearest_rank() {
+        let v = [5.0, 1.0, 3.0, 2.0, 4.0];
+        assert_eq!(quantile(&v, 0.5), 3.0);
+        assert_eq!(quantile(&v, 0.95), 5.0);
+        assert!(quantile(&[], 0.5).is_nan());
+    }
+
+    #[test]
+    fn bare_and_artefact_thresholds_are_the_documented_ones() {
+        assert_eq!((BARE_CLEAR_M, ARTEFACT_M), (0.06, 0.01));
+    }
 }

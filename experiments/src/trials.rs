@@ -131,6 +131,7 @@ fn shape_grasp(
                 angle_rad: r.uniform(0.0, std::f64::consts::PI),
                 z_m: Some(cfg.planner.min_tcp_height_m),
                 quality: None,
+                ray_from_m: None,
             };
         }
     }
@@ -194,7 +195,8 @@ mod tests {
         let scene = SceneState::objects_only(0, vec![obj]);
         // Closing along x: the pads run along y, the object's long axis.
         for (seed, sign) in [(2u64, 1.0), (3, -1.0)] {
-            let mut g = Grasp { x_m: 0.02, y_m: -0.05, angle_rad: 0.0, z_m: Some(0.02), quality: None };
+            let mut g =
+                Grasp { x_m: 0.02, y_m: -0.05, angle_rad: 0.0, z_m: Some(0.02), quality: None, ray_from_m: None };
             shape_grasp(&mut g, GraspKind::OffsetAlongPad, seed, &planner, &scene, &cfg);
             assert!((g.x_m - 0.02).abs() < 1e-9, "no shift across the pads");
             let want = -0.05 + sign * (0.03 + 0.01);

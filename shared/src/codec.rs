@@ -48,7 +48,7 @@ mod tests {
         PlanRequest {
             schema: SCHEMA_VERSION,
             header: Header { seq: 3, stamp_ns: 1_700_000_000_000_000_000, frame_id: "world".into() },
-            grasp: Grasp { x_m: 0.05, y_m: -0.1, angle_rad: 0.5, z_m: Some(0.02), quality: None },
+            grasp: Grasp { x_m: 0.05, y_m: -0.1, angle_rad: 0.5, z_m: Some(0.02), quality: None, ray_from_m: None },
             start_rad: None,
         }
     }

@@ -423,7 +423,14 @@ mod tests {
         let jaw = Jaw::sawyer(&Sawyer::load().expect("URDF"));
         assert!((jaw.pad_low - 0.0028).abs() < 1e-4 && (jaw.pad_high - 0.0342).abs() < 1e-4, "{jaw:?}");
         let scene = MetricScene::new(&[boxed(0.0, 0.0, [0.02, 0.015, 0.03])]).expect("scene");
-        let g = |x: f64, a: f64, z: f64| Grasp { x_m: x, y_m: 0.0, angle_rad: a, z_m: Some(z), quality: None };
+        let g = |x: f64, a: f64, z: f64| Grasp {
+            x_m: x,
+            y_m: 0.0,
+            angle_rad: a,
+            z_m: Some(z),
+            quality: None,
+            ray_from_m: None,
+        };
         // Across the 30 mm side: closure.
         let half_pi = std::f64::consts::FRAC_PI_2;
         assert!(matches!(evaluate(&scene, &g(0.0, half_pi, 0.02), &jaw, 0.75), Verdict::Closure { object: 4, .. }));
@@ -446,7 +453,7 @@ mod tests {
         let jaw = Jaw::sawyer(&Sawyer::load().expect("URDF"));
         let scene = MetricScene::new(&[boxed(0.0, 0.0, [0.02, 0.015, 0.03])]).expect("scene");
         let angle = std::f64::consts::FRAC_PI_2 + 40f64.to_radians();
-        let g = Grasp { x_m: 0.0, y_m: 0.0, angle_rad: angle, z_m: Some(0.02), quality: None };
+        let g = Grasp { x_m: 0.0, y_m: 0.0, angle_rad: angle, z_m: Some(0.02), quality: None, ray_from_m: None };
         // Where the pads first meet it (at friction 0.2), near the box's opposite corners:
         // a contact line outside the friction cone...
         let frame = Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.02), top_down_rotation(angle));
@@ -459,7 +466,7 @@ mod tests {
     #[test]
     fn open_fingers_need_clearance_on_their_pad_side_too() {
         let jaw = Jaw::sawyer(&Sawyer::load().expect("URDF"));
-        let g = Grasp { x_m: 0.0, y_m: 0.0, angle_rad: 0.0, z_m: Some(0.02), quality: None };
+        let g = Grasp { x_m: 0.0, y_m: 0.0, angle_rad: 0.0, z_m: Some(0.02), quality: None, ray_from_m: None };
         let open = jaw.open_gap / 2.0;
         // A box reaching to within half a millimetre of each open pad face: a real arm's
         // fingers would brush it on the way down.

@@ -116,7 +116,14 @@ pub fn truth_grasps(obj: &SceneObject, max_width_m: f64, min_tcp_m: f64) -> Vec<
             let (ca, cb) = ((lo + hi) / 2.0, (plo + phi) / 2.0);
             let center = Vector2::new(ca * c - cb * s, ca * s + cb * c);
             all.push(TruthGrasp {
-                grasp: Grasp { x_m: center.x, y_m: center.y, angle_rad: theta, z_m: Some(z), quality: None },
+                grasp: Grasp {
+                    x_m: center.x,
+                    y_m: center.y,
+                    angle_rad: theta,
+                    z_m: Some(z),
+                    quality: None,
+                    ray_from_m: None,
+                },
                 width_m: width,
                 top_m: top,
             });

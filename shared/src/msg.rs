@@ -62,6 +62,13 @@ pub struct Grasp {
     pub z_m: Option<f64>,
     /// Quality the proposer gave it, if any (0..1).
     pub quality: Option<f64>,
+    /// With `z_m` unknown: the guarded descent follows the line from this world point (the
+    /// camera's optical centre) through `(x_m, y_m, 0)`, the gripper pointing down, so an
+    /// object is met where the camera saw it ((x, y) is where that ray meets the table: a
+    /// colour method's cell). `None`: a vertical descent at (x, y). Omitted on the wire
+    /// when `None`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ray_from_m: Option<[f64; 3]>,
 }
 
 /// planner/plan request.

@@ -14,7 +14,7 @@ fn header() -> Header {
 }
 
 fn grasp() -> Grasp {
-    Grasp { x_m: 0.05, y_m: -0.125, angle_rad: 0.75, z_m: Some(0.02), quality: Some(0.5) }
+    Grasp { x_m: 0.05, y_m: -0.125, angle_rad: 0.75, z_m: Some(0.02), quality: Some(0.5), ray_from_m: None }
 }
 
 fn pose() -> Pose {

@@ -89,7 +89,7 @@ fn guarded_descent_stops_within_5_mm_of_first_contact() {
     let p = scene.objects[0].pose.position_m;
     let x = if p[0] > 0.0 { -0.1 } else { 0.1 };
     let y = if p[1] > 0.0 { -0.15 } else { 0.15 };
-    let g = Grasp { x_m: x, y_m: y, angle_rad: 0.3, z_m: None, quality: None };
+    let g = Grasp { x_m: x, y_m: y, angle_rad: 0.3, z_m: None, quality: None, ray_from_m: None };
     let plan = planner.plan(&g, None).expect("plan");
     assert!(plan.steps.iter().any(|s| matches!(s, PlanStep::Move { guarded: true, .. })));
     let o = arm.execute(&plan).expect("execute").outcome;
@@ -143,7 +143,7 @@ fn guarded_descent_stops_within_5_mm_of_first_contact() {
 fn bad_plans_and_requests_are_refused_with_the_reason() {
     let (cfg, planner) = setup();
     let mut arm = ArmSim::new(&cfg, planner.home);
-    let g = Grasp { x_m: 0.0, y_m: 0.0, angle_rad: 0.0, z_m: Some(0.02), quality: None };
+    let g = Grasp { x_m: 0.0, y_m: 0.0, angle_rad: 0.0, z_m: Some(0.02), quality: None, ray_from_m: None };
     let plan = planner.plan(&g, None).expect("plan");
     assert_eq!(arm.execute(&plan).unwrap_err(), ArmError::NoScene);
     arm.reset(1, &ObjectSelection::FromSet { set: "test-opaque".into(), count: 1 }).expect("reset");

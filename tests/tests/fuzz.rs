@@ -176,6 +176,7 @@ fn random_request() -> impl Strategy<Value = Vec<u8>> {
             angle_rad: a,
             z_m: z,
             quality: None,
+            ray_from_m: None,
         })
     };
     let plan_req = (grasp(), prop::option::of(prop::array::uniform7(wild()))).prop_map(|(grasp, start_rad)| {

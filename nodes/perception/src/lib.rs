@@ -8,6 +8,7 @@ pub mod node;
 pub mod pairs;
 pub mod policy;
 pub mod propose;
+pub mod seen;
 pub mod student;
 pub mod train;
 

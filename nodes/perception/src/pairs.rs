@@ -57,9 +57,11 @@ pub struct PairImage {
     /// Colour, channel-major, in 1/255.
     #[serde(with = "serde_bytes")]
     pub colour: Vec<u8>,
-    /// The height map the teacher saw, 0.1 mm, row-major.
+    /// The height the camera sees on each cell's ray (the seen point's height over the
+    /// teacher's height map, [`crate::seen`]), 0.1 mm, row-major.
     pub height_dmm: Vec<i16>,
-    /// The teacher's max-over-height probability, 1/255, `[ANGLES, oh, ow]`.
+    /// The teacher's max-over-height probability on the camera's rays, 1/255,
+    /// `[ANGLES, oh, ow]`.
     #[serde(with = "serde_bytes")]
     pub labels: Vec<u8>,
 }
@@ -147,15 +149,21 @@ pub fn object_cells(im: &PairImage, grid: &Grid, half_size: [f64; 2]) -> Vec<[f6
     out
 }
 
-/// The teacher's labels of an image: max over grasp heights, quantised to 1/255.
-pub fn labels_from(map: &ScoreMap, depth_bins: usize) -> Vec<u8> {
+/// The teacher's success probability, max over grasp heights, `[ANGLES, oh, ow]`.
+pub fn best_over_heights(map: &ScoreMap, depth_bins: usize) -> Vec<f32> {
     let per = ANGLES * map.oh * map.ow;
-    (0..per)
-        .map(|i| {
-            let p = (0..depth_bins).map(|b| map.p[b * per + i]).fold(0.0f32, f32::max);
-            (p.clamp(0.0, 1.0) * 255.0).round() as u8
-        })
-        .collect()
+    (0..per).map(|i| (0..depth_bins).map(|b| map.p[b * per + i]).fold(0.0f32, f32::max)).collect()
+}
+
+/// Probabilities quantised to 1/255.
+fn quantise(p: &[f32]) -> Vec<u8> {
+    p.iter().map(|p| (p.clamp(0.0, 1.0) * 255.0).round() as u8).collect()
+}
+
+/// The teacher's labels on the camera's rays (what the students learn): each output cell
+/// takes the label of the point its ray sees ([`crate::seen`]).
+pub fn labels_on_rays(map: &ScoreMap, depth_bins: usize, cells: &crate::seen::RayCells) -> Vec<u8> {
+    quantise(&cells.resample(&best_over_heights(map, depth_bins), ANGLES))
 }
 
 /// How one crop is drawn from an image.

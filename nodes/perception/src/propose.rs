@@ -11,6 +11,7 @@ use crate::colour::ColourMap;
 use crate::heightmap::{Grid, HeightMap};
 use crate::net::{ANGLES, CROP, Weights};
 use crate::policy::{ScoreMap, Student, Teacher, bin_angle, depth_bins};
+use crate::seen::{RayCells, Rays};
 
 /// How one grasp is chosen from the dense scores.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -102,6 +103,10 @@ pub struct Dense {
     pub ow: usize,
     pub p: Vec<f32>,
     pub z: Vec<Option<f32>>,
+    /// `Some` when the cells are camera rays (every method that reads colour,
+    /// [`crate::seen`]): a cell's grasp is the seen point's with a grasp height, or else a
+    /// guarded descent along the cell's ray. `None`: footprint cells (the teacher).
+    pub rays: Option<RayCells>,
 }
 
 /// What perception answers: the `perception/propose` reply itself (its header is filled
@@ -208,7 +213,7 @@ impl Perception {
                 }
             }
         }
-        (Dense { oh: s.oh, ow: s.ow, p, z }, zs)
+        (Dense { oh: s.oh, ow: s.ow, p, z, rays: None }, zs)
     }
 
     /// Share of cells with a depth return in the square of `VALIDITY_HALF` around corner (r, c).
@@ -230,26 +235,37 @@ impl Perception {
         }
         let colour = ColourMap::from_frame(frame, &self.grid)?;
         let student = self.student(m)?;
-        let sp = student.score(&colour, Some(hm))?;
+        // The student's colour, its height input, its labels and the fusion's teacher map
+        // all on the camera's rays through each cell (no parallax).
+        let rays = Rays::new(hm, &frame.camera_pose.to_isometry());
+        let seen = (student.channels == 4).then(|| rays.seen_heights());
+        let sp = student.score(&colour, seen.as_ref())?;
         let (oh, ow) = (crate::net::out_len(self.grid.rows), crate::net::out_len(self.grid.cols));
+        let cells = rays.output_cells(oh, ow);
         Ok(match m {
-            Method::FcGqcnn | Method::RgbSt | Method::RgbdSt => Dense { oh, ow, z: vec![None; sp.len()], p: sp },
+            Method::FcGqcnn | Method::RgbSt | Method::RgbdSt => {
+                Dense { oh, ow, z: vec![None; sp.len()], p: sp, rays: Some(cells) }
+            }
             _ => {
                 let (t, _) = self.teacher_dense(hm);
-                let mut d = Dense { oh, ow, p: vec![0.0; sp.len()], z: vec![None; sp.len()] };
-                let cells = oh * ow;
-                for idx in 0..cells {
-                    let (r, c) = ScoreMap::corner(idx / ow, idx % ow);
+                let tp = cells.resample(&t.p, ANGLES);
+                let n = oh * ow;
+                let mut d = Dense { oh, ow, p: vec![0.0; sp.len()], z: vec![None; sp.len()], rays: None };
+                for idx in 0..n {
+                    // The footprint cell the ray sees: its depth validity and grasp height.
+                    let near = cells.nearest(idx);
+                    let (r, c) = ScoreMap::corner(near / ow, near % ow);
                     let w = if m == Method::RgbdM { 0.5 } else { Self::validity(hm, r, c) };
                     // A grasp height only where the grasp centre itself has depth.
                     let centre = (r.saturating_sub(1)..r + 1)
                         .all(|rr| (c.saturating_sub(1)..c + 1).all(|cc| hm.valid[rr * hm.grid.cols + cc]));
                     for k in 0..ANGLES {
-                        let q = k * cells + idx;
-                        d.p[q] = w * t.p[q] + (1.0 - w) * sp[q];
-                        d.z[q] = if centre && self.fused_height { t.z[q] } else { None };
+                        let q = k * n + idx;
+                        d.p[q] = w * tp[q] + (1.0 - w) * sp[q];
+                        d.z[q] = if centre && self.fused_height { t.z[k * n + near] } else { None };
                     }
                 }
+                d.rays = Some(cells);
                 d
             }
         })
@@ -445,14 +461,36 @@ impl Perception {
         };
         let (x, y) = g.corner(r, col);
         let angle = bin_angle(k);
-        // Without a grasp height the pixel is taken at the top of what the cell holds.
-        let zp = z.unwrap_or_else(|| hm.at(r.min(g.rows - 1), col.min(g.cols - 1)).max(0.0)) as f64;
-        let (pixel, depth) = project(x, y, zp);
-        let (p2, _) = project(x + 0.01 * angle.cos(), y + 0.01 * angle.sin(), zp);
+        // On camera rays: with a grasp height the grasp is the seen point's, without one a
+        // guarded descent along the ray (it meets the object where the camera saw it).
+        // On footprints without a grasp height the pixel is taken at the top of the cell.
+        let (x, y, ray, zp) = match &s.rays {
+            Some(rc) => {
+                let seen = rc.seen[c];
+                match z {
+                    Some(z) => (seen[0], seen[1], None, z as f64),
+                    None => (x, y, Some(rc.camera), seen[2]),
+                }
+            }
+            None => (x, y, None, z.unwrap_or_else(|| hm.at(r.min(g.rows - 1), col.min(g.cols - 1)).max(0.0)) as f64),
+        };
+        let (px, py) = match (&s.rays, ray) {
+            (Some(rc), Some(_)) => (rc.seen[c][0], rc.seen[c][1]),
+            _ => (x, y),
+        };
+        let (pixel, depth) = project(px, py, zp);
+        let (p2, _) = project(px + 0.01 * angle.cos(), py + 0.01 * angle.sin(), zp);
         Choice {
             schema: SCHEMA_VERSION,
             header: Header::new(0, "world"),
-            grasp: Some(Grasp { x_m: x, y_m: y, angle_rad: angle, z_m: z.map(|z| z as f64), quality: Some(p as f64) }),
+            grasp: Some(Grasp {
+                x_m: x,
+                y_m: y,
+                angle_rad: angle,
+                z_m: z.map(|z| z as f64),
+                quality: Some(p as f64),
+                ray_from_m: ray,
+            }),
             reason,
             pixel,
             image_angle_rad: (p2[1] - pixel[1]).atan2(p2[0] - pixel[0]),

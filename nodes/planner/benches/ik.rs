@@ -26,7 +26,7 @@ fn bench(c: &mut Criterion) {
             solve(&p.robot, &targets[i], &p.home, &opts).expect("reachable")
         })
     });
-    let g = Grasp { x_m: 0.05, y_m: -0.1, angle_rad: 0.7, z_m: Some(0.02), quality: None };
+    let g = Grasp { x_m: 0.05, y_m: -0.1, angle_rad: 0.7, z_m: Some(0.02), quality: None, ray_from_m: None };
     c.bench_function("plan/whole_attempt", |b| b.iter(|| p.plan(&g, None).expect("plans")));
 }
 

@@ -162,6 +162,18 @@ impl Planner {
                 return Err(PlanError::BadInput(format!("grasp {name} is {v}")));
             }
         }
+        if let Some(c) = g.ray_from_m {
+            if c.iter().any(|v| !v.is_finite()) {
+                return Err(PlanError::BadInput(format!("grasp ray_from_m is {c:?}")));
+            }
+            if c[2] <= self.cfg.approach_height_m + self.cfg.lift_height_m {
+                return Err(PlanError::BadInput(format!(
+                    "grasp ray_from_m is {:.3} m up: a descent along a camera ray needs the camera above the approach ({:.3} m)",
+                    c[2],
+                    self.cfg.approach_height_m + self.cfg.lift_height_m
+                )));
+            }
+        }
         if let Some(z) = g.z_m {
             if !z.is_finite() {
                 return Err(PlanError::BadInput(format!("grasp z_m is {z}")));
@@ -195,7 +207,8 @@ impl Planner {
         let mut candidates = Vec::new();
         let mut last_err = None;
         for theta in [g.angle_rad, g.angle_rad + pi] {
-            let target = self.tcp_target(g.x_m, g.y_m, pre_z, theta);
+            let [px, py, _] = along(g, pre_z);
+            let target = self.tcp_target(px, py, pre_z, theta);
             match self.solve("pre-grasp", &target, &start) {
                 Ok(q) => {
                     let d: f64 = q.iter().zip(&start).map(|(a, b)| (a - b).powi(2)).sum();
@@ -227,8 +240,8 @@ impl Planner {
         guarded: bool,
     ) -> Result<ArmPlan, PlanError> {
         let t0 = std::time::Instant::now();
-        let (x, y) = (g.x_m, g.y_m);
-        let descent = self.line("descent", [x, y, pre_z], [x, y, bottom], theta, &pre_q)?;
+        let [x, y, _] = along(g, pre_z);
+        let descent = self.line("descent", [x, y, pre_z], along(g, bottom), theta, &pre_q)?;
         let grasp_q = *descent.last().unwrap_or(&pre_q);
         // The lift retraces the descent (so it can be joined wherever a guarded descent
         // stopped), then goes on up.
@@ -324,6 +337,18 @@ impl Planner {
     }
 }
 
+/// The TCP's position at height `z` on the grasp's descent: above (x, y), or on the line
+/// from `ray_from_m` through (x, y, 0) when a guarded descent follows a camera ray.
+pub fn along(g: &Grasp, z: f64) -> [f64; 3] {
+    match (g.z_m, g.ray_from_m) {
+        (None, Some(c)) => {
+            let s = z / c[2];
+            [g.x_m + s * (c[0] - g.x_m), g.y_m + s * (c[1] - g.y_m), z]
+        }
+        _ => [g.x_m, g.y_m, z],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -333,7 +358,7 @@ mod tests {
     }
 
     fn grasp(x: f64, y: f64, a: f64, z: Option<f64>) -> Grasp {
-        Grasp { x_m: x, y_m: y, angle_rad: a, z_m: z, quality: None }
+        Grasp { x_m: x, y_m: y, angle_rad: a, z_m: z, quality: None, ray_from_m: None }
     }
 
     #[test]
@@ -377,5 +402,29 @@ mod tests {
         let guarded = plan.steps.iter().any(|s| matches!(s, PlanStep::Move { guarded: true, .. }));
         assert!(guarded);
         assert!((plan.grasp_pose.position_m[2] - p.cfg.guarded_floor_m).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_descent_along_a_camera_ray_stays_on_the_ray() {
+        let p = planner();
+        // A camera 0.7 m above the table's centre; the ray through table point (0.15, 0.1).
+        let cam = [0.0, 0.0, 0.7];
+        let g = Grasp { ray_from_m: Some(cam), ..grasp(0.15, 0.1, 0.4, None) };
+        let plan = p.plan(&g, None).expect("plans");
+        let tcp = plan.grasp_pose.position_m;
+        let z = p.cfg.guarded_floor_m;
+        let on_ray = [0.15 * (1.0 - z / 0.7), 0.1 * (1.0 - z / 0.7), z];
+        for k in 0..3 {
+            assert!((tcp[k] - on_ray[k]).abs() < 1e-3, "{tcp:?} vs {on_ray:?}");
+        }
+        // At the approach height the TCP is further in, toward the camera's nadir.
+        let top = along(&g, p.cfg.approach_height_m);
+        assert!(top[0] < 0.15 && top[1] < 0.1 && (top[0] / top[1] - 1.5).abs() < 1e-9, "{top:?}");
+        // With a known height the ray is ignored; a camera below the approach is refused.
+        assert_eq!(along(&Grasp { z_m: Some(0.02), ..g.clone() }, 0.1), [0.15, 0.1, 0.1]);
+        let low = Grasp { ray_from_m: Some([0.0, 0.0, 0.1]), ..g.clone() };
+        assert_eq!(p.plan(&low, None).expect_err("refused").kind(), ErrorKind::BadInput);
+        let nan = Grasp { ray_from_m: Some([f64::NAN, 0.0, 0.7]), ..g };
+        assert_eq!(p.plan(&nan, None).expect_err("refused").kind(), ErrorKind::BadInput);
     }
 }
