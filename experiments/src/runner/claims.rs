@@ -100,6 +100,8 @@ mod tests {
             mpph_wall: 0.0,
             planning_ms: 0.0,
             shadow_grasps: shadows,
+            proposed: 75,
+            predicted: 0.5,
             paper: None,
         }
     }

@@ -32,6 +32,10 @@ pub struct Cell {
     /// Median perception + planning time per attempt, ms.
     pub planning_ms: f64,
     pub shadow_grasps: usize,
+    /// Attempts where the policy chose a grasp (with random crops: a crop reached the
+    /// threshold), and the chosen grasps' mean predicted probability.
+    pub proposed: usize,
+    pub predicted: f64,
     pub paper: Option<(f64, f64)>,
 }
 
@@ -89,6 +93,11 @@ pub fn cells(e: &Experiment, rows: &[AttemptRow]) -> Vec<Cell> {
                     mpph_wall: if wall_h > 0.0 { ok as f64 / wall_h } else { 0.0 },
                     planning_ms: median(mine.iter().map(|r| r.step_ms[2] + r.step_ms[3]).collect()),
                     shadow_grasps: mine.iter().filter(|r| r.shadow_grasp).count(),
+                    proposed: mine.iter().filter(|r| r.grasp.is_some()).count(),
+                    predicted: {
+                        let p: Vec<f64> = mine.iter().filter(|r| r.grasp.is_some()).filter_map(|r| r.predicted).collect();
+                        if p.is_empty() { f64::NAN } else { p.iter().sum::<f64>() / p.len() as f64 }
+                    },
                     paper: paper::figure(e.paper_table, method, set, lighting),
                 });
             }
@@ -131,20 +140,22 @@ pub fn markdown(e: &Experiment, cells: &[Cell], shadows: &[&AttemptRow], inciden
     let clutter = e.protocol == Protocol::Clutter;
     let _ = writeln!(
         s,
-        "| method | lighting | category | success | paper | attempts | {}MPPH sim | MPPH wall | planning ms | shadow grasps |",
+        "| method | lighting | category | success | paper | attempts | grasp chosen | mean p | {}MPPH sim | MPPH wall | planning ms | shadow grasps |",
         if clutter { "cleared | " } else { "" }
     );
-    let _ = writeln!(s, "|{}", " --- |".repeat(if clutter { 11 } else { 10 }));
+    let _ = writeln!(s, "|{}", " --- |".repeat(if clutter { 13 } else { 12 }));
     for c in cells {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {}{:.0} | {:.0} | {:.0} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {}{:.0} | {:.0} | {:.0} | {} |",
             c.method,
             c.lighting,
             category(&c.set),
             pm(c.success),
             c.paper.map_or("-".into(), pm),
             c.attempts,
+            c.proposed,
+            c.predicted,
             c.cleared.map_or(String::new(), |x| format!("{} | ", pm(x))),
             c.mpph_sim,
             c.mpph_wall,
@@ -174,7 +185,9 @@ pub fn markdown(e: &Experiment, cells: &[Cell], shadows: &[&AttemptRow], inciden
     let _ = writeln!(
         s,
         "\nMPPH sim counts the robot's simulated motion time only; MPPH wall the whole attempt \
-         (reset, render, perception, planning, physics) on this machine. Planning = propose + plan."
+         (reset, render, perception, planning, physics) on this machine. Planning = propose + plan. \
+         Grasp chosen: attempts where the policy chose a grasp (random crops: a crop's best reached the \
+         threshold); mean p: the chosen grasps' mean predicted probability (the method's own scale)."
     );
     let _ =
         writeln!(s, "\nShadow grasps (centre on no object, in an object's shadow from the lamp): {}.", shadows.len());
@@ -343,8 +356,9 @@ mod tests {
             seed: 0,
             objects_present: 1,
             target: None,
-            grasp: None,
-            predicted: None,
+            // The first attempt of a trial found a grasp (predicted 0.6), the others none.
+            grasp: (attempt == 0).then_some([Some(0.0), Some(0.0), Some(0.0), None]),
+            predicted: (attempt == 0).then_some(0.6),
             crops: 0,
             success,
             held_object: None,
@@ -379,10 +393,13 @@ mod tests {
         // 3 picks in 40 simulated seconds; 3 in 8 wall seconds.
         assert!((c0.mpph_sim - 270.0).abs() < 1e-9 && (c0.mpph_wall - 1350.0).abs() < 1e-9);
         assert_eq!((c0.planning_ms, c0.shadow_grasps), (120.0, 1));
+        // Two attempts chose a grasp, each predicted 0.6.
+        assert_eq!(c0.proposed, 2);
+        assert!((c0.predicted - 0.6).abs() < 1e-12, "{}", c0.predicted);
         assert!(!agrees(c0.success, c0.paper.expect("paper")), "0.75 +- 0.25 is 0.35 from 0.40");
         assert!(agrees((0.45, 0.05), (0.40, 0.08)));
         let md = markdown(&e, &c, &[], 0);
-        assert!(md.contains("| fc-gqcnn | standard | transparent | 0.75 ± 0.25 | 0.40 ± 0.08 | 4 |"), "{md}");
+        assert!(md.contains("| fc-gqcnn | standard | transparent | 0.75 ± 0.25 | 0.40 ± 0.08 | 4 | 2 | 0.60 |"), "{md}");
         assert!(md.contains("They differ on 1: fc-gqcnn standard transparent (+0.35)"), "{md}");
         let table = csv(&c).expect("csv");
         assert!(table.lines().nth(1).expect("row").starts_with("fc-gqcnn,standard,test-transparent,2,4,3,0.7500"));

@@ -230,10 +230,16 @@ fn every_method_answers_and_only_depth_gives_a_grasp_height_where_depth_is() {
         let g = c.grasp.unwrap_or_else(|| panic!("{m}: {}", c.reason));
         match m {
             // The students predict no height: the planner's guarded descent.
-            "rgb-st" | "rgbd-st" => assert!(g.z_m.is_none(), "{m}: {g:?}"),
-            "fc-gqcnn" => assert!(g.z_m.is_some(), "{m}: {g:?}"),
-            // Fusion holds a height where the grasp centre has depth (all of this frame).
-            _ => assert!(g.z_m.is_some(), "{m}: {g:?}"),
+            // The students predict no height: the planner's guarded descent, along the
+            // camera ray of the chosen cell (its colour is what the camera saw there).
+            "rgb-st" | "rgbd-st" => {
+                assert!(g.z_m.is_none(), "{m}: {g:?}");
+                assert_eq!(g.ray_from_m, Some(f.camera_pose.position_m), "{m}: {g:?}");
+            }
+            "fc-gqcnn" => assert!(g.z_m.is_some() && g.ray_from_m.is_none(), "{m}: {g:?}"),
+            // Fusion holds a height where the grasp centre has depth (all of this frame),
+            // at the point the cell's ray sees: a vertical descent.
+            _ => assert!(g.z_m.is_some() && g.ray_from_m.is_none(), "{m}: {g:?}"),
         }
     }
     // Where the frame has no depth at all around the box, fusion keeps no height there.
@@ -264,5 +270,5 @@ fn every_method_answers_and_only_depth_gives_a_grasp_height_where_depth_is() {
     let mut p = p;
     p.fused_height = false;
     let c = p.propose(&f, "rgbd-m", Policy::Argmax).expect("rgbd-m");
-    assert!(c.grasp.as_ref().is_some_and(|g| g.z_m.is_none()), "{c:?}");
+    assert!(c.grasp.as_ref().is_some_and(|g| g.z_m.is_none() && g.ray_from_m.is_some()), "{c:?}");
 }

@@ -407,21 +407,22 @@ mod tests {
     #[test]
     fn a_descent_along_a_camera_ray_stays_on_the_ray() {
         let p = planner();
-        // A camera 0.7 m above the table's centre; the ray through table point (0.15, 0.1).
+        // A camera 0.7 m above the table's centre; the ray through table point (0.08, 0.2),
+        // the fingers closing along y (clear of the walls).
         let cam = [0.0, 0.0, 0.7];
-        let g = Grasp { ray_from_m: Some(cam), ..grasp(0.15, 0.1, 0.4, None) };
+        let g = Grasp { ray_from_m: Some(cam), ..grasp(0.08, 0.2, 1.5, None) };
         let plan = p.plan(&g, None).expect("plans");
         let tcp = plan.grasp_pose.position_m;
         let z = p.cfg.guarded_floor_m;
-        let on_ray = [0.15 * (1.0 - z / 0.7), 0.1 * (1.0 - z / 0.7), z];
+        let on_ray = [0.08 * (1.0 - z / 0.7), 0.2 * (1.0 - z / 0.7), z];
         for k in 0..3 {
             assert!((tcp[k] - on_ray[k]).abs() < 1e-3, "{tcp:?} vs {on_ray:?}");
         }
         // At the approach height the TCP is further in, toward the camera's nadir.
         let top = along(&g, p.cfg.approach_height_m);
-        assert!(top[0] < 0.15 && top[1] < 0.1 && (top[0] / top[1] - 1.5).abs() < 1e-9, "{top:?}");
+        assert!(top[0] < 0.08 && top[1] < 0.2 && (top[0] / top[1] - 0.4).abs() < 1e-9, "{top:?}");
         // With a known height the ray is ignored; a camera below the approach is refused.
-        assert_eq!(along(&Grasp { z_m: Some(0.02), ..g.clone() }, 0.1), [0.15, 0.1, 0.1]);
+        assert_eq!(along(&Grasp { z_m: Some(0.02), ..g.clone() }, 0.1), [0.08, 0.2, 0.1]);
         let low = Grasp { ray_from_m: Some([0.0, 0.0, 0.1]), ..g.clone() };
         assert_eq!(p.plan(&low, None).expect_err("refused").kind(), ErrorKind::BadInput);
         let nan = Grasp { ray_from_m: Some([f64::NAN, 0.0, 0.7]), ..g };
