@@ -214,8 +214,8 @@ pub fn train(data: &Path, out: &Path, name: &str, sc: &StudentConfig) -> anyhow:
             m.samples
         );
     }
-    // The weights are those of the epoch with the lowest validation loss.
-    let best = history.iter().enumerate().min_by(|a, b| a.1.loss.total_cmp(&b.1.loss)).map_or(0, |b| b.0);
+    // The weights are those of the epoch with the highest validation AP (the stop rule's).
+    let best = glint_perception::student::best_epoch(&history).unwrap_or(0);
     std::fs::create_dir_all(out)?;
     w.save(&out.join("weights.cbor"))?;
     let prov = serde_json::json!({
@@ -230,7 +230,7 @@ pub fn train(data: &Path, out: &Path, name: &str, sc: &StudentConfig) -> anyhow:
     std::fs::write(out.join(format!("{name}.json")), serde_json::to_string_pretty(&prov)?)?;
     let m = &history[best];
     println!(
-        "summary: {name} epoch {} of {} kept (lowest validation loss): loss {:.4}, AP {:.3}, {:.0} s -> {}",
+        "summary: {name} epoch {} of {} kept (highest validation AP): loss {:.4}, AP {:.3}, {:.0} s -> {}",
         best + 1,
         history.len(),
         m.loss,
