@@ -95,7 +95,8 @@ pub fn cells(e: &Experiment, rows: &[AttemptRow]) -> Vec<Cell> {
                     shadow_grasps: mine.iter().filter(|r| r.shadow_grasp).count(),
                     proposed: mine.iter().filter(|r| r.grasp.is_some()).count(),
                     predicted: {
-                        let p: Vec<f64> = mine.iter().filter(|r| r.grasp.is_some()).filter_map(|r| r.predicted).collect();
+                        let p: Vec<f64> =
+                            mine.iter().filter(|r| r.grasp.is_some()).filter_map(|r| r.predicted).collect();
                         if p.is_empty() { f64::NAN } else { p.iter().sum::<f64>() / p.len() as f64 }
                     },
                     paper: paper::figure(e.paper_table, method, set, lighting),
@@ -399,7 +400,10 @@ mod tests {
         assert!(!agrees(c0.success, c0.paper.expect("paper")), "0.75 +- 0.25 is 0.35 from 0.40");
         assert!(agrees((0.45, 0.05), (0.40, 0.08)));
         let md = markdown(&e, &c, &[], 0);
-        assert!(md.contains("| fc-gqcnn | standard | transparent | 0.75 ± 0.25 | 0.40 ± 0.08 | 4 | 2 | 0.60 |"), "{md}");
+        assert!(
+            md.contains("| fc-gqcnn | standard | transparent | 0.75 ± 0.25 | 0.40 ± 0.08 | 4 | 2 | 0.60 |"),
+            "{md}"
+        );
         assert!(md.contains("They differ on 1: fc-gqcnn standard transparent (+0.35)"), "{md}");
         let table = csv(&c).expect("csv");
         assert!(table.lines().nth(1).expect("row").starts_with("fc-gqcnn,standard,test-transparent,2,4,3,0.7500"));
