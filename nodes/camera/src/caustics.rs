@@ -54,6 +54,11 @@ struct TableImage {
 
 impl TableImage {
     fn new(photons: &[Photon<[f32; 3]>], sigma: f32) -> Self {
+        Self::build(photons, sigma, true)
+    }
+
+    /// `skip`: leave the tiles with no light near zero (the same image, faster).
+    fn build(photons: &[Photon<[f32; 3]>], sigma: f32, skip: bool) -> Self {
         if photons.is_empty() {
             return Self::default();
         }
@@ -89,10 +94,32 @@ impl TableImage {
         let kernel: Vec<f32> = (-taps..=taps).map(|i| (-(i * i) as f32 / (2.0 * s * s)).exp()).collect();
         let sum: f32 = kernel.iter().sum();
         let kernel: Vec<f32> = kernel.iter().map(|v| v / sum).collect();
+        // Photons cover a small part of the grid (a lamp's reflections spread over the
+        // table; the grid spans them all): a tile whose neighbourhood holds no light is
+        // left zero, what summing its zeros would give.
+        let reach_tiles = (taps as usize).div_ceil(TILE);
+        let (tile_rows, tile_cols) = (rows.div_ceil(TILE), cols.div_ceil(TILE));
         let blur = |src: &[[f32; 3]], along_x: bool| -> Vec<[f32; 3]> {
+            let lit: Vec<bool> = (0..tile_rows * tile_cols)
+                .into_par_iter()
+                .map(|t| {
+                    let (tr, tc) = (t / tile_cols, t % tile_cols);
+                    (tr * TILE..((tr + 1) * TILE).min(rows)).any(|r| {
+                        src[r * cols + tc * TILE..r * cols + ((tc + 1) * TILE).min(cols)].iter().any(|v| *v != [0.0; 3])
+                    })
+                })
+                .collect();
+            let near_light = |tr: usize, tc: usize| {
+                let (lo, hi) = if along_x { (tc, tile_cols) } else { (tr, tile_rows) };
+                (lo.saturating_sub(reach_tiles)..(lo + reach_tiles + 1).min(hi))
+                    .any(|k| if along_x { lit[tr * tile_cols + k] } else { lit[k * tile_cols + tc] })
+            };
             let mut out = vec![[0.0f32; 3]; cols * rows];
             out.par_chunks_mut(cols).enumerate().for_each(|(r, row)| {
                 for (c, o) in row.iter_mut().enumerate() {
+                    if skip && !near_light(r / TILE, c / TILE) {
+                        continue;
+                    }
                     for (j, kv) in kernel.iter().enumerate() {
                         let off = j as isize - taps;
                         let (cc, rr) =
@@ -127,6 +154,9 @@ impl TableImage {
         [0, 1, 2].map(|k| (a[k] * (1.0 - fx) + b[k] * fx) * (1.0 - fy) + (cc[k] * (1.0 - fx) + d[k] * fx) * fy)
     }
 }
+
+/// Side of the tiles a table image's blur skips where no light is near (cells).
+const TILE: usize = 32;
 
 /// Where a photon counts as on the table top (m above it) and facing up.
 const ON_TABLE_M: f32 = 1e-3;
@@ -309,4 +339,35 @@ fn land(
 /// Beer-Lambert transmission over `path_m` of a glass whose colour after 2 cm is `tint`.
 pub fn beer(tint: f32, path_m: f32) -> f32 {
     tint.max(1e-3).powf(path_m / 0.02)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Skipping the dark tiles gives the image bit for bit (photons in a few far-apart
+    /// clusters and one at a tile's corner, so most tiles are dark and some are lit only
+    /// through a neighbour).
+    #[test]
+    fn dark_tiles_skipped_give_the_same_image() {
+        let res = LAMP_SIGMA_M / 2.0;
+        let mut photons = Vec::new();
+        for (k, (x, y)) in [(-0.4f32, -0.3f32), (0.35, 0.1), (0.0, 0.42), (0.0, 0.0)].into_iter().enumerate() {
+            for j in 0..20 {
+                let p = Vector::new(x + j as f32 * 0.0007, y - (j % 5) as f32 * 0.0009, 0.0);
+                photons.push(Photon { p, n: Vector::Z, flux: [1.0 + k as f32, 0.5, 0.25 * j as f32] });
+            }
+        }
+        photons.push(Photon { p: Vector::new(0.2 + TILE as f32 * res, -0.2, 0.0), n: Vector::Z, flux: [3.0; 3] });
+        let (fast, full) =
+            (TableImage::build(&photons, LAMP_SIGMA_M, true), TableImage::build(&photons, LAMP_SIGMA_M, false));
+        assert!(
+            fast.cols * fast.rows > 100 * TILE * TILE,
+            "{} x {} cells: too few tiles to skip",
+            fast.cols,
+            fast.rows
+        );
+        assert!(fast.e == full.e, "the images differ");
+        assert!(fast.e.iter().filter(|v| v[0] > 0.0).count() > 1000, "no light in the image");
+    }
 }

@@ -19,6 +19,7 @@
 //! - [`node`]: the Zenoh adapter (`camera/capture`).
 
 pub mod caustics;
+pub mod convex;
 pub mod ir;
 pub mod light;
 pub mod matcher;

@@ -13,6 +13,7 @@ use glint_shared::scene::Shape;
 use glint_shared::scene::{Category, Pattern};
 use glint_shared::shapes::{object_shape, primitive_shape, to_parry};
 
+use crate::convex::Convex;
 use crate::revolved::Revolved;
 
 /// Optical behaviour of a surface.
@@ -55,6 +56,8 @@ pub enum Geom {
     Shape(SharedShape),
     /// An exact surface of revolution (household containers and pieces).
     Revolved(Revolved),
+    /// A cylinder or convex hull cast in closed form (parry would iterate GJK).
+    Convex(Convex),
 }
 
 impl Geom {
@@ -67,7 +70,13 @@ impl Geom {
                 .filter(|h| h.time_of_impact > EPS || !solid)
                 .map(|h| (h.time_of_impact, h.normal)),
             Geom::Revolved(r) => r.cast(pose, o, d, if solid { EPS } else { 1e-7 }, max_t),
+            Geom::Convex(c) => c.cast(pose, o, d, max_t, solid, EPS),
         }
+    }
+
+    /// A parry shape, in closed form where there is one.
+    fn of_shape(s: SharedShape) -> Self {
+        Convex::from_shape(&s).map_or(Geom::Shape(s), Geom::Convex)
     }
 
     /// Whether anything lies along o + t d, t in (EPS, max_t].
@@ -75,6 +84,7 @@ impl Geom {
         match self {
             Geom::Shape(s) => s.cast_ray(pose, &Ray::new(o, d), max_t, true).is_some_and(|toi| toi > EPS),
             Geom::Revolved(r) => r.cast(pose, o, d, EPS, max_t).is_some(),
+            Geom::Convex(c) => c.cast(pose, o, d, max_t, true, EPS).is_some(),
         }
     }
 }
@@ -152,7 +162,7 @@ impl RenderScene {
                 }
                 other => {
                     let (shape, local) = object_shape(other).map_err(named)?;
-                    (Geom::Shape(shape), local)
+                    (Geom::of_shape(shape), local)
                 }
             };
             let frame = to_parry(&o.pose.to_isometry());
@@ -193,7 +203,7 @@ impl RenderScene {
                 let (shape, pose) = primitive_shape(&iso, &prim);
                 let gray = Optics::Diffuse { albedo: [0.2, 0.2, 0.22], pattern: Pattern::Plain };
                 let optics = if li >= 7 { gray } else { robot_optics.clone() };
-                items.push(item(Geom::Shape(shape), pose, pose, optics, Surface::Robot));
+                items.push(item(Geom::of_shape(shape), pose, pose, optics, Surface::Robot));
             }
             if items.len() > first {
                 let (c, r) = group_sphere(&items[first..]);
@@ -394,6 +404,10 @@ fn item(geom: Geom, pose: Pose, frame: Pose, optics: Optics, surface: Surface) -
         }
         Geom::Revolved(r) => {
             let (c, r) = r.bounding_sphere();
+            (pose.transform_point(c), r)
+        }
+        Geom::Convex(c) => {
+            let (c, r) = c.bounding_sphere();
             (pose.transform_point(c), r)
         }
     };

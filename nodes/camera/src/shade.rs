@@ -13,8 +13,9 @@
 //! pixel, so penumbrae are smooth steps, not sampling noise). Glass blocks the straight
 //! line: the light it lets through arrives bent, as caustic photons.
 
+use std::sync::OnceLock;
+
 use parry3d::math::Vector;
-use rayon::prelude::*;
 
 use crate::caustics::{Caustics, PANEL_GRID, beer, panel_points};
 use crate::light::Lights;
@@ -37,7 +38,10 @@ const POLISHED: f32 = 0.03;
 /// measured on this grid and read bilinearly.
 pub const TABLE_SHADOW_M: f32 = 0.004;
 
-/// The visibility of each panel from the table top, on a grid.
+/// The visibility of each panel from the table top, on a grid whose nodes are traced
+/// when a shading point first needs them (of the 1.2 m square, the camera sees about a
+/// third directly; a node's value depends on nothing but the scene, so the image is the
+/// same whichever thread traces it first).
 #[derive(Debug, Default)]
 struct TableShadow {
     x0: f32,
@@ -45,7 +49,7 @@ struct TableShadow {
     cols: usize,
     rows: usize,
     /// Per panel (index into the lights), row-major visibility in [0, 1].
-    vis: Vec<Option<Vec<f32>>>,
+    vis: Vec<Option<Vec<OnceLock<f32>>>>,
 }
 
 /// The colour side of one render.
@@ -80,33 +84,31 @@ impl<'a> Shader<'a> {
         me
     }
 
-    /// Each panel's visibility over the table top (the part the camera can see through
-    /// the workspace and its surroundings: 1.2 x 1.2 m around the centre).
+    /// The grid of each panel's visibility over the table top (the part the camera can
+    /// see through the workspace and its surroundings: 1.2 x 1.2 m around the centre),
+    /// nothing traced yet.
     fn table_shadow(&self) -> TableShadow {
         let half = 0.6f32;
         let n = (2.0 * half / TABLE_SHADOW_M).ceil() as usize + 1;
-        let (x0, y0) = (-half, -half);
         let vis = self
             .lights
             .points
             .iter()
-            .map(|l| {
-                (l.size > 0.0).then(|| {
-                    let mut v = vec![1.0f32; n * n];
-                    v.par_chunks_mut(n).enumerate().for_each(|(r, row)| {
-                        for (c, out) in row.iter_mut().enumerate() {
-                            let p = Vector::new(x0 + c as f32 * TABLE_SHADOW_M, y0 + r as f32 * TABLE_SHADOW_M, 0.0);
-                            let origin = p + Vector::Z * NUDGE;
-                            if self.scene.may_block_area(origin, l.position, l.size / 2.0) {
-                                *out = self.panel_visibility(origin, Vector::Z, l.position, l.size, PANEL_GRID);
-                            }
-                        }
-                    });
-                    v
-                })
-            })
+            .map(|l| (l.size > 0.0).then(|| (0..n * n).map(|_| OnceLock::new()).collect()))
             .collect();
-        TableShadow { x0, y0, cols: n, rows: n, vis }
+        TableShadow { x0: -half, y0: -half, cols: n, rows: n, vis }
+    }
+
+    /// Panel `k`'s visibility from the table grid's node (r, c).
+    fn table_node(&self, k: usize, r: usize, c: usize) -> f32 {
+        let (t, l) = (&self.shadow, &self.lights.points[k]);
+        let p = Vector::new(t.x0 + c as f32 * TABLE_SHADOW_M, t.y0 + r as f32 * TABLE_SHADOW_M, 0.0);
+        let origin = p + Vector::Z * NUDGE;
+        if self.scene.may_block_area(origin, l.position, l.size / 2.0) {
+            self.panel_visibility(origin, Vector::Z, l.position, l.size, PANEL_GRID)
+        } else {
+            1.0
+        }
     }
 
     /// Panel `k`'s visibility from table point (x, y), when the grid covers it.
@@ -119,7 +121,7 @@ impl<'a> Shader<'a> {
         }
         let (c, r) = (gx as usize, gy as usize);
         let (fx, fy) = (gx - c as f32, gy - r as f32);
-        let at = |r: usize, c: usize| v[r * t.cols + c];
+        let at = |r: usize, c: usize| *v[r * t.cols + c].get_or_init(|| self.table_node(k, r, c));
         Some(
             (at(r, c) * (1.0 - fx) + at(r, c + 1) * fx) * (1.0 - fy)
                 + (at(r + 1, c) * (1.0 - fx) + at(r + 1, c + 1) * fx) * fy,
