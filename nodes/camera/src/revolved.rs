@@ -23,6 +23,9 @@ enum Piece {
 pub struct Revolved {
     pieces: Vec<Piece>,
     r_max: f64,
+    /// Closed with a convex section: a ray leaving its outer surface outward cannot meet
+    /// it again.
+    convex: bool,
     z_lo: f64,
     z_hi: f64,
 }
@@ -43,7 +46,23 @@ impl Revolved {
             }
         }
         let r_max = profile.iter().map(|p| p[0]).fold(0.0, f64::max);
-        Ok(Self { pieces, r_max, z_lo: profile[0][1], z_hi: profile[profile.len() - 1][1] })
+        // The section's outer polygon, counter-clockwise in (r, z): along the bottom, up
+        // the profile, back along the top and down the axis; convex when it never turns
+        // clockwise.
+        let (lo, hi) = (profile[0][1], profile[profile.len() - 1][1]);
+        let mut ring = vec![[0.0, lo]];
+        ring.extend_from_slice(profile);
+        ring.push([0.0, hi]);
+        let turn =
+            |a: [f64; 2], b: [f64; 2], c: [f64; 2]| (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
+        let n = ring.len();
+        let convex = !open_top && (0..n).all(|i| turn(ring[i], ring[(i + 1) % n], ring[(i + 2) % n]) >= -1e-12);
+        Ok(Self { pieces, r_max, convex, z_lo: lo, z_hi: hi })
+    }
+
+    /// Whether a ray leaving the outer surface outward cannot meet the body again.
+    pub fn is_convex(&self) -> bool {
+        self.convex
     }
 
     /// Centre and radius of a sphere around the body (local frame).
@@ -69,6 +88,23 @@ impl Revolved {
             return None;
         }
         let (t_lo, t_hi) = (t_min as f64 - s, max_t as f64 - s);
+        // Bounding slab: the part of (t_lo, t_hi] inside the cylinder must reach the
+        // body's height range (a ray over the top or under the floor is out at once).
+        let c2 = p[0] * p[0] + p[1] * p[1];
+        let half = if a_xy > 1e-12 {
+            ((self.r_max * self.r_max * (1.0 + 1e-9) + 1e-12 - c2).max(0.0) / a_xy).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        let (a, b) = (t_lo.max(-half), t_hi.min(half));
+        if a > b {
+            return None;
+        }
+        let (za, zb) = (p[2] + a * d[2], p[2] + b * d[2]);
+        let margin = 1e-9 + 1e-9 * (self.z_hi - self.z_lo);
+        if za.max(zb) < self.z_lo - margin || za.min(zb) > self.z_hi + margin {
+            return None;
+        }
         let mut best = t_hi;
         let mut normal = None;
         for piece in &self.pieces {
@@ -142,6 +178,44 @@ mod tests {
 
     fn glass() -> Revolved {
         Revolved::new(&[[0.03, -0.05], [0.035, 0.05]], 0.002, true).expect("glass")
+    }
+
+    /// The convex flag: closed bodies of convex section are, an open glass and a waisted
+    /// body are not; and it means what shading relies on: from points of the outer surface
+    /// of a convex body no outward ray meets it again, while the waisted one re-meets some.
+    #[test]
+    fn convex_bodies_are_never_met_again_by_an_outward_ray() {
+        let can =
+            Revolved::new(&[[0.018, -0.04], [0.02, -0.038], [0.02, 0.038], [0.018, 0.04]], 0.0, false).expect("can");
+        let jar = Revolved::new(&[[0.019, -0.03], [0.022, -0.027], [0.022, 0.018], [0.018, 0.03]], 0.004, false)
+            .expect("jar");
+        let waist = Revolved::new(&[[0.03, -0.04], [0.015, 0.0], [0.03, 0.04]], 0.0, false).expect("waist");
+        assert!(can.is_convex() && jar.is_convex());
+        assert!(!glass().is_convex() && !waist.is_convex());
+        let mut r = glint_shared::rng::Rng::new(5);
+        let unit = |r: &mut glint_shared::rng::Rng| {
+            let v = Vector::new(r.uniform(-1.0, 1.0) as f32, r.uniform(-1.0, 1.0) as f32, r.uniform(-1.0, 1.0) as f32);
+            v.normalize()
+        };
+        for (body, convex) in [(&can, true), (&jar, true), (&waist, false)] {
+            let mut again = 0;
+            for _ in 0..3000 {
+                let o = unit(&mut r) * 0.3;
+                let aim = Vector::new(0.0, 0.0, r.uniform(-0.035, 0.035) as f32);
+                let Some((t, n)) = body.cast(&Pose::IDENTITY, o, (aim - o).normalize(), 1e-4, 1.0) else { continue };
+                let d0 = (aim - o).normalize();
+                let n = if n.dot(d0) > 0.0 { -n } else { n };
+                let p = o + d0 * t + n * 1e-4;
+                let d = unit(&mut r);
+                let d = if d.dot(n) < 0.0 { -d } else { d };
+                again += usize::from(body.cast(&Pose::IDENTITY, p, d, 1e-4, 1.0).is_some());
+            }
+            if convex {
+                assert_eq!(again, 0, "an outward ray met a convex body again");
+            } else {
+                assert!(again > 10, "the waisted body was never met again ({again})");
+            }
+        }
     }
 
     #[test]

@@ -4,7 +4,7 @@
 
 use parry3d::math::{Pose, Vector};
 use parry3d::query::Ray;
-use parry3d::shape::SharedShape;
+use parry3d::shape::{ShapeType, SharedShape};
 
 use glint_shared::cell::CellGeometry;
 use glint_shared::msg::SceneState;
@@ -101,6 +101,17 @@ pub struct Item {
     pub radius: f32,
     pub optics: Optics,
     pub surface: Surface,
+    /// Convex: a ray that leaves a point of its surface outward cannot meet it again.
+    pub convex: bool,
+}
+
+/// What may stand between a point and an area light ([`RenderScene::area_blockers`]).
+#[derive(Debug, Clone, Default)]
+pub struct Blockers {
+    /// Whether a wall may.
+    pub walls: bool,
+    /// The items that may.
+    pub items: Vec<usize>,
 }
 
 /// A ray hit.
@@ -286,15 +297,18 @@ impl RenderScene {
         Some((t, n))
     }
 
-    /// Whether anything might stand between p and some point of a horizontal square
-    /// light of half side `half` centred at q (conservative: false means every segment
-    /// from p to the square is clear). The cone from p to the square is widened around
-    /// the axis p -> q by the square's half diagonal, in proportion to the distance.
-    pub fn may_block_area(&self, p: Vector, q: Vector, half: f32) -> bool {
+    /// What might stand between p and some point of a horizontal square light of half
+    /// side `half` centred at q: None when nothing can (every segment from p to the
+    /// square is clear), else whether a wall may and the items whose bounding sphere
+    /// meets the cone from p to the square. The cone is widened around the axis p -> q by
+    /// the square's half diagonal, in proportion to the distance. `own`: the item p lies
+    /// on, left out when it is convex (p is nudged off its surface, and only light from
+    /// in front of it counts).
+    pub fn area_blockers(&self, p: Vector, q: Vector, half: f32, own: Option<usize>) -> Option<Blockers> {
         let axis = q - p;
         let len = axis.length();
         if len < EPS {
-            return false;
+            return None;
         }
         let d = axis / len;
         let spread = half * std::f32::consts::SQRT_2 / len;
@@ -307,44 +321,67 @@ impl RenderScene {
             let reach = r + spread * (tc + r).clamp(0.0, len);
             oc.length_squared() - tc * tc <= reach * reach
         };
-        if self.walls.iter().any(|w| {
+        let wall = self.walls.iter().any(|w| {
             let top = if d.z > 1e-6 { ((w.hi.z - p.z) / d.z).clamp(0.0, len) } else { len };
             let grow = Vector::new(spread * top, spread * top, 0.0);
             let s = Slab { lo: w.lo - grow, hi: w.hi + grow };
             inside(&s, p) || slab_hit(&s, p, d, len).is_some()
-        }) {
-            return true;
-        }
+        });
         // Objects; the robot's parts only where their link's sphere is in the cone.
-        self.items[..self.robot_from].iter().any(|it| sphere(it.center, it.radius))
-            || self
-                .robot_groups
-                .iter()
-                .any(|(a, b, c, r)| sphere(*c, *r) && self.items[*a..*b].iter().any(|it| sphere(it.center, it.radius)))
+        let skip = own.filter(|&i| self.items[i].convex);
+        let near = |i: &usize| Some(*i) != skip && sphere(self.items[*i].center, self.items[*i].radius);
+        let mut items: Vec<usize> = (0..self.robot_from).filter(near).collect();
+        for &(a, b, c, r) in &self.robot_groups {
+            if sphere(c, r) {
+                items.extend((a..b).filter(near));
+            }
+        }
+        (wall || !items.is_empty()).then_some(Blockers { walls: wall, items })
+    }
+
+    /// [`Self::blocked`] for a segment inside the cone `b` came from
+    /// ([`Self::area_blockers`]): the table, the walls if they may, and its items only.
+    pub fn blocked_among(&self, b: &Blockers, p: Vector, q: Vector) -> bool {
+        let Some((d, len)) = self.blocked_frame(p, q) else { return false };
+        self.blocked_table(p, d, len)
+            || (b.walls && self.blocked_walls(p, d, len))
+            || b.items.iter().any(|&i| {
+                let it = &self.items[i];
+                sphere_hit(it.center, it.radius, p, d, len) && it.geom.hits(&it.pose, p, d, len)
+            })
+    }
+
+    /// The unit direction and length of p -> q (None when they meet).
+    fn blocked_frame(&self, p: Vector, q: Vector) -> Option<(Vector, f32)> {
+        let d = q - p;
+        let len = d.length();
+        (len >= EPS).then(|| (d / len, len))
+    }
+
+    /// Whether the table top stands on the segment p + t d, t in (0, len).
+    fn blocked_table(&self, p: Vector, d: Vector, len: f32) -> bool {
+        if d.z < 0.0 && p.z > 0.0 && -p.z / d.z < len {
+            let h = p + d * (-p.z / d.z);
+            return h.x.abs() <= self.table_half[0] && h.y.abs() <= self.table_half[1];
+        }
+        false
+    }
+
+    /// Whether a wall stands on the segment p + t d, t in (0, len).
+    fn blocked_walls(&self, p: Vector, d: Vector, len: f32) -> bool {
+        self.walls.iter().any(|w| slab_hit(w, p, d, len).is_some())
     }
 
     /// Whether the straight segment p -> q meets any surface at all (glass included):
     /// light that crosses glass is bent, so it does not arrive along the straight line.
     pub fn blocked(&self, p: Vector, q: Vector) -> bool {
-        let d = q - p;
-        let len = d.length();
-        if len < EPS {
-            return false;
-        }
-        let d = d / len;
-        if d.z < 0.0 && p.z > 0.0 && -p.z / d.z < len {
-            let h = p + d * (-p.z / d.z);
-            if h.x.abs() <= self.table_half[0] && h.y.abs() <= self.table_half[1] {
-                return true;
-            }
-        }
-        if self.walls.iter().any(|w| slab_hit(w, p, d, len).is_some()) {
-            return true;
-        }
-        self.candidates(p, d).any(|i| {
-            let it = &self.items[i];
-            sphere_hit(it.center, it.radius, p, d, len) && it.geom.hits(&it.pose, p, d, len)
-        })
+        let Some((d, len)) = self.blocked_frame(p, q) else { return false };
+        self.blocked_table(p, d, len)
+            || self.blocked_walls(p, d, len)
+            || self.candidates(p, d).any(|i| {
+                let it = &self.items[i];
+                sphere_hit(it.center, it.radius, p, d, len) && it.geom.hits(&it.pose, p, d, len)
+            })
     }
 
     /// Items that are glass or metal (they bend or mirror the projector's light).
@@ -411,7 +448,12 @@ fn item(geom: Geom, pose: Pose, frame: Pose, optics: Optics, surface: Surface) -
             (pose.transform_point(c), r)
         }
     };
-    Item { geom, pose, frame, center, radius: radius + 1e-4, optics, surface }
+    let convex = match &geom {
+        Geom::Shape(s) => matches!(s.shape_type(), ShapeType::Ball | ShapeType::Cuboid | ShapeType::Capsule),
+        Geom::Revolved(r) => r.is_convex(),
+        Geom::Convex(_) => true,
+    };
+    Item { geom, pose, frame, center, radius: radius + 1e-4, optics, surface, convex }
 }
 
 fn inside(s: &Slab, p: Vector) -> bool {

@@ -21,7 +21,7 @@ use crate::caustics::{Caustics, PANEL_GRID, beer, panel_points};
 use crate::light::Lights;
 use crate::optics::{NUDGE, dielectric_f0, reflect, schlick, through_glass};
 use crate::room::Room;
-use crate::scene::{Hit, Optics, RenderScene, Surface};
+use crate::scene::{Blockers, Hit, Optics, RenderScene, Surface};
 
 /// A path whose weight (the product of its Fresnel and transmission factors) falls below
 /// this ends: a panel seen at this weight adds at most a few 8-bit steps.
@@ -104,10 +104,9 @@ impl<'a> Shader<'a> {
         let (t, l) = (&self.shadow, &self.lights.points[k]);
         let p = Vector::new(t.x0 + c as f32 * TABLE_SHADOW_M, t.y0 + r as f32 * TABLE_SHADOW_M, 0.0);
         let origin = p + Vector::Z * NUDGE;
-        if self.scene.may_block_area(origin, l.position, l.size / 2.0) {
-            self.panel_visibility(origin, Vector::Z, l.position, l.size, PANEL_GRID)
-        } else {
-            1.0
+        match self.scene.area_blockers(origin, l.position, l.size / 2.0, None) {
+            Some(b) => self.panel_visibility(&b, origin, Vector::Z, l.position, l.size, PANEL_GRID),
+            None => 1.0,
         }
     }
 
@@ -150,7 +149,7 @@ impl<'a> Shader<'a> {
         match h.item.map(|i| &self.scene.items[i].optics) {
             Some(Optics::Glass { ior, tint }) => self.glass(h, d, *ior, *tint, w, depth),
             Some(Optics::Metal { f0, roughness }) => self.metal(h, d, *f0, *roughness, w, depth),
-            _ => mul(self.albedo(h), self.irradiance_at(h.point, h.normal, depth)),
+            _ => mul(self.albedo(h), self.irradiance_at(h.point, h.normal, depth, h.item)),
         }
     }
 
@@ -165,13 +164,14 @@ impl<'a> Shader<'a> {
     /// Illuminance at p (normal n), per channel: ambient, every light with its shadow,
     /// and the light glass and metal bend there.
     pub fn irradiance(&self, p: Vector, n: Vector) -> [f32; 3] {
-        self.irradiance_at(p, n, 0)
+        self.irradiance_at(p, n, 0, None)
     }
 
     /// As [`Self::irradiance`] for a point seen after `depth` interactions: points seen
     /// through glass or in a mirror measure the panels on a 2 x 2 grid instead of the full
     /// one (their image is bent and blurred anyway; a glass pixel reaches ten or more).
-    fn irradiance_at(&self, p: Vector, n: Vector, depth: u32) -> [f32; 3] {
+    /// `own`: the item p lies on (None: the table or a wall).
+    fn irradiance_at(&self, p: Vector, n: Vector, depth: u32, own: Option<usize>) -> [f32; 3] {
         let amb = self.lights.ambient_lux * (0.75 + 0.25 * n.z.max(-1.0));
         let mut e = self.lights.ambient_rgb.map(|c| c * amb);
         let origin = p + n * NUDGE;
@@ -188,11 +188,11 @@ impl<'a> Shader<'a> {
                 if self.scene.blocked(origin, l.position) { 0.0 } else { 1.0 }
             } else if let Some(v) = on_table.then(|| self.table_visibility(k, p.x, p.y)).flatten() {
                 v
-            } else if !self.scene.may_block_area(origin, l.position, l.size / 2.0) {
-                1.0
-            } else {
+            } else if let Some(b) = self.scene.area_blockers(origin, l.position, l.size / 2.0, own) {
                 let grid = if depth == 0 { PANEL_GRID } else { 2 };
-                self.panel_visibility(origin, n, l.position, l.size, grid)
+                self.panel_visibility(&b, origin, n, l.position, l.size, grid)
+            } else {
+                1.0
             };
             e = add(e, l.rgb, direct * seen);
         }
@@ -201,15 +201,15 @@ impl<'a> Shader<'a> {
     }
 
     /// The share of a panel's light that reaches `origin`, each grid point weighted by
-    /// its own cos / r^2.
-    fn panel_visibility(&self, origin: Vector, n: Vector, centre: Vector, size: f32, grid: usize) -> f32 {
+    /// its own cos / r^2; `b`: what may block it ([`RenderScene::area_blockers`]).
+    fn panel_visibility(&self, b: &Blockers, origin: Vector, n: Vector, centre: Vector, size: f32, grid: usize) -> f32 {
         let (mut seen, mut all) = (0.0f32, 0.0f32);
         for q in panel_points(centre, size, grid) {
             let to = q - origin;
             let d2 = to.length_squared();
             let w = (n.dot(to) / d2.sqrt()).max(0.0) / d2;
             all += w;
-            if w > 0.0 && !self.scene.blocked(origin, q) {
+            if w > 0.0 && !self.scene.blocked_among(b, origin, q) {
                 seen += w;
             }
         }
