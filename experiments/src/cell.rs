@@ -109,11 +109,20 @@ impl RunningCell {
         }
     }
 
-    /// Waits until every node's liveliness token is visible, or fails after `wait`.
-    pub async fn wait_ready(&self, cfg: &CellConfig, nodes: &[NodeName], wait: Duration) -> anyhow::Result<()> {
+    /// Waits until every node's liveliness token is visible, or fails after `wait`; a
+    /// node of this process that stopped on the way (missing weights, a bad config)
+    /// fails it at once with that node's error.
+    pub async fn wait_ready(&mut self, cfg: &CellConfig, nodes: &[NodeName], wait: Duration) -> anyhow::Result<()> {
         let keys = glint_shared::keys::Keys::new(&cfg.cell.id);
         let t0 = std::time::Instant::now();
         loop {
+            if let Some(done) = self.nodes.try_join_next() {
+                match done {
+                    Ok(Err(e)) => return Err(e.context("a node stopped before the cell was ready")),
+                    Ok(Ok(())) => bail!("a node stopped before the cell was ready"),
+                    Err(e) => bail!("a node stopped before the cell was ready: {e}"),
+                }
+            }
             let live = bus::live_nodes(&self.session, &keys.alive_all(), Duration::from_millis(500)).await?;
             if nodes.iter().all(|n| live.iter().any(|l| l == n.as_str())) {
                 return Ok(());

@@ -419,9 +419,13 @@ pub enum Check {
 /// Loads the config named on the command line (or ./cell.toml, or the defaults) and
 /// applies the overrides.
 pub fn load_config(c: &Common) -> anyhow::Result<CellConfig> {
-    let mut cfg = match &c.config {
-        Some(p) => CellConfig::load(p)?,
-        None if std::path::Path::new("cell.toml").exists() => CellConfig::load(std::path::Path::new("cell.toml"))?,
+    let file = c.config.clone().or_else(|| Some(PathBuf::from("cell.toml")).filter(|p| p.exists()));
+    let mut cfg = match &file {
+        Some(p) => {
+            let mut cfg = CellConfig::load(p)?;
+            cfg.anchor(p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new(".")));
+            cfg
+        }
         None => CellConfig::default(),
     };
     if let Some(r) = &c.router {
@@ -526,7 +530,7 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let mut cfg = load_config(&cli.common)?;
     let ok = match cli.command {
         Command::Up { join } => {
-            let cell = if join {
+            let mut cell = if join {
                 RunningCell::join(&cfg, &SIM_NODES).await?
             } else {
                 RunningCell::start(&cfg, &SIM_NODES).await?
@@ -616,7 +620,7 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             true
         }
         Command::Reproduce { out, reuse } => {
-            crate::reproduce::reproduce(&cfg, &out, reuse, &crate::reproduce::experiments_dir()).await?
+            crate::reproduce::reproduce(&cfg, &out, reuse, &crate::reproduce::experiments_dir()?).await?
         }
         Command::Report { experiment, out } => {
             let db = crate::runner::report::resolve_db(&experiment);

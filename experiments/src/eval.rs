@@ -116,7 +116,7 @@ pub fn mean_sd(v: &[f64]) -> (f64, f64) {
 }
 
 pub async fn isolated(cfg: &CellConfig, o: &EvalOptions) -> anyhow::Result<bool> {
-    let cell = RunningCell::start(cfg, &SIM_NODES).await?;
+    let mut cell = RunningCell::start(cfg, &SIM_NODES).await?;
     cell.wait_ready(cfg, &SIM_NODES, Duration::from_secs(30)).await?;
     let mut client = CellClient::connect(cfg, Duration::from_secs(5)).await?;
     let cat = Catalogue::standard();

@@ -12,12 +12,19 @@ use anyhow::Context;
 
 use glint_shared::msg::Intrinsics;
 
-/// Where the real PrimeSense frames are expected (beside the project, never in it).
+/// Where the real PrimeSense frames are expected (never in the repository, for their
+/// licence): `$GLINT_REAL_FRAMES`, else `real-primesense` in the data directory
+/// ([`glint_shared::paths::data_dir`]) when it is there, else
+/// `../shared/data/real-primesense` from the working directory (a checkout beside the
+/// project's shared folder).
 pub fn real_frames_dir() -> PathBuf {
-    if let Some(p) = std::env::var_os("GLINT_REAL_FRAMES") {
+    if let Some(p) = std::env::var_os("GLINT_REAL_FRAMES").filter(|p| !p.is_empty()) {
         return PathBuf::from(p);
     }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/real-primesense")
+    glint_shared::paths::data_dir()
+        .map(|d| d.join("real-primesense"))
+        .filter(|d| d.exists())
+        .unwrap_or_else(|| PathBuf::from("../shared/data/real-primesense"))
 }
 
 /// Reads a little-endian float32 `.npy` (v1/v2 header), returning its values.

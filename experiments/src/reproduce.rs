@@ -163,8 +163,17 @@ pub async fn reproduce(cfg: &CellConfig, out: &Path, reuse: bool, experiments_di
 }
 
 /// Where the experiment files are: `experiments/` of the working directory, else of the
-/// source tree this binary was built from.
-pub fn experiments_dir() -> PathBuf {
+/// data directory ([`glint_shared::paths`]).
+pub fn experiments_dir() -> anyhow::Result<PathBuf> {
     let here = PathBuf::from("experiments");
-    if here.join("isolated.toml").exists() { here } else { PathBuf::from(env!("CARGO_MANIFEST_DIR")) }
+    let data = glint_shared::paths::data_dir().map(|d| d.join("experiments"));
+    [Some(here.clone()), data.clone()].into_iter().flatten().find(|d| d.join("isolated.toml").exists()).ok_or_else(
+        || {
+            let tried = data.map_or(String::new(), |d| format!(" or {}", d.display()));
+            anyhow::anyhow!(
+                "no experiment files (isolated.toml) in {}{tried}: run from a checkout or a cell folder",
+                here.display()
+            )
+        },
+    )
 }

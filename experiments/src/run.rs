@@ -30,7 +30,7 @@ pub struct RunOptions {
 
 /// Returns false when the recording (with `record`) lacks messages the nodes published.
 pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<bool> {
-    let cell = RunningCell::start(cfg, &SIM_NODES).await?;
+    let mut cell = RunningCell::start(cfg, &SIM_NODES).await?;
     cell.wait_ready(cfg, &SIM_NODES, Duration::from_secs(20)).await?;
     let recorder = match &opts.record {
         Some(dir) => Some(crate::record::Background::start(cfg, dir, false).await?),

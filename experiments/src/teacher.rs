@@ -275,21 +275,21 @@ pub fn train_teacher(data: &Path, out: &Path, tc: &TrainConfig) -> anyhow::Resul
     Ok(last.average_precision >= 0.8)
 }
 
-/// Loads teacher weights, naming the command that makes them when they are missing.
+/// Loads teacher weights, naming where they were looked for and the command that makes
+/// them when they are missing.
 pub fn load_weights(path: &Path) -> anyhow::Result<Weights> {
-    Weights::load(path)
-        .map_err(|e| anyhow::anyhow!("{e} (make them with `glint teacher-data` then `glint train teacher`)"))
+    Weights::load(path).map_err(|e| {
+        anyhow::anyhow!(
+            "{e}; {} (make them with `glint teacher-data` then `glint train teacher`)",
+            glint_shared::paths::searched(path)
+        )
+    })
 }
 
-/// A relative path from the working directory, or else from the repository this binary was
-/// built in (so tests and binaries run from elsewhere find the shipped weights).
+/// A config's relative path from the working directory or the data directory
+/// ([`glint_shared::paths`]; the config loader has anchored those beside its file).
 pub fn resolve(p: &str) -> PathBuf {
-    let path = PathBuf::from(p);
-    if path.is_absolute() || path.exists() {
-        return path;
-    }
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(p);
-    if repo.exists() { repo } else { path }
+    glint_shared::paths::resolve(p)
 }
 
 /// Top grasp of the teacher on each real frame: (frame, pixel, on the segmask).

@@ -514,6 +514,19 @@ impl CellConfig {
         Self::parse(&text, &p)
     }
 
+    /// Makes the relative file paths found beside the config file (folder `dir`) point
+    /// there: the weights and a credentials file ([`crate::paths`]). Paths not found
+    /// there stay as they are, for the working directory and the data directory.
+    pub fn anchor(&mut self, dir: &Path) {
+        let p = &mut self.perception;
+        for path in [&mut p.teacher_weights, &mut p.rgb_st_weights, &mut p.rgbd_st_weights, &mut self.zenoh.credentials]
+        {
+            if let Some(found) = crate::paths::beside(dir, path) {
+                *path = found;
+            }
+        }
+    }
+
     /// Parses and validates config text; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
         let cfg: Self =

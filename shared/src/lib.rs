@@ -7,7 +7,8 @@
 //! - [`telemetry`]: counted topics, query traces, node log lines (what recorders read);
 //! - [`geometry`], [`scene`], [`catalogue`]: frames, objects and the object sets;
 //! - [`robot`]: the Sawyer URDF and its forward kinematics;
-//! - [`rng`]: the portable seeded generator behind every random choice.
+//! - [`rng`]: the portable seeded generator behind every random choice;
+//! - [`paths`]: where models, experiment files and real frames are found.
 
 pub mod access;
 pub mod bus;
@@ -21,6 +22,7 @@ pub mod grasp_quality;
 pub mod grasp_truth;
 pub mod keys;
 pub mod msg;
+pub mod paths;
 pub mod rng;
 pub mod robot;
 pub mod scene;

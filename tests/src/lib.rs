@@ -28,9 +28,33 @@ pub fn cell_toml() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../cell.toml")
 }
 
+/// The committed `cell.toml` as `glint --config` reads it (its paths anchored beside it).
+pub fn checkout_config() -> CellConfig {
+    let path = cell_toml();
+    let mut cfg = CellConfig::load(&path).expect("cell.toml");
+    cfg.anchor(path.parent().expect("the repository"));
+    cfg
+}
+
+/// The committed `cell.toml`'s text with its model paths made absolute, for a test that
+/// writes its own variant of the config elsewhere.
+pub fn cell_toml_text_anywhere() -> String {
+    let repo = cell_toml().parent().expect("the repository").to_path_buf();
+    let text = std::fs::read_to_string(cell_toml()).expect("cell.toml");
+    text.replace("= \"models/", &format!("= \"{}/models/", repo.display()))
+}
+
+/// The real PrimeSense frames: `GLINT_REAL_FRAMES`, else beside the repository.
+pub fn real_frames() -> PathBuf {
+    std::env::var_os("GLINT_REAL_FRAMES")
+        .filter(|p| !p.is_empty())
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/real-primesense"))
+}
+
 /// The default config on a fresh loopback port, with a unique cell id.
 pub fn test_config(cell: &str) -> CellConfig {
-    let mut cfg = CellConfig::load(&cell_toml()).expect("cell.toml");
+    let mut cfg = checkout_config();
     let port = glint_experiments::cell::free_loopback_port().expect("free port");
     cfg.zenoh.router = format!("tcp/127.0.0.1:{port}");
     cfg.cell.id = cell.to_string();

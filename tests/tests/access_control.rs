@@ -39,7 +39,7 @@ fn only_the_planner_and_runner_identities_move_the_arm_and_strangers_are_refused
     let ids = ["camera", "perception", "planner", "arm", "runner", "recorder"];
     let text: String = ids.iter().enumerate().map(|(i, id)| format!("{id}:pw-{i}-{id}-secret\n")).collect();
     std::fs::write(&creds, text).expect("credentials");
-    let base = std::fs::read_to_string(glint_tests::cell_toml()).expect("cell.toml");
+    let base = glint_tests::cell_toml_text_anywhere();
     let toml = base
         .replace("access_control = false", "access_control = true")
         .replace("credentials = \"\"", &format!("credentials = {:?}", creds.to_str().expect("utf-8")));

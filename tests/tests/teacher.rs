@@ -3,16 +3,15 @@
 //! the object's segmask in at least 4 of 5. When the frames are absent the test says so on
 //! stderr and checks only the weights.
 
-use glint_experiments::real::real_frames_dir;
 use glint_experiments::teacher::{load_weights, real_frame_grasps, resolve};
 use glint_shared::config::CellConfig;
 
 #[test]
 fn shipped_weights_grasp_the_object_in_real_frames() {
-    let cfg = CellConfig::default();
+    let cfg = glint_tests::checkout_config();
     let w = load_weights(&resolve(&cfg.perception.teacher_weights)).expect("shipped teacher weights");
     assert_eq!(w.arch, glint_perception::net::ARCH);
-    let dir = real_frames_dir();
+    let dir = glint_tests::real_frames();
     if !dir.join("depth_0.npy").exists() {
         eprintln!(
             "REAL FRAMES ABSENT: {} has no depth_0.npy; the real-frame check did NOT run (set GLINT_REAL_FRAMES)",
