@@ -106,6 +106,8 @@ pub struct NodeBus {
     session: Session,
     route: (String, String),
     generation: u64,
+    /// `glint/<cell>/stats/<node>` and the node's name.
+    stats: (String, NodeName),
     pub counts: Counts,
 }
 
@@ -130,25 +132,35 @@ impl NodeBus {
         }
         let (s, key, c) = (session.clone(), keys.stats(node), counts.clone());
         tokio::spawn(async move {
-            let served = crate::bus::serve(&s, &key, |_: StatsRequest| {
-                Ok(PublishStats {
-                    schema: SCHEMA_VERSION,
-                    header: Header::new(0, ""),
-                    node: node.as_str().to_string(),
-                    published: c.snapshot(),
-                })
-            })
-            .await;
+            let served = crate::bus::serve(&s, &key, |_: StatsRequest| Ok(stats_of(node, &c))).await;
             if let Err(e) = served {
                 tracing::warn!(error = %e, "stats queryable stopped");
             }
         });
-        Ok(Self { session: session.clone(), route, generation, counts })
+        Ok(Self { session: session.clone(), route, generation, stats: (keys.stats(node), node), counts })
+    }
+
+    /// Publishes the node's final counts on its stats key, for a recorder to take when
+    /// the node leaves before the recorder's last stats query (a runner that finishes
+    /// first). Call it after the node's last publication.
+    pub async fn finish(&self) -> Result<(), BusError> {
+        let bytes = crate::codec::encode(&stats_of(self.stats.1, &self.counts))?;
+        self.session.put(&self.stats.0, bytes).await.map_err(|e| BusError::Zenoh(e.to_string()))
     }
 
     /// A counted publisher on `key`.
     pub async fn topic(&self, key: String) -> Result<Topic, BusError> {
         Topic::declare(&self.session, key, &self.counts).await
+    }
+}
+
+/// A node's counts as its stats queryable answers them.
+fn stats_of(node: NodeName, c: &Counts) -> PublishStats {
+    PublishStats {
+        schema: SCHEMA_VERSION,
+        header: Header::new(0, ""),
+        node: node.as_str().to_string(),
+        published: c.snapshot(),
     }
 }
 

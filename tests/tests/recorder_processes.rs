@@ -224,7 +224,7 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
     assert!(out.status.success() && text.contains(", 0 differ"), "replay --check: {text}");
 
     // A plan changed by one ulp in one joint is caught.
-    let cfg = glint_shared::config::CellConfig::load(&glint_tests::cell_toml()).expect("cell.toml");
+    let cfg = glint_tests::checkout_config();
     let mut tampered = msgs.clone();
     let m = tampered
         .iter_mut()

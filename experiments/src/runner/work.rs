@@ -164,6 +164,12 @@ pub async fn run(
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
     report.incidents = store.lock().map_err(|_| anyhow::anyhow!("store poisoned"))?.incidents()?.len();
+    // The final counts, for a recorder whose last stats query would come after we left.
+    for (nb, _) in announce.values() {
+        if let Err(e) = nb.finish().await {
+            tracing::warn!(error = %e, "final counts not published");
+        }
+    }
     Ok(report)
 }
 

@@ -82,6 +82,12 @@ fn now_ns() -> u64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0)
 }
 
+/// Whether `key` is a node's stats key (`glint/<cell>/stats/<node>`).
+fn is_stats_key(key: &str) -> bool {
+    let parts: Vec<&str> = key.split('/').collect();
+    parts.len() == 4 && parts[0] == "glint" && parts[2] == "stats"
+}
+
 /// The publication counts of every node answering `pattern` (`glint/<cell>/stats/*`).
 pub async fn published(session: &zenoh::Session, pattern: &str) -> Result<BTreeMap<String, u64>, RecorderError> {
     let req = StatsRequest { schema: SCHEMA_VERSION, header: Header::new(0, "") };
@@ -167,13 +173,25 @@ pub async fn run(
     });
     let sample_tx = tx.clone();
     // Asked for the nodes' counts at every attempt record (and every few seconds), so that
-    // a node that leaves before the stop (a runner in its own process) is still counted.
+    // a node that leaves before the stop (a runner in its own process) is still counted;
+    // a node that leaves says its final counts on its stats key (`NodeBus::finish`),
+    // taken here instead of recorded.
     let ask = std::sync::Arc::new(tokio::sync::Notify::new());
     let asked = ask.clone();
+    let latest = std::sync::Arc::new(std::sync::Mutex::new(BTreeMap::new()));
+    let finals = latest.clone();
     let subscriber = session
         .declare_subscriber(pattern.clone())
         .callback(move |s| {
             let key = s.key_expr().as_str().to_string();
+            if is_stats_key(&key) {
+                if let Ok(stats) = decode::<PublishStats>(&s.payload().to_bytes())
+                    && let Ok(mut l) = finals.lock()
+                {
+                    merge(&mut l, stats.published);
+                }
+                return;
+            }
             if key.ends_with("/runner/attempt") {
                 asked.notify_one();
             }
@@ -187,7 +205,12 @@ pub async fn run(
         .map_err(|e| RecorderError::Bus(e.to_string()))?;
     let start = published(&session, &stats_pattern).await?;
     tracing::info!(pattern, out = %opts.out.display(), "recording");
-    let mut latest = start.clone();
+    let take = |now: BTreeMap<String, u64>| {
+        if let Ok(mut l) = latest.lock() {
+            merge(&mut l, now);
+        }
+    };
+    take(start.clone());
     let poll = async {
         loop {
             tokio::select! {
@@ -195,7 +218,7 @@ pub async fn run(
                 _ = tokio::time::sleep(Duration::from_secs(2)) => {}
             }
             if let Ok(now) = published(&session, &stats_pattern).await {
-                merge(&mut latest, now);
+                take(now);
             }
         }
     };
@@ -203,11 +226,12 @@ pub async fn run(
         _ = stop => {}
         _ = poll => {}
     }
-    let mut end = latest;
-    merge(&mut end, published(&session, &stats_pattern).await?);
-    // Samples published before the nodes answered may still be on their way.
+    take(published(&session, &stats_pattern).await?);
+    // Samples (and final counts) published before the nodes answered may still be on
+    // their way.
     tokio::time::sleep(Duration::from_millis(300)).await;
     let _ = subscriber.undeclare().await;
+    let end = latest.lock().map(|l| l.clone()).unwrap_or_default();
     let mut diff = BTreeMap::new();
     for (k, &n) in &end {
         let d = n.saturating_sub(start.get(k).copied().unwrap_or(0));
