@@ -31,9 +31,7 @@ pub async fn open_router(cfg: &CellConfig) -> anyhow::Result<zenoh::Session> {
 pub async fn run_node(node: NodeName, mut cfg: CellConfig) -> anyhow::Result<()> {
     // With access control on, the node speaks with its own identity.
     cfg.zenoh.identity = Some(node.as_str().to_string());
-    let session = bus::open_client(&cfg.zenoh, CONNECT_WAIT)
-        .await
-        .with_context(|| format!("{node}: cannot reach the cell router at {}", cfg.zenoh.router))?;
+    let session = bus::open_client(&cfg.zenoh, CONNECT_WAIT).await.with_context(|| format!("node {node}"))?;
     use tracing::Instrument;
     // The span routes the node's log lines to glint/<cell>/log/<node>.
     let span = tracing::info_span!("node", cell = %cfg.cell.id, node = %node);
@@ -92,9 +90,7 @@ impl RunningCell {
     /// Starts `nodes` in this process as clients of a router that is already running
     /// (another process's `glint up` or `glint router`, or a router of another machine).
     pub async fn join(cfg: &CellConfig, nodes: &[NodeName]) -> anyhow::Result<Self> {
-        let session = bus::open_client(&cfg.zenoh, CONNECT_WAIT)
-            .await
-            .with_context(|| format!("cannot reach the router at {}", cfg.zenoh.router))?;
+        let session = bus::open_client(&cfg.zenoh, CONNECT_WAIT).await.context("joining the cell")?;
         let mut cell = Self { session, nodes: JoinSet::new() };
         cell.add_cell(cfg, nodes);
         Ok(cell)

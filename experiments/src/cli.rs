@@ -684,7 +684,10 @@ fn init_logging(filter: tracing_subscriber::EnvFilter) {
 
 pub fn main_entry() -> ExitCode {
     let filter = tracing_subscriber::EnvFilter::try_from_env("GLINT_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,glint=info"));
+        // Zenoh's connection warnings repeat what our errors say (with its source paths).
+        .unwrap_or_else(|_| {
+            tracing_subscriber::EnvFilter::new("warn,glint=info,zenoh::net::runtime::orchestrator=error")
+        });
     init_logging(filter);
     let cli = Cli::parse();
     let rt = match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {

@@ -28,9 +28,7 @@ pub async fn record(
 ) -> anyhow::Result<Summary> {
     let mut z = cfg.zenoh.clone();
     z.identity = Some(glint_shared::keys::NodeName::Recorder.as_str().to_string());
-    let session = bus::open_client(&z, CONNECT_WAIT)
-        .await
-        .with_context(|| format!("recorder: cannot reach the cell router at {}", cfg.zenoh.router))?;
+    let session = bus::open_client(&z, CONNECT_WAIT).await.context("recorder")?;
     let summary = glint_recorder::run(session.clone(), cfg, opts, stop).await?;
     let _ = session.close().await;
     Ok(summary)

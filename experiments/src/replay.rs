@@ -139,9 +139,7 @@ pub async fn republish(
     fast: bool,
     to_cell: Option<&str>,
 ) -> anyhow::Result<BTreeMap<String, u64>> {
-    let session = glint_shared::bus::open_client(&cfg.zenoh, crate::cell::CONNECT_WAIT)
-        .await
-        .with_context(|| format!("replay: cannot reach the router at {}", cfg.zenoh.router))?;
+    let session = glint_shared::bus::open_client(&cfg.zenoh, crate::cell::CONNECT_WAIT).await.context("replay")?;
     let trials = trials_of(msgs);
     let mut publishers: HashMap<String, zenoh::pubsub::Publisher<'static>> = HashMap::new();
     let mut sent = BTreeMap::new();

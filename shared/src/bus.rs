@@ -107,7 +107,14 @@ pub async fn open_router(z: &ZenohConfig) -> Result<Session, BusError> {
 
 /// Opens a node's client session.
 pub async fn open_client(z: &ZenohConfig, connect_wait: Duration) -> Result<Session, BusError> {
-    open(client_config(z, connect_wait)?).await
+    zenoh::open(client_config(z, connect_wait)?).await.map_err(|e| {
+        // Zenoh's own text names its source file; say what it means instead.
+        if e.to_string().contains("Unable to connect") {
+            BusError::NoRouter { endpoint: z.router.clone() }
+        } else {
+            BusError::Zenoh(e.to_string())
+        }
+    })
 }
 
 /// Sends `req` to the queryable at `key` and decodes the reply: a `Rep` on success, or

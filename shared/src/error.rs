@@ -58,6 +58,10 @@ pub enum BusError {
     Config(String),
     #[error("zenoh: {0}")]
     Zenoh(String),
+    #[error(
+        "no Zenoh router answers at {endpoint}: start the cell with `glint up` (or only its router with `glint router`), or name another with --router"
+    )]
+    NoRouter { endpoint: String },
     #[error("no reply from {key} within {timeout_ms} ms")]
     Timeout { key: String, timeout_ms: u64 },
     #[error("no reply from {key}: no node serves it (not running, or it left during the request)")]

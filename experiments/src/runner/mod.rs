@@ -78,9 +78,7 @@ pub async fn run_file(
         Some(dir) => Some(crate::record::Background::start(cfg, dir, true).await?),
         None => None,
     };
-    let session = glint_shared::bus::open_client(&cfg.zenoh, Duration::from_secs(10))
-        .await
-        .with_context(|| format!("cannot reach the router at {}", cfg.zenoh.router))?;
+    let session = glint_shared::bus::open_client(&cfg.zenoh, Duration::from_secs(10)).await.context("the runner")?;
     let bar = crate::teacher::bar(0, &format!("{} trials", e.name));
     let t0 = std::time::Instant::now();
     let result = work::run(&e, cfg, session.clone(), store, &bar).await;
