@@ -100,6 +100,11 @@ pub struct QualityParams {
     pub robust_threshold: f64,
 }
 
+/// Robustness (the share of perturbed copies that hold) at or above which a grasp is
+/// labelled good: Dex-Net's robust-metric threshold of 0.5, the one rule that labels the
+/// teacher's data (`glint_perception::train::is_robust`) and that `check labels` scores.
+pub const ROBUST_THRESHOLD: f64 = 0.5;
+
 impl Default for QualityParams {
     fn default() -> Self {
         Self {
@@ -109,7 +114,7 @@ impl Default for QualityParams {
             sigma_z_m: 0.002,
             sigma_angle_rad: 0.05,
             sigma_friction: 0.1,
-            robust_threshold: 0.5,
+            robust_threshold: ROBUST_THRESHOLD,
         }
     }
 }
@@ -412,6 +417,14 @@ mod tests {
     use super::*;
     use crate::geometry::Pose;
     use crate::scene::{Category, Shape};
+
+    /// The paper's (Dex-Net's) label threshold, defined once: the metric's parameters use
+    /// it, and the teacher's labelling reads the same constant.
+    #[test]
+    fn the_label_rule_is_robustness_one_half_in_one_place() {
+        assert_eq!(ROBUST_THRESHOLD, 0.5);
+        assert_eq!(QualityParams::default().robust_threshold, ROBUST_THRESHOLD);
+    }
 
     fn boxed(x: f64, y: f64, half: [f64; 3]) -> SceneObject {
         let pose = Pose { position_m: [x, y, half[2]], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };

@@ -471,3 +471,108 @@ fn sample(traj: &glint_shared::msg::JointTrajectory, t: f64) -> [f64; DOF] {
     }
     q
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glint_shared::msg::{Grasp, GripperAction, JointTrajectory};
+
+    fn sim() -> ArmSim {
+        ArmSim::new(&CellConfig::default(), [0.0; DOF])
+    }
+
+    fn from_set(set: &str, count: u32) -> ObjectSelection {
+        ObjectSelection::FromSet { set: set.into(), count }
+    }
+
+    /// A reset's selection: the same seed draws the same objects, another seed another
+    /// draw, every object of a set at most once; bad sets, counts and names are refused by
+    /// name before anything is built.
+    #[test]
+    fn reset_selection_is_seeded_and_checked() {
+        let s = sim();
+        let names = |seed, n| {
+            s.select(seed, &from_set("test-opaque", n))
+                .expect("select")
+                .iter()
+                .map(|o| o.name.clone())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(names(7, 5), names(7, 5));
+        assert!((8..20).any(|seed| names(seed, 5) != names(7, 5)), "the seed changes the draw");
+        let all = names(3, 15);
+        let mut unique = all.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!((all.len(), unique.len()), (15, 15), "15 distinct objects of the 15 of the set");
+        for bad in [from_set("test-opaque", 0), from_set("test-opaque", 16)] {
+            let e = s.select(1, &bad).expect_err("count out of range");
+            assert!(e.to_string().contains("must be in 1..=15"), "{e}");
+        }
+        let e = s.select(1, &from_set("no-such-set", 1)).expect_err("unknown set");
+        assert!(matches!(&e, ArmError::Unknown { what: "set", name } if name == "no-such-set"), "{e}");
+        let named = |v: Vec<&str>| ObjectSelection::Named { names: v.into_iter().map(String::from).collect() };
+        let e = s.select(1, &named(vec![])).expect_err("no names");
+        assert!(e.to_string().contains("between 1 and 20"), "{e}");
+        let e = s.select(1, &named(vec!["no-such-object"])).expect_err("unknown object");
+        assert!(matches!(&e, ArmError::Unknown { what: "object", name } if name == "no-such-object"), "{e}");
+        let first = all[0].clone();
+        let got = s.select(9, &named(vec![first.as_str(), first.as_str()])).expect("named");
+        assert_eq!(got.iter().map(|o| o.name.as_str()).collect::<Vec<_>>(), [first.as_str(), first.as_str()]);
+        assert!(matches!(sim().execute(&plan(vec![hold()])), Err(ArmError::NoScene)), "no plan runs before a reset");
+    }
+
+    fn hold() -> PlanStep {
+        PlanStep::CheckHold
+    }
+
+    fn moving(dt_s: f64, points_rad: Vec<[f64; DOF]>) -> PlanStep {
+        PlanStep::Move { label: "approach".into(), trajectory: JointTrajectory { dt_s, points_rad }, guarded: false }
+    }
+
+    fn gripper(force_n: f64, speed_mps: f64, duration_s: f64) -> PlanStep {
+        PlanStep::Gripper { action: GripperAction::Close, force_n, speed_mps, duration_s }
+    }
+
+    fn plan(steps: Vec<PlanStep>) -> ArmPlan {
+        let grasp = Grasp { x_m: 0.0, y_m: 0.0, angle_rad: 0.0, z_m: None, quality: None, ray_from_m: None };
+        ArmPlan {
+            schema: SCHEMA_VERSION,
+            header: Header::new(0, "world"),
+            grasp,
+            grasp_pose: Pose::IDENTITY,
+            joint_names: ARM_JOINTS.iter().map(|s| s.to_string()).collect(),
+            steps,
+            planning_ms: 0.0,
+        }
+    }
+
+    /// Every rule of a plan's validation, each with the value that breaks it, named in the
+    /// error; a sound plan passes.
+    #[test]
+    fn plan_validation_names_what_is_wrong() {
+        let ok = [0.1; DOF];
+        assert!(validate_plan(&plan(vec![moving(0.01, vec![ok, ok]), gripper(10.0, 0.1, 1.0), hold()])).is_ok());
+        let mut nan = ok;
+        nan[3] = f64::NAN;
+        let cases: Vec<(PlanStep, &str)> = vec![
+            (moving(0.01, vec![]), "has no points"),
+            (moving(0.0, vec![ok]), "sample period 0"),
+            (moving(1.5, vec![ok]), "sample period 1.5"),
+            (moving(f64::NAN, vec![ok]), "sample period NaN"),
+            (moving(0.01, vec![ok; 200_001]), "200001 points"),
+            (moving(0.01, vec![ok, nan]), "non-finite joint"),
+            (gripper(0.0, 0.1, 1.0), "force_n = 0"),
+            (gripper(20.5, 0.1, 1.0), "force_n = 20.5"),
+            (gripper(10.0, 3.5, 1.0), "speed_mps = 3.5"),
+            (gripper(10.0, 0.1, f64::INFINITY), "duration_s = inf"),
+        ];
+        for (step, says) in cases {
+            let e = validate_plan(&plan(vec![step])).expect_err(says);
+            assert!(e.to_string().contains(says), "{e} should say {says:?}");
+            assert_eq!(e.kind(), ErrorKind::BadInput);
+        }
+        let e = validate_plan(&plan(vec![])).expect_err("empty");
+        assert!(e.to_string().contains("no steps"), "{e}");
+    }
+}

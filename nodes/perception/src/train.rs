@@ -19,8 +19,9 @@ use crate::PerceptionError;
 use crate::heightmap::Grid;
 use crate::net::{ANGLES, CROP, GraspNet, Weights, soft_bce_with_logits};
 
-/// Robustness at or above which a grasp is labelled good (Dex-Net: metric > 0.5).
-pub const ROBUST: f32 = 0.5;
+/// Robustness at or above which a grasp is labelled good: the label rule's one threshold
+/// ([`glint_shared::grasp_quality::ROBUST_THRESHOLD`]).
+pub const ROBUST: f32 = glint_shared::grasp_quality::ROBUST_THRESHOLD as f32;
 
 /// The teacher's label of a grasp: good when its robustness reaches [`ROBUST`].
 pub fn is_robust(quality: f32) -> bool {
