@@ -121,6 +121,13 @@ pub struct WorkspaceConfig {
     pub table_friction: f64,
 }
 
+impl WorkspaceConfig {
+    /// The largest random crop that fits in the workspace: its shorter side.
+    pub fn max_crop_side_m(&self) -> f64 {
+        self.size_m[0].min(self.size_m[1])
+    }
+}
+
 impl Default for WorkspaceConfig {
     fn default() -> Self {
         Self { size_m: [0.38, 0.65], wall_height_m: 0.05, wall_thickness_m: 0.02, table_friction: 0.5 }

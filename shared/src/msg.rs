@@ -392,6 +392,38 @@ pub struct CropPolicy {
     pub max_crops: u32,
 }
 
+impl CropPolicy {
+    /// The paper's random crops: 0.2 m squares, a grasp taken at probability 0.4, at
+    /// most 50 crops.
+    pub const PAPER: CropPolicy = CropPolicy { side_m: 0.2, threshold: 0.4, max_crops: 50 };
+    /// The smallest crop side (m) and the most crops one attempt may try.
+    pub const MIN_SIDE_M: f64 = 0.02;
+    pub const MAX_CROPS: u32 = 1000;
+
+    /// The one rule for crop parameters, wherever they come from (an experiment file, a
+    /// request): the side from [`Self::MIN_SIDE_M`] to `max_side_m` (the workspace's
+    /// shorter side: a crop must fit in it), the threshold a probability, 1 to
+    /// [`Self::MAX_CROPS`] crops. The error names the field (`side_m`, `threshold`,
+    /// `max_crops`) and why.
+    pub fn check(&self, max_side_m: f64) -> Result<(), (&'static str, String)> {
+        if !(self.side_m.is_finite() && (Self::MIN_SIDE_M..=max_side_m).contains(&self.side_m)) {
+            let why = format!(
+                "{} m is outside {}..={max_side_m} m (a crop fits in the workspace)",
+                self.side_m,
+                Self::MIN_SIDE_M
+            );
+            return Err(("side_m", why));
+        }
+        if !(self.threshold.is_finite() && (0.0..=1.0).contains(&self.threshold)) {
+            return Err(("threshold", format!("{} is not a probability", self.threshold)));
+        }
+        if !(1..=Self::MAX_CROPS).contains(&self.max_crops) {
+            return Err(("max_crops", format!("{} is outside 1..={}", self.max_crops, Self::MAX_CROPS)));
+        }
+        Ok(())
+    }
+}
+
 /// perception/propose reply.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Proposal {

@@ -99,7 +99,7 @@ fn validators(bytes: &[u8]) -> Result<(), String> {
         glint_camera::node::validate_request(&n.cfg.lighting, r).map_err(|e| (ErrorKind::BadInput, e.to_string()))
     })?;
     request::<ProposeRequest>("perception/propose", bytes, |r| {
-        glint_perception::node::validate_request(r).map_err(|e| (ErrorKind::BadInput, e.to_string()))
+        glint_perception::node::validate_request(&n.cfg.workspace, r).map_err(|e| (ErrorKind::BadInput, e.to_string()))
     })?;
     request::<PlanRequest>("planner/plan", bytes, |r| {
         n.planner.validate_request(r).map_err(|e| (e.kind(), e.to_string()))

@@ -13,8 +13,8 @@ use glint_shared::config::CellConfig;
 /// (§ "Grasping in Clutter", after Viereck et al.).
 pub const PAPER_CONSECUTIVE_FAILURES: u32 = 3;
 /// The paper's random-crop policy: 0.2 m square crops, resampled below probability 0.4.
-pub const PAPER_CROP_SIDE_M: f64 = 0.2;
-pub const PAPER_CROP_THRESHOLD: f64 = 0.4;
+pub const PAPER_CROP_SIDE_M: f64 = glint_shared::msg::CropPolicy::PAPER.side_m;
+pub const PAPER_CROP_THRESHOLD: f64 = glint_shared::msg::CropPolicy::PAPER.threshold;
 /// The paper's trials per object category.
 pub const PAPER_TRIALS: u32 = 5;
 
@@ -182,7 +182,7 @@ impl Experiment {
                 bail!(bad(k, "names an entry twice"));
             }
         }
-        self.validate_policy()?;
+        self.validate_policy(&cfg.workspace)?;
         self.validate_clutter(&cat)?;
         let t = &self.timeouts;
         for (k, v) in [
@@ -200,7 +200,7 @@ impl Experiment {
         Ok(())
     }
 
-    fn validate_policy(&self) -> anyhow::Result<()> {
+    fn validate_policy(&self, workspace: &glint_shared::config::WorkspaceConfig) -> anyhow::Result<()> {
         let p = &self.policy;
         match p.name.as_str() {
             "argmax" => {
@@ -210,20 +210,14 @@ impl Experiment {
             }
             "random-crop" => {
                 let side = p.crop_side_m.ok_or_else(|| bad("policy.crop_side_m", "missing (the paper: 0.2)"))?;
-                if !(side.is_finite() && (0.02..=0.38).contains(&side)) {
-                    bail!(bad(
-                        "policy.crop_side_m",
-                        format!("{side} m is outside 0.02..=0.38 (the workspace's width)")
-                    ));
-                }
                 let th = p.threshold.ok_or_else(|| bad("policy.threshold", "missing (the paper: 0.4)"))?;
-                if !(th.is_finite() && (0.0..=1.0).contains(&th)) {
-                    bail!(bad("policy.threshold", format!("{th} is not a probability")));
-                }
-                let n = p.max_crops.ok_or_else(|| bad("policy.max_crops", "missing"))?;
-                if !(1..=1000).contains(&n) {
-                    bail!(bad("policy.max_crops", format!("{n} is outside 1..=1000")));
-                }
+                let n = p.max_crops.ok_or_else(|| bad("policy.max_crops", "missing (the paper: 50)"))?;
+                let crop = glint_shared::msg::CropPolicy { side_m: side, threshold: th, max_crops: n };
+                crop.check(workspace.max_crop_side_m()).map_err(|(field, why)| {
+                    let key =
+                        if field == "side_m" { "policy.crop_side_m".to_string() } else { format!("policy.{field}") };
+                    bad(&key, why)
+                })?;
             }
             other => bail!(bad("policy.name", format!("unknown policy {other:?} (known: argmax, random-crop)"))),
         }

@@ -7,16 +7,19 @@ use crate::{Perception, PerceptionError, Policy};
 /// Everything checked before any network runs: the method, the policy and its crop
 /// parameters, and the frame (sizes, pose, intrinsics, depth values). All of it is bad
 /// input when it fails.
-pub fn validate_request(req: &ProposeRequest) -> Result<(), PerceptionError> {
+pub fn validate_request(
+    workspace: &glint_shared::config::WorkspaceConfig,
+    req: &ProposeRequest,
+) -> Result<(), PerceptionError> {
     crate::propose::Method::parse(&req.method)?;
-    Policy::parse(&req.policy, req.seed, req.crop.as_ref())?;
+    Policy::parse(&req.policy, req.seed, req.crop.as_ref(), workspace.max_crop_side_m())?;
     crate::heightmap::HeightMap::check_frame(&req.frame)
 }
 
 /// Answers one propose request (decoded), or the error reply's kind and text.
 pub fn answer(p: &Perception, req: &ProposeRequest, seq: u64) -> Result<Proposal, (ErrorKind, String)> {
-    let policy =
-        Policy::parse(&req.policy, req.seed, req.crop.as_ref()).map_err(|e| (ErrorKind::BadInput, e.to_string()))?;
+    let policy = Policy::parse(&req.policy, req.seed, req.crop.as_ref(), p.max_crop_side_m)
+        .map_err(|e| (ErrorKind::BadInput, e.to_string()))?;
     let mut c = p.propose(&req.frame, &req.method, policy).map_err(|e| {
         let kind = match e {
             PerceptionError::Weights(_) | PerceptionError::Data(_) => ErrorKind::Internal,

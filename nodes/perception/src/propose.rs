@@ -26,12 +26,13 @@ pub enum Policy {
 
 /// The paper's random crops: 0.2 m squares, accepted at probability 0.4 (§ IV-B); 50
 /// crops at most per attempt (the paper does not say; after 50 the attempt finds no grasp).
-pub const PAPER_CROP: CropPolicy = CropPolicy { side_m: 0.2, threshold: 0.4, max_crops: 50 };
+pub const PAPER_CROP: CropPolicy = CropPolicy::PAPER;
 
 impl Policy {
     /// The policy named in a request, with the random-crop parameters it carries (absent:
     /// [`PAPER_CROP`]).
-    pub fn parse(name: &str, seed: u64, crop: Option<&CropPolicy>) -> Result<Self, PerceptionError> {
+    /// `max_side_m`: the workspace's shorter side ([`CropPolicy::check`]).
+    pub fn parse(name: &str, seed: u64, crop: Option<&CropPolicy>, max_side_m: f64) -> Result<Self, PerceptionError> {
         match name {
             "argmax" if crop.is_some() => {
                 Err(PerceptionError::BadPolicy("crop parameters were sent with the argmax policy".into()))
@@ -39,21 +40,8 @@ impl Policy {
             "argmax" => Ok(Self::Argmax),
             "random-crop" => {
                 let c = crop.unwrap_or(&PAPER_CROP);
-                if !(c.side_m.is_finite() && (0.02..=1.0).contains(&c.side_m)) {
-                    return Err(PerceptionError::BadPolicy(format!("crop side_m {} is outside 0.02..=1 m", c.side_m)));
-                }
-                if !(c.threshold.is_finite() && (0.0..=1.0).contains(&c.threshold)) {
-                    return Err(PerceptionError::BadPolicy(format!(
-                        "crop threshold {} is not a probability",
-                        c.threshold
-                    )));
-                }
-                if !(1..=1000).contains(&c.max_crops) {
-                    return Err(PerceptionError::BadPolicy(format!(
-                        "crop max_crops {} is outside 1..=1000",
-                        c.max_crops
-                    )));
-                }
+                c.check(max_side_m)
+                    .map_err(|(field, why)| PerceptionError::BadPolicy(format!("crop {field} {why}")))?;
                 Ok(Self::RandomCrop { side_m: c.side_m, threshold: c.threshold as f32, max_crops: c.max_crops, seed })
             }
             other => Err(PerceptionError::UnknownPolicy(other.into())),
@@ -138,6 +126,8 @@ pub struct Perception {
     /// Fused grasps take the teacher's height where the grasp centre has depth
     /// (`perception.fused_grasp_height`).
     pub fused_height: bool,
+    /// The largest random crop a request may ask for (the workspace's shorter side).
+    pub max_crop_side_m: f64,
 }
 
 impl Perception {
@@ -158,6 +148,7 @@ impl Perception {
             finger_reach_m: jaw.open_gap / 2.0 + jaw.finger_thickness,
             wall_margin_m: cfg.planner.collision_margin_m + jaw.finger_width / 2.0 + 0.002,
             fused_height: cfg.perception.fused_grasp_height,
+            max_crop_side_m: cfg.workspace.max_crop_side_m(),
         })
     }
 

@@ -162,7 +162,7 @@ fn policies_pick_on_objects_and_say_when_nothing_passes() {
     let strict = Policy::RandomCrop { side_m: 0.2, threshold: 1.01, max_crops: 7, seed: 1 };
     let c = p.choose(&hm, strict, |x, y, z| ([x, y], z));
     assert!(c.grasp.is_none() && c.crops_tried == 7 && c.reason.contains("7 random crops"), "{c:?}");
-    assert!(matches!(Policy::parse("greedy", 0, None), Err(PerceptionError::UnknownPolicy(_))));
+    assert!(matches!(Policy::parse("greedy", 0, None, 0.38), Err(PerceptionError::UnknownPolicy(_))));
     let e = p.propose(&frame(&depth_of_scene(0.05)), "dex-net", Policy::Argmax).expect_err("method");
     assert!(e.to_string().contains("unknown method"), "{e}");
     // A frame of another size than the grid's cameras still works: intrinsics are per frame.
@@ -174,20 +174,26 @@ fn policies_pick_on_objects_and_say_when_nothing_passes() {
 fn the_random_crop_policy_defaults_to_the_papers_and_checks_what_it_is_sent() {
     use glint_shared::msg::CropPolicy;
     // The paper: 0.2 m crops, resampled below 0.4.
-    let p = Policy::parse("random-crop", 5, None).expect("paper's");
+    let p = Policy::parse("random-crop", 5, None, 0.38).expect("paper's");
     assert_eq!(p, Policy::RandomCrop { side_m: 0.2, threshold: 0.4, max_crops: 50, seed: 5 });
     let c = CropPolicy { side_m: 0.1, threshold: 0.6, max_crops: 9 };
-    let p = Policy::parse("random-crop", 5, Some(&c)).expect("sent");
+    let p = Policy::parse("random-crop", 5, Some(&c), 0.38).expect("sent");
     assert_eq!(p, Policy::RandomCrop { side_m: 0.1, threshold: 0.6, max_crops: 9, seed: 5 });
     for (bad, what) in [
         (CropPolicy { side_m: f64::NAN, ..c }, "side_m"),
+        (CropPolicy { side_m: 0.39, ..c }, "side_m 0.39 m is outside 0.02..=0.38 m"),
+        (CropPolicy { side_m: 0.019, ..c }, "side_m"),
         (CropPolicy { threshold: 1.2, ..c }, "threshold"),
         (CropPolicy { max_crops: 0, ..c }, "max_crops"),
     ] {
-        let e = Policy::parse("random-crop", 5, Some(&bad)).expect_err(what);
+        let e = Policy::parse("random-crop", 5, Some(&bad), 0.38).expect_err(what);
         assert!(matches!(e, PerceptionError::BadPolicy(_)) && e.to_string().contains(what), "{e}");
     }
-    assert!(Policy::parse("argmax", 5, Some(&c)).is_err(), "argmax takes no crops");
+    assert!(Policy::parse("argmax", 5, Some(&c), 0.38).is_err(), "argmax takes no crops");
+    // One rule: the same bounds as an experiment file's (`CropPolicy::check`), the paper's
+    // constants in one place.
+    assert_eq!(CropPolicy::PAPER, CropPolicy { side_m: 0.2, threshold: 0.4, max_crops: 50 });
+    assert_eq!(glint_perception::propose::PAPER_CROP, CropPolicy::PAPER);
 }
 
 #[test]
