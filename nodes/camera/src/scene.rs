@@ -345,10 +345,13 @@ impl RenderScene {
         let Some((d, len)) = self.blocked_frame(p, q) else { return false };
         self.blocked_table(p, d, len)
             || (b.walls && self.blocked_walls(p, d, len))
-            || b.items.iter().any(|&i| {
-                let it = &self.items[i];
-                sphere_hit(it.center, it.radius, p, d, len) && it.geom.hits(&it.pose, p, d, len)
-            })
+            || b.items.iter().any(|&i| self.item_blocks(i, p, d, len))
+    }
+
+    /// Whether item `i` stands on the segment p + t d, t in (EPS, len].
+    fn item_blocks(&self, i: usize, p: Vector, d: Vector, len: f32) -> bool {
+        let it = &self.items[i];
+        sphere_hit(it.center, it.radius, p, d, len) && it.geom.hits(&it.pose, p, d, len)
     }
 
     /// The unit direction and length of p -> q (None when they meet).
@@ -378,10 +381,7 @@ impl RenderScene {
         let Some((d, len)) = self.blocked_frame(p, q) else { return false };
         self.blocked_table(p, d, len)
             || self.blocked_walls(p, d, len)
-            || self.candidates(p, d).any(|i| {
-                let it = &self.items[i];
-                sphere_hit(it.center, it.radius, p, d, len) && it.geom.hits(&it.pose, p, d, len)
-            })
+            || self.candidates(p, d).any(|i| self.item_blocks(i, p, d, len))
     }
 
     /// Items that are glass or metal (they bend or mirror the projector's light).
