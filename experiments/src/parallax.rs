@@ -35,6 +35,14 @@ struct Figures {
     before: f64,
     after: f64,
     ideal: f64,
+    /// The height (m) the centre's ray met on the measured map (the top's is `height`).
+    met_m: f64,
+    /// Over every point of the top (a 3 mm lattice up to 3 mm inside the rim): the share
+    /// whose ray sees a point within [`AFTER_MAX_MM`] of it on the measured map, and the
+    /// median distance, mm. One ray can meet a false reading of the sensor; the lattice
+    /// says how much of the top is aligned.
+    top_within: f64,
+    top_median: f64,
 }
 
 fn dist_mm(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -66,10 +74,28 @@ fn measure(
     // The same rays over the true heights: what the method leaves, apart from the sensor.
     let truth = HeightMap::from_depth(&r.truth_depth, &frame.intrinsics, &world_from_camera, &grid)?;
     let ideal = Rays::new(&truth, &world_from_camera).seen(t[0], t[1]);
+    let mut top_err = Vec::new();
+    let (step, reach) = (0.003, 0.025 - 0.003);
+    let n = (reach / step) as i32;
+    for i in -n..=n {
+        for j in -n..=n {
+            let p = [at[0] + i as f64 * step, at[1] + j as f64 * step];
+            if (p[0] - at[0]).hypot(p[1] - at[1]) <= reach {
+                let t = rays.table_point([p[0], p[1], height]);
+                let q = rays.seen(t[0], t[1]);
+                top_err.push(dist_mm([q[0], q[1]], p));
+            }
+        }
+    }
+    top_err.sort_by(f64::total_cmp);
+    let within = top_err.iter().filter(|e| **e <= AFTER_MAX_MM).count();
     Ok(Some(Figures {
         before: dist_mm(t, at),
         after: dist_mm([seen[0], seen[1]], at),
         ideal: dist_mm([ideal[0], ideal[1]], at),
+        met_m: seen[2],
+        top_within: within as f64 / top_err.len() as f64,
+        top_median: top_err[top_err.len() / 2],
     }))
 }
 
@@ -80,8 +106,12 @@ pub fn parallax(cfg: &CellConfig, seed: u64) -> anyhow::Result<bool> {
     let (ex, ey) = (hx - INSET_M, hy - INSET_M);
     let spots = [[ex, ey], [-ex, ey], [ex, -ey], [-ex, -ey], [ex, 0.0], [0.0, ey], [0.0, 0.0]];
     println!("parallax: a 2.5 cm radius cylinder at the workspace's corners, edges and centre (mm; before -> after):");
-    println!("  {:>6} {:>16} {:>8} {:>8} {:>14}", "height", "at (m)", "before", "after", "after (truth)");
+    println!(
+        "  {:>6} {:>16} {:>8} {:>8} {:>14} {:>8} {:>12} {:>10}",
+        "height", "at (m)", "before", "after", "after (truth)", "met (m)", "top <= 3 mm", "top median"
+    );
     let (mut worst, mut worst_ideal, mut within, mut n) = (0.0f64, 0.0f64, 0, 0);
+    let mut top_shares = Vec::new();
     for (hi, &height) in HEIGHTS_M.iter().enumerate() {
         for (si, at) in spots.iter().enumerate() {
             let Some(f) = measure(cfg, &renderer, *at, height, seed + (hi * 10 + si) as u64)? else {
@@ -89,18 +119,22 @@ pub fn parallax(cfg: &CellConfig, seed: u64) -> anyhow::Result<bool> {
                 continue;
             };
             println!(
-                "  {:>5.0}cm ({:>6.3}, {:>6.3}) {:>8.1} {:>8.1} {:>14.1}",
+                "  {:>5.0}cm ({:>6.3}, {:>6.3}) {:>8.1} {:>8.1} {:>14.1} {:>8.3} {:>12.3} {:>10.1}",
                 height * 100.0,
                 at[0],
                 at[1],
                 f.before,
                 f.after,
-                f.ideal
+                f.ideal,
+                f.met_m,
+                f.top_within,
+                f.top_median
             );
             if at != &[0.0, 0.0] {
                 worst = worst.max(f.after);
                 worst_ideal = worst_ideal.max(f.ideal);
                 within += (f.after <= AFTER_MAX_MM) as usize;
+                top_shares.push(f.top_within);
                 n += 1;
             }
         }
@@ -111,6 +145,14 @@ pub fn parallax(cfg: &CellConfig, seed: u64) -> anyhow::Result<bool> {
         HEIGHTS_M[1] * 100.0,
         if pass { "PASS" } else { "FAIL" }
     );
+    top_shares.sort_by(f64::total_cmp);
+    if let (Some(lo), false) = (top_shares.first(), top_shares.is_empty()) {
+        println!(
+            "  over each top's lattice of points (one ray can meet a false in-front reading of the sensor): within {AFTER_MAX_MM} mm on the measured depth {:.3} of the points at the least, {:.3} at the median object",
+            lo,
+            top_shares[top_shares.len() / 2]
+        );
+    }
     Ok(pass)
 }
 
