@@ -170,7 +170,7 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, first_seed: u64, 
             // A mix: perturbed ground-truth grasps (mostly good), and random grasps near
             // an object (often bad), so that both labels are well represented.
             let o = objs[r.below(objs.len() as u64) as usize];
-            let truth = truth_grasps(o, planner.robot.open_gap_m() - 0.004, cfg.planner.min_tcp_height_m);
+            let truth = truth_grasps(o, planner.robot.max_grasp_width_m(), cfg.planner.min_tcp_height_m);
             let g = if k % 2 == 0 && !truth.is_empty() {
                 let mut g = truth[r.below(truth.len() as u64) as usize].grasp.clone();
                 g.x_m += 0.006 * r.normal();
@@ -197,7 +197,7 @@ pub fn labels(cfg: &CellConfig, grasps: usize, threads: usize, first_seed: u64, 
                 continue;
             }
             let ex = arm.execute(&plan);
-            let success = ex.as_ref().is_ok_and(|e| e.outcome.held && e.outcome.invalid.is_none());
+            let success = ex.as_ref().is_ok_and(|e| e.outcome.succeeded());
             if verbose && !success && q >= params.robust_threshold {
                 let why = match &ex {
                     Ok(e) => e

@@ -8,7 +8,6 @@ use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 
 use glint_shared::config::CellConfig;
-use glint_shared::grasp_truth::truth_grasps;
 use glint_shared::keys::NodeName;
 use glint_shared::msg::{Grasp, ObjectSelection};
 
@@ -191,6 +190,9 @@ pub enum Eval {
         seed: u64,
         #[arg(long, default_value = "standard")]
         scenario: String,
+        /// The object sets, one category each (repeatable).
+        #[arg(long = "set", default_values_t = ["test-opaque".to_string(), "test-transparent".into(), "test-specular".into()])]
+        sets: Vec<String>,
         /// Use the configured router endpoint instead of a free loopback port.
         #[arg(long)]
         fixed_port: bool,
@@ -463,66 +465,58 @@ async fn wait_for_ctrl_c() {
     }
 }
 
+/// `glint grasp`: one attempt on a running cell through the attempt engine (no experiment,
+/// nothing recorded), with the grasp from a method, the truth, or the command line.
 async fn grasp(cfg: &CellConfig, a: &GraspArgs) -> anyhow::Result<bool> {
+    use crate::runner::attempt::{AttemptSpec, GraspSource, Outcome, SceneSource, TRUTH, attempt};
     let mut client = CellClient::connect(cfg, Duration::from_secs(5)).await?;
-    let scene = match a.seed {
-        Some(seed) => client.reset(seed, ObjectSelection::FromSet { set: a.set.clone(), count: a.objects }).await?,
-        None => client.scene().await.context("no scene: pass --seed to reset one")?,
+    let (seed, scene) = match a.seed {
+        Some(seed) => (seed, SceneSource::Reset(ObjectSelection::FromSet { set: a.set.clone(), count: a.objects })),
+        None => (client.scene().await.context("no scene: pass --seed to reset one")?.seed, SceneSource::Current),
     };
-    println!("scene seed {}: {} objects", scene.seed, scene.objects.iter().filter(|o| o.in_workspace).count());
-    if let Some(method) = &a.method {
-        let seed = a.seed.unwrap_or(scene.seed);
-        let r = crate::eval::attempt(&mut client, "standard", method, &a.policy, seed, scene.joints_rad).await?.1;
-        return Ok(match r {
-            Ok(o) => {
-                println!("outcome: {}", serde_json::to_string_pretty(&o).unwrap_or_default());
-                let ok = o.held && o.invalid.is_none();
-                println!(
-                    "summary: {method}: {}",
-                    if ok { format!("held {}", o.object_name.unwrap_or_default()) } else { "not held".into() }
-                );
-                ok
-            }
-            Err(why) => {
-                println!("summary: {method}: {why}");
-                false
-            }
-        });
-    }
-    let grasps: Vec<Grasp> = if a.truth {
-        let target = scene.objects.iter().find(|o| o.in_workspace).context("no object in the workspace")?;
-        let max_w = glint_shared::robot::Sawyer::load()?.open_gap_m() - 0.004;
-        println!("target {} at {:?}", target.spec.name, target.pose.position_m);
-        truth_grasps(target, max_w, cfg.planner.min_tcp_height_m).into_iter().take(8).map(|t| t.grasp).collect()
-    } else {
-        let (Some(x), Some(y)) = (a.x, a.y) else { bail!("give --x and --y, or --truth") };
-        vec![Grasp { x_m: x, y_m: y, angle_rad: a.angle, z_m: a.z, quality: None, ray_from_m: None }]
-    };
-    let mut last = None;
-    for g in grasps {
-        match client.plan(g.clone(), Some(scene.joints_rad)).await {
-            Ok(plan) => {
-                println!(
-                    "grasp x {:.3} y {:.3} angle {:.3} z {}: planned in {:.1} ms",
-                    g.x_m,
-                    g.y_m,
-                    g.angle_rad,
-                    g.z_m.map_or("guarded".into(), |z| format!("{z:.3}")),
-                    plan.planning_ms
-                );
-                let o = client.execute(plan).await?;
-                println!("outcome: {}", serde_json::to_string_pretty(&o).unwrap_or_default());
-                let ok = o.held && o.invalid.is_none();
-                println!(
-                    "summary: {}",
-                    if ok { format!("held {}", o.object_name.unwrap_or_default()) } else { "not held".into() }
-                );
-                return Ok(ok);
-            }
-            Err(e) => last = Some(e),
+    let source = match (&a.method, a.truth, a.x, a.y) {
+        (Some(m), _, _, _) => GraspSource::named(m, &a.policy, None),
+        (None, true, _, _) => GraspSource::Truth,
+        (None, false, Some(x), Some(y)) => {
+            GraspSource::Fixed(Grasp { x_m: x, y_m: y, angle_rad: a.angle, z_m: a.z, quality: None, ray_from_m: None })
         }
+        _ => bail!("give --method, --truth, or --x and --y"),
+    };
+    let spec = AttemptSpec { seed, scene, lighting: "standard".into(), source: source.clone() };
+    let robot = glint_shared::robot::Sawyer::load()?;
+    let timeouts = crate::runner::spec::Timeouts::default();
+    let at = match attempt(&mut client, &spec, &timeouts, &cfg.lighting, &robot, cfg.planner.min_tcp_height_m).await? {
+        Ok(at) => at,
+        Err(inc) => bail!("{}: {}", inc.step.as_str(), inc.reason),
+    };
+    println!("scene seed {}: {} objects", at.scene.seed, at.objects_present());
+    if source == GraspSource::Truth {
+        println!("target {}", at.first_object.as_deref().unwrap_or("(none)"));
     }
-    bail!("no grasp could be planned: {}", last.map(|e| e.to_string()).unwrap_or_default())
+    if let Some(g) = &at.grasp {
+        println!(
+            "grasp x {:.3} y {:.3} angle {:.3} z {}: planned in {:.1} ms",
+            g.x_m,
+            g.y_m,
+            g.angle_rad,
+            g.z_m.map_or("guarded".into(), |z| format!("{z:.3}")),
+            at.steps.plan_ms
+        );
+    }
+    if let Some(o) = &at.executed {
+        println!("outcome: {}", serde_json::to_string_pretty(o).unwrap_or_default());
+    }
+    let what = match &at.outcome {
+        Outcome::Held { object } => format!("held {}", object.as_deref().unwrap_or_default()),
+        other => other.reason(),
+    };
+    let by = match &source {
+        GraspSource::Method { method, .. } => format!("{method}: "),
+        GraspSource::Truth => format!("{TRUTH}: "),
+        GraspSource::Fixed(_) => String::new(),
+    };
+    println!("summary: {by}{what}");
+    Ok(at.outcome.success())
 }
 
 /// Runs the command line; the exit code is non-zero on error or a failed check.
@@ -589,11 +583,10 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Capture(a) => crate::camera::capture(&cfg, &a).await?,
         Command::Catalogue { out, scenario } => crate::camera::catalogue(&cfg, &out, &scenario)?,
-        Command::Eval(Eval::Isolated { method, policy, per_object, seed, scenario, fixed_port, explain }) => {
+        Command::Eval(Eval::Isolated { method, policy, per_object, seed, scenario, sets, fixed_port, explain }) => {
             if !fixed_port && cli.common.router.is_none() {
                 cfg.zenoh.router = format!("tcp/127.0.0.1:{}", cell::free_loopback_port()?);
             }
-            let sets = ["test-opaque", "test-transparent", "test-specular"].map(String::from).to_vec();
             crate::eval::isolated(
                 &cfg,
                 &crate::eval::EvalOptions { method, policy, per_object, seed, scenario, sets, explain },

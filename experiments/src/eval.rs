@@ -1,16 +1,18 @@
-//! `glint eval isolated`: success per test category through the whole cell over Zenoh
-//! (capture -> propose -> plan -> execute), each test object alone, several times.
+//! `glint eval isolated`: success per test category through the whole cell over Zenoh,
+//! each test object alone, several times: a thin front of the runner (an isolated
+//! experiment, an in-memory store), with `--explain` a pass over the rows it recorded.
 
-use std::time::Duration;
+use std::sync::{Arc, Mutex};
 
 use anyhow::Context;
 
 use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
-use glint_shared::msg::{Grasp, GraspOutcome, ObjectSelection};
+use glint_shared::msg::{Grasp, ObjectSelection};
 
-use crate::cell::{RunningCell, SIM_NODES};
-use crate::client::CellClient;
+use crate::runner::spec::{Experiment, PaperTable, PolicySpec, Protocol, Timeouts};
+use crate::runner::store::{AttemptRow, Store};
+use crate::runner::{Cells, execute};
 
 #[derive(Debug, Clone)]
 pub struct EvalOptions {
@@ -23,26 +25,6 @@ pub struct EvalOptions {
     /// Per attempt: what the depth camera gave on the object and where the grasp went
     /// (renders each scene once more in-process, with the frame's seed).
     pub explain: bool,
-}
-
-/// One attempt through the cell: capture, propose, plan, execute. Gives the proposed
-/// grasp (if any) and the outcome: `Err` when perception found no grasp or the planner
-/// refused it (a failed attempt, with the reason).
-pub async fn attempt(
-    client: &mut CellClient,
-    scenario: &str,
-    method: &str,
-    policy: &str,
-    seed: u64,
-    joints: [f64; 7],
-) -> anyhow::Result<(Option<Grasp>, Result<GraspOutcome, String>)> {
-    let frame = client.capture(scenario, Some(seed)).await.context("capture")?;
-    let p = client.propose(frame, method, policy, seed).await.context("propose")?;
-    let Some(g) = p.grasp else { return Ok((None, Err(format!("no grasp: {}", p.reason)))) };
-    match client.plan(g.clone(), Some(joints)).await {
-        Ok(plan) => Ok((Some(g), Ok(client.execute(plan).await.context("execute")?))),
-        Err(e) => Ok((Some(g), Err(format!("not planned: {e}")))),
-    }
 }
 
 /// What the depth camera gave on the one object of an isolated scene, and where the
@@ -115,61 +97,117 @@ pub fn mean_sd(v: &[f64]) -> (f64, f64) {
     (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt())
 }
 
+impl EvalOptions {
+    /// The experiment `glint eval isolated` hands to the runner: the isolated protocol, so
+    /// its scenes are those of `experiments/isolated.toml` at the same seed.
+    pub fn experiment(&self) -> Experiment {
+        let crop = (self.policy == "random-crop").then_some(glint_shared::msg::CropPolicy::PAPER);
+        Experiment {
+            name: "eval-isolated".into(),
+            protocol: Protocol::Isolated,
+            methods: vec![self.method.clone()],
+            sets: self.sets.clone(),
+            lighting: vec![self.scenario.clone()],
+            trials: self.per_object as u32,
+            seed: self.seed,
+            paper_table: PaperTable::None,
+            policy: PolicySpec {
+                name: self.policy.clone(),
+                crop_side_m: crop.map(|c| c.side_m),
+                threshold: crop.map(|c| c.threshold),
+                max_crops: crop.map(|c| c.max_crops),
+            },
+            clutter: None,
+            sampled: None,
+            timeouts: Timeouts::default(),
+        }
+    }
+}
+
+/// `--explain`: a pass over the recorded rows. Each attempt's scene is dropped again in
+/// this process from its seed (the cell is deterministic) and rendered once more with the
+/// frame's seed; what the depth camera gave on the object is set beside the grasp.
+struct Explainer {
+    renderer: glint_camera::Renderer,
+    cfg: CellConfig,
+    home: [f64; 7],
+}
+
+impl Explainer {
+    fn new(cfg: &CellConfig) -> anyhow::Result<Self> {
+        Ok(Self {
+            renderer: glint_camera::Renderer::new(cfg).context("camera for --explain")?,
+            cfg: cfg.clone(),
+            home: glint_planner::Planner::new(cfg).context("home pose for --explain")?.home,
+        })
+    }
+
+    fn explain(&self, r: &AttemptRow) -> anyhow::Result<Evidence> {
+        let target = r.target.clone().context("an isolated row without its object")?;
+        let mut arm = glint_arm::ArmSim::new(&self.cfg, self.home);
+        let scene = arm
+            .reset(r.seed, &ObjectSelection::Named { names: vec![target] })
+            .map_err(|e| anyhow::anyhow!("explain: reset: {e}"))?;
+        let frame = self.renderer.render_depth(&scene, r.seed).context("explain: render")?;
+        let g = r.grasp.map(|g| Grasp {
+            x_m: g.x_m,
+            y_m: g.y_m,
+            angle_rad: g.angle_rad,
+            z_m: g.z_m,
+            quality: None,
+            ray_from_m: None,
+        });
+        Ok(evidence(&frame, &self.renderer.model, g.as_ref()))
+    }
+}
+
 pub async fn isolated(cfg: &CellConfig, o: &EvalOptions) -> anyhow::Result<bool> {
-    let mut cell = RunningCell::start(cfg, &SIM_NODES).await?;
-    cell.wait_ready(cfg, &SIM_NODES, Duration::from_secs(30)).await?;
-    let mut client = CellClient::connect(cfg, Duration::from_secs(5)).await?;
-    let cat = Catalogue::standard();
-    let renderer =
-        if o.explain { Some(glint_camera::Renderer::new(cfg).context("camera for --explain")?) } else { None };
+    let e = o.experiment();
+    e.validate(cfg)?;
+    let store = Arc::new(Mutex::new(Store::in_memory(&e)?));
     let t0 = std::time::Instant::now();
+    execute(cfg, &e, store.clone(), Cells::Local(1), None, &indicatif::ProgressBar::hidden()).await?;
+    let rows = store.lock().map_err(|_| anyhow::anyhow!("store poisoned"))?.attempts()?;
+    let explainer = if o.explain { Some(Explainer::new(cfg)?) } else { None };
+    let cat = Catalogue::standard();
     let mut rates = Vec::new();
     for set in &o.sets {
         let objects = cat.set(set).with_context(|| format!("unknown set {set}"))?;
-        let (mut ok, mut n) = (0usize, 0usize);
-        // Trial t is attempt t on every object of the set (the paper's trials).
-        let mut per_trial = vec![(0usize, 0usize); o.per_object];
+        let mine: Vec<&AttemptRow> = rows.iter().filter(|r| &r.key.set == set).collect();
+        let (ok, n) = (mine.iter().filter(|r| r.success).count(), mine.len());
         let mut explained: Vec<(Evidence, f64, bool)> = Vec::new();
+        // Attempt i of a trial is object i of the set; trial t its t-th attempt.
         for (i, obj) in objects.iter().enumerate() {
-            let mut line = String::new();
-            for (t, trial) in per_trial.iter_mut().enumerate() {
-                let seed = o.seed + 1000 * i as u64 + t as u64;
-                let scene = client
-                    .reset(seed, ObjectSelection::Named { names: vec![obj.name.clone()] })
-                    .await
-                    .context("reset")?;
-                let (g, r) = attempt(&mut client, &o.scenario, &o.method, &o.policy, seed, scene.joints_rad).await?;
-                let good = matches!(&r, Ok(out) if out.held && out.invalid.is_none());
-                ok += good as usize;
-                n += 1;
-                trial.0 += good as usize;
-                trial.1 += 1;
-                line.push(if good { '+' } else { '.' });
-                if let Some(renderer) = &renderer {
-                    // The camera node renders the same scene with the same seed.
-                    let frame = renderer.render_depth(&scene, seed).context("explain: render")?;
-                    let e = evidence(&frame, &renderer.model, g.as_ref());
-                    let why = match &r {
-                        Ok(_) if good => "held".to_string(),
-                        Ok(out) => out.invalid.clone().unwrap_or_else(|| "not held".into()),
-                        Err(e) => e.clone(),
-                    };
+            let mut attempts: Vec<&&AttemptRow> = mine.iter().filter(|r| r.attempt as usize == i).collect();
+            attempts.sort_by_key(|r| r.key.trial);
+            let line: String = attempts.iter().map(|r| if r.success { '+' } else { '.' }).collect();
+            if let Some(x) = &explainer {
+                for r in &attempts {
+                    let ev = x.explain(r)?;
+                    let why = if r.success { "held" } else { &r.reason };
                     println!(
-                        "    {} seed {seed}: depth on {:.2} of the object, within 1 cm {:.2}; grasp centre {} with {:?} depth, z {}: {why}",
+                        "    {} seed {}: depth on {:.2} of the object, within 1 cm {:.2}; grasp centre {} with {:?} depth, z {}: {why}",
                         obj.name,
-                        e.with_depth,
-                        e.within,
-                        if e.centre_on_object { "on the object" } else { "off the object" },
-                        e.centre,
-                        g.as_ref().and_then(|g| g.z_m).map_or("guarded".into(), |z| format!("{:.3} m", z)),
+                        r.seed,
+                        ev.with_depth,
+                        ev.within,
+                        if ev.centre_on_object { "on the object" } else { "off the object" },
+                        ev.centre,
+                        r.grasp.and_then(|g| g.z_m).map_or("guarded".into(), |z| format!("{z:.3} m")),
                     );
-                    explained.push((e, obj.material.roughness, good));
+                    explained.push((ev, obj.material.roughness, r.success));
                 }
             }
             println!("  {:<28} {line}", obj.name);
         }
         let rate = ok as f64 / n.max(1) as f64;
-        let (mean, sd) = mean_sd(&per_trial.iter().map(|(k, m)| *k as f64 / (*m).max(1) as f64).collect::<Vec<_>>());
+        let per_trial: Vec<f64> = (0..o.per_object as u32)
+            .map(|t| {
+                let of: Vec<_> = mine.iter().filter(|r| r.key.trial == t).collect();
+                of.iter().filter(|r| r.success).count() as f64 / of.len().max(1) as f64
+            })
+            .collect();
+        let (mean, sd) = mean_sd(&per_trial);
         println!("{set:<18} {ok}/{n} = {rate:.3}; over {} trials {mean:.3} +- {sd:.3}", per_trial.len());
         if !explained.is_empty() {
             let by = |f: &dyn Fn(&(Evidence, f64, bool)) -> String| {
@@ -193,7 +231,6 @@ pub async fn isolated(cfg: &CellConfig, o: &EvalOptions) -> anyhow::Result<bool>
         }
         rates.push((set.clone(), rate, n));
     }
-    cell.stop().await;
     let opaque = rates.iter().find(|r| r.0 == "test-opaque").map(|r| r.1);
     let pass = opaque.is_some_and(|r| r >= 0.85) && o.per_object >= 5;
     println!(

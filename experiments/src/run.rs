@@ -1,21 +1,19 @@
-//! `glint run`: the newcomer's main job. Starts a whole simulated cell in this process
-//! (router, camera, perception, planner and arm, each on its own loopback Zenoh session),
-//! then acts as the experiment runner over Zenoh: for each trial it resets the scene with
-//! seeded objects, and either captures a frame and asks perception for a grasp
-//! (`--method fc-gqcnn`, the default) or takes the ground-truth grasp from the published
-//! scene (`--method truth`), asks the planner for a plan and the arm to execute it, and
-//! prints the outcome and a per-set summary.
+//! `glint run`: the newcomer's main job, a thin front of the runner. It builds a sampled
+//! experiment (one attempt per trial, on a scene of `--objects` objects that the cell draws
+//! from `--set` by the trial's seed `--seed + i`), starts a whole simulated cell in this
+//! process (router, camera, perception, planner and arm, each on its own loopback Zenoh
+//! session) and hands the experiment to the runner with an in-memory store; the grasp
+//! comes from a perception method on a captured frame (`--method fc-gqcnn`, the default)
+//! or from the scene's ground truth (`--method truth`). It prints each attempt's outcome
+//! and a summary.
 
-use std::time::Duration;
-
-use anyhow::Context;
+use std::sync::{Arc, Mutex};
 
 use glint_shared::config::CellConfig;
-use glint_shared::grasp_truth::truth_grasps;
-use glint_shared::msg::ObjectSelection;
 
-use crate::cell::{RunningCell, SIM_NODES};
-use crate::client::CellClient;
+use crate::runner::spec::{Experiment, PaperTable, PolicySpec, Protocol, SampledSpec, Timeouts};
+use crate::runner::store::{AttemptRow, Store};
+use crate::runner::{Cells, execute};
 
 #[derive(Debug, Clone)]
 pub struct RunOptions {
@@ -28,80 +26,63 @@ pub struct RunOptions {
     pub record: Option<std::path::PathBuf>,
 }
 
-/// Returns false when the recording (with `record`) lacks messages the nodes published.
-pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<bool> {
-    let mut cell = RunningCell::start(cfg, &SIM_NODES).await?;
-    cell.wait_ready(cfg, &SIM_NODES, Duration::from_secs(20)).await?;
-    let recorder = match &opts.record {
-        Some(dir) => Some(crate::record::Background::start(cfg, dir, false).await?),
-        None => None,
-    };
-    let mut client = CellClient::connect(cfg, Duration::from_secs(5)).await?;
-    println!("cell {} up on {}: nodes {:?}", cfg.cell.id, cfg.zenoh.router, client.live_nodes().await?);
-    let max_w = glint_shared::robot::Sawyer::load()?.open_gap_m() - 0.004;
-    let (mut held, mut tried) = (0usize, 0usize);
-    let t0 = std::time::Instant::now();
-    for i in 0..opts.attempts {
-        let seed = opts.seed + i as u64;
-        let scene = client
-            .reset(seed, ObjectSelection::FromSet { set: opts.set.clone(), count: opts.objects })
-            .await
-            .with_context(|| format!("reset seed {seed}"))?;
-        let Some(target) = scene.objects.iter().find(|o| o.in_workspace) else {
-            println!("trial {i:>3} seed {seed}: no object left in the workspace");
-            continue;
-        };
-        let mut outcome = None;
-        let mut refusal = String::from("no width of the object fits the gripper");
-        if opts.method == "truth" {
-            for c in truth_grasps(target, max_w, cfg.planner.min_tcp_height_m).into_iter().take(8) {
-                match client.plan(c.grasp.clone(), Some(scene.joints_rad)).await {
-                    Ok(plan) => {
-                        outcome = Some(client.execute(plan).await.context("execute")?);
-                        break;
-                    }
-                    Err(e) => refusal = e.to_string(),
-                }
-            }
-        } else {
-            match crate::eval::attempt(&mut client, "standard", &opts.method, "argmax", seed, scene.joints_rad).await?.1
-            {
-                Ok(o) => outcome = Some(o),
-                Err(why) => refusal = why,
-            }
-        }
-        tried += 1;
-        match outcome {
-            Some(o) => {
-                let ok = o.held && o.invalid.is_none();
-                held += ok as usize;
-                println!(
-                    "trial {i:>3} seed {seed}: {:<28} {} (sim {:.2} s, {:.0} ms wall)",
-                    target.spec.name,
-                    if ok {
-                        "held and removed".to_string()
-                    } else {
-                        o.invalid.clone().unwrap_or_else(|| "not held".into())
-                    },
-                    o.sim_time_s,
-                    o.wall_ms
-                );
-            }
-            None => println!("trial {i:>3} seed {seed}: {:<28} not planned: {refusal}", target.spec.name),
+impl RunOptions {
+    /// The experiment `glint run` hands to the runner.
+    pub fn experiment(&self) -> Experiment {
+        Experiment {
+            name: "run".into(),
+            protocol: Protocol::Sampled,
+            methods: vec![self.method.clone()],
+            sets: vec![self.set.clone()],
+            lighting: vec!["standard".into()],
+            trials: self.attempts as u32,
+            seed: self.seed,
+            paper_table: PaperTable::None,
+            policy: PolicySpec { name: "argmax".into(), crop_side_m: None, threshold: None, max_crops: None },
+            clutter: None,
+            sampled: Some(SampledSpec { objects: self.objects }),
+            timeouts: Timeouts::default(),
         }
     }
+}
+
+/// One attempt's line: the object, what became of it, the simulated and the wall time.
+pub fn row_line(r: &AttemptRow) -> String {
+    format!(
+        "trial {:>3} seed {}: {:<28} {} (sim {:.2} s, {:.0} ms wall)",
+        r.key.trial,
+        r.seed,
+        r.target.as_deref().unwrap_or("(no object in the workspace)"),
+        if r.success { "held and removed" } else { &r.reason },
+        r.sim_time_s,
+        r.wall_ms
+    )
+}
+
+/// Returns whether the run completed (a recording, with `record`, holds every message).
+pub async fn run(cfg: &CellConfig, opts: &RunOptions) -> anyhow::Result<bool> {
+    let e = opts.experiment();
+    e.validate(cfg)?;
+    let store = Arc::new(Mutex::new(Store::in_memory(&e)?));
+    let t0 = std::time::Instant::now();
+    let report =
+        execute(cfg, &e, store.clone(), Cells::Local(1), opts.record.as_deref(), &indicatif::ProgressBar::hidden())
+            .await?;
+    let rows = store.lock().map_err(|_| anyhow::anyhow!("store poisoned"))?.attempts()?;
+    println!("cell {} on {}: {} attempts", cfg.cell.id, cfg.zenoh.router, rows.len());
+    for r in &rows {
+        println!("{}", row_line(r));
+    }
+    let held = rows.iter().filter(|r| r.success).count();
     let secs = t0.elapsed().as_secs_f64();
     println!(
-        "summary: {held}/{tried} {} grasps held on set {} ({:.1}%), {:.2} s per attempt over Zenoh",
+        "summary: {held}/{} {} grasps held on set {} ({:.1}%), {:.2} s per attempt over Zenoh ({} incidents)",
+        rows.len(),
         opts.method,
         opts.set,
-        100.0 * held as f64 / tried.max(1) as f64,
-        secs / tried.max(1) as f64
+        100.0 * held as f64 / rows.len().max(1) as f64,
+        secs / rows.len().max(1) as f64,
+        report.incidents
     );
-    let complete = match recorder {
-        Some(r) => r.finish().await?,
-        None => true,
-    };
-    cell.stop().await;
-    Ok(complete)
+    Ok(true)
 }

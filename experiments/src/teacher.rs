@@ -112,7 +112,7 @@ pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
                 break;
             }
             let o = objs[r.below(objs.len() as u64) as usize];
-            let truth = truth_grasps(o, planner.robot.open_gap_m() - 0.004, min_tcp);
+            let truth = truth_grasps(o, planner.robot.max_grasp_width_m(), min_tcp);
             let kind = SampleKind::of(k);
             let (x, y, angle, zb) = if kind == SampleKind::Truth && !truth.is_empty() {
                 let t = &truth[r.below(truth.len() as u64) as usize].grasp;

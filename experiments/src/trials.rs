@@ -35,7 +35,7 @@ pub struct Trial {
 
 impl Trial {
     pub fn success(&self) -> bool {
-        matches!(&self.outcome, Ok(o) if o.held && o.invalid.is_none())
+        matches!(&self.outcome, Ok(o) if o.succeeded())
     }
 }
 
@@ -52,7 +52,7 @@ pub fn scripted_attempt(cfg: &CellConfig, planner: &Planner, object: &str, seed:
     let Some(obj) = scene.objects.iter().find(|o| o.in_workspace) else {
         return fail(None, "the object fell out of the workspace".into());
     };
-    let max_w = planner.robot.open_gap_m() - 0.004;
+    let max_w = planner.robot.max_grasp_width_m();
     let candidates = truth_grasps(obj, max_w, cfg.planner.min_tcp_height_m);
     if candidates.is_empty() {
         return fail(None, "no width of the object fits the gripper".into());
@@ -61,7 +61,7 @@ pub fn scripted_attempt(cfg: &CellConfig, planner: &Planner, object: &str, seed:
     // The first candidate the planner accepts (a wall may block the narrowest).
     let mut chosen = None;
     let mut refusal = String::new();
-    for c in candidates.iter().take(8) {
+    for c in candidates.iter().take(crate::runner::attempt::TRUTH_CANDIDATES) {
         let mut g = c.grasp.clone();
         shape_grasp(&mut g, kind, seed, planner, &scene, cfg);
         match planner.plan(&g, Some(start)) {

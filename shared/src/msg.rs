@@ -266,6 +266,13 @@ pub struct GraspOutcome {
 }
 message!(GraspOutcome, "GraspOutcome");
 
+impl GraspOutcome {
+    /// A success: an object held, and nothing made the attempt invalid.
+    pub fn succeeded(&self) -> bool {
+        self.held && self.invalid.is_none()
+    }
+}
+
 /// camera/capture request.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CaptureRequest {

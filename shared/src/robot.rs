@@ -209,6 +209,15 @@ impl Sawyer {
         self.closed_gap_m + 2.0 * self.finger_travel_m
     }
 
+    /// The widest object width a truth grasp is placed across: the open gap less
+    /// [`Self::GRASP_CLEARANCE_M`], so the pads clear the object while they descend.
+    pub fn max_grasp_width_m(&self) -> f64 {
+        self.open_gap_m() - Self::GRASP_CLEARANCE_M
+    }
+
+    /// Clearance between an object and the open pads, m (2 mm each side).
+    pub const GRASP_CLEARANCE_M: f64 = 0.004;
+
     /// Forward kinematics in the robot base frame.
     pub fn fk(&self, q: &[f64; DOF]) -> ArmFk {
         let mut links = [Isometry3::identity(); 9];

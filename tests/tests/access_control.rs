@@ -99,7 +99,7 @@ fn only_the_planner_and_runner_identities_move_the_arm_and_strangers_are_refused
             .await
             .expect("the runner may reset");
         let target = scene.objects.iter().find(|o| o.in_workspace).expect("an object");
-        let max_w = glint_shared::robot::Sawyer::load().expect("model").open_gap_m() - 0.004;
+        let max_w = glint_shared::robot::Sawyer::load().expect("model").max_grasp_width_m();
         let mut plan = None;
         for c in glint_shared::grasp_truth::truth_grasps(target, max_w, cfg.planner.min_tcp_height_m) {
             if let Ok(p) = runner.plan(c.grasp, Some(scene.joints_rad)).await {

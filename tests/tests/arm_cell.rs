@@ -16,7 +16,7 @@ fn attempt(cfg: &CellConfig, planner: &Planner, seed: u64, objects: ObjectSelect
     let mut arm = ArmSim::new(cfg, planner.home);
     let scene = arm.reset(seed, &objects).expect("reset");
     // The first object with a ground-truth grasp that plans (one may lie against a wall).
-    let max_w = planner.robot.open_gap_m() - 0.004;
+    let max_w = planner.robot.max_grasp_width_m();
     let plan = scene
         .objects
         .iter()
@@ -60,7 +60,7 @@ fn same_seed_gives_bit_identical_outcomes_and_poses() {
 fn ground_truth_grasp_on_a_box_holds_and_removes_it() {
     let (cfg, planner) = setup();
     let o = attempt(&cfg, &planner, 5, ObjectSelection::Named { names: vec!["opaque-008-box".into()] });
-    assert!(o.held && o.invalid.is_none(), "{o:?}");
+    assert!(o.succeeded(), "{o:?}");
     assert!(o.removed, "a held object is carried out of the workspace");
     assert_eq!(o.object_name.as_deref(), Some("opaque-008-box"));
 }

@@ -1,5 +1,6 @@
 //! Experiments as files, run over Zenoh, recorded in SQLite, reported as tables.
 //!
+//! - [`attempt`]: the one attempt engine (every grasp attempt's steps, in one place);
 //! - [`spec`]: the experiment files (`experiments/*.toml`), validated;
 //! - [`protocol`]: trials as pure state machines (which attempt next, stop rules);
 //! - [`store`]: the attempt records (SQLite, WAL, one transaction per attempt);
@@ -8,6 +9,7 @@
 //! - [`report`]: tables (Markdown, CSV) and plots with the paper's numbers beside;
 //! - [`claims`]: the combined report, with the paper's qualitative claims checked.
 
+pub mod attempt;
 pub mod claims;
 pub mod paper;
 pub mod protocol;
@@ -18,6 +20,7 @@ pub mod store;
 pub mod work;
 
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::Context;
@@ -54,7 +57,38 @@ pub async fn run_file(
 ) -> anyhow::Result<()> {
     let e = spec::Experiment::load(file, cfg)?;
     let db = db.map(Path::to_path_buf).unwrap_or_else(|| default_db(&e));
-    let store = store::Store::open(&db, &e)?;
+    let store = Arc::new(Mutex::new(store::Store::open(&db, &e)?));
+    let t0 = std::time::Instant::now();
+    let bar = crate::teacher::bar(0, &format!("{} trials", e.name));
+    let r = execute(cfg, &e, store, cells, record, &bar).await;
+    bar.finish_and_clear();
+    let r = r?;
+    println!(
+        "{}: {} attempts recorded now ({} before) over {} trials on cells {:?}, {} incidents, {:.0} s -> {}",
+        e.name,
+        r.attempts_recorded,
+        r.attempts_before,
+        r.trials,
+        r.cells_used,
+        r.incidents,
+        t0.elapsed().as_secs_f64(),
+        db.display()
+    );
+    Ok(())
+}
+
+/// Runs experiment `e` on `cells` to the end, recording into `store` (which the caller
+/// shares, to read the rows back); `record`: also record every message into that folder
+/// as MCAP. Every command that makes attempts comes through here or, for a lone attempt
+/// outside any experiment (`glint grasp`), through [`attempt::attempt`] directly.
+pub async fn execute(
+    cfg: &CellConfig,
+    e: &spec::Experiment,
+    store: Arc<Mutex<store::Store>>,
+    cells: Cells,
+    record: Option<&Path>,
+    bar: &indicatif::ProgressBar,
+) -> anyhow::Result<work::RunReport> {
     let local = match cells {
         Cells::Local(n) => {
             let mut cell = RunningCell::start(cfg, &SIM_NODES).await?;
@@ -79,10 +113,7 @@ pub async fn run_file(
         None => None,
     };
     let session = glint_shared::bus::open_client(&cfg.zenoh, Duration::from_secs(10)).await.context("the runner")?;
-    let bar = crate::teacher::bar(0, &format!("{} trials", e.name));
-    let t0 = std::time::Instant::now();
-    let result = work::run(&e, cfg, session.clone(), store, &bar).await;
-    bar.finish_and_clear();
+    let result = work::run(e, cfg, session.clone(), store, bar).await;
     // The recorder asks every node (the runner's stats on this session too) for its counts
     // before anything closes.
     let recorded = match recorder {
@@ -97,16 +128,5 @@ pub async fn run_file(
     if let Some(rec) = recorded {
         anyhow::ensure!(rec?, "the recording lacks messages the nodes published (listed above)");
     }
-    println!(
-        "{}: {} attempts recorded now ({} before) over {} trials on cells {:?}, {} incidents, {:.0} s -> {}",
-        e.name,
-        r.attempts_recorded,
-        r.attempts_before,
-        r.trials,
-        r.cells_used,
-        r.incidents,
-        t0.elapsed().as_secs_f64(),
-        db.display()
-    );
-    Ok(())
+    Ok(r)
 }

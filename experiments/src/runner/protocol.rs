@@ -2,6 +2,7 @@
 //! seed and objects, and when the trial stops. No Zenoh and no clock: the runner feeds in
 //! outcomes (live, or read back from the database on resume) and asks what is next.
 
+use glint_shared::msg::ObjectSelection;
 use glint_shared::rng::Rng;
 
 use super::spec::{Experiment, Protocol};
@@ -43,6 +44,19 @@ pub struct AttemptPlan {
     pub index: u32,
     pub seed: u64,
     pub objects: Vec<String>,
+    /// Sampled: the set and how many of its objects the cell draws by the seed (`objects`
+    /// is then empty).
+    pub draw: Option<(String, u32)>,
+}
+
+impl AttemptPlan {
+    /// The reset's object selection.
+    pub fn selection(&self) -> ObjectSelection {
+        match &self.draw {
+            Some((set, count)) => ObjectSelection::FromSet { set: set.clone(), count: *count },
+            None => ObjectSelection::Named { names: self.objects.clone() },
+        }
+    }
 }
 
 /// What an attempt came to, as far as the protocol cares.
@@ -68,6 +82,8 @@ pub enum Stop {
     AllOutside,
     /// Clutter: the experiment's cap on attempts.
     AttemptCap(u32),
+    /// Sampled: the trial's one attempt made.
+    OneAttempt,
 }
 
 impl Stop {
@@ -78,6 +94,7 @@ impl Stop {
             Self::ConsecutiveFailures(n) => format!("{n} consecutive failures"),
             Self::AllOutside => "all remaining objects outside the workspace".into(),
             Self::AttemptCap(n) => format!("attempt cap {n}"),
+            Self::OneAttempt => "one attempt".into(),
         }
     }
 }
@@ -97,12 +114,20 @@ pub struct TrialState {
     pub objects: u32,
     max_failures: u32,
     max_attempts: u32,
+    /// Sampled: the set and the objects the cell draws from it.
+    draw: Option<(String, u32)>,
 }
 
 /// Seeds of isolated attempts: object i of trial t gets `seed + 1000 i + t`, the seeds of
 /// `glint eval isolated`, so both give the same scenes.
 pub fn isolated_seed(base: u64, object: u32, trial: u32) -> u64 {
     base + 1000 * object as u64 + trial as u64
+}
+
+/// Seed of sampled trial t: `seed + t`, the seeds of `glint run`, so both give the same
+/// scenes.
+pub fn sampled_seed(base: u64, trial: u32) -> u64 {
+    base + trial as u64
 }
 
 /// Seed of clutter attempt a of trial t: its own stream, apart from the isolated seeds.
@@ -127,8 +152,10 @@ impl TrialState {
                 take.sort_unstable();
                 (take.into_iter().map(|i| set_objects[i].clone()).collect(), c.consecutive_failures, c.max_attempts)
             }
+            (Protocol::Sampled, _) => (Vec::new(), u32::MAX, 1),
             _ => (set_objects.to_vec(), u32::MAX, set_objects.len() as u32),
         };
+        let draw = e.sampled.as_ref().filter(|_| e.protocol == Protocol::Sampled).map(|s| (key.set.clone(), s.objects));
         Self {
             protocol: e.protocol,
             seed: e.seed,
@@ -140,6 +167,7 @@ impl TrialState {
             consecutive_failures: 0,
             max_failures,
             max_attempts,
+            draw,
         }
     }
 
@@ -154,9 +182,16 @@ impl TrialState {
                 index,
                 seed: isolated_seed(self.seed, index, trial),
                 objects: vec![self.set_objects[index as usize].clone()],
+                draw: None,
             },
-            Protocol::Clutter => {
-                AttemptPlan { index, seed: clutter_seed(self.seed, trial, index), objects: self.remaining.clone() }
+            Protocol::Clutter => AttemptPlan {
+                index,
+                seed: clutter_seed(self.seed, trial, index),
+                objects: self.remaining.clone(),
+                draw: None,
+            },
+            Protocol::Sampled => {
+                AttemptPlan { index, seed: sampled_seed(self.seed, trial), objects: vec![], draw: self.draw.clone() }
             }
         })
     }
@@ -179,6 +214,7 @@ impl TrialState {
     pub fn stop(&self) -> Option<Stop> {
         match self.protocol {
             Protocol::Isolated => (self.attempts as usize >= self.set_objects.len()).then_some(Stop::EveryObjectTried),
+            Protocol::Sampled => (self.attempts >= self.max_attempts).then_some(Stop::OneAttempt),
             Protocol::Clutter => {
                 if self.remaining.is_empty() {
                     Some(if self.successes == self.objects { Stop::AllGrasped } else { Stop::AllOutside })
@@ -197,7 +233,7 @@ impl TrialState {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runner::spec::{ClutterSpec, PAPER_CONSECUTIVE_FAILURES, PolicySpec, Timeouts};
+    use crate::runner::spec::{ClutterSpec, PAPER_CONSECUTIVE_FAILURES, PolicySpec, SampledSpec, Timeouts};
 
     fn experiment(protocol: Protocol, objects: u32) -> Experiment {
         Experiment {
@@ -215,6 +251,7 @@ mod tests {
                 consecutive_failures: PAPER_CONSECUTIVE_FAILURES,
                 max_attempts: 20,
             }),
+            sampled: (protocol == Protocol::Sampled).then_some(SampledSpec { objects }),
             timeouts: Timeouts::default(),
         }
     }
@@ -300,5 +337,19 @@ mod tests {
         assert_eq!(all, names(15), "the whole set, in set order");
         let p = TrialState::new(&e, &key(2), &names(15)).next(2).expect("first");
         assert_eq!(p.seed, clutter_seed(11, 2, 0));
+    }
+
+    #[test]
+    fn a_sampled_trial_is_one_attempt_on_a_scene_the_cell_draws_by_the_trials_seed() {
+        let e = experiment(Protocol::Sampled, 3);
+        for trial in 0..4 {
+            let mut st = TrialState::new(&e, &key(trial), &names(15));
+            let p = st.next(trial).expect("one attempt");
+            assert_eq!((p.index, p.seed), (0, e.seed + trial as u64), "glint run's seeds");
+            assert_eq!(p.selection(), ObjectSelection::FromSet { set: "test-opaque".into(), count: 3 });
+            st.apply(&AttemptResult { success: false, held: None, outside: vec![] });
+            assert_eq!(st.stop(), Some(Stop::OneAttempt));
+            assert!(st.next(trial).is_none());
+        }
     }
 }

@@ -91,7 +91,7 @@ pub fn cells(e: &Experiment, rows: &[AttemptRow]) -> Vec<Cell> {
                     cleared,
                     mpph_sim: if sim_h > 0.0 { ok as f64 / sim_h } else { 0.0 },
                     mpph_wall: if wall_h > 0.0 { ok as f64 / wall_h } else { 0.0 },
-                    planning_ms: median(mine.iter().map(|r| r.step_ms[2] + r.step_ms[3]).collect()),
+                    planning_ms: median(mine.iter().map(|r| r.steps.propose_ms + r.steps.plan_ms).collect()),
                     shadow_grasps: mine.iter().filter(|r| r.shadow_grasp).count(),
                     proposed: mine.iter().filter(|r| r.grasp.is_some()).count(),
                     predicted: {
@@ -193,14 +193,14 @@ pub fn markdown(e: &Experiment, cells: &[Cell], shadows: &[&AttemptRow], inciden
     let _ =
         writeln!(s, "\nShadow grasps (centre on no object, in an object's shadow from the lamp): {}.", shadows.len());
     for r in shadows {
-        let g = r.grasp.unwrap_or([None; 4]);
+        let (x, y) = r.grasp.map_or((f64::NAN, f64::NAN), |g| (g.x_m, g.y_m));
         let _ = writeln!(
             s,
             "- {} attempt {}: grasp at ({:.3}, {:.3}) m, {}",
             r.key,
             r.attempt,
-            g[0].unwrap_or(f64::NAN),
-            g[1].unwrap_or(f64::NAN),
+            x,
+            y,
             if r.success { "held" } else { "failed" }
         );
     }
@@ -348,7 +348,9 @@ pub fn write(db: &Path, out: &Path) -> anyhow::Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::runner::attempt::StepTimes;
     use crate::runner::protocol::TrialKey;
+    use crate::runner::store::RowGrasp;
 
     fn row(method: &str, set: &str, trial: u32, attempt: u32, success: bool) -> AttemptRow {
         AttemptRow {
@@ -358,7 +360,7 @@ mod tests {
             objects_present: 1,
             target: None,
             // The first attempt of a trial found a grasp (predicted 0.6), the others none.
-            grasp: (attempt == 0).then_some([Some(0.0), Some(0.0), Some(0.0), None]),
+            grasp: (attempt == 0).then_some(RowGrasp { x_m: 0.0, y_m: 0.0, angle_rad: 0.0, z_m: None }),
             predicted: (attempt == 0).then_some(0.6),
             crops: 0,
             success,
@@ -369,7 +371,7 @@ mod tests {
             sim_time_s: 10.0,
             shadow_grasp: !success && attempt == 1,
             cell: "c".into(),
-            step_ms: [0.0, 0.0, 100.0, 20.0, 0.0],
+            steps: StepTimes { propose_ms: 100.0, plan_ms: 20.0, ..Default::default() },
             wall_ms: 2000.0,
         }
     }

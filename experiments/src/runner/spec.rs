@@ -42,8 +42,18 @@ pub struct Experiment {
     pub policy: PolicySpec,
     #[serde(default)]
     pub clutter: Option<ClutterSpec>,
+    /// Left out of the stored form when absent, so the hashes of earlier files stay.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sampled: Option<SampledSpec>,
     #[serde(default)]
     pub timeouts: Timeouts,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SampledSpec {
+    /// Objects the cell draws from the set for each trial's scene.
+    pub objects: u32,
 }
 
 fn standard_lighting() -> Vec<String> {
@@ -57,6 +67,9 @@ pub enum Protocol {
     Isolated,
     /// A trial is a scene of `clutter.objects` objects grasped until a stop rule holds.
     Clutter,
+    /// A trial is one attempt on a scene of `sampled.objects` objects of the set, which the
+    /// cell draws by the trial's seed (`glint run`'s scenes).
+    Sampled,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -146,10 +159,14 @@ impl Experiment {
             bail!(bad("methods", "empty"));
         }
         for m in &self.methods {
-            if !glint_perception::propose::METHODS.contains(&m.as_str()) {
+            if m != super::attempt::TRUTH && !glint_perception::propose::METHODS.contains(&m.as_str()) {
                 bail!(bad(
                     "methods",
-                    format!("unknown method {m:?} (known: {:?})", glint_perception::propose::METHODS)
+                    format!(
+                        "unknown method {m:?} (known: {:?}, or {:?} for the scene's ground truth)",
+                        glint_perception::propose::METHODS,
+                        super::attempt::TRUTH
+                    )
                 ));
             }
         }
@@ -243,7 +260,19 @@ impl Experiment {
                     ));
                 }
             }
-            (Protocol::Isolated, None) => {}
+            (Protocol::Isolated | Protocol::Sampled, None) => {}
+            (Protocol::Sampled, Some(_)) => bail!(bad("clutter", "only for protocol = \"clutter\"")),
+        }
+        match (self.protocol, &self.sampled) {
+            (Protocol::Sampled, None) => bail!(bad("sampled", "missing (objects)")),
+            (Protocol::Sampled, Some(s)) => {
+                let smallest = self.sets.iter().filter_map(|s| cat.set(s)).map(|s| s.len()).min().unwrap_or(0);
+                if s.objects == 0 || s.objects as usize > smallest {
+                    bail!(bad("sampled.objects", format!("{} is outside 1..={smallest} (the sets' size)", s.objects)));
+                }
+            }
+            (_, Some(_)) => bail!(bad("sampled", "only for protocol = \"sampled\"")),
+            (_, None) => {}
         }
         Ok(())
     }

@@ -7,6 +7,7 @@ use std::path::Path;
 use anyhow::{Context, bail};
 use rusqlite::{Connection, OptionalExtension, params};
 
+use super::attempt::StepTimes;
 use super::protocol::{AttemptResult, TrialKey};
 use super::spec::Experiment;
 
@@ -69,8 +70,8 @@ pub struct AttemptRow {
     pub objects_present: u32,
     /// Isolated: the object; clutter: none.
     pub target: Option<String>,
-    /// The grasp (x, y, angle, z or `None` for the guarded descent), when there was one.
-    pub grasp: Option<[Option<f64>; 4]>,
+    /// The grasp, when there was one.
+    pub grasp: Option<RowGrasp>,
     pub predicted: Option<f64>,
     pub crops: u32,
     pub success: bool,
@@ -84,16 +85,32 @@ pub struct AttemptRow {
     /// The grasp centre lay in an object's shadow and on no object (see the runner).
     pub shadow_grasp: bool,
     pub cell: String,
-    /// Wall time per step: reset, capture, propose, plan, execute; and the whole attempt.
-    pub step_ms: [f64; 5],
+    /// Wall time per step, and of the whole attempt.
+    pub steps: StepTimes,
     pub wall_ms: f64,
+}
+
+/// A recorded grasp: centre, closing-axis angle, and the TCP height (`None`: a guarded
+/// descent).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RowGrasp {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub angle_rad: f64,
+    pub z_m: Option<f64>,
+}
+
+impl From<&glint_shared::msg::Grasp> for RowGrasp {
+    fn from(g: &glint_shared::msg::Grasp) -> Self {
+        Self { x_m: g.x_m, y_m: g.y_m, angle_rad: g.angle_rad, z_m: g.z_m }
+    }
 }
 
 impl AttemptRow {
     /// The row without what depends on the machine rather than on the seeds: the cell that
     /// ran it and the wall times (to compare runs).
     pub fn outcome_only(&self) -> Self {
-        Self { cell: String::new(), step_ms: [0.0; 5], wall_ms: 0.0, ..self.clone() }
+        Self { cell: String::new(), steps: StepTimes::default(), wall_ms: 0.0, ..self.clone() }
     }
 
     pub fn result(&self) -> AttemptResult {
@@ -107,6 +124,17 @@ pub struct Store {
 }
 
 impl Store {
+    /// A database in memory, for commands that keep nothing (`glint run`, `glint eval`).
+    pub fn in_memory(e: &Experiment) -> anyhow::Result<Self> {
+        let conn = Connection::open_in_memory().context("an in-memory database")?;
+        conn.execute_batch(SCHEMA).context("database schema")?;
+        conn.execute(
+            "INSERT INTO experiment (name, config_hash, config) VALUES (?1, ?2, ?3)",
+            params![e.name, e.config_hash(), serde_json::to_string(e)?],
+        )?;
+        Ok(Self { conn })
+    }
+
     /// Opens (or creates) the database of experiment `e`. A database made by another
     /// experiment, or by this one under another configuration, is refused.
     pub fn open(path: &Path, e: &Experiment) -> anyhow::Result<Self> {
@@ -162,7 +190,7 @@ impl Store {
     /// an error (the primary key), never a duplicate row.
     pub fn record(&mut self, a: &AttemptRow) -> anyhow::Result<()> {
         let tx = self.conn.transaction()?;
-        let g = a.grasp.unwrap_or([None; 4]);
+        let g = a.grasp;
         tx.execute(
             "INSERT INTO attempts VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17,
              ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28)",
@@ -175,10 +203,10 @@ impl Store {
                 a.seed as i64,
                 a.objects_present,
                 a.target,
-                g[0],
-                g[1],
-                g[2],
-                g[3],
+                g.map(|g| g.x_m),
+                g.map(|g| g.y_m),
+                g.map(|g| g.angle_rad),
+                g.and_then(|g| g.z_m),
                 a.predicted,
                 a.crops,
                 a.success,
@@ -189,11 +217,11 @@ impl Store {
                 a.sim_time_s,
                 a.shadow_grasp,
                 a.cell,
-                a.step_ms[0],
-                a.step_ms[1],
-                a.step_ms[2],
-                a.step_ms[3],
-                a.step_ms[4],
+                a.steps.reset_ms,
+                a.steps.capture_ms,
+                a.steps.propose_ms,
+                a.steps.plan_ms,
+                a.steps.execute_ms,
                 a.wall_ms,
             ],
         )
@@ -252,7 +280,9 @@ impl Store {
                 objects_present: r.get(6)?,
                 target: r.get(7)?,
                 grasp: x
-                    .map(|x| -> rusqlite::Result<_> { Ok([Some(x), r.get(9)?, r.get(10)?, r.get(11)?]) })
+                    .map(|x_m| -> rusqlite::Result<_> {
+                        Ok(RowGrasp { x_m, y_m: r.get(9)?, angle_rad: r.get(10)?, z_m: r.get(11)? })
+                    })
                     .transpose()?,
                 predicted: r.get(12)?,
                 crops: r.get(13)?,
@@ -264,7 +294,13 @@ impl Store {
                 sim_time_s: r.get(19)?,
                 shadow_grasp: r.get(20)?,
                 cell: r.get(21)?,
-                step_ms: [r.get(22)?, r.get(23)?, r.get(24)?, r.get(25)?, r.get(26)?],
+                steps: StepTimes {
+                    reset_ms: r.get(22)?,
+                    capture_ms: r.get(23)?,
+                    propose_ms: r.get(24)?,
+                    plan_ms: r.get(25)?,
+                    execute_ms: r.get(26)?,
+                },
                 wall_ms: r.get(27)?,
             })
         })?;
@@ -288,7 +324,7 @@ mod tests {
             seed: u64::MAX - 3,
             objects_present: 1,
             target: Some("mug".into()),
-            grasp: Some([Some(0.1), Some(-0.2), Some(0.3), None]),
+            grasp: Some(RowGrasp { x_m: 0.1, y_m: -0.2, angle_rad: 0.3, z_m: None }),
             predicted: Some(0.8),
             crops: 0,
             success: true,
@@ -299,7 +335,7 @@ mod tests {
             sim_time_s: 3.5,
             shadow_grasp: false,
             cell: "cell0".into(),
-            step_ms: [1.0, 2.0, 3.0, 4.0, 5.0],
+            steps: StepTimes { reset_ms: 1.0, capture_ms: 2.0, propose_ms: 3.0, plan_ms: 4.0, execute_ms: 5.0 },
             wall_ms: 15.0,
         }
     }

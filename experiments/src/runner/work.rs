@@ -21,23 +21,16 @@ use anyhow::{Context, bail};
 use glint_shared::bus;
 use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
-use glint_shared::error::BusError;
 use glint_shared::keys::{Keys, NodeName};
-use glint_shared::msg::{AttemptRecord, Header, ObjectSelection, SCHEMA_VERSION};
+use glint_shared::msg::{AttemptRecord, Header, SCHEMA_VERSION};
+use glint_shared::robot::Sawyer;
 
+use super::attempt::{AttemptSpec, GraspSource, Incident, Outcome, SceneSource, attempt};
 use super::protocol::{AttemptPlan, TrialKey, TrialState};
-use super::shadow::shadow_grasp;
 use super::spec::{Experiment, Protocol};
-use super::store::{AttemptRow, Store};
+use super::store::{AttemptRow, RowGrasp, Store};
 use crate::cell::SIM_NODES;
 use crate::client::CellClient;
-
-/// A step that did not complete for want of a node (not an outcome of the attempt).
-#[derive(Debug)]
-struct Incident {
-    step: &'static str,
-    reason: String,
-}
 
 type Queue = Arc<Mutex<VecDeque<(TrialKey, TrialState)>>>;
 
@@ -93,27 +86,30 @@ fn pending(e: &Experiment, store: &Store) -> anyhow::Result<(Vec<(TrialKey, Tria
 }
 
 /// Runs experiment `e` on every live cell reachable through `session`, recording into
-/// `store`. Returns when every trial has stopped.
+/// `store` (shared: the caller reads the rows back). Returns when every trial has stopped.
 pub async fn run(
     e: &Experiment,
     cfg: &CellConfig,
     session: zenoh::Session,
-    store: Store,
+    store: Arc<Mutex<Store>>,
     progress: &indicatif::ProgressBar,
 ) -> anyhow::Result<RunReport> {
-    let (todo, before) = pending(e, &store)?;
+    let (todo, before) = {
+        let s = store.lock().map_err(|_| anyhow::anyhow!("store poisoned"))?;
+        pending(e, &s)?
+    };
     let trials_left: u64 = todo.len() as u64;
     progress.set_length(super::protocol::trials(e).len() as u64);
     progress.set_position(super::protocol::trials(e).len() as u64 - trials_left);
     let mut report = RunReport { attempts_before: before, trials: todo.len(), ..Default::default() };
     let queue: Queue = Arc::new(Mutex::new(todo.into_iter().collect()));
-    let store = Arc::new(Mutex::new(store));
     let mut workers: tokio::task::JoinSet<(String, anyhow::Result<usize>)> = tokio::task::JoinSet::new();
     let mut busy: Vec<String> = Vec::new();
     let mut last_live = Instant::now();
     // Per cell: the runner's side of the bus there (its stats) and its attempt topic.
     let mut announce: std::collections::HashMap<String, (bus::NodeBus, Arc<bus::Topic>)> = Default::default();
     let lost = Duration::from_secs_f64(e.timeouts.cell_lost_s);
+    let robot = Arc::new(Sawyer::load()?);
     loop {
         let remaining = queue.lock().map(|q| q.len()).unwrap_or(0);
         if remaining == 0 && workers.is_empty() {
@@ -142,6 +138,8 @@ pub async fn run(
                     queue: queue.clone(),
                     store: store.clone(),
                     lighting: c.lighting.clone(),
+                    robot: robot.clone(),
+                    min_tcp_m: c.planner.min_tcp_height_m,
                     progress: progress.clone(),
                 };
                 workers.spawn(async move { (cell, w.run().await) });
@@ -182,6 +180,8 @@ struct Worker {
     queue: Queue,
     store: Arc<Mutex<Store>>,
     lighting: glint_shared::config::LightingConfig,
+    robot: Arc<Sawyer>,
+    min_tcp_m: f64,
     progress: indicatif::ProgressBar,
 }
 
@@ -224,10 +224,10 @@ impl Worker {
                         state = after;
                     }
                     Err(inc) => {
-                        tracing::warn!(cell = %self.cell, step = inc.step, "{key} attempt {}: {}", plan.index, inc.reason);
+                        tracing::warn!(cell = %self.cell, step = inc.step.as_str(), "{key} attempt {}: {}", plan.index, inc.reason);
                         let n = {
                             let store = self.lock()?;
-                            store.incident(&self.cell, &key, plan.index, inc.step, &inc.reason)?;
+                            store.incident(&self.cell, &key, plan.index, inc.step.as_str(), &inc.reason)?;
                             store.incidents_of(&key, plan.index)?
                         };
                         if n >= MAX_INCIDENTS {
@@ -236,7 +236,7 @@ impl Worker {
                                 "{key} attempt {}: {n} incidents, the last at {} on cell {}: {} (what is recorded \
                                  stays; fix the cell or the timeouts and run the same command again)",
                                 plan.index,
-                                inc.step,
+                                inc.step.as_str(),
                                 self.cell,
                                 inc.reason
                             );
@@ -274,128 +274,48 @@ impl Worker {
         false
     }
 
-    /// One attempt. Outer `Err`: the run cannot go on (a node refused a well-formed
-    /// request: the cell is misconfigured); inner `Err`: an incident.
+    /// One attempt through the engine, as its row. Outer `Err`: the run cannot go on (a
+    /// node refused a well-formed request: the cell is misconfigured); inner `Err`: an
+    /// incident.
     async fn attempt(&mut self, key: &TrialKey, plan: &AttemptPlan) -> anyhow::Result<Result<AttemptRow, Incident>> {
-        let t = &self.e.timeouts;
-        let secs = Duration::from_secs_f64;
-        let t0 = Instant::now();
-        let mut step_ms = [0.0; 5];
-        let mut lap = {
-            let mut last = Instant::now();
-            move || {
-                let ms = last.elapsed().as_secs_f64() * 1e3;
-                last = Instant::now();
-                ms
-            }
+        let spec = AttemptSpec {
+            seed: plan.seed,
+            scene: SceneSource::Reset(plan.selection()),
+            lighting: key.lighting.clone(),
+            source: GraspSource::named(&key.method, &self.e.policy.name, self.e.crop()),
         };
-        let c = &mut self.client;
-        c.timeout = secs(t.reset_s);
-        let scene = match c.reset(plan.seed, ObjectSelection::Named { names: plan.objects.clone() }).await {
-            Ok(s) => s,
-            Err(e) => return incident_or_fatal("reset", e),
+        let min_tcp = self.min_tcp_m;
+        let a = match attempt(&mut self.client, &spec, &self.e.timeouts, &self.lighting, &self.robot, min_tcp).await? {
+            Ok(a) => a,
+            Err(inc) => return Ok(Err(inc)),
         };
-        step_ms[0] = lap();
-        let mut outside: Vec<String> =
-            scene.objects.iter().filter(|o| !o.in_workspace).map(|o| o.spec.name.clone()).collect();
-        let mut row = AttemptRow {
+        let target = match self.e.protocol {
+            Protocol::Isolated => plan.objects.first().cloned(),
+            Protocol::Sampled => a.first_object.clone(),
+            Protocol::Clutter => None,
+        };
+        Ok(Ok(AttemptRow {
             key: key.clone(),
             attempt: plan.index,
             seed: plan.seed,
-            objects_present: scene.objects.iter().filter(|o| o.in_workspace).count() as u32,
-            target: (self.e.protocol == Protocol::Isolated).then(|| plan.objects[0].clone()),
-            grasp: None,
-            predicted: None,
-            crops: 0,
-            success: false,
-            held_object: None,
-            reason: String::new(),
-            outside: vec![],
+            objects_present: a.objects_present(),
+            target,
+            grasp: a.grasp.as_ref().map(RowGrasp::from),
+            predicted: a.predicted,
+            crops: a.crops,
+            success: a.outcome.success(),
+            held_object: match &a.outcome {
+                Outcome::Held { object } => object.clone(),
+                _ => None,
+            },
+            reason: a.outcome.reason(),
+            outside: a.outside,
             stop: None,
-            sim_time_s: 0.0,
-            shadow_grasp: false,
+            sim_time_s: a.sim_time_s,
+            shadow_grasp: a.shadow_grasp,
             cell: self.cell.clone(),
-            step_ms,
-            wall_ms: 0.0,
-        };
-        c.timeout = secs(t.capture_s);
-        let frame = match c.capture(&key.lighting, Some(plan.seed)).await {
-            Ok(f) => f,
-            Err(e) => return incident_or_fatal("capture", e),
-        };
-        step_ms[1] = lap();
-        c.timeout = secs(t.propose_s);
-        c.crop = self.e.crop();
-        let p = match c.propose(frame, &key.method, &self.e.policy.name, plan.seed).await {
-            Ok(p) => p,
-            Err(e) => return incident_or_fatal("propose", e),
-        };
-        step_ms[2] = lap();
-        row.crops = p.crops_tried;
-        match p.grasp {
-            None => row.reason = format!("no grasp: {}", p.reason),
-            Some(g) => {
-                row.grasp = Some([Some(g.x_m), Some(g.y_m), Some(g.angle_rad), g.z_m]);
-                row.predicted = Some(p.quality);
-                let lamp = self.lighting.scenarios.get(&key.lighting).and_then(|s| s.lamp(plan.seed));
-                row.shadow_grasp = shadow_grasp(&scene, lamp.as_ref(), g.x_m, g.y_m);
-                c.timeout = secs(t.plan_s);
-                match c.plan(g, Some(scene.joints_rad)).await {
-                    Err(BusError::Remote { message, .. }) => row.reason = format!("not planned: {message}"),
-                    Err(e) => return incident_or_fatal("plan", e),
-                    Ok(arm_plan) => {
-                        step_ms[3] = lap();
-                        c.timeout = secs(t.execute_s);
-                        let executed = match c.execute(arm_plan).await {
-                            Ok(o) => Some(o),
-                            // The arm refused the plan (a driver's own checks): a failed attempt.
-                            Err(BusError::Remote { kind, message, .. }) if kind != "NotReady" => {
-                                row.reason = format!("not executed: {kind}: {message}");
-                                None
-                            }
-                            Err(e) => return incident_or_fatal("execute", e),
-                        };
-                        if let Some(out) = executed {
-                            step_ms[4] = lap();
-                            row.sim_time_s = out.sim_time_s;
-                            row.success = out.held && out.invalid.is_none();
-                            if row.success {
-                                row.held_object = out.object_name.clone();
-                            } else {
-                                row.reason = out.invalid.clone().unwrap_or_else(|| "not held".into());
-                            }
-                            // Objects the attempt pushed out of the workspace.
-                            c.timeout = secs(t.reset_s);
-                            let after = match c.scene().await {
-                                Ok(s) => s,
-                                Err(e) => return incident_or_fatal("scene", e),
-                            };
-                            for o in after.objects.iter().filter(|o| !o.in_workspace) {
-                                let name = &o.spec.name;
-                                if Some(name) != row.held_object.as_ref() && !outside.contains(name) {
-                                    outside.push(name.clone());
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        row.outside = outside;
-        row.step_ms = step_ms;
-        row.wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-        Ok(Ok(row))
-    }
-}
-
-/// A timeout or a node that is not ready is an incident; any other error reply to a
-/// request the runner built itself means the cell cannot run this experiment.
-fn incident_or_fatal(step: &'static str, e: BusError) -> anyhow::Result<Result<AttemptRow, Incident>> {
-    match &e {
-        BusError::Timeout { .. } | BusError::NoReply { .. } | BusError::Zenoh(_) => {
-            Ok(Err(Incident { step, reason: e.to_string() }))
-        }
-        BusError::Remote { kind, .. } if kind == "NotReady" => Ok(Err(Incident { step, reason: e.to_string() })),
-        _ => Err(anyhow::anyhow!("{step}: {e}")),
+            steps: a.steps,
+            wall_ms: a.wall_ms,
+        }))
     }
 }

@@ -1,0 +1,85 @@
+//! `glint run` and `glint eval isolated` are thin fronts of the runner and its one attempt
+//! engine: for the same seeds they give the outcomes the commands gave before the engine
+//! (`tests/golden/`, recorded with the binary of 4db9d3e, whose `run` and `eval` each had
+//! their own attempt loop): the same objects, the same outcome or reason, the same
+//! simulated time.
+
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
+
+fn golden(name: &str) -> Vec<String> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("golden").join(name);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.lines().filter(|l| !l.starts_with('#')).map(str::to_string).collect()
+}
+
+/// The command's stdout lines that `keep` selects, wall times taken out.
+fn lines(args: &[&str], keep: impl Fn(&str) -> bool) -> Vec<String> {
+    let out = Command::new(BIN)
+        .arg("--config")
+        .arg(glint_tests::cell_toml())
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("{args:?}: {e}"));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() || args[0] == "eval", "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    text.lines().filter(|l| keep(l)).map(without_wall).collect()
+}
+
+/// Drops ", N ms wall" from a line (the one machine-dependent figure).
+fn without_wall(l: &str) -> String {
+    match (l.rfind(", "), l.ends_with(" ms wall)")) {
+        (Some(i), true) => format!("{})", &l[..i]),
+        _ => l.to_string(),
+    }
+}
+
+#[test]
+fn run_gives_the_outcomes_it_gave_before_the_engine() {
+    let cases: [(&[&str], &str); 3] = [
+        (&["run", "--attempts", "8", "--seed", "3", "--set", "test-transparent"], "run-fc-gqcnn-glass.txt"),
+        (
+            &[
+                "run",
+                "--attempts",
+                "4",
+                "--seed",
+                "7",
+                "--objects",
+                "3",
+                "--set",
+                "test-specular",
+                "--method",
+                "rgbd-m",
+            ],
+            "run-rgbd-m-three.txt",
+        ),
+        (
+            &["run", "--attempts", "6", "--seed", "1", "--method", "truth", "--set", "test-transparent"],
+            "run-truth-glass.txt",
+        ),
+    ];
+    for (args, file) in cases {
+        assert_eq!(lines(args, |l| l.starts_with("trial")), golden(file), "{args:?}");
+    }
+}
+
+#[test]
+fn eval_isolated_gives_the_outcomes_it_gave_before_the_engine() {
+    let args = [
+        "eval",
+        "isolated",
+        "--per-object",
+        "1",
+        "--seed",
+        "5000",
+        "--set",
+        "test-transparent",
+        "--set",
+        "test-specular",
+    ];
+    let got =
+        lines(&args, |l| l.starts_with("  transparent-") || l.starts_with("  specular-") || l.starts_with("test-"));
+    assert_eq!(got, golden("eval-isolated.txt"));
+}
