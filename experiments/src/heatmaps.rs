@@ -136,7 +136,7 @@ pub fn heatmaps(cfg: &CellConfig, out: &Path, seed: u64) -> anyhow::Result<bool>
                 }
             }
             for (m, name) in METHODS.iter().enumerate() {
-                let d = p.dense_of(&frame, &hm, Method::parse(name)?)?;
+                let d = p.dense_of(&frame, &hm, name.parse::<Method>()?)?;
                 let tile = score_tile(&frame, &hm, &d.p, d.oh, d.ow, k, half);
                 image::imageops::overlay(&mut sheet, &tile, (label_w + (2 + m as u32) * TILE.0) as i64, y0 as i64);
             }

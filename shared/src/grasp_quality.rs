@@ -103,7 +103,7 @@ pub struct QualityParams {
 /// Robustness (the share of perturbed copies that hold) at or above which a grasp is
 /// labelled good: Dex-Net's robust-metric threshold of 0.5, the one rule that labels the
 /// teacher's data (`glint_perception::train::is_robust`) and that `check labels` scores.
-pub const ROBUST_THRESHOLD: f64 = 0.5;
+pub const ROBUST_THRESHOLD: f64 = crate::paper::ROBUST_THRESHOLD;
 
 impl Default for QualityParams {
     fn default() -> Self {

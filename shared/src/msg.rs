@@ -400,9 +400,8 @@ pub struct CropPolicy {
 }
 
 impl CropPolicy {
-    /// The paper's random crops: 0.2 m squares, a grasp taken at probability 0.4, at
-    /// most 50 crops.
-    pub const PAPER: CropPolicy = CropPolicy { side_m: 0.2, threshold: 0.4, max_crops: 50 };
+    /// The paper's random crops ([`crate::paper::CROP`]).
+    pub const PAPER: CropPolicy = crate::paper::CROP;
     /// The smallest crop side (m) and the most crops one attempt may try.
     pub const MIN_SIDE_M: f64 = 0.02;
     pub const MAX_CROPS: u32 = 1000;

@@ -9,14 +9,11 @@ use serde::{Deserialize, Serialize};
 use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
 
-/// The paper's clutter stop rule: a trial ends after this many failed attempts in a row
-/// (§ "Grasping in Clutter", after Viereck et al.).
-pub const PAPER_CONSECUTIVE_FAILURES: u32 = 3;
-/// The paper's random-crop policy: 0.2 m square crops, resampled below probability 0.4.
-pub const PAPER_CROP_SIDE_M: f64 = glint_shared::msg::CropPolicy::PAPER.side_m;
-pub const PAPER_CROP_THRESHOLD: f64 = glint_shared::msg::CropPolicy::PAPER.threshold;
-/// The paper's trials per object category.
-pub const PAPER_TRIALS: u32 = 5;
+/// The paper's constants the experiment files follow ([`glint_shared::paper`]).
+pub const PAPER_CONSECUTIVE_FAILURES: u32 = glint_shared::paper::CONSECUTIVE_FAILURES;
+pub const PAPER_CROP_SIDE_M: f64 = glint_shared::paper::CROP.side_m;
+pub const PAPER_CROP_THRESHOLD: f64 = glint_shared::paper::CROP.threshold;
+pub const PAPER_TRIALS: u32 = glint_shared::paper::TRIALS;
 
 /// One experiment file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -159,15 +156,10 @@ impl Experiment {
             bail!(bad("methods", "empty"));
         }
         for m in &self.methods {
-            if m != super::attempt::TRUTH && !glint_perception::propose::METHODS.contains(&m.as_str()) {
-                bail!(bad(
-                    "methods",
-                    format!(
-                        "unknown method {m:?} (known: {:?}, or {:?} for the scene's ground truth)",
-                        glint_perception::propose::METHODS,
-                        super::attempt::TRUTH
-                    )
-                ));
+            if m != super::attempt::TRUTH
+                && let Err(e) = m.parse::<glint_shared::method::Method>()
+            {
+                bail!(bad("methods", format!("{e}, or {:?} for the scene's ground truth", super::attempt::TRUTH)));
             }
         }
         let cat = Catalogue::standard();
@@ -218,14 +210,15 @@ impl Experiment {
     }
 
     fn validate_policy(&self, workspace: &glint_shared::config::WorkspaceConfig) -> anyhow::Result<()> {
+        use glint_shared::method::PolicyName;
         let p = &self.policy;
-        match p.name.as_str() {
-            "argmax" => {
+        match p.name.parse::<PolicyName>().map_err(|e| bad("policy.name", e))? {
+            PolicyName::Argmax => {
                 if p.crop_side_m.is_some() || p.threshold.is_some() || p.max_crops.is_some() {
                     bail!(bad("policy", "crop_side_m, threshold and max_crops belong to the random-crop policy"));
                 }
             }
-            "random-crop" => {
+            PolicyName::RandomCrop => {
                 let side = p.crop_side_m.ok_or_else(|| bad("policy.crop_side_m", "missing (the paper: 0.2)"))?;
                 let th = p.threshold.ok_or_else(|| bad("policy.threshold", "missing (the paper: 0.4)"))?;
                 let n = p.max_crops.ok_or_else(|| bad("policy.max_crops", "missing (the paper: 50)"))?;
@@ -236,7 +229,6 @@ impl Experiment {
                     bad(&key, why)
                 })?;
             }
-            other => bail!(bad("policy.name", format!("unknown policy {other:?} (known: argmax, random-crop)"))),
         }
         Ok(())
     }
@@ -331,7 +323,7 @@ mod tests {
         let tables: Vec<_> = [&iso, &clutter, &nocrop, &light].iter().map(|e| e.paper_table).collect();
         assert_eq!(tables, [PaperTable::I, PaperTable::II, PaperTable::III, PaperTable::Lighting]);
         for e in [&iso, &clutter, &nocrop] {
-            assert_eq!(e.methods, glint_perception::propose::METHODS, "{}: every method", e.name);
+            assert_eq!(e.methods, glint_shared::method::Method::NAMES, "{}: every method", e.name);
         }
     }
 

@@ -20,9 +20,9 @@ pub use propose::{Choice, METHODS, Method, Perception, Policy};
 pub enum PerceptionError {
     #[error("bad frame: {0}")]
     BadFrame(String),
-    #[error("unknown method {0:?} (known: fc-gqcnn, rgb-st, rgbd-st, rgbd-m, adaptive)")]
+    #[error("unknown method {0:?} (known: {known})", known = glint_shared::method::Method::NAMES.join(", "))]
     UnknownMethod(String),
-    #[error("unknown policy {0:?} (known: argmax, random-crop)")]
+    #[error("unknown policy {0:?} (known: {known})", known = glint_shared::method::PolicyName::NAMES.join(", "))]
     UnknownPolicy(String),
     #[error("policy: {0}")]
     BadPolicy(String),

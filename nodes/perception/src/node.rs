@@ -11,7 +11,7 @@ pub fn validate_request(
     workspace: &glint_shared::config::WorkspaceConfig,
     req: &ProposeRequest,
 ) -> Result<(), PerceptionError> {
-    crate::propose::Method::parse(&req.method)?;
+    crate::propose::parse_method(&req.method)?;
     Policy::parse(&req.policy, req.seed, req.crop.as_ref(), workspace.max_crop_side_m())?;
     crate::heightmap::HeightMap::check_frame(&req.frame)
 }

@@ -3,6 +3,8 @@
 use nalgebra::Point3;
 
 use glint_shared::config::CellConfig;
+pub use glint_shared::method::Method;
+use glint_shared::method::PolicyName;
 use glint_shared::msg::{CropPolicy, Grasp, Header, Proposal, RgbdFrame, SCHEMA_VERSION, ScoreMapMsg};
 use glint_shared::rng::Rng;
 
@@ -24,59 +26,36 @@ pub enum Policy {
     RandomCrop { side_m: f64, threshold: f32, max_crops: u32, seed: u64 },
 }
 
-/// The paper's random crops: 0.2 m squares, accepted at probability 0.4 (§ IV-B); 50
-/// crops at most per attempt (the paper does not say; after 50 the attempt finds no grasp).
-pub const PAPER_CROP: CropPolicy = CropPolicy::PAPER;
+/// The paper's random crops ([`glint_shared::paper::CROP`]).
+pub const PAPER_CROP: CropPolicy = glint_shared::paper::CROP;
 
 impl Policy {
     /// The policy named in a request, with the random-crop parameters it carries (absent:
     /// [`PAPER_CROP`]).
     /// `max_side_m`: the workspace's shorter side ([`CropPolicy::check`]).
     pub fn parse(name: &str, seed: u64, crop: Option<&CropPolicy>, max_side_m: f64) -> Result<Self, PerceptionError> {
-        match name {
-            "argmax" if crop.is_some() => {
+        let kind: PolicyName = name.parse().map_err(|_| PerceptionError::UnknownPolicy(name.into()))?;
+        match kind {
+            PolicyName::Argmax if crop.is_some() => {
                 Err(PerceptionError::BadPolicy("crop parameters were sent with the argmax policy".into()))
             }
-            "argmax" => Ok(Self::Argmax),
-            "random-crop" => {
+            PolicyName::Argmax => Ok(Self::Argmax),
+            PolicyName::RandomCrop => {
                 let c = crop.unwrap_or(&PAPER_CROP);
                 c.check(max_side_m)
                     .map_err(|(field, why)| PerceptionError::BadPolicy(format!("crop {field} {why}")))?;
                 Ok(Self::RandomCrop { side_m: c.side_m, threshold: c.threshold as f32, max_crops: c.max_crops, seed })
             }
-            other => Err(PerceptionError::UnknownPolicy(other.into())),
         }
     }
 }
 
-/// The grasp methods (the paper's four, and an adaptive fusion beyond it).
-pub const METHODS: [&str; 5] = ["fc-gqcnn", "rgb-st", "rgbd-st", "rgbd-m", "adaptive"];
+/// The grasp methods' names ([`Method::NAMES`]).
+pub const METHODS: [&str; 5] = Method::NAMES;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Method {
-    /// The depth teacher alone, max over grasp heights.
-    FcGqcnn,
-    /// The colour student; no grasp height (guarded descent).
-    RgbSt,
-    /// The colour-and-depth student; no grasp height (guarded descent).
-    RgbdSt,
-    /// The paper's late fusion: (teacher + RGB-ST) / 2 per cell and angle.
-    RgbdM,
-    /// Fusion weighted per cell by the depth validity around the grasp centre.
-    Adaptive,
-}
-
-impl Method {
-    pub fn parse(name: &str) -> Result<Self, PerceptionError> {
-        Ok(match name {
-            "fc-gqcnn" => Self::FcGqcnn,
-            "rgb-st" => Self::RgbSt,
-            "rgbd-st" => Self::RgbdSt,
-            "rgbd-m" => Self::RgbdM,
-            "adaptive" => Self::Adaptive,
-            other => return Err(PerceptionError::UnknownMethod(other.into())),
-        })
-    }
+/// A method named in a request.
+pub fn parse_method(name: &str) -> Result<Method, PerceptionError> {
+    name.parse().map_err(|_| PerceptionError::UnknownMethod(name.into()))
 }
 
 /// Half side of the square of cells around a grasp centre whose depth validity weighs the
@@ -264,7 +243,7 @@ impl Perception {
 
     /// Chooses a grasp in `frame` with `method` and `policy`.
     pub fn propose(&self, frame: &RgbdFrame, method: &str, policy: Policy) -> Result<Choice, PerceptionError> {
-        let m = Method::parse(method)?;
+        let m = parse_method(method)?;
         let hm = HeightMap::from_frame(frame, &self.grid, None)?;
         let pose = frame.camera_pose.to_isometry();
         let project = |x: f64, y: f64, z: f64| {
