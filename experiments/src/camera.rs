@@ -1,9 +1,10 @@
-//! `glint capture` and `glint catalogue`.
+//! `glint figure capture` and `glint figure catalogue`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::Context;
+use clap::Args;
 use image::{ImageBuffer, Rgb};
 
 use glint_arm::ArmSim;
@@ -14,8 +15,35 @@ use glint_shared::catalogue::{Catalogue, resting_pose};
 use glint_shared::config::CellConfig;
 use glint_shared::msg::{ObjectSelection, SceneState};
 
-use crate::cli::CaptureArgs;
 use crate::client::CellClient;
+
+#[derive(Debug, Args)]
+pub struct CaptureArgs {
+    /// Lighting scenario (standard, dim, bright, extreme).
+    #[arg(long, default_value = "standard")]
+    pub scenario: String,
+    /// Sensor-noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Scene seed (objects dropped with it) when rendering in this process.
+    #[arg(long, default_value_t = 1)]
+    pub scene_seed: u64,
+    #[arg(long, default_value = "test-opaque")]
+    pub set: String,
+    #[arg(long, default_value_t = 5)]
+    pub objects: u32,
+    /// Capture from the running cell over Zenoh instead of rendering here.
+    #[arg(long)]
+    pub live: bool,
+    /// Also write the ground truth: true depth, object-id mask, legend, IR image.
+    #[arg(long)]
+    pub truth: bool,
+    #[arg(long, default_value = "capture")]
+    pub out: PathBuf,
+    /// File name stem (default: the scenario).
+    #[arg(long)]
+    pub name: Option<String>,
+}
 
 /// A settled scene made in this process (the arm core, no Zenoh).
 pub fn scene_here(cfg: &CellConfig, seed: u64, sel: &ObjectSelection) -> anyhow::Result<SceneState> {

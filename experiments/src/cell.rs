@@ -14,7 +14,7 @@ use glint_shared::keys::NodeName;
 /// How long a node waits for the router at start-up.
 pub const CONNECT_WAIT: Duration = Duration::from_secs(10);
 
-/// The nodes `glint up` can run in this build.
+/// The nodes `glint cell up` can run in this build.
 pub const SIM_NODES: [NodeName; 4] = [NodeName::Camera, NodeName::Perception, NodeName::Planner, NodeName::Arm];
 
 /// Opens the cell's router session, with a clear message when its port is taken.
@@ -88,7 +88,7 @@ impl RunningCell {
     }
 
     /// Starts `nodes` in this process as clients of a router that is already running
-    /// (another process's `glint up` or `glint router`, or a router of another machine).
+    /// (another process's `glint cell up` or `glint cell router`, or a router of another machine).
     pub async fn join(cfg: &CellConfig, nodes: &[NodeName]) -> anyhow::Result<Self> {
         let session = bus::open_client(&cfg.zenoh, CONNECT_WAIT).await.context("joining the cell")?;
         let mut cell = Self { session, nodes: JoinSet::new() };

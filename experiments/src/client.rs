@@ -1,4 +1,4 @@
-//! A typed client of a running cell: what the runner, `glint grasp` and the tests use.
+//! A typed client of a running cell: what the runner, `glint cell grasp` and the tests use.
 
 use std::time::Duration;
 

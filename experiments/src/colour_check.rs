@@ -1,6 +1,6 @@
 //! `glint check colour`: how visible each category is in the colour image, by figures a
 //! real photo can be measured by too (they use only the colour image and the object
-//! mask: `glint capture --truth` writes both), and the colour camera's calibration on the
+//! mask: `glint figure capture --truth` writes both), and the colour camera's calibration on the
 //! five real PrimeSense frames.
 //!
 //! Per object: the ring is the table 4-14 px outside its silhouette.

@@ -1,4 +1,4 @@
-//! `glint eval isolated`: success per test category through the whole cell over Zenoh,
+//! `glint experiment eval isolated`: success per test category through the whole cell over Zenoh,
 //! each test object alone, several times: a thin front of the runner (an isolated
 //! experiment, an in-memory store), with `--explain` a pass over the rows it recorded.
 
@@ -98,7 +98,7 @@ pub fn mean_sd(v: &[f64]) -> (f64, f64) {
 }
 
 impl EvalOptions {
-    /// The experiment `glint eval isolated` hands to the runner: the isolated protocol, so
+    /// The experiment `glint experiment eval isolated` hands to the runner: the isolated protocol, so
     /// its scenes are those of `experiments/isolated.toml` at the same seed.
     pub fn experiment(&self) -> Experiment {
         let crop = (self.policy == "random-crop").then_some(glint_shared::msg::CropPolicy::PAPER);

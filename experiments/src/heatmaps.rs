@@ -1,4 +1,4 @@
-//! `glint heatmaps`: the paper's Figure 4. Rows: test objects (opaque, transparent,
+//! `glint figure heatmaps`: the paper's Figure 4. Rows: test objects (opaque, transparent,
 //! specular), each alone on the table; columns: colour, depth, and each method's map of the
 //! best score of a grasp whose fingertips lie horizontal in the image, centred at each
 //! pixel's point on the table, all on one colour scale (legend at the right).
@@ -94,7 +94,7 @@ fn score_tile(
     })
 }
 
-/// `glint heatmaps`.
+/// `glint figure heatmaps`.
 pub fn heatmaps(cfg: &CellConfig, out: &Path, seed: u64) -> anyhow::Result<bool> {
     let teacher = load_weights(&resolve(&cfg.perception.teacher_weights))?;
     let student = |p: &str| Weights::load(&resolve(p)).with_context(|| format!("student weights {p}"));

@@ -1,4 +1,4 @@
-//! `glint capture-pairs` (paired RGB-D images of opaque clutter, captured over Zenoh from
+//! `glint data pairs` (paired RGB-D images of opaque clutter, captured over Zenoh from
 //! a running cell, filtered, labelled by the teacher) and `glint train rgb-st|rgbd-st`.
 
 use std::path::{Path, PathBuf};
@@ -83,7 +83,7 @@ async fn capture_one(
     Ok(Captured { validity, image: Some(image), label_s: t.elapsed().as_secs_f64() })
 }
 
-/// `glint capture-pairs`.
+/// `glint data pairs`.
 pub async fn capture_pairs(cfg: &CellConfig, a: &PairArgs) -> anyhow::Result<bool> {
     let t0 = Instant::now();
     let weights = load_weights(&resolve(&cfg.perception.teacher_weights))?;
@@ -156,7 +156,7 @@ pub async fn capture_pairs(cfg: &CellConfig, a: &PairArgs) -> anyhow::Result<boo
     std::fs::create_dir_all(&a.out)?;
     set.save(&a.out.join("pairs.cbor"))?;
     let manifest = serde_json::json!({
-        "made_by": format!("glint capture-pairs --out {} --train {} --val {} --seed {} --check {}", a.out.display(), a.train, a.val, a.seed, a.check),
+        "made_by": format!("glint data pairs --out {} --train {} --val {} --seed {} --check {}", a.out.display(), a.train, a.val, a.seed, a.check),
         "lighting": "pairs (cell.toml): panels 100-300 lux, lamp 52-135 lux at a random azimuth",
         "objects_per_scene": format!("1-{MAX_OBJECTS}, set train"),
         "filter": {"min_validity": MIN_VALIDITY, "captured": tried, "dropped": dropped.len(), "check": check},
@@ -176,7 +176,7 @@ pub async fn capture_pairs(cfg: &CellConfig, a: &PairArgs) -> anyhow::Result<boo
 
 /// `glint train rgb-st|rgbd-st`.
 pub fn train(data: &Path, out: &Path, name: &str, sc: &StudentConfig) -> anyhow::Result<bool> {
-    let set = PairSet::load(&data.join("pairs.cbor")).context("paired data (make it with `glint capture-pairs`)")?;
+    let set = PairSet::load(&data.join("pairs.cbor")).context("paired data (make it with `glint data pairs`)")?;
     println!(
         "{name}: {} training and {} validation images, {} crops per epoch",
         set.train.len(),
@@ -292,9 +292,9 @@ mod tests {
         // training clutter: 1 to 8 objects.
         assert_eq!((super::MIN_VALIDITY, super::MAX_OBJECTS), (0.75, 8));
         // The paper's data: 200 training and 50 validation images.
-        let cli = <crate::cli::Cli as clap::Parser>::try_parse_from(["glint", "capture-pairs"]).expect("parses");
+        let cli = <crate::cli::Cli as clap::Parser>::try_parse_from(["glint", "data", "pairs"]).expect("parses");
         match cli.command {
-            crate::cli::Command::CapturePairs { train, val, .. } => assert_eq!((train, val), (200, 50)),
+            crate::cli::Command::Data(crate::cli::data::DataCmd::Pairs(a)) => assert_eq!((a.train, a.val), (200, 50)),
             other => panic!("{other:?}"),
         }
     }

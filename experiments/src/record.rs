@@ -1,4 +1,4 @@
-//! `glint record`, `glint node recorder` and `--record`: the recorder node
+//! `glint record`, `glint cell node recorder` and `--record`: the recorder node
 //! (`glint-recorder`) on its own client session of the cell's router.
 
 use std::path::{Path, PathBuf};
@@ -11,6 +11,19 @@ use glint_shared::bus;
 use glint_shared::config::CellConfig;
 
 use crate::cell::CONNECT_WAIT;
+
+/// `glint record`'s arguments.
+#[derive(Debug, clap::Args)]
+pub struct RecordArgs {
+    #[arg(long, default_value = "recordings")]
+    pub out: PathBuf,
+    /// Every cell on the bus instead of this one.
+    #[arg(long)]
+    pub all_cells: bool,
+    /// Start a new file past this size (MiB of messages).
+    #[arg(long, default_value_t = 2048)]
+    pub max_mb: u64,
+}
 
 /// Recorder options for the command line: `--all-cells` records every cell on the bus.
 pub fn options(cfg: &CellConfig, out: &Path, all_cells: bool, max_mb: u64) -> Options {
@@ -95,7 +108,7 @@ impl Background {
     }
 }
 
-/// The default folder of `glint node recorder`.
+/// The default folder of `glint cell node recorder`.
 pub fn default_dir(cfg: &CellConfig) -> PathBuf {
     PathBuf::from("recordings").join(&cfg.cell.id)
 }

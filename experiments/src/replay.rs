@@ -12,9 +12,11 @@
 //! the score map, every joint of every trajectory point) must be equal to the bit.
 
 use std::collections::{BTreeMap, HashMap};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use clap::Args;
 
 use glint_recorder::read::{Recorded, read};
 use glint_recorder::topics::{Kind, classify};
@@ -22,7 +24,25 @@ use glint_shared::codec::{decode, encode};
 use glint_shared::config::CellConfig;
 use glint_shared::msg::{ArmPlan, AttemptRecord, Header, PlanRequest, Proposal, ProposeRequest, QueryTrace};
 
-use crate::cli::ReplayArgs;
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// An MCAP file written by `glint record`.
+    pub file: PathBuf,
+    /// Only this trial (the runner's trial number; with several methods or sets in the
+    /// file, every trial of that number).
+    #[arg(long)]
+    pub trial: Option<u32>,
+    /// Re-run perception and planning on the recorded requests and compare the replies
+    /// bit for bit instead of republishing.
+    #[arg(long)]
+    pub check: bool,
+    /// Republish as fast as possible instead of with the recorded timing.
+    #[arg(long)]
+    pub fast: bool,
+    /// Republish onto this cell's keys (default: the cells recorded).
+    #[arg(long)]
+    pub to_cell: Option<String>,
+}
 
 /// The trial of every message: that of the next attempt record of its cell (`None` after
 /// the last record, or for keys outside any cell).

@@ -1,4 +1,4 @@
-//! `glint teacher-data`, `glint train teacher`, `glint check teacher`.
+//! `glint data teacher`, `glint train teacher`, `glint check teacher`.
 
 use std::path::{Path, PathBuf};
 
@@ -18,7 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::trials::parallel;
 
-/// What `glint teacher-data` makes.
+/// What `glint data teacher` makes.
 #[derive(Debug, Clone)]
 pub struct DataArgs {
     pub out: PathBuf,
@@ -186,7 +186,7 @@ pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
     let positives = samples.iter().filter(|s| glint_perception::train::is_robust(s.quality)).count();
     let manifest = Manifest {
         schema: 1,
-        made_by: format!("glint teacher-data --scenes {} --per-scene {} --seed {}", a.scenes, a.per_scene, a.seed),
+        made_by: format!("glint data teacher --scenes {} --per-scene {} --seed {}", a.scenes, a.per_scene, a.seed),
         seed: a.seed,
         object_set: "train".into(),
         scenario: "standard".into(),
@@ -205,7 +205,7 @@ pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
     Ok(Dataset { manifest, maps, samples })
 }
 
-/// `glint teacher-data`.
+/// `glint data teacher`.
 pub fn teacher_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<bool> {
     let ds = make_data(cfg, a)?;
     ds.save(&a.out)?;
@@ -280,7 +280,7 @@ pub fn train_teacher(data: &Path, out: &Path, tc: &TrainConfig) -> anyhow::Resul
 pub fn load_weights(path: &Path) -> anyhow::Result<Weights> {
     Weights::load(path).map_err(|e| {
         anyhow::anyhow!(
-            "{e}; {} (make them with `glint teacher-data` then `glint train teacher`)",
+            "{e}; {} (make them with `glint data teacher` then `glint train teacher`)",
             glint_shared::paths::searched(path)
         )
     })

@@ -1,6 +1,6 @@
 //! Zenoh setup and request/reply helpers.
 //!
-//! Topology: each cell has one Zenoh router (started by `glint up` or `glint router`)
+//! Topology: each cell has one Zenoh router (started by `glint cell up` or `glint cell router`)
 //! listening on `zenoh.router`; every node is a Zenoh *client* of it. Multicast
 //! scouting and gossip are off in every session, so nothing is ever sent beyond the
 //! configured endpoints; by default those are loopback only, and [`check_endpoint`]
@@ -150,15 +150,12 @@ pub async fn request_raw<Rep: Message>(
         Err(err) => {
             let bytes = err.payload().to_bytes();
             match decode::<ErrorReply>(&bytes) {
-                Ok(e) => {
-                    Err(BusError::Remote { key: key.to_string(), kind: format!("{:?}", e.kind), message: e.message })
-                }
+                Ok(e) => Err(BusError::Remote { key: key.to_string(), kind: e.kind, message: e.message }),
                 // Zenoh itself answers a query that ran out of time with an error reply whose
                 // payload is "Timeout": that is our timeout, not the node's error.
                 Err(_) if &bytes[..] == b"Timeout" => Err(timed_out()),
-                Err(_) => Err(BusError::Remote {
+                Err(_) => Err(BusError::Undecodable {
                     key: key.to_string(),
-                    kind: "undecodable".into(),
                     message: String::from_utf8_lossy(&bytes).into_owned(),
                 }),
             }

@@ -67,7 +67,7 @@ impl Default for CellSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ZenohConfig {
-    /// The router's endpoint: `glint up` and `glint router` listen here, nodes connect here.
+    /// The router's endpoint: `glint cell up` and `glint cell router` listen here, nodes connect here.
     pub router: String,
     /// How long a request waits for its reply, ms.
     pub query_timeout_ms: u64,

@@ -59,15 +59,18 @@ pub enum BusError {
     #[error("zenoh: {0}")]
     Zenoh(String),
     #[error(
-        "no Zenoh router answers at {endpoint}: start the cell with `glint up` (or only its router with `glint router`), or name another with --router"
+        "no Zenoh router answers at {endpoint}: start the cell with `glint cell up` (or only its router with `glint cell router`), or name another with --router"
     )]
     NoRouter { endpoint: String },
     #[error("no reply from {key} within {timeout_ms} ms")]
     Timeout { key: String, timeout_ms: u64 },
     #[error("no reply from {key}: no node serves it (not running, or it left during the request)")]
     NoReply { key: String },
-    #[error("{key} replied with an error: {kind}: {message}")]
-    Remote { key: String, kind: String, message: String },
+    #[error("{key} replied with an error: {kind:?}: {message}")]
+    Remote { key: String, kind: crate::msg::ErrorKind, message: String },
+    /// An error reply whose payload is no `ErrorReply` (not a Glint node's).
+    #[error("{key} replied with an error Glint cannot read: {message}")]
+    Undecodable { key: String, message: String },
     #[error(transparent)]
     Codec(#[from] CodecError),
 }

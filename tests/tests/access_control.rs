@@ -1,4 +1,4 @@
-//! Access control as Zenoh enforces it: a cell (`glint up`, its own process) whose
+//! Access control as Zenoh enforces it: a cell (`glint cell up`, its own process) whose
 //! router has user/password authentication and the cell's ACL on. A client with the
 //! camera's identity that asks `arm/execute` for a valid plan gets no reply and the arm
 //! does not move; the planner's identity gets the motion. Without credentials, or with a

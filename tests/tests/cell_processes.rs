@@ -9,7 +9,7 @@ use glint_shared::bus::request_raw;
 use glint_shared::codec::encode;
 use glint_shared::grasp_truth::truth_grasps;
 use glint_shared::msg::{
-    ArmPlan, ExecuteRequest, Grasp, GraspOutcome, Header, ObjectSelection, PlanRequest, SCHEMA_VERSION,
+    ArmPlan, ErrorKind, ExecuteRequest, Grasp, GraspOutcome, Header, ObjectSelection, PlanRequest, SCHEMA_VERSION,
 };
 use glint_tests::{Procs, STEP, listening_addresses, remote_kind, spawn, test_config};
 use tokio::time::timeout;
@@ -62,16 +62,16 @@ async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {
     // Bad input to the planner: outside the workspace, NaN, garbage, truncated, wrong version.
     let far = Grasp { x_m: 0.6, ..g.clone() };
     let (k, m) = remote_kind(&timeout(STEP, c.plan(far, None)).await.expect("in time").unwrap_err());
-    assert_eq!(k, "OutsideWorkspace", "{m}");
+    assert_eq!(k, ErrorKind::OutsideWorkspace, "{m}");
     let nan = Grasp { y_m: f64::NAN, ..g.clone() };
     let (k, m) = remote_kind(&timeout(STEP, c.plan(nan, None)).await.expect("in time").unwrap_err());
-    assert!(k == "BadInput" && m.contains("y_m"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("y_m"), "{k:?}: {m}");
     let key = c.keys.plan();
     let garbage = timeout(STEP, request_raw::<ArmPlan>(&c.session, &key, b"\x9f\x00not cbor".to_vec(), STEP))
         .await
         .expect("in time");
     let (k, m) = remote_kind(&garbage.unwrap_err());
-    assert!(k == "BadInput" && m.contains("PlanRequest"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("PlanRequest"), "{k:?}: {m}");
     let good = encode(&PlanRequest {
         schema: SCHEMA_VERSION,
         header: Header::new(1, "world"),
@@ -82,7 +82,7 @@ async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {
     let cut = timeout(STEP, request_raw::<ArmPlan>(&c.session, &key, good[..good.len() / 3].to_vec(), STEP))
         .await
         .expect("in time");
-    assert_eq!(remote_kind(&cut.unwrap_err()).0, "BadInput");
+    assert_eq!(remote_kind(&cut.unwrap_err()).0, ErrorKind::BadInput);
     let old = encode(&PlanRequest {
         schema: SCHEMA_VERSION + 1,
         header: Header::new(1, "world"),
@@ -93,9 +93,9 @@ async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {
     let (k, m) = remote_kind(
         &timeout(STEP, request_raw::<ArmPlan>(&c.session, &key, old, STEP)).await.expect("in time").unwrap_err(),
     );
-    assert!(k == "SchemaVersion" && m.contains("version"), "{k}: {m}");
+    assert!(k == ErrorKind::SchemaVersion && m.contains("version"), "{k:?}: {m}");
     let empty = timeout(STEP, request_raw::<ArmPlan>(&c.session, &key, Vec::new(), STEP)).await.expect("in time");
-    assert_eq!(remote_kind(&empty.unwrap_err()).0, "BadInput");
+    assert_eq!(remote_kind(&empty.unwrap_err()).0, ErrorKind::BadInput);
 
     // Bad input to the arm: NaN in a pose of the plan, garbage, a plan from elsewhere.
     let mut bad = plan.clone();
@@ -103,7 +103,7 @@ async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {
         trajectory.points_rad[0][0] = f64::NAN;
     }
     let (k, m) = remote_kind(&timeout(STEP, c.execute(bad)).await.expect("in time").unwrap_err());
-    assert!(k == "BadInput" && m.contains("non-finite"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("non-finite"), "{k:?}: {m}");
     let ekey = c.keys.execute();
     let g2 =
         timeout(STEP, request_raw::<GraspOutcome>(&c.session, &ekey, vec![0xa1, 0x61], STEP)).await.expect("in time");
@@ -112,14 +112,14 @@ async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {
     let w = timeout(STEP, request_raw::<GraspOutcome>(&c.session, &ekey, encode(&wrong).expect("encode"), STEP))
         .await
         .expect("in time");
-    assert_eq!(remote_kind(&w.unwrap_err()).0, "SchemaVersion");
+    assert_eq!(remote_kind(&w.unwrap_err()).0, ErrorKind::SchemaVersion);
     let (k, _) = remote_kind(
         &timeout(STEP, c.reset(1, ObjectSelection::FromSet { set: "nope".into(), count: 1 }))
             .await
             .expect("in time")
             .unwrap_err(),
     );
-    assert_eq!(k, "BadInput");
+    assert_eq!(k, ErrorKind::BadInput);
 
     // The camera: a frame of the current scene, the same bytes for the same seed; an
     // unknown scenario is refused by name and the camera keeps serving.
@@ -129,12 +129,12 @@ async fn attempt_over_zenoh_between_processes_and_bad_input_is_refused() {
     let depth = f1.depth_values();
     assert!(depth.iter().filter(|d| **d > 0.0).count() > depth.len() / 2, "most pixels have depth");
     let (k, m) = remote_kind(&timeout(STEP, c.capture("disco", None)).await.expect("in time").unwrap_err());
-    assert!(k == "BadInput" && m.contains("disco"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("disco"), "{k:?}: {m}");
     let ckey = c.keys.capture();
     let g3 = timeout(STEP, request_raw::<glint_shared::msg::RgbdFrame>(&c.session, &ckey, vec![1, 2, 3], STEP))
         .await
         .expect("in time");
-    assert_eq!(remote_kind(&g3.unwrap_err()).0, "BadInput");
+    assert_eq!(remote_kind(&g3.unwrap_err()).0, ErrorKind::BadInput);
     let f2 = timeout(STEP, c.capture("standard", Some(3))).await.expect("in time").expect("capture again");
     assert_eq!(f1.rgb, f2.rgb);
     assert_eq!(f1.depth_m, f2.depth_m);

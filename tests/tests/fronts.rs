@@ -1,4 +1,4 @@
-//! `glint run` and `glint eval isolated` are thin fronts of the runner and its one attempt
+//! `glint run` and `glint experiment eval isolated` are thin fronts of the runner and its one attempt
 //! engine: for the same seeds they give the outcomes the commands gave before the engine
 //! (`tests/golden/`, recorded with the binary of 4db9d3e, whose `run` and `eval` each had
 //! their own attempt loop): the same objects, the same outcome or reason, the same

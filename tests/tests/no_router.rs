@@ -35,7 +35,7 @@ fn client_commands_say_in_one_line_that_no_router_answers() {
         assert_eq!(lines.len(), 1, "{args:?}: one line, got:\n{err}");
         let line = lines[0];
         assert!(line.contains(&format!("no Zenoh router answers at {router}")), "{args:?}: {line}");
-        assert!(line.contains("glint up"), "{args:?} names how to start one: {line}");
+        assert!(line.contains("glint cell up"), "{args:?} names how to start one: {line}");
         assert_eq!(line.matches(&router).count(), 1, "{args:?} names the endpoint once: {line}");
         assert!(!line.contains(".rs:") && !line.contains("Single("), "{args:?}: no Zenoh internals: {line}");
     }

@@ -8,13 +8,13 @@ use std::time::Duration;
 use glint_experiments::client::CellClient;
 use glint_shared::bus::request_raw;
 use glint_shared::error::BusError;
-use glint_shared::msg::{ObjectSelection, Proposal};
+use glint_shared::msg::{ErrorKind, ObjectSelection, Proposal};
 use glint_tests::{Procs, STEP, remote_kind, spawn, test_config};
 use tokio::time::timeout;
 
 const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
 
-fn remote(e: BusError) -> (String, String) {
+fn remote(e: BusError) -> (ErrorKind, String) {
     remote_kind(&e)
 }
 
@@ -62,45 +62,45 @@ async fn capture_propose_plan_execute_between_processes_and_bad_frames_are_refus
     let mut zeros = frame.clone();
     zeros.depth_m = vec![0; zeros.depth_m.len()];
     let (k, m) = remote(timeout(STEP, c.propose(zeros, "fc-gqcnn", "argmax", 1)).await.expect("in time").unwrap_err());
-    assert!(k == "BadInput" && m.contains("no valid depth"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("no valid depth"), "{k:?}: {m}");
     let mut nan = frame.clone();
     nan.depth_m[400..404].copy_from_slice(&f32::NAN.to_le_bytes());
     let (k, m) = remote(timeout(STEP, c.propose(nan, "fc-gqcnn", "argmax", 1)).await.expect("in time").unwrap_err());
-    assert!(k == "BadInput" && m.contains("non-finite"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("non-finite"), "{k:?}: {m}");
     let mut short = frame.clone();
     short.depth_m.truncate(1000);
     let (k, m) = remote(timeout(STEP, c.propose(short, "fc-gqcnn", "argmax", 1)).await.expect("in time").unwrap_err());
-    assert!(k == "BadInput" && m.contains("depth"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("depth"), "{k:?}: {m}");
     let (k, m) =
         remote(timeout(STEP, c.propose(frame.clone(), "dex-net", "argmax", 1)).await.expect("in time").unwrap_err());
-    assert!(k == "BadInput" && m.contains("unknown method") && m.contains("rgbd-m"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("unknown method") && m.contains("rgbd-m"), "{k:?}: {m}");
     // The colour methods: no colour, colour of the wrong size, NaN depth for RGB-D.
     let mut no_colour = frame.clone();
     no_colour.rgb.clear();
     let (k, m) =
         remote(timeout(STEP, c.propose(no_colour, "rgb-st", "argmax", 1)).await.expect("in time").unwrap_err());
-    assert!(k == "BadInput" && m.contains("rgb has 0 bytes"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("rgb has 0 bytes"), "{k:?}: {m}");
     let mut wrong = frame.clone();
     wrong.rgb.truncate(3 * 320 * 240);
     let (k, m) = remote(timeout(STEP, c.propose(wrong, "rgbd-m", "argmax", 1)).await.expect("in time").unwrap_err());
-    assert!(k == "BadInput" && m.contains("rgb has 230400 bytes"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("rgb has 230400 bytes"), "{k:?}: {m}");
     let mut nan = frame.clone();
     nan.depth_m[800..804].copy_from_slice(&f32::NAN.to_le_bytes());
     for method in ["rgbd-st", "rgbd-m", "adaptive"] {
         let (k, m) =
             remote(timeout(STEP, c.propose(nan.clone(), method, "argmax", 1)).await.expect("in time").unwrap_err());
-        assert!(k == "BadInput" && m.contains("non-finite"), "{method}: {k}: {m}");
+        assert!(k == ErrorKind::BadInput && m.contains("non-finite"), "{method}: {k:?}: {m}");
     }
     let (k, m) =
         remote(timeout(STEP, c.propose(frame.clone(), "fc-gqcnn", "greedy", 1)).await.expect("in time").unwrap_err());
-    assert!(k == "BadInput" && m.contains("unknown policy"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("unknown policy"), "{k:?}: {m}");
     let key = c.keys.propose();
     let garbage = timeout(STEP, request_raw::<Proposal>(&c.session, &key, b"\xa1\x00junk".to_vec(), STEP))
         .await
         .expect("in time")
         .unwrap_err();
     let (k, m) = remote(garbage);
-    assert!(k == "BadInput" && m.contains("ProposeRequest"), "{k}: {m}");
+    assert!(k == ErrorKind::BadInput && m.contains("ProposeRequest"), "{k:?}: {m}");
 
     // Still serving, with the paper's policy too, and the shipped RGB-ST answers.
     let p =

@@ -1,4 +1,4 @@
-//! The recorder as a user runs it: a cell (`glint up`), two `glint record` processes, and
+//! The recorder as a user runs it: a cell (`glint cell up`), two `glint record` processes, and
 //! a clutter trial run by `glint experiment run --attach`. One recorder is stopped with
 //! Ctrl-C after the trial: its file holds every message each node says it published, per
 //! key, and `glint replay --check` re-runs every proposal and plan in it bit for bit
@@ -145,7 +145,7 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
             .arg(glint_tests::cell_toml())
             .args(["--router", &router, "--cell", "rec", "status"])
             .output()
-            .expect("glint status");
+            .expect("glint cell status");
         let text = String::from_utf8_lossy(&st.stdout).to_string();
         let up = ["camera", "perception", "planner", "arm"]
             .iter()
@@ -163,7 +163,7 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
         .arg(glint_tests::cell_toml())
         .args(["--router", &router, "--cell", "rec", "grasp", "--seed", "1", "--x", "5", "--y", "5"])
         .output()
-        .expect("glint grasp");
+        .expect("glint cell grasp");
     assert!(!refused.status.success(), "a grasp 5 m away must be refused");
 
     let db = d.join("one.sqlite");

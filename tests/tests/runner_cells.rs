@@ -1,5 +1,5 @@
 //! One experiment over several cells the way a lab spreads it: a cell in its own process
-//! on the runner's router, a second process joining that router (`glint up --join`), and
+//! on the runner's router, a second process joining that router (`glint cell up --join`), and
 //! a third behind its own router connected to the first (a stand-in for another machine,
 //! on loopback). One cell is killed mid-run: its trial is taken back by the others, and
 //! the database ends with the rows of a run on one cell.

@@ -1,7 +1,7 @@
 //! The one attempt engine: the steps of a grasp attempt (reset, capture, propose, shadow
 //! check, plan, execute, scene) in one place, over Zenoh only, each step under its own
 //! time limit. Everything that makes an attempt (the runner's workers for experiment
-//! files, `glint run`, `glint eval isolated`, `glint grasp`) comes through [`attempt`].
+//! files, `glint run`, `glint experiment eval isolated`, `glint cell grasp`) comes through [`attempt`].
 //!
 //! The result is typed: an [`Attempt`] with its [`Outcome`] (held, not held, invalid, no
 //! grasp, not planned, not executed), or an [`Incident`] naming the step that got no
@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use glint_shared::config::LightingConfig;
 use glint_shared::error::BusError;
 use glint_shared::grasp_truth::truth_grasps;
-use glint_shared::msg::{CropPolicy, Grasp, GraspOutcome, ObjectSelection, SceneState};
+use glint_shared::msg::{CropPolicy, ErrorKind, Grasp, GraspOutcome, ObjectSelection, SceneState};
 use glint_shared::robot::Sawyer;
 
 use super::shadow::shadow_grasp;
@@ -182,7 +182,7 @@ fn incident_or_fatal<T>(step: Step, e: BusError) -> anyhow::Result<Result<T, Inc
         BusError::Timeout { .. } | BusError::NoReply { .. } | BusError::Zenoh(_) => {
             Ok(Err(Incident { step, reason: e.to_string() }))
         }
-        BusError::Remote { kind, .. } if kind == "NotReady" => Ok(Err(Incident { step, reason: e.to_string() })),
+        BusError::Remote { kind: ErrorKind::NotReady, .. } => Ok(Err(Incident { step, reason: e.to_string() })),
         _ => Err(anyhow::anyhow!("{}: {e}", step.as_str())),
     }
 }
@@ -296,8 +296,8 @@ pub async fn attempt(
     let out = match client.execute(plan).await {
         Ok(o) => o,
         // The arm refused the plan (a driver's own checks): a failed attempt.
-        Err(BusError::Remote { kind, message, .. }) if kind != "NotReady" => {
-            return Ok(Ok(a.finish(Outcome::NotExecuted(format!("{kind}: {message}")), t0)));
+        Err(BusError::Remote { kind, message, .. }) if kind != ErrorKind::NotReady => {
+            return Ok(Ok(a.finish(Outcome::NotExecuted(format!("{kind:?}: {message}")), t0)));
         }
         Err(e) => return incident_or_fatal(Step::Execute, e),
     };

@@ -35,7 +35,7 @@ pub enum Cells {
     /// Start this many simulated cells in this process (`<cell id>`, `<cell id>-1`, ...),
     /// all on one router on the configured endpoint.
     Local(usize),
-    /// Use the cells already on the configured router (`glint up --cell cellK`, other
+    /// Use the cells already on the configured router (`glint cell up --cell cellK`, other
     /// machines' routers connected to it).
     Attach,
 }
@@ -80,7 +80,7 @@ pub async fn run_file(
 /// Runs experiment `e` on `cells` to the end, recording into `store` (which the caller
 /// shares, to read the rows back); `record`: also record every message into that folder
 /// as MCAP. Every command that makes attempts comes through here or, for a lone attempt
-/// outside any experiment (`glint grasp`), through [`attempt::attempt`] directly.
+/// outside any experiment (`glint cell grasp`), through [`attempt::attempt`] directly.
 pub async fn execute(
     cfg: &CellConfig,
     e: &spec::Experiment,

@@ -119,7 +119,7 @@ pub struct TrialState {
 }
 
 /// Seeds of isolated attempts: object i of trial t gets `seed + 1000 i + t`, the seeds of
-/// `glint eval isolated`, so both give the same scenes.
+/// `glint experiment eval isolated`, so both give the same scenes.
 pub fn isolated_seed(base: u64, object: u32, trial: u32) -> u64 {
     base + 1000 * object as u64 + trial as u64
 }

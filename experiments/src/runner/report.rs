@@ -1,4 +1,4 @@
-//! `glint report`: tables (Markdown, CSV) and a bar chart (PNG) from an experiment's
+//! `glint experiment report`: tables (Markdown, CSV) and a bar chart (PNG) from an experiment's
 //! database, the paper's figures beside.
 
 use std::fmt::Write as _;

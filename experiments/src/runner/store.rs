@@ -124,7 +124,7 @@ pub struct Store {
 }
 
 impl Store {
-    /// A database in memory, for commands that keep nothing (`glint run`, `glint eval`).
+    /// A database in memory, for commands that keep nothing (`glint run`, `glint experiment eval`).
     pub fn in_memory(e: &Experiment) -> anyhow::Result<Self> {
         let conn = Connection::open_in_memory().context("an in-memory database")?;
         conn.execute_batch(SCHEMA).context("database schema")?;

@@ -1,0 +1,88 @@
+//! `glint check`: print figures and check them against what the issues require.
+
+use clap::Subcommand;
+
+use glint_shared::config::CellConfig;
+
+#[derive(Debug, Subcommand)]
+pub enum Check {
+    /// FK test vectors and IK coverage of the workspace.
+    Kinematics {
+        #[arg(long, default_value_t = 11)]
+        nx: usize,
+        #[arg(long, default_value_t = 20)]
+        ny: usize,
+        #[arg(long, default_value_t = 16)]
+        angles: usize,
+    },
+    /// The grasp label metric against physics rollouts.
+    Labels {
+        #[arg(long, default_value_t = 1000)]
+        grasps: usize,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// First scene seed (scenes are seed, seed + 1, ...).
+        #[arg(long, default_value_t = 20_000)]
+        seed: u64,
+        #[arg(long)]
+        verbose: bool,
+    },
+    /// The depth teacher: average precision on fresh held-out scenes, real frames.
+    Teacher {
+        #[arg(long, default_value = "models/teacher/weights.cbor")]
+        weights: String,
+        #[arg(long, default_value_t = 60)]
+        scenes: usize,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
+    /// RGB-ST's top grasp on the real PrimeSense colour frames.
+    Students,
+    /// Depth and colour figures of the camera per object category.
+    Sensor {
+        #[arg(long, default_value_t = 20)]
+        scenes: usize,
+    },
+    /// How visible each category is in colour; the colour camera against the real frames.
+    Colour {
+        #[arg(long, default_value_t = 20)]
+        scenes: usize,
+        /// First scene seed (the renders use seed + 100 + i).
+        #[arg(long, default_value_t = 5000)]
+        seed: u64,
+    },
+    /// How far the students' labels lie from the object's colour (tall objects at the
+    /// workspace's edge), before and after the labels are put on the camera's rays.
+    Parallax {
+        #[arg(long, default_value_t = 4000)]
+        seed: u64,
+    },
+    /// Ground-truth and deliberately bad grasps in physics.
+    Grasps {
+        #[arg(long, default_value_t = 150)]
+        attempts: usize,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        #[arg(long, default_value_t = 1000)]
+        seed: u64,
+        #[arg(long)]
+        verbose: bool,
+    },
+}
+
+pub fn run(cfg: &CellConfig, cmd: Check) -> anyhow::Result<bool> {
+    match cmd {
+        Check::Kinematics { nx, ny, angles } => crate::checks::kinematics(cfg, nx, ny, angles),
+        Check::Labels { grasps, threads, seed, verbose } => crate::checks::labels(cfg, grasps, threads, seed, verbose),
+        Check::Teacher { weights, scenes, threads } => {
+            crate::teacher::check_teacher(cfg, &crate::teacher::resolve(&weights), scenes, threads)
+        }
+        Check::Students => crate::pairs::check_students(cfg, &crate::real::real_frames_dir()),
+        Check::Sensor { scenes } => crate::sensor_check::sensor(cfg, scenes),
+        Check::Colour { scenes, seed } => crate::colour_check::colour(cfg, scenes, seed),
+        Check::Parallax { seed } => crate::parallax::parallax(cfg, seed),
+        Check::Grasps { attempts, threads, seed, verbose } => {
+            crate::checks::grasps(cfg, attempts, threads, seed, verbose)
+        }
+    }
+}

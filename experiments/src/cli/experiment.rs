@@ -1,0 +1,146 @@
+//! `glint experiment`: run an experiment file, report on its database, the isolated eval;
+//! and `glint run`, the newcomer's main job.
+
+use std::path::PathBuf;
+
+use clap::{Args, Subcommand};
+
+use glint_shared::config::CellConfig;
+
+use crate::cell;
+
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCmd {
+    /// Run (or resume) an experiment: its trials are handed to the live cells.
+    Run(ExperimentRunArgs),
+    /// Tables (Markdown, CSV) and a plot from an experiment's database, the paper beside.
+    Report(ReportArgs),
+    /// Success rates through a cell started in this process.
+    #[command(subcommand)]
+    Eval(Eval),
+}
+
+#[derive(Debug, Args)]
+pub struct ExperimentRunArgs {
+    pub file: PathBuf,
+    /// The database (default: results/<name>.sqlite); an existing one is resumed.
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+    /// Simulated cells to start in this process, on one router.
+    #[arg(long, default_value_t = 1)]
+    pub cells: usize,
+    /// Start no cell: use the cells already on the configured router.
+    #[arg(long)]
+    pub attach: bool,
+    /// Use the configured router endpoint instead of a free loopback port (always so
+    /// with --attach).
+    #[arg(long)]
+    pub fixed_port: bool,
+    /// Also record every message of the run into this folder (MCAP).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// An experiment name (its database `results/<name>.sqlite`) or a database path.
+    pub experiment: String,
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Eval {
+    /// Each test object alone, several attempts, per category (opaque, transparent, specular).
+    Isolated {
+        #[arg(long, default_value = "fc-gqcnn")]
+        method: String,
+        #[arg(long, default_value = "argmax")]
+        policy: String,
+        #[arg(long, default_value_t = 5)]
+        per_object: usize,
+        #[arg(long, default_value_t = 5000)]
+        seed: u64,
+        #[arg(long, default_value = "standard")]
+        scenario: String,
+        /// The object sets, one category each (repeatable).
+        #[arg(long = "set", default_values_t = ["test-opaque".to_string(), "test-transparent".into(), "test-specular".into()])]
+        sets: Vec<String>,
+        /// Use the configured router endpoint instead of a free loopback port.
+        #[arg(long)]
+        fixed_port: bool,
+        /// Per attempt, print the object's depth (share with depth, within 1 cm) and the
+        /// depth at the grasp centre, then success rates grouped by them.
+        #[arg(long)]
+        explain: bool,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// How grasps are chosen: a perception method on a captured frame (fc-gqcnn, rgb-st,
+    /// rgbd-st, rgbd-m, adaptive) or truth.
+    #[arg(long, default_value = "fc-gqcnn")]
+    pub method: String,
+    #[arg(long, default_value_t = 15)]
+    pub attempts: usize,
+    #[arg(long, default_value = "test-opaque")]
+    pub set: String,
+    /// Objects per scene.
+    #[arg(long, default_value_t = 1)]
+    pub objects: u32,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Use the configured router endpoint instead of a free loopback port.
+    #[arg(long)]
+    pub fixed_port: bool,
+    /// Also record every message into this folder (MCAP).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+}
+
+/// A free loopback port for a cell this command starts, unless one was asked for.
+fn own_port(cfg: &mut CellConfig, fixed: bool, router_given: bool) -> anyhow::Result<()> {
+    if !fixed && !router_given {
+        cfg.zenoh.router = format!("tcp/127.0.0.1:{}", cell::free_loopback_port()?);
+    }
+    Ok(())
+}
+
+pub async fn run(cfg: &mut CellConfig, cmd: ExperimentCmd, router_given: bool) -> anyhow::Result<bool> {
+    Ok(match cmd {
+        ExperimentCmd::Run(ExperimentRunArgs { file, db, cells, attach, fixed_port, record }) => {
+            own_port(cfg, attach || fixed_port, router_given)?;
+            let how = if attach { crate::runner::Cells::Attach } else { crate::runner::Cells::Local(cells) };
+            crate::runner::run_file(cfg, &file, db.as_deref(), how, record.as_deref()).await?;
+            true
+        }
+        ExperimentCmd::Report(ReportArgs { experiment, out }) => {
+            let db = crate::runner::report::resolve_db(&experiment);
+            print!("{}", crate::runner::report::write(&db, &out)?);
+            println!("(written to {})", out.display());
+            true
+        }
+        ExperimentCmd::Eval(Eval::Isolated {
+            method,
+            policy,
+            per_object,
+            seed,
+            scenario,
+            sets,
+            fixed_port,
+            explain,
+        }) => {
+            own_port(cfg, fixed_port, router_given)?;
+            let o = crate::eval::EvalOptions { method, policy, per_object, seed, scenario, sets, explain };
+            crate::eval::isolated(cfg, &o).await?
+        }
+    })
+}
+
+/// `glint run`.
+pub async fn main_job(cfg: &mut CellConfig, a: RunArgs, router_given: bool) -> anyhow::Result<bool> {
+    let RunArgs { method, attempts, set, objects, seed, fixed_port, record } = a;
+    own_port(cfg, fixed_port, router_given)?;
+    crate::run::run(cfg, &crate::run::RunOptions { method, attempts, set, objects, seed, record }).await
+}
