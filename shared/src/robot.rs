@@ -37,6 +37,11 @@ pub const ARM_LINKS: [&str; 9] = [
 /// Named configurations from Rethink's named_poses.yaml.
 pub const NEUTRAL: [f64; DOF] = [0.0, -1.18, 0.0, 2.18, 0.0, 0.57, 3.3161];
 pub const SHIPPING: [f64; DOF] = [0.0, -1.57, 0.0, 2.79, 0.0, -2.79, 3.3161];
+/// The default cell's home configuration: the planner's IK of the default
+/// `robot.home_tcp_m` (the planner computes it for any cell; its test pins this value), for
+/// code that may not import the planner (the arm's and the camera's tests and benches).
+pub const DEFAULT_HOME: [f64; DOF] =
+    [0.14563685, -1.00657068, 0.53741057, 1.44183735, -0.29622449, 1.21655574, 2.46293645];
 
 /// One collision primitive attached to a link, in the link frame.
 #[derive(Debug, Clone, PartialEq)]

@@ -575,4 +575,59 @@ mod tests {
         let e = validate_plan(&plan(vec![])).expect_err("empty");
         assert!(e.to_string().contains("no steps"), "{e}");
     }
+
+    /// A guarded descent stops at its first contact, decelerating over GUARD_STOP_S, and
+    /// reports where; the same trajectory unguarded goes on to its end. The descent is a
+    /// straight line in joint space from the default home down through the table (found by
+    /// forward kinematics: the arm crate may not use the planner's IK).
+    #[test]
+    fn a_guarded_descent_stops_at_its_first_contact_and_says_where() {
+        let cfg = CellConfig::default();
+        let robot = glint_shared::robot::Sawyer::load().expect("URDF");
+        let base = glint_shared::cell::CellGeometry::new(&cfg).base;
+        let home = glint_shared::robot::DEFAULT_HOME;
+        let tcp_z = |q: &[f64; DOF]| (base * robot.fk(q).tcp).translation.vector.z;
+        let at = |s: f64| {
+            let mut q = home;
+            q[1] += s;
+            q
+        };
+        // The shoulder pitched forward lowers the hand; go on to 3 cm under the table top.
+        let down = if tcp_z(&at(0.01)) < tcp_z(&home) { 1.0 } else { -1.0 };
+        let mut end = 0.0;
+        while tcp_z(&at(down * end)) > -0.03 {
+            end += 0.001;
+            assert!(end < 1.5, "no joint-1 line from home reaches the table");
+        }
+        let n = 400;
+        let points: Vec<[f64; DOF]> = (0..=n).map(|i| at(down * end * i as f64 / n as f64)).collect();
+        let dt_s = 0.01;
+        // The TCP's fastest descent along the line, m/s (bounds the stopping distance).
+        let speed = points.windows(2).map(|w| (tcp_z(&w[0]) - tcp_z(&w[1])) / dt_s).fold(0.0, f64::max);
+        let run = |guarded: bool| {
+            let mut arm = ArmSim::new(&cfg, home);
+            arm.reset(5, &ObjectSelection::Named { names: vec!["opaque-004-can".into()] }).expect("reset");
+            let step = PlanStep::Move {
+                label: "descend".into(),
+                trajectory: JointTrajectory { dt_s, points_rad: points.clone() },
+                guarded,
+            };
+            let out = arm.execute(&plan(vec![step])).expect("executes").outcome;
+            let z = arm.world().expect("world").tcp().translation.vector.z;
+            (out, z)
+        };
+        let (out, z_stop) = run(true);
+        let g = out.guarded.clone().expect("a guarded descent reports its stop");
+        assert!(!g.touched.is_empty(), "it names what it touched: {g:?}");
+        assert!(g.contact_z_m > 0.0 && g.contact_z_m < tcp_z(&home), "contact above the table top: {g:?}");
+        assert!(g.stop_z_m <= g.contact_z_m + 1e-9, "{g:?}");
+        let braking = g.contact_z_m - g.stop_z_m;
+        assert!(braking <= speed * GUARD_STOP_S + 1e-3, "stopped {braking} m past contact at {speed} m/s");
+        assert!((z_stop - g.stop_z_m).abs() < 1e-6, "the arm rests where it says it stopped");
+        let (free, z_end) = run(false);
+        assert!(free.guarded.is_none(), "an unguarded move reports no stop");
+        assert!((z_end - tcp_z(&points[n])).abs() < 2e-3, "unguarded, the arm follows to the end: {z_end}");
+        assert!(z_end < g.stop_z_m - 0.02, "the guarded stop is above where the line ends");
+        assert_eq!(GUARD_STOP_S, 0.04);
+    }
 }

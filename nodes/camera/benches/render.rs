@@ -16,8 +16,8 @@ use glint_shared::rng::Rng;
 use glint_shared::robot::{ARM_LINKS, Sawyer};
 use glint_shared::scene::SceneObject;
 
-/// The default cell's home configuration (the planner's IK of `robot.home_tcp_m`).
-const HOME: [f64; 7] = [0.14563685, -1.00657068, 0.53741057, 1.44183735, -0.29622449, 1.21655574, 2.46293645];
+/// The default cell's home configuration.
+const HOME: [f64; 7] = glint_shared::robot::DEFAULT_HOME;
 
 /// Ten objects at seeded resting poses in the workspace, and the arm at home.
 pub fn clutter() -> SceneState {

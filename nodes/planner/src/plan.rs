@@ -378,6 +378,13 @@ mod tests {
     }
 
     #[test]
+    fn the_default_home_is_the_ik_of_the_default_home_tcp() {
+        let home = planner().home;
+        let d = home.iter().zip(&glint_shared::robot::DEFAULT_HOME).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(d < 1e-6, "home {home:?} is {d} rad from DEFAULT_HOME");
+    }
+
+    #[test]
     fn typed_errors_name_the_cause() {
         let p = planner();
         let e = p.plan(&grasp(0.5, 0.0, 0.0, Some(0.02)), None).unwrap_err();
