@@ -1,26 +1,19 @@
-//! `glint-experiments`: the `glint` command line and the experiment machinery.
+//! `glint-experiments`: the `glint` command line and the experiment machinery, by domain:
 //!
-//! - [`cli`]: commands; [`cell`]: running the router and nodes; [`client`]: a typed
-//!   client of a running cell; [`run`]: the main job; [`checks`]: `glint check ...`;
-//!   [`trials`]: in-process scripted attempts.
+//! - [`cli`]: the command line, a module per verb group;
+//! - [`cell`]: running the router, the nodes or a whole simulated cell; a typed client;
+//!   recording and replay;
+//! - [`runner`]: experiments: the files, the protocols, the one attempt engine, the runner
+//!   over Zenoh, the records, reports, and the fronts `glint run` and `eval isolated`;
+//! - [`data`]: the teacher's data and the students' paired images, and their training;
+//! - [`checks`]: `glint check ...`;
+//! - [`figures`]: captures, the catalogue sheet, the heatmaps;
+//! - [`reproduce`]: the whole paper from nothing.
 
-pub mod camera;
 pub mod cell;
 pub mod checks;
 pub mod cli;
-pub mod client;
-pub mod colour_check;
-pub mod eval;
-pub mod font;
-pub mod heatmaps;
-pub mod pairs;
-pub mod parallax;
-pub mod real;
-pub mod record;
-pub mod replay;
+pub mod data;
+pub mod figures;
 pub mod reproduce;
-pub mod run;
 pub mod runner;
-pub mod sensor_check;
-pub mod teacher;
-pub mod trials;

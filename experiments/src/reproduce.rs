@@ -73,7 +73,7 @@ fn train_students(out: &Path) -> anyhow::Result<()> {
                 learning_rate: 1e-3,
                 ..glint_perception::student::StudentConfig::new(channels)
             };
-            crate::pairs::train(&data, &dir, name, &sc)
+            crate::data::pairs::train(&data, &dir, name, &sc)
         })
     };
     let (a, b) = (run("rgb-st", 3), run("rgbd-st", 4));
@@ -110,14 +110,14 @@ pub async fn reproduce(cfg: &CellConfig, out: &Path, reuse: bool, experiments_di
         let ts = Instant::now();
         match step.name {
             "teacher data" => {
-                let a = crate::teacher::DataArgs {
+                let a = crate::data::teacher::DataArgs {
                     out: out.join("data/teacher"),
                     scenes: 1200,
                     per_scene: 96,
                     seed: 1,
                     threads: 2,
                 };
-                crate::teacher::teacher_data(cfg, &a)?;
+                crate::data::teacher::teacher_data(cfg, &a)?;
             }
             "train teacher" => {
                 let tc = glint_perception::train::TrainConfig {
@@ -127,13 +127,19 @@ pub async fn reproduce(cfg: &CellConfig, out: &Path, reuse: bool, experiments_di
                     learning_rate: 1e-3,
                     ..Default::default()
                 };
-                crate::teacher::train_teacher(&out.join("data/teacher"), &out.join("models/teacher"), &tc)?;
+                crate::data::teacher::train_teacher(&out.join("data/teacher"), &out.join("models/teacher"), &tc)?;
             }
             "capture pairs" => {
                 let mut c = rcfg.clone();
                 fresh_port(&mut c)?;
-                let a = crate::pairs::PairArgs { out: out.join("data/pairs"), train: 200, val: 50, seed: 1, check: 20 };
-                crate::pairs::capture_pairs(&c, &a).await?;
+                let a = crate::data::pairs::PairArgs {
+                    out: out.join("data/pairs"),
+                    train: 200,
+                    val: 50,
+                    seed: 1,
+                    check: 20,
+                };
+                crate::data::pairs::capture_pairs(&c, &a).await?;
             }
             "train students" => train_students(out)?,
             "report" => {

@@ -268,7 +268,7 @@ impl Sawyer {
     }
 }
 
-/// One forward-kinematics reference value from `reference/sawyer.md` §5.
+/// One forward-kinematics reference value from `docs/sources.md` (Sawyer).
 #[derive(Debug, Clone, Copy)]
 pub struct FkVector {
     pub name: &'static str,

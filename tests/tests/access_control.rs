@@ -8,7 +8,7 @@
 use std::process::Child;
 use std::time::Duration;
 
-use glint_experiments::client::CellClient;
+use glint_experiments::cell::client::CellClient;
 use glint_shared::bus;
 use glint_shared::config::CellConfig;
 use glint_shared::error::BusError;

@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use glint_experiments::client::CellClient;
+use glint_experiments::cell::client::CellClient;
 use glint_shared::bus::request_raw;
 use glint_shared::codec::encode;
 use glint_shared::grasp_truth::truth_grasps;

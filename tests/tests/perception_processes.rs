@@ -5,7 +5,7 @@
 
 use std::time::Duration;
 
-use glint_experiments::client::CellClient;
+use glint_experiments::cell::client::CellClient;
 use glint_shared::bus::request_raw;
 use glint_shared::error::BusError;
 use glint_shared::msg::{ErrorKind, ObjectSelection, Proposal};

@@ -245,7 +245,7 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
     point[3] = f64::from_bits(point[3].to_bits() + 1);
     trace.reply = encode(&plan).expect("encode");
     m.data = encode(&trace).expect("encode");
-    let r = glint_experiments::replay::check(&cfg, &tampered, None).expect("check");
+    let r = glint_experiments::cell::replay::check(&cfg, &tampered, None).expect("check");
     assert_eq!(r.differ.len(), 1, "one changed plan is found: {:?}", r.differ);
     assert!(r.proposals_same >= 3 && r.plans_same >= 2, "{r:?}");
 

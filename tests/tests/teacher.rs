@@ -3,7 +3,7 @@
 //! the object's segmask in at least 4 of 5. When the frames are absent the test says so on
 //! stderr and checks only the weights.
 
-use glint_experiments::teacher::{load_weights, real_frame_grasps, resolve};
+use glint_experiments::data::teacher::{load_weights, real_frame_grasps, resolve};
 use glint_shared::config::CellConfig;
 
 #[test]
@@ -27,7 +27,7 @@ fn shipped_weights_grasp_the_object_in_real_frames() {
 
 #[test]
 fn teacher_data_and_training_are_deterministic_for_a_seed() {
-    use glint_experiments::teacher::{DataArgs, make_data};
+    use glint_experiments::data::teacher::{DataArgs, make_data};
     use glint_perception::train::{TrainConfig, train};
     let cfg = CellConfig::default();
     let args = DataArgs { out: std::path::PathBuf::new(), scenes: 7, per_scene: 24, seed: 42, threads: 2 };

@@ -10,8 +10,8 @@ use glint_shared::keys::NodeName;
 use glint_shared::msg::{Grasp, ObjectSelection};
 
 use super::wait_for_stop;
+use crate::cell::client::CellClient;
 use crate::cell::{self, RunningCell, SIM_NODES};
-use crate::client::CellClient;
 
 #[derive(Debug, Subcommand)]
 pub enum CellCmd {
@@ -104,8 +104,10 @@ pub async fn run(cfg: &CellConfig, cmd: CellCmd) -> anyhow::Result<bool> {
             let node = NodeName::parse(&name)
                 .with_context(|| format!("unknown node {name:?} (camera, perception, planner, arm, recorder)"))?;
             if node == NodeName::Recorder {
-                let opts = crate::record::options(cfg, &crate::record::default_dir(cfg), false, 2048);
-                return Ok(crate::record::report(&crate::record::record(cfg, opts, wait_for_stop()).await?));
+                let opts = crate::cell::record::options(cfg, &crate::cell::record::default_dir(cfg), false, 2048);
+                return Ok(crate::cell::record::report(
+                    &crate::cell::record::record(cfg, opts, wait_for_stop()).await?,
+                ));
             }
             tokio::select! {
                 r = cell::run_node(node, cfg.clone()) => r?,

@@ -75,12 +75,12 @@ pub fn run(cfg: &CellConfig, cmd: Check) -> anyhow::Result<bool> {
         Check::Kinematics { nx, ny, angles } => crate::checks::kinematics(cfg, nx, ny, angles),
         Check::Labels { grasps, threads, seed, verbose } => crate::checks::labels(cfg, grasps, threads, seed, verbose),
         Check::Teacher { weights, scenes, threads } => {
-            crate::teacher::check_teacher(cfg, &crate::teacher::resolve(&weights), scenes, threads)
+            crate::data::teacher::check_teacher(cfg, &crate::data::teacher::resolve(&weights), scenes, threads)
         }
-        Check::Students => crate::pairs::check_students(cfg, &crate::real::real_frames_dir()),
-        Check::Sensor { scenes } => crate::sensor_check::sensor(cfg, scenes),
-        Check::Colour { scenes, seed } => crate::colour_check::colour(cfg, scenes, seed),
-        Check::Parallax { seed } => crate::parallax::parallax(cfg, seed),
+        Check::Students => crate::data::pairs::check_students(cfg, &crate::checks::real::real_frames_dir()),
+        Check::Sensor { scenes } => crate::checks::sensor::sensor(cfg, scenes),
+        Check::Colour { scenes, seed } => crate::checks::colour::colour(cfg, scenes, seed),
+        Check::Parallax { seed } => crate::checks::parallax::parallax(cfg, seed),
         Check::Grasps { attempts, threads, seed, verbose } => {
             crate::checks::grasps(cfg, attempts, threads, seed, verbose)
         }

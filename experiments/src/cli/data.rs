@@ -94,10 +94,13 @@ pub struct StudentArgs {
 pub async fn run(cfg: &CellConfig, cmd: DataCmd) -> anyhow::Result<bool> {
     match cmd {
         DataCmd::Teacher(TeacherDataArgs { out, scenes, per_scene, seed, threads }) => {
-            crate::teacher::teacher_data(cfg, &crate::teacher::DataArgs { out, scenes, per_scene, seed, threads })
+            crate::data::teacher::teacher_data(
+                cfg,
+                &crate::data::teacher::DataArgs { out, scenes, per_scene, seed, threads },
+            )
         }
         DataCmd::Pairs(PairsArgs { out, train, val, seed, check }) => {
-            crate::pairs::capture_pairs(cfg, &crate::pairs::PairArgs { out, train, val, seed, check }).await
+            crate::data::pairs::capture_pairs(cfg, &crate::data::pairs::PairArgs { out, train, val, seed, check }).await
         }
     }
 }
@@ -107,7 +110,7 @@ pub fn train(cmd: Train) -> anyhow::Result<bool> {
         Train::Teacher { data, out, seed, epochs, batch, lr } => {
             let tc =
                 glint_perception::train::TrainConfig { seed, epochs, batch, learning_rate: lr, ..Default::default() };
-            crate::teacher::train_teacher(&data, &out, &tc)
+            crate::data::teacher::train_teacher(&data, &out, &tc)
         }
         Train::RgbSt(a) => student(&a, "rgb-st", 3),
         Train::RgbdSt(a) => student(&a, "rgbd-st", 4),
@@ -124,5 +127,5 @@ fn student(a: &StudentArgs, name: &str, channels: usize) -> anyhow::Result<bool>
         ..glint_perception::student::StudentConfig::new(channels)
     };
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("models").join(name));
-    crate::pairs::train(&a.data, &out, name, &sc)
+    crate::data::pairs::train(&a.data, &out, name, &sc)
 }

@@ -132,8 +132,8 @@ pub async fn run(cfg: &mut CellConfig, cmd: ExperimentCmd, router_given: bool) -
             explain,
         }) => {
             own_port(cfg, fixed_port, router_given)?;
-            let o = crate::eval::EvalOptions { method, policy, per_object, seed, scenario, sets, explain };
-            crate::eval::isolated(cfg, &o).await?
+            let o = crate::runner::eval::EvalOptions { method, policy, per_object, seed, scenario, sets, explain };
+            crate::runner::eval::isolated(cfg, &o).await?
         }
     })
 }
@@ -142,5 +142,5 @@ pub async fn run(cfg: &mut CellConfig, cmd: ExperimentCmd, router_given: bool) -
 pub async fn main_job(cfg: &mut CellConfig, a: RunArgs, router_given: bool) -> anyhow::Result<bool> {
     let RunArgs { method, attempts, set, objects, seed, fixed_port, record } = a;
     own_port(cfg, fixed_port, router_given)?;
-    crate::run::run(cfg, &crate::run::RunOptions { method, attempts, set, objects, seed, record }).await
+    crate::runner::run::run(cfg, &crate::runner::run::RunOptions { method, attempts, set, objects, seed, record }).await
 }

@@ -6,7 +6,7 @@ use clap::{Args, Subcommand};
 
 use glint_shared::config::CellConfig;
 
-pub use crate::camera::CaptureArgs;
+pub use crate::figures::capture::CaptureArgs;
 
 #[derive(Debug, Subcommand)]
 pub enum FigureCmd {
@@ -37,8 +37,10 @@ pub struct HeatmapsArgs {
 
 pub async fn run(cfg: &CellConfig, cmd: FigureCmd) -> anyhow::Result<bool> {
     match cmd {
-        FigureCmd::Capture(a) => crate::camera::capture(cfg, &a).await,
-        FigureCmd::Catalogue(CatalogueArgs { out, scenario }) => crate::camera::catalogue(cfg, &out, &scenario),
-        FigureCmd::Heatmaps(HeatmapsArgs { out, seed }) => crate::heatmaps::heatmaps(cfg, &out, seed),
+        FigureCmd::Capture(a) => crate::figures::capture::capture(cfg, &a).await,
+        FigureCmd::Catalogue(CatalogueArgs { out, scenario }) => {
+            crate::figures::capture::catalogue(cfg, &out, &scenario)
+        }
+        FigureCmd::Heatmaps(HeatmapsArgs { out, seed }) => crate::figures::heatmaps::heatmaps(cfg, &out, seed),
     }
 }

@@ -1,6 +1,6 @@
 //! The `glint` command line, by verbs: each group is a module owning its arguments
 //! (`cell`, `data` and `train`, `experiment` and `run`, `check`, `figures`; recording and
-//! replay own theirs in `crate::record` and `crate::replay`). The names from before the
+//! replay own theirs in `crate::cell::record` and `crate::cell::replay`). The names from before the
 //! groups (`glint up`, `glint capture-pairs`, ...) stay as hidden aliases for one release.
 
 pub mod cell;
@@ -16,7 +16,7 @@ use clap::{Args, Parser, Subcommand};
 
 use glint_shared::config::CellConfig;
 
-pub use crate::replay::ReplayArgs;
+pub use crate::cell::replay::ReplayArgs;
 use cell::{CellCmd, GraspArgs, NodeArgs, UpArgs};
 use check::Check;
 use data::{DataCmd, PairsArgs, TeacherDataArgs, Train};
@@ -86,7 +86,7 @@ pub enum Command {
     /// Record every message of the cell (or of every cell) to MCAP until Ctrl-C: raw
     /// CBOR channels for replay plus Foxglove channels (images, scene, grasp, joints,
     /// logs). Flushed at every attempt; a clean stop adds the nodes' own counts.
-    Record(crate::record::RecordArgs),
+    Record(crate::cell::record::RecordArgs),
     /// Republish a recording onto the cell's keys, or re-run perception and planning on
     /// its frames and compare (--check).
     Replay(ReplayArgs),
@@ -203,10 +203,10 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Check(c) => check::run(&cfg, c)?,
         Command::Record(a) => {
-            let opts = crate::record::options(&cfg, &a.out, a.all_cells, a.max_mb);
-            crate::record::report(&crate::record::record(&cfg, opts, wait_for_stop()).await?)
+            let opts = crate::cell::record::options(&cfg, &a.out, a.all_cells, a.max_mb);
+            crate::cell::record::report(&crate::cell::record::record(&cfg, opts, wait_for_stop()).await?)
         }
-        Command::Replay(a) => crate::replay::replay(&cfg, &a).await?,
+        Command::Replay(a) => crate::cell::replay::replay(&cfg, &a).await?,
         Command::Figure(f) => figures::run(&cfg, f).await?,
         old => anyhow::bail!("{old:?} has no verb group (a bug of the command line)"),
     };

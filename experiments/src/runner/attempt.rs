@@ -18,7 +18,7 @@ use glint_shared::robot::Sawyer;
 
 use super::shadow::shadow_grasp;
 use super::spec::Timeouts;
-use crate::client::CellClient;
+use crate::cell::client::CellClient;
 
 /// The grasp source named `truth` in experiment files and on the command line.
 pub const TRUTH: &str = "truth";

@@ -1,6 +1,8 @@
 //! Experiments as files, run over Zenoh, recorded in SQLite, reported as tables.
 //!
 //! - [`attempt`]: the one attempt engine (every grasp attempt's steps, in one place);
+//! - [`run`], [`eval`]: `glint run` and `glint experiment eval isolated`, thin fronts that
+//!   build an experiment and hand it to the runner with an in-memory store;
 //! - [`spec`]: the experiment files (`experiments/*.toml`), validated;
 //! - [`protocol`]: trials as pure state machines (which attempt next, stop rules);
 //! - [`store`]: the attempt records (SQLite, WAL, one transaction per attempt);
@@ -11,9 +13,11 @@
 
 pub mod attempt;
 pub mod claims;
+pub mod eval;
 pub mod paper;
 pub mod protocol;
 pub mod report;
+pub mod run;
 pub mod shadow;
 pub mod spec;
 pub mod store;
@@ -59,7 +63,7 @@ pub async fn run_file(
     let db = db.map(Path::to_path_buf).unwrap_or_else(|| default_db(&e));
     let store = Arc::new(Mutex::new(store::Store::open(&db, &e)?));
     let t0 = std::time::Instant::now();
-    let bar = crate::teacher::bar(0, &format!("{} trials", e.name));
+    let bar = crate::data::teacher::bar(0, &format!("{} trials", e.name));
     let r = execute(cfg, &e, store, cells, record, &bar).await;
     bar.finish_and_clear();
     let r = r?;
@@ -109,7 +113,7 @@ pub async fn execute(
         Cells::Attach => None,
     };
     let recorder = match record {
-        Some(dir) => Some(crate::record::Background::start(cfg, dir, true).await?),
+        Some(dir) => Some(crate::cell::record::Background::start(cfg, dir, true).await?),
         None => None,
     };
     let session = glint_shared::bus::open_client(&cfg.zenoh, Duration::from_secs(10)).await.context("the runner")?;

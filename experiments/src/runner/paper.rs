@@ -1,5 +1,5 @@
 //! The paper's results (real robot, success rate mean and std over 5 trials), from
-//! `reference/protocols.md`, to set beside the simulated ones.
+//! `docs/sources.md` (The paper), to set beside the simulated ones.
 
 use super::spec::PaperTable;
 

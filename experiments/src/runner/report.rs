@@ -10,8 +10,8 @@ use image::{Rgb, RgbImage};
 use super::paper;
 use super::spec::{Experiment, PaperTable, Protocol};
 use super::store::{AttemptRow, Store};
-use crate::eval::mean_sd;
-use crate::font::{ADVANCE, text};
+use crate::figures::font::{ADVANCE, text};
+use crate::runner::eval::mean_sd;
 
 /// One method on one set under one lighting condition, over its trials.
 #[derive(Debug, Clone)]

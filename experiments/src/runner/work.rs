@@ -30,7 +30,7 @@ use super::protocol::{AttemptPlan, TrialKey, TrialState};
 use super::spec::{Experiment, Protocol};
 use super::store::{AttemptRow, RowGrasp, Store};
 use crate::cell::SIM_NODES;
-use crate::client::CellClient;
+use crate::cell::client::CellClient;
 
 type Queue = Arc<Mutex<VecDeque<(TrialKey, TrialState)>>>;
 

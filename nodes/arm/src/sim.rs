@@ -46,7 +46,7 @@ const GUARD_STOP_S: f64 = 0.04;
 /// Joint states are recorded at this rate, Hz.
 const JOINT_STATE_HZ: f64 = 30.0;
 /// An object moving faster than this before the fingers close was squirted away by the
-/// infinite-mass arm: the attempt is invalid, not failed (reference/rapier.md).
+/// infinite-mass arm: the attempt is invalid, not failed (`docs/sources.md` (Physics (rapier))).
 const EJECT_SPEED_MPS: f64 = 1.0;
 
 /// Everything one execution produced.
@@ -413,7 +413,7 @@ impl<'a> Run<'a> {
             let contacts = self.tick(label);
             // A finger or the palm landing on an object before the grasp closes would be a
             // collision on a real arm; this kinematic arm would shove the object instead, so
-            // the attempt is invalid (reference/rapier.md). A guarded descent stops there.
+            // the attempt is invalid (`docs/sources.md` (Physics (rapier))). A guarded descent stops there.
             if !guarded
                 && !self.rec.closed
                 && self.rec.invalid.is_none()

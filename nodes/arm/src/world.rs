@@ -1,6 +1,6 @@
 //! The rapier world of one cell: table, walls, the Sawyer's links as kinematic bodies
 //! that follow the joint command, force-limited dynamic fingers on prismatic motor
-//! joints, and the objects. Settings follow `reference/rapier.md`: stiff contacts,
+//! joints, and the objects. Settings follow `docs/sources.md` (Physics (rapier)): stiff contacts,
 //! contact recycling off, force-based motors.
 
 use nalgebra::{Isometry3, Translation3};

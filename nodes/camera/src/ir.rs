@@ -1,4 +1,4 @@
-//! The IR image the depth camera sees under its own projector (reference/sensor.md §7).
+//! The IR image the depth camera sees under its own projector (`docs/sources.md` (The depth sensor)).
 //!
 //! Light travels by the same optics as in the colour render, with no per-material failure
 //! anywhere:

@@ -1,4 +1,4 @@
-//! Depth from the IR image, as a PrimeSense-class chip computes it (reference/sensor.md
+//! Depth from the IR image, as a PrimeSense-class chip computes it (`docs/sources.md` (The depth sensor)
 //! §7): each pixel's window of the IR image is correlated (zero-mean normalised cross
 //! correlation) with the reference pattern along the epipolar line (the image row),
 //! the best integer disparity is refined by a parabola and quantised to 1/8 px, and

@@ -1,4 +1,4 @@
-//! The projector's fixed pseudo-random dot pattern (reference/sensor.md §7).
+//! The projector's fixed pseudo-random dot pattern (`docs/sources.md` (The depth sensor)).
 //!
 //! The projector shares the camera's intrinsics and orientation and sits `baseline` along
 //! image x, so its image rows are the camera's rows (rectified): a surface point at depth

@@ -1,5 +1,5 @@
 //! The depth sensor: PrimeSense-class structured light, simulated as the sensor computes
-//! it (reference/sensor.md §7). A projector 75 mm along image x casts a fixed dot
+//! it (`docs/sources.md` (The depth sensor)). A projector 75 mm along image x casts a fixed dot
 //! pattern ([`crate::pattern`]); its light is traced through glass and off metal onto
 //! diffuse surfaces and the IR image the camera sees is rendered with sensor noise
 //! ([`crate::ir`]); depth comes only from matching that image against the reference

@@ -3,7 +3,7 @@
 //! The teacher works on heights above the table on a fixed metric grid (3 mm per cell), not
 //! on camera pixels: a frame is unprojected with its own intrinsics and pose, so cameras with
 //! other intrinsics, heights or tilts give the network the same input (FC-GQCNN's users found
-//! its pixel-based model tied to one camera, reference/fcgqcnn.md §4).
+//! its pixel-based model tied to one camera, `docs/sources.md` (FC-GQCNN)).
 
 use nalgebra::{Isometry3, Point3, Vector3};
 

@@ -32,7 +32,7 @@ pub enum PerceptionError {
     Data(String),
 }
 
-/// The burn device perception runs on: the pure-Rust `flex` CPU backend (reference/burn.md:
+/// The burn device perception runs on: the pure-Rust `flex` CPU backend (`docs/sources.md` (burn on this machine):
 /// 13x faster than `ndarray` in training here, comparable in inference).
 pub fn device() -> burn::tensor::Device {
     burn::tensor::Device::flex()

@@ -184,7 +184,7 @@ pub struct Augment {
 }
 
 /// The ranges of the colour jitter: brightness and contrast x [1 - a, 1 + a], hue
-/// +-18 degrees (TransCG's +-0.05 of the hue circle, reference/sensor.md 4), channel gains
+/// +-18 degrees (TransCG's +-0.05 of the hue circle, `docs/sources.md` (The colour camera and augmentation)), channel gains
 /// x [1 - a, 1 + a].
 pub const BRIGHTNESS_JITTER: f64 = 0.3;
 pub const CONTRAST_JITTER: f64 = 0.3;

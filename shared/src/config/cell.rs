@@ -130,7 +130,7 @@ pub struct SimConfig {
     /// Inner PGS iterations per solver iteration. Two are needed for the finger servo
     /// and friction to converge (measured: 1 lets heavier objects slip out).
     pub pgs_iterations: u32,
-    /// Contact spring frequency (Hz) and damping ratio (see reference/rapier.md).
+    /// Contact spring frequency (Hz) and damping ratio (see `docs/sources.md` (Physics (rapier))).
     pub contact_hz: f64,
     pub contact_damping: f64,
     /// Objects are dropped from a box this size (x, y) centred over the workspace...

@@ -1,5 +1,12 @@
 //! Running nodes: the router, one node, or the whole simulated cell in one process
 //! (each node with its own Zenoh session, as if they were separate processes).
+//!
+//! - [`client`]: a typed client of a running cell;
+//! - [`record`], [`replay`]: the recorder node on its own session, and replaying its files.
+
+pub mod client;
+pub mod record;
+pub mod replay;
 
 use std::time::Duration;
 
@@ -54,10 +61,10 @@ async fn run_node_inner(node: NodeName, cfg: CellConfig, session: zenoh::Session
 /// The perception node's networks from the config's weight files (a student whose
 /// weights are missing makes its methods answer so).
 pub fn load_perception(cfg: &CellConfig) -> anyhow::Result<glint_perception::Perception> {
-    let path = crate::teacher::resolve(&cfg.perception.teacher_weights);
-    let w = crate::teacher::load_weights(&path)?;
+    let path = crate::data::teacher::resolve(&cfg.perception.teacher_weights);
+    let w = crate::data::teacher::load_weights(&path)?;
     let student = |p: &str| {
-        let path = crate::teacher::resolve(p);
+        let path = crate::data::teacher::resolve(p);
         match glint_perception::net::Weights::load(&path) {
             Ok(w) => Some(w),
             Err(e) => {

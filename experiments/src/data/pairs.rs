@@ -19,8 +19,8 @@ use glint_shared::msg::ObjectSelection;
 use glint_shared::rng::Rng;
 
 use crate::cell::RunningCell;
-use crate::client::CellClient;
-use crate::teacher::{cell_grid, load_weights, resolve};
+use crate::cell::client::CellClient;
+use crate::data::teacher::{cell_grid, load_weights, resolve};
 
 /// Depth validity over the object regions below which an image is dropped (D -> D'):
 /// set from opaque frames only (see `docs/students.md`).
@@ -252,7 +252,7 @@ pub fn check_students(cfg: &CellConfig, dir: &Path) -> anyhow::Result<bool> {
     let rgb = glint_perception::net::Weights::load(&resolve(&cfg.perception.rgb_st_weights))?;
     let p = Perception::new(cfg, &teacher)?.with_students(Some(&rgb), None)?;
     let (mut on, mut n) = (0, 0);
-    for f in crate::real::read_frames(dir)? {
+    for f in crate::checks::real::read_frames(dir)? {
         let Some(colour) = f.colour.clone() else { continue };
         let k = f.intrinsics;
         let pose = glint_perception::heightmap::pose_from_table(&f.depth, &k)?;

@@ -258,7 +258,7 @@ fn real(dir: &std::path::Path) -> anyhow::Result<Option<Real>> {
     if !dir.join("color_0.png").exists() {
         return Ok(None);
     }
-    let frames = crate::real::read_frames(dir)?;
+    let frames = crate::checks::real::read_frames(dir)?;
     let (mut objects, mut noise, mut widths) = (Vec::new(), Vec::new(), Vec::new());
     let mut colour: [Vec<f64>; 3] = Default::default();
     for f in &frames {
@@ -359,7 +359,7 @@ pub fn colour(cfg: &CellConfig, scenes: usize, seed: u64) -> anyhow::Result<bool
         );
         by_cat.push(figs);
     }
-    let real = real(&crate::real::real_frames_dir())?;
+    let real = real(&crate::checks::real::real_frames_dir())?;
     if let Some(r) = &real {
         println!(
             "  {:<12} {:>8} {:>10.1} {:>10.2} {:>9.2} {:>8.3}   (the five real PrimeSense frames, their board as the table)",
@@ -432,7 +432,7 @@ pub fn colour(cfg: &CellConfig, scenes: usize, seed: u64) -> anyhow::Result<bool
             grad_ok && !both.is_empty(),
         ));
     }
-    let failed = crate::sensor_check::print_checks(&checks);
+    let failed = crate::checks::sensor::print_checks(&checks);
     let vis = |k: usize| mean_of(&by_cat[k], |o| o.visible);
     println!(
         "summary: visible opaque {:.2} / transparent {:.2} / specular {:.2}; board R noise {:.2} (real {}); {:.0} s: {}",

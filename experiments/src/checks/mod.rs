@@ -1,5 +1,16 @@
 //! `glint check ...`: each prints its figures, ends with one summary line, and returns
 //! whether every figure meets what the issues require.
+//!
+//! This module: kinematics, the label metric, grasps in physics; [`sensor`] and [`colour`]:
+//! the camera's depth and colour against their lines and the real frames; [`parallax`]:
+//! the students' labels against the colour they see; [`real`]: the real PrimeSense frames;
+//! [`trials`]: in-process scripted attempts (the planner and arm cores, no Zenoh).
+
+pub mod colour;
+pub mod parallax;
+pub mod real;
+pub mod sensor;
+pub mod trials;
 
 use glint_planner::Planner;
 use glint_planner::check::ik_coverage;
@@ -7,12 +18,12 @@ use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
 use glint_shared::robot::FK_VECTORS;
 
-use crate::trials::{GraspKind, Trial, parallel, scripted_attempt};
+use crate::checks::trials::{GraspKind, Trial, parallel, scripted_attempt};
 
 /// FK against sawyer.md §5 and IK coverage of the workspace.
 pub fn kinematics(cfg: &CellConfig, nx: usize, ny: usize, angles: usize) -> anyhow::Result<bool> {
     let planner = Planner::new(cfg)?;
-    println!("forward kinematics against reference/sawyer.md §5 (tolerance 1e-4 m, 1e-3 rad):");
+    println!("forward kinematics against `docs/sources.md` (Sawyer) (tolerance 1e-4 m, 1e-3 rad):");
     let mut fk_ok = true;
     let (mut worst_p, mut worst_a) = (0.0f64, 0.0f64);
     for v in &FK_VECTORS {

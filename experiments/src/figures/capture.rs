@@ -15,7 +15,7 @@ use glint_shared::catalogue::{Catalogue, resting_pose};
 use glint_shared::config::CellConfig;
 use glint_shared::msg::{ObjectSelection, SceneState};
 
-use crate::client::CellClient;
+use crate::cell::client::CellClient;
 
 #[derive(Debug, Args)]
 pub struct CaptureArgs {

@@ -314,7 +314,7 @@ pub struct RealFigures {
 }
 
 pub fn real_figures(dir: &std::path::Path) -> anyhow::Result<RealFigures> {
-    let frames = crate::real::read_frames(dir)?;
+    let frames = crate::checks::real::read_frames(dir)?;
     let (mut holes, mut all, mut sig, mut bl, mut br) = (0usize, 0usize, Vec::new(), 0.0, 0.0);
     for f in &frames {
         let (w, h) = (f.intrinsics.width as usize, f.intrinsics.height as usize);
@@ -420,7 +420,7 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
     let table_holes = op.table_holes.0 as f64 / op.table_holes.1.max(1) as f64;
     let open_holes = op.open_table_holes.0 as f64 / op.open_table_holes.1.max(1) as f64;
     println!("opaque calibration (simulated | real PrimeSense frames):");
-    let dir = crate::real::real_frames_dir();
+    let dir = crate::checks::real::real_frames_dir();
     let real = if dir.join("depth_0.npy").exists() { Some(real_figures(&dir)?) } else { None };
     let show = |f: &dyn Fn(&RealFigures) -> String| real.as_ref().map_or("absent".to_string(), f);
     println!(

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
-use crate::font::text;
+use crate::figures::font::text;
 use image::{ImageBuffer, Rgb, RgbImage};
 use nalgebra::Point3;
 
@@ -18,7 +18,7 @@ use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
 use glint_shared::msg::{ObjectSelection, RgbdFrame};
 
-use crate::teacher::{load_weights, resolve};
+use crate::data::teacher::{load_weights, resolve};
 
 /// Objects per category (the first ones of each test set) and the tile scale.
 const PER_SET: usize = 2;
@@ -116,8 +116,11 @@ pub fn heatmaps(cfg: &CellConfig, out: &Path, seed: u64) -> anyhow::Result<bool>
     for set in sets {
         let objects = cat.set(set).with_context(|| format!("unknown set {set}"))?;
         for obj in objects.iter().take(PER_SET) {
-            let scene =
-                crate::camera::scene_here(cfg, seed, &ObjectSelection::Named { names: vec![obj.name.clone()] })?;
+            let scene = crate::figures::capture::scene_here(
+                cfg,
+                seed,
+                &ObjectSelection::Named { names: vec![obj.name.clone()] },
+            )?;
             let r = renderer.render(&scene, "standard", seed, None)?;
             let frame = renderer.frame(&r, "standard", seed, seed, 0);
             let hm = HeightMap::from_frame(&frame, &p.grid, None)?;

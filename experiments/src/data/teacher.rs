@@ -16,7 +16,7 @@ use glint_shared::msg::{Grasp, ObjectSelection};
 use glint_shared::rng::Rng;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::trials::parallel;
+use crate::checks::trials::parallel;
 
 /// What `glint data teacher` makes.
 #[derive(Debug, Clone)]
@@ -297,7 +297,7 @@ pub fn real_frame_grasps(cfg: &CellConfig, w: &Weights, dir: &Path) -> anyhow::R
     use glint_perception::{Perception, Policy};
     let p = Perception::new(cfg, w)?;
     let mut out = Vec::new();
-    for f in crate::real::read_frames(dir)? {
+    for f in crate::checks::real::read_frames(dir)? {
         let (i, k, depth) = (f.index, f.intrinsics, &f.depth);
         let pose = glint_perception::heightmap::pose_from_table(depth, &k)?;
         let hm = HeightMap::from_depth(depth, &k, &pose, &p.grid)?;
@@ -330,7 +330,7 @@ pub fn check_teacher(cfg: &CellConfig, weights: &Path, scenes: usize, threads: u
         a.seed, m.samples, m.positives, m.average_precision, m.precision, m.recall, m.accuracy
     );
     print_background(&background(cfg, &w, BACKGROUND_SCENES, 8_000)?);
-    let dir = crate::real::real_frames_dir();
+    let dir = crate::checks::real::real_frames_dir();
     let real = if dir.join("depth_0.npy").exists() {
         let r = real_frame_grasps(cfg, &w, &dir)?;
         for (i, px, on) in &r {
