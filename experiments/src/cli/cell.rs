@@ -38,8 +38,15 @@ pub struct UpArgs {
 
 #[derive(Debug, Args)]
 pub struct NodeArgs {
-    /// camera, perception, planner, arm or recorder.
+    #[arg(value_parser = nodes())]
     pub name: String,
+}
+
+/// The nodes a process can run alone: every node but the runner.
+fn nodes() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(
+        NodeName::ALL.into_iter().filter(|n| *n != NodeName::Runner).map(NodeName::as_str),
+    )
 }
 
 #[derive(Debug, Args)]
@@ -65,11 +72,11 @@ pub struct GraspArgs {
     /// TCP height above the table, m; omit for a guarded descent.
     #[arg(long)]
     pub z: Option<f64>,
-    /// Let perception choose the grasp from a captured frame ("fc-gqcnn").
-    #[arg(long, conflicts_with_all = ["x", "y", "truth"])]
+    /// Let perception choose the grasp from a captured frame.
+    #[arg(long, conflicts_with_all = ["x", "y", "truth"], value_parser = super::grasp_sources())]
     pub method: Option<String>,
-    /// Policy of the method: argmax or random-crop.
-    #[arg(long, default_value = "argmax")]
+    /// Policy of the method.
+    #[arg(long, default_value = "argmax", value_parser = super::policies())]
     pub policy: String,
 }
 

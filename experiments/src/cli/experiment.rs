@@ -53,9 +53,9 @@ pub struct ReportArgs {
 pub enum Eval {
     /// Each test object alone, several attempts, per category (opaque, transparent, specular).
     Isolated {
-        #[arg(long, default_value = "fc-gqcnn")]
+        #[arg(long, default_value = "fc-gqcnn", value_parser = super::grasp_sources())]
         method: String,
-        #[arg(long, default_value = "argmax")]
+        #[arg(long, default_value = "argmax", value_parser = super::policies())]
         policy: String,
         #[arg(long, default_value_t = 5)]
         per_object: usize,
@@ -78,9 +78,8 @@ pub enum Eval {
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// How grasps are chosen: a perception method on a captured frame (fc-gqcnn, rgb-st,
-    /// rgbd-st, rgbd-m, adaptive) or truth.
-    #[arg(long, default_value = "fc-gqcnn")]
+    /// How grasps are chosen: a perception method on a captured frame, or the truth.
+    #[arg(long, default_value = "fc-gqcnn", value_parser = super::grasp_sources())]
     pub method: String,
     #[arg(long, default_value_t = 15)]
     pub attempts: usize,

@@ -141,6 +141,17 @@ impl Command {
     }
 }
 
+/// The grasp sources a command line may name: every method, and the ground truth.
+pub(crate) fn grasp_sources() -> clap::builder::PossibleValuesParser {
+    let truth = std::iter::once(crate::runner::attempt::TRUTH);
+    clap::builder::PossibleValuesParser::new(glint_shared::method::Method::NAMES.into_iter().chain(truth))
+}
+
+/// The grasp policies by name.
+pub(crate) fn policies() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(glint_shared::method::PolicyName::NAMES)
+}
+
 /// Loads the config named on the command line (or ./cell.toml, or the defaults) and
 /// applies the overrides.
 pub fn load_config(c: &Common) -> anyhow::Result<CellConfig> {
@@ -295,6 +306,18 @@ mod tests {
         }
         for old in ["teacher-data", "capture-pairs", "heatmaps", "catalogue", "status"] {
             assert!(!help.contains(&format!("\n  {old} ")), "--help hides {old}:\n{help}");
+        }
+        // Methods, policies and nodes are checked by name when the line is parsed, from the
+        // one list of each.
+        for bad in
+            [&["run", "--method", "depth"][..], &["cell", "node", "router2"], &["cell", "grasp", "--policy", "x"]]
+        {
+            let e = Cli::try_parse_from(std::iter::once("glint").chain(bad.iter().copied())).expect_err("refused");
+            assert!(e.to_string().contains("possible values"), "{bad:?}: {e}");
+        }
+        let e = Cli::try_parse_from(["glint", "run", "--method", "depth"]).expect_err("refused").to_string();
+        for m in glint_shared::method::Method::NAMES.into_iter().chain(["truth"]) {
+            assert!(e.contains(m), "the error lists {m}: {e}");
         }
     }
 }
