@@ -3,7 +3,8 @@
 //! the object's segmask in at least 4 of 5. When the frames are absent the test says so on
 //! stderr and checks only the weights.
 
-use glint_experiments::data::teacher::{load_weights, real_frame_grasps, resolve};
+use glint_experiments::checks::teacher::real_frame_grasps;
+use glint_experiments::data::teacher::{load_weights, resolve};
 use glint_shared::config::CellConfig;
 
 #[test]

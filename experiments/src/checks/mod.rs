@@ -10,6 +10,7 @@ pub mod colour;
 pub mod parallax;
 pub mod real;
 pub mod sensor;
+pub mod teacher;
 pub mod trials;
 
 use glint_planner::Planner;
