@@ -34,7 +34,7 @@ EOF
 free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
 wait_live() { # router cell
   for _ in $(seq 1 240); do
-    if "$glint" --router "$1" --cell "$2" status 2>/dev/null | grep -q "summary: 4 live"; then return 0; fi
+    if "$glint" --router "$1" --cell "$2" cell status 2>/dev/null | grep -q "summary: 4 live"; then return 0; fi
     sleep 0.5
   done
   echo "cell $2 not live through $1" >&2
@@ -44,11 +44,11 @@ run() { # n_cells round
   local router="tcp/127.0.0.1:$(free_port)" n="$1-$2" k="$1"
   local env=()
   if [ "$k" -ge 2 ] && [ -n "${THREADS_PER_CELL:-}" ]; then env=(env "RAYON_NUM_THREADS=$THREADS_PER_CELL"); fi
-  "${env[@]}" "$glint" --router "$router" --cell cell-a up > "$work/a-$n.log" 2>&1 &
+  "${env[@]}" "$glint" --router "$router" --cell cell-a cell up > "$work/a-$n.log" 2>&1 &
   pids+=($!)
   wait_live "$router" cell-a
   if [ "$k" -ge 2 ]; then
-    "${env[@]}" "$glint" --router "$router" --cell cell-b up --join > "$work/b-$n.log" 2>&1 &
+    "${env[@]}" "$glint" --router "$router" --cell cell-b cell up --join > "$work/b-$n.log" 2>&1 &
     pids+=($!)
     wait_live "$router" cell-b
   fi

@@ -26,7 +26,7 @@ wait_alive() { # cell router nodes...
   local cell=$1 router=$2; shift 2
   for _ in $(seq 1 300); do
     local st ok=1
-    st=$("$glint" --router "$router" --cell "$cell" status 2>/dev/null || true)
+    st=$("$glint" --router "$router" --cell "$cell" cell status 2>/dev/null || true)
     for n in "$@"; do echo "$st" | grep -qE "^$n +alive" || ok=0; done
     [ $ok = 1 ] && return 0
     sleep 0.2
@@ -40,7 +40,7 @@ else
   # Recorded frames instead: a simulated cell's captures saved to disk.
   echo "-- (a) real PrimeSense frames ABSENT ($frames): frames recorded from a simulated cell instead"
   r="tcp/127.0.0.1:$(free_port)"
-  start "$glint" --router "$r" --cell rec up
+  start "$glint" --router "$r" --cell rec cell up
   wait_alive rec "$r" camera perception planner arm
   frames="$log/frames"
   "$py" "$here/save_frames.py" --router "$r" --cell rec --out "$frames" -n 3
@@ -49,15 +49,15 @@ else
   pids=()
 fi
 r="tcp/127.0.0.1:$(free_port)"
-start "$glint" --router "$r" --cell real router
-for n in perception planner arm; do start "$glint" --router "$r" --cell real node $n; done
+start "$glint" --router "$r" --cell real cell router
+for n in perception planner arm; do start "$glint" --router "$r" --cell real cell node $n; done
 "$py" "$here/camera_driver.py" --router "$r" --cell real --frames "$frames" > "$log/camera-a.log" 2>&1 & pids+=($!)
 wait_alive real "$r" camera perception planner arm
 n=$(ls "$frames"/depth_*.npy | wc -l)
 for i in $(seq 0 $((n - 1))); do
   # The simulated arm's scene is not the one in the frame: the outcome is not the point,
   # the grasp chosen on the frame is.
-  "$glint" --router "$r" --cell real grasp --seed "$i" --method fc-gqcnn > "$log/grasp-$i.log" 2>&1 || true
+  "$glint" --router "$r" --cell real cell grasp --seed "$i" --method fc-gqcnn > "$log/grasp-$i.log" 2>&1 || true
   grep -q "^outcome\|^summary" "$log/grasp-$i.log" || { echo "attempt $i on frame $i failed:"; cat "$log/grasp-$i.log"; exit 1; }
 done
 sleep 0.5
@@ -72,15 +72,15 @@ pids=()
 
 echo "-- (b) Python arm stub in place of the simulated arm"
 r="tcp/127.0.0.1:$(free_port)"
-start "$glint" --router "$r" --cell stub router
-for n in perception planner; do start "$glint" --router "$r" --cell stub node $n; done
+start "$glint" --router "$r" --cell stub cell router
+for n in perception planner; do start "$glint" --router "$r" --cell stub cell node $n; done
 "$py" "$here/camera_driver.py" --router "$r" --cell stub --frames "$frames" > "$log/camera-b.log" 2>&1 & pids+=($!)
 "$py" "$here/arm_stub.py" --router "$r" --cell stub > "$log/arm-b.log" 2>&1 & pids+=($!)
 wait_alive stub "$r" camera perception planner arm
-"$glint" --router "$r" --cell stub grasp --method fc-gqcnn > "$log/grasp-b.log" 2>&1 || true
+"$glint" --router "$r" --cell stub cell grasp --method fc-gqcnn > "$log/grasp-b.log" 2>&1 || true
 grep -q '"held": false' "$log/grasp-b.log" || { echo "no outcome from the arm stub:"; cat "$log/grasp-b.log" "$log/arm-b.log"; exit 1; }
 grep -q "executed a plan" "$log/arm-b.log" || { echo "the arm stub executed nothing:"; cat "$log/arm-b.log"; exit 1; }
-"$glint" --router "$r" --cell stub grasp --seed 1 --x 0 --y 0 > "$log/reset-b.log" 2>&1 && { echo "the stub must refuse a reset"; exit 1; }
+"$glint" --router "$r" --cell stub cell grasp --seed 1 --x 0 --y 0 > "$log/reset-b.log" 2>&1 && { echo "the stub must refuse a reset"; exit 1; }
 grep -q "reset by hand" "$log/reset-b.log" || { echo "reset refusal not reported:"; cat "$log/reset-b.log"; exit 1; }
 grep "executed a plan" "$log/arm-b.log"
 echo "summary: (b) the arm stub took the plan's joint trajectories, published joint states and reported the outcome"
@@ -93,16 +93,16 @@ sed -e 's/^access_control = false/access_control = true/' -e "s|^credentials = \
   "$here/../cell.toml" > "$log/acl.toml"
 grep -q "^access_control = true" "$log/acl.toml" || { echo "could not switch access control on"; exit 1; }
 acl=(--config "$log/acl.toml" --router "$r" --cell acl)
-start "$glint" "${acl[@]}" router
-for n in perception planner arm; do start "$glint" "${acl[@]}" node $n; done
+start "$glint" "${acl[@]}" cell router
+for n in perception planner arm; do start "$glint" "${acl[@]}" cell node $n; done
 pw=$(grep '^camera:' "$creds" | cut -d: -f2)
 "$py" "$here/camera_driver.py" --router "$r" --cell acl --frames "$frames" --user camera --password "$pw" > "$log/camera-c.log" 2>&1 & pids+=($!)
 for _ in $(seq 1 300); do
-  st=$("$glint" "${acl[@]}" status 2>/dev/null || true)
+  st=$("$glint" "${acl[@]}" cell status 2>/dev/null || true)
   [ "$(echo "$st" | grep -cE '^(camera|perception|planner|arm) +alive')" = 4 ] && break
   sleep 0.2
 done
-"$glint" "${acl[@]}" grasp --seed 0 --method fc-gqcnn > "$log/grasp-c.log" 2>&1 || true
+"$glint" "${acl[@]}" cell grasp --seed 0 --method fc-gqcnn > "$log/grasp-c.log" 2>&1 || true
 grep -q "^outcome" "$log/grasp-c.log" || { echo "no attempt through the authenticated camera driver:"; cat "$log/grasp-c.log" "$log/camera-c.log"; exit 1; }
 # (The ACL lets the camera subscribe to nothing, so it cannot watch the proposals here.)
 grep "served frame" "$log/camera-c.log"

@@ -13,7 +13,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/pip" install --quiet $packages
 port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
-"$glint" --router "tcp/127.0.0.1:$port" --cell pycheck up > /dev/null 2>&1 &
+"$glint" --router "tcp/127.0.0.1:$port" --cell pycheck cell up > /dev/null 2>&1 &
 pid=$!
 trap 'kill -INT $pid 2>/dev/null || true; wait $pid 2>/dev/null || true' EXIT
 timeout 120 "$venv/bin/python" "$(dirname "$0")/python_client.py" --router "tcp/127.0.0.1:$port" --cell pycheck
