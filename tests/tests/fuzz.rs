@@ -108,7 +108,7 @@ fn validators(bytes: &[u8]) -> Result<(), String> {
         n.arm.select(r.seed, &r.objects).map(|_| ()).map_err(|e| (e.kind(), e.to_string()))
     })?;
     request::<ExecuteRequest>("arm/execute", bytes, |r| {
-        glint_arm::sim::validate_plan(&r.plan).map_err(|e| (e.kind(), e.to_string()))
+        glint_arm::execution::validate_plan(&r.plan).map_err(|e| (e.kind(), e.to_string()))
     })
 }
 
