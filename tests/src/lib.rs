@@ -152,6 +152,29 @@ pub mod runner {
             .expect("spawn glint")
     }
 
+    /// Waits (at most 120 s) until `glint cell status` through `router` shows the camera,
+    /// perception, planner and arm of `cell` alive (`cfg`: the config file to pass).
+    pub fn wait_live(bin: &str, cfg: &Path, router: &str, cell: &str) {
+        let t0 = Instant::now();
+        loop {
+            let out = Command::new(bin)
+                .arg("--config")
+                .arg(cfg)
+                .args(["--router", router, "--cell", cell, "cell", "status"])
+                .output()
+                .expect("glint cell status");
+            let text = String::from_utf8_lossy(&out.stdout).to_string();
+            let up = ["camera", "perception", "planner", "arm"]
+                .iter()
+                .all(|n| text.lines().any(|l| l.starts_with(n) && l.ends_with("alive")));
+            if up {
+                return;
+            }
+            assert!(t0.elapsed() < Duration::from_secs(120), "cell {cell} not live through {router} in 120 s: {text}");
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+
     /// Waits (at most 600 s) for `c` to exit with success.
     pub fn wait_ok(mut c: Child, what: &str) {
         let t0 = Instant::now();

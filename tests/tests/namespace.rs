@@ -15,7 +15,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use glint_tests::Procs;
-use glint_tests::runner::{Clutter, endpoint, outcomes, rows, temp_dir, wait_ok};
+use glint_tests::runner::{Clutter, endpoint, outcomes, rows, temp_dir, wait_live, wait_ok};
 
 const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
 
@@ -100,24 +100,6 @@ fn glint(cfg: &Path, ns: Option<&str>, args: &[&str]) -> Child {
     c.spawn().expect("spawn glint")
 }
 
-/// Waits (at most 120 s) until `glint status` through `router` sees every node of `cell`.
-fn wait_live(cfg: &Path, router: &str, cell: &str) {
-    let t0 = std::time::Instant::now();
-    loop {
-        let out = Command::new(BIN)
-            .arg("--config")
-            .arg(cfg)
-            .args(["--router", router, "--cell", cell, "status"])
-            .output()
-            .expect("glint status");
-        if String::from_utf8_lossy(&out.stdout).contains("summary: 4 live node(s)") {
-            return;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(120), "cell {cell} not live through {router} in 120 s");
-        std::thread::sleep(Duration::from_millis(500));
-    }
-}
-
 #[test]
 #[ignore = "makes a network namespace (root): .ci/run runs it with --ignored"]
 fn an_experiment_spread_over_a_cell_in_another_network_namespace_gets_the_rows_of_one_cell() {
@@ -154,7 +136,7 @@ fn an_experiment_spread_over_a_cell_in_another_network_namespace_gets_the_rows_o
     // Both cells up, seen through the first router, before the runner looks (it takes
     // whichever are live).
     for cell in ["cell-a", "cell-b"] {
-        wait_live(&cfg, &a, cell);
+        wait_live(BIN, &cfg, &a, cell);
     }
     let two = d.join("two.sqlite");
     let run = ["--router", &a, "experiment", "run", f, "--db", two.to_str().expect("path"), "--attach"];

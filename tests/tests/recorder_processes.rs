@@ -138,24 +138,7 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
     killed.wait_for("recording", Duration::from_secs(60));
 
     // The cell's four nodes up before anything is asked of them.
-    let t0 = Instant::now();
-    loop {
-        let st = Command::new(BIN)
-            .arg("--config")
-            .arg(glint_tests::cell_toml())
-            .args(["--router", &router, "--cell", "rec", "status"])
-            .output()
-            .expect("glint cell status");
-        let text = String::from_utf8_lossy(&st.stdout).to_string();
-        let up = ["camera", "perception", "planner", "arm"]
-            .iter()
-            .all(|n| text.lines().any(|l| l.starts_with(n) && l.ends_with("alive")));
-        if up {
-            break;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(120), "the cell did not come up: {text}");
-        std::thread::sleep(Duration::from_millis(200));
-    }
+    glint_tests::runner::wait_live(BIN, &glint_tests::cell_toml(), &router, "rec");
 
     // A refused request makes the planner log a warning: the log topic is recorded too.
     let refused = Command::new(BIN)

@@ -169,6 +169,13 @@ impl Attempt {
     pub fn objects_present(&self) -> u32 {
         self.scene.objects.iter().filter(|o| o.in_workspace).count() as u32
     }
+
+    /// The attempt with its outcome and its whole wall time since `t0`.
+    fn finish(mut self, outcome: Outcome, t0: Instant) -> Self {
+        self.outcome = outcome;
+        self.wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+        self
+    }
 }
 
 /// The engine's answer: outer `Err`, the cell refused a well-formed request (the run cannot
@@ -320,14 +327,6 @@ pub async fn attempt(
     }
     a.executed = Some(out);
     Ok(Ok(a.finish(outcome, t0)))
-}
-
-impl Attempt {
-    fn finish(mut self, outcome: Outcome, t0: Instant) -> Self {
-        self.outcome = outcome;
-        self.wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-        self
-    }
 }
 
 #[cfg(test)]
