@@ -4,6 +4,17 @@
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
+/// What makes a pose unusable.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PoseError {
+    #[error("pose position is not finite: {0:?}")]
+    Position([f64; 3]),
+    #[error("pose orientation is not finite: {0:?}")]
+    Orientation([f64; 4]),
+    #[error("pose quaternion norm {0} is far from 1")]
+    Norm(f64),
+}
+
 /// A rigid transform as it travels on the wire: position in metres and a unit
 /// quaternion in (x, y, z, w) order.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -39,16 +50,16 @@ impl Pose {
     }
 
     /// Checks that every number is finite and the quaternion is not degenerate.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), PoseError> {
         if self.position_m.iter().any(|v| !v.is_finite()) {
-            return Err(format!("pose position is not finite: {:?}", self.position_m));
+            return Err(PoseError::Position(self.position_m));
         }
         if self.orientation_xyzw.iter().any(|v| !v.is_finite()) {
-            return Err(format!("pose orientation is not finite: {:?}", self.orientation_xyzw));
+            return Err(PoseError::Orientation(self.orientation_xyzw));
         }
         let n: f64 = self.orientation_xyzw.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !(0.5..=1.5).contains(&n) {
-            return Err(format!("pose quaternion norm {n} is far from 1"));
+            return Err(PoseError::Norm(n));
         }
         Ok(())
     }
@@ -96,9 +107,11 @@ mod tests {
         let mut p = Pose::IDENTITY;
         assert!(p.validate().is_ok());
         p.position_m[1] = f64::NAN;
-        assert!(p.validate().unwrap_err().contains("position"));
+        assert!(matches!(p.validate(), Err(PoseError::Position(_))));
+        assert!(p.validate().unwrap_err().to_string().contains("position"));
         let q = Pose { orientation_xyzw: [0.0; 4], ..Pose::IDENTITY };
-        assert!(q.validate().unwrap_err().contains("norm"));
+        assert!(matches!(q.validate(), Err(PoseError::Norm(_))));
+        assert!(q.validate().unwrap_err().to_string().contains("norm"));
     }
 
     #[test]

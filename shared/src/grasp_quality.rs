@@ -23,7 +23,7 @@ use crate::geometry::top_down_rotation;
 use crate::msg::Grasp;
 use crate::rng::Rng;
 use crate::robot::{Primitive, Sawyer};
-use crate::scene::SceneObject;
+use crate::scene::{ObjectError, SceneObject};
 use crate::shapes::{object_shape, to_parry};
 
 /// The gripper as the metric sees it, in the TCP frame (y = closing axis, z toward the hand).
@@ -197,11 +197,11 @@ impl MetricScene {
         })
     }
 
-    pub fn new(objects: &[SceneObject]) -> Result<Self, String> {
+    pub fn new(objects: &[SceneObject]) -> Result<Self, ObjectError> {
         let mut items = Vec::new();
         for o in objects.iter().filter(|o| o.in_workspace) {
-            o.pose.validate()?;
-            let (shape, local) = object_shape(&o.spec.shape)?;
+            o.pose.validate().map_err(|e| ObjectError::new(&o.spec.name, e))?;
+            let (shape, local) = object_shape(&o.spec.shape).map_err(|e| ObjectError::new(&o.spec.name, e))?;
             let com = shape.mass_properties(1.0).local_com;
             items.push(Item { id: o.id, shape, pose: to_parry(&o.pose.to_isometry()) * local, com });
         }
@@ -429,6 +429,19 @@ mod tests {
     fn boxed(x: f64, y: f64, half: [f64; 3]) -> SceneObject {
         let pose = Pose { position_m: [x, y, half[2]], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
         SceneObject::plain(4, "b", Shape::Box { half_extents_m: half }, Category::Opaque, pose)
+    }
+
+    #[test]
+    fn a_scene_with_a_broken_object_names_it_and_its_fault() {
+        let mut b = boxed(0.0, 0.0, [0.02, 0.015, 0.03]);
+        b.pose.orientation_xyzw = [0.0; 4];
+        let Err(e) = MetricScene::new(&[b]) else { panic!("a zero quaternion is refused") };
+        assert_eq!(e.name, "b");
+        assert!(matches!(e.fault, crate::scene::ObjectFault::Pose(crate::geometry::PoseError::Norm(_))), "{e}");
+        let hull =
+            SceneObject::plain(5, "empty", Shape::ConvexHull { points_m: vec![] }, Category::Opaque, Pose::default());
+        let Err(e) = MetricScene::new(&[hull]) else { panic!("a hull of no points is refused") };
+        assert_eq!(e.fault, crate::scene::ObjectFault::Shape(crate::scene::ShapeError::DegenerateHull), "{e}");
     }
 
     #[test]

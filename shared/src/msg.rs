@@ -327,28 +327,27 @@ impl RgbdFrame {
     }
 
     /// Checks that the buffers match the intrinsics.
-    pub fn validate(&self) -> Result<(), String> {
-        let n = self.intrinsics.width as usize * self.intrinsics.height as usize;
-        if self.rgb.len() != 3 * n {
-            return Err(format!(
-                "rgb has {} bytes, {}x{} needs {}",
-                self.rgb.len(),
-                self.intrinsics.width,
-                self.intrinsics.height,
-                3 * n
-            ));
-        }
-        if self.depth_m.len() != 4 * n {
-            return Err(format!(
-                "depth_m has {} bytes, {}x{} needs {}",
-                self.depth_m.len(),
-                self.intrinsics.width,
-                self.intrinsics.height,
-                4 * n
-            ));
+    pub fn validate(&self) -> Result<(), FrameSizeError> {
+        let (width, height) = (self.intrinsics.width, self.intrinsics.height);
+        let n = width as usize * height as usize;
+        for (buffer, bytes, per_pixel) in [("rgb", self.rgb.len(), 3), ("depth_m", self.depth_m.len(), 4)] {
+            if bytes != per_pixel * n {
+                return Err(FrameSizeError { buffer, bytes, width, height, needs: per_pixel * n });
+            }
         }
         Ok(())
     }
+}
+
+/// A frame buffer whose size does not match the frame's intrinsics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("{buffer} has {bytes} bytes, {width}x{height} needs {needs}")]
+pub struct FrameSizeError {
+    pub buffer: &'static str,
+    pub bytes: usize,
+    pub width: u32,
+    pub height: u32,
+    pub needs: usize,
 }
 
 /// Kinds of error reply; a client can branch on these without parsing text.

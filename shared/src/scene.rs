@@ -3,7 +3,49 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::Pose;
+use crate::geometry::{Pose, PoseError};
+
+/// What makes a shape unusable.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum ShapeError {
+    #[error("a revolved profile needs at least two points")]
+    ProfileTooShort,
+    #[error("a revolved profile must be finite with radii >= 0")]
+    ProfileNotFinite,
+    #[error("a revolved profile's z must increase from bottom to top")]
+    ProfileNotRising,
+    #[error("wall thickness {0} must be >= 0")]
+    Wall(f64),
+    #[error("walls of {0} m do not fit inside the profile")]
+    WallTooThick(f64),
+    #[error("degenerate convex hull")]
+    DegenerateHull,
+    #[error("degenerate revolved profile")]
+    DegenerateRevolved,
+}
+
+/// What is wrong with one object of a scene: its pose or its shape.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum ObjectFault {
+    #[error(transparent)]
+    Pose(#[from] PoseError),
+    #[error(transparent)]
+    Shape(#[from] ShapeError),
+}
+
+/// An object of a scene that cannot be modelled, by name.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("object {name}: {fault}")]
+pub struct ObjectError {
+    pub name: String,
+    pub fault: ObjectFault,
+}
+
+impl ObjectError {
+    pub fn new(name: &str, fault: impl Into<ObjectFault>) -> Self {
+        Self { name: name.into(), fault: fault.into() }
+    }
+}
 
 /// Collision and render shape of an object, in the object's frame (origin at its
 /// centre of mass for primitives).
@@ -66,21 +108,21 @@ impl Shape {
 
     /// Checks a revolved profile: at least two points, finite, r >= 0, z increasing,
     /// walls thinner than every radius that is not the axis.
-    pub fn validate_revolved(profile: &[[f64; 2]], wall_m: f64) -> Result<(), String> {
+    pub fn validate_revolved(profile: &[[f64; 2]], wall_m: f64) -> Result<(), ShapeError> {
         if profile.len() < 2 {
-            return Err("a revolved profile needs at least two points".into());
+            return Err(ShapeError::ProfileTooShort);
         }
         if profile.iter().flatten().any(|v| !v.is_finite()) || profile.iter().any(|p| p[0] < 0.0) {
-            return Err("a revolved profile must be finite with radii >= 0".into());
+            return Err(ShapeError::ProfileNotFinite);
         }
         if profile.windows(2).any(|w| w[1][1] <= w[0][1]) {
-            return Err("a revolved profile's z must increase from bottom to top".into());
+            return Err(ShapeError::ProfileNotRising);
         }
         if !(wall_m.is_finite() && wall_m >= 0.0) {
-            return Err(format!("wall thickness {wall_m} must be >= 0"));
+            return Err(ShapeError::Wall(wall_m));
         }
         if wall_m > 0.0 && profile.iter().skip(1).any(|p| p[0] <= wall_m) {
-            return Err(format!("walls of {wall_m} m do not fit inside the profile"));
+            return Err(ShapeError::WallTooThick(wall_m));
         }
         Ok(())
     }
@@ -266,5 +308,26 @@ impl SceneObject {
             pose,
             in_workspace: true,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_bad_revolved_profile_says_which_rule_it_breaks() {
+        let good = [[0.03, 0.0], [0.03, 0.1]];
+        assert_eq!(Shape::validate_revolved(&good, 0.002), Ok(()));
+        assert_eq!(Shape::validate_revolved(&good[..1], 0.0), Err(ShapeError::ProfileTooShort));
+        assert_eq!(Shape::validate_revolved(&[[0.03, 0.0], [f64::NAN, 0.1]], 0.0), Err(ShapeError::ProfileNotFinite));
+        assert_eq!(Shape::validate_revolved(&[[-0.01, 0.0], [0.03, 0.1]], 0.0), Err(ShapeError::ProfileNotFinite));
+        assert_eq!(Shape::validate_revolved(&[[0.03, 0.1], [0.03, 0.0]], 0.0), Err(ShapeError::ProfileNotRising));
+        assert_eq!(Shape::validate_revolved(&good, -0.001), Err(ShapeError::Wall(-0.001)));
+        assert_eq!(Shape::validate_revolved(&good, 0.03), Err(ShapeError::WallTooThick(0.03)));
+        // The object's error names the object and keeps the fault.
+        let e = ObjectError::new("jar", ShapeError::WallTooThick(0.03));
+        assert_eq!(e.fault, ObjectFault::Shape(ShapeError::WallTooThick(0.03)));
+        assert_eq!(e.to_string(), "object jar: walls of 0.03 m do not fit inside the profile");
     }
 }

@@ -7,7 +7,7 @@ use parry3d::shape::SharedShape;
 
 use crate::geometry::Pose;
 use crate::robot::Primitive;
-use crate::scene::Shape;
+use crate::scene::{Shape, ShapeError};
 
 pub fn to_parry(iso: &Isometry3<f64>) -> PPose {
     let t = iso.translation.vector;
@@ -50,7 +50,7 @@ pub fn primitive_shape(origin: &Isometry3<f64>, p: &Primitive) -> (SharedShape, 
 }
 
 /// An object's shape and the shape's pose in the object frame.
-pub fn object_shape(s: &Shape) -> Result<(SharedShape, PPose), String> {
+pub fn object_shape(s: &Shape) -> Result<(SharedShape, PPose), ShapeError> {
     Ok(match s {
         Shape::Box { half_extents_m: h } => {
             (SharedShape::cuboid(h[0] as f32, h[1] as f32, h[2] as f32), PPose::IDENTITY)
@@ -64,7 +64,7 @@ pub fn object_shape(s: &Shape) -> Result<(SharedShape, PPose), String> {
         Shape::ConvexHull { points_m } => {
             let pts: Vec<Vector> =
                 points_m.iter().map(|p| Vector::new(p[0] as f32, p[1] as f32, p[2] as f32)).collect();
-            (SharedShape::convex_hull(&pts).ok_or_else(|| "degenerate convex hull".to_string())?, PPose::IDENTITY)
+            (SharedShape::convex_hull(&pts).ok_or(ShapeError::DegenerateHull)?, PPose::IDENTITY)
         }
         Shape::Revolved { profile_m, wall_m, .. } => {
             Shape::validate_revolved(profile_m, *wall_m)?;
@@ -72,7 +72,7 @@ pub fn object_shape(s: &Shape) -> Result<(SharedShape, PPose), String> {
                 .iter()
                 .map(|p| Vector::new(p[0] as f32, p[1] as f32, p[2] as f32))
                 .collect();
-            (SharedShape::convex_hull(&pts).ok_or_else(|| "degenerate revolved profile".to_string())?, PPose::IDENTITY)
+            (SharedShape::convex_hull(&pts).ok_or(ShapeError::DegenerateRevolved)?, PPose::IDENTITY)
         }
         Shape::Compound { parts } => {
             let mut v = Vec::with_capacity(parts.len());
@@ -91,7 +91,7 @@ pub fn object_shape(s: &Shape) -> Result<(SharedShape, PPose), String> {
 /// body (wall > 0) has an outer wall, a floor twice the wall thick and an inner wall the
 /// wall's thickness inside the outer one; its top is a rim (open) or a lid one wall thick
 /// (closed). A solid body is its outer profile closed by flat ends.
-pub fn revolved_outline(profile: &[[f64; 2]], wall: f64, open_top: bool) -> Result<Vec<[[f64; 2]; 2]>, String> {
+pub fn revolved_outline(profile: &[[f64; 2]], wall: f64, open_top: bool) -> Result<Vec<[[f64; 2]; 2]>, ShapeError> {
     Shape::validate_revolved(profile, wall)?;
     let mut out = Vec::new();
     let (bottom, top) = (profile[0], profile[profile.len() - 1]);

@@ -4,8 +4,9 @@
 //! stderr and checks only the weights.
 
 use glint_experiments::checks::teacher::real_frame_grasps;
-use glint_experiments::data::teacher::{load_weights, resolve};
+use glint_experiments::data::teacher::load_weights;
 use glint_shared::config::CellConfig;
+use glint_shared::paths::resolve;
 
 #[test]
 fn shipped_weights_grasp_the_object_in_real_frames() {
@@ -47,11 +48,12 @@ fn teacher_data_and_training_are_deterministic_for_a_seed() {
     // Save and load round trip of the data folder.
     let dir = std::env::temp_dir().join(format!("glint-teacher-data-{}", std::process::id()));
     a.save(&dir).expect("save");
-    let back = glint_perception::train::Dataset::load(&dir).expect("load");
+    let back = glint_perception::dataset::Dataset::load(&dir).expect("load");
     let _ = std::fs::remove_dir_all(&dir);
     assert_eq!(back.samples, a.samples);
     assert!(back.maps.iter().zip(&a.maps).all(|(x, y)| x.iter().zip(y).all(|(p, q)| (p - q).abs() <= 0.6e-4)));
     // A missing folder is a named error.
-    let e = glint_perception::train::Dataset::load(std::path::Path::new("/nonexistent/teacher")).expect_err("missing");
+    let e =
+        glint_perception::dataset::Dataset::load(std::path::Path::new("/nonexistent/teacher")).expect_err("missing");
     assert!(e.to_string().contains("manifest.json"), "{e}");
 }

@@ -61,10 +61,10 @@ async fn run_node_inner(node: NodeName, cfg: CellConfig, session: zenoh::Session
 /// The perception node's networks from the config's weight files (a student whose
 /// weights are missing makes its methods answer so).
 pub fn load_perception(cfg: &CellConfig) -> anyhow::Result<glint_perception::Perception> {
-    let path = crate::data::teacher::resolve(&cfg.perception.teacher_weights);
+    let path = glint_shared::paths::resolve(&cfg.perception.teacher_weights);
     let w = crate::data::teacher::load_weights(&path)?;
     let student = |p: &str| {
-        let path = crate::data::teacher::resolve(p);
+        let path = glint_shared::paths::resolve(p);
         match glint_perception::net::Weights::load(&path) {
             Ok(w) => Some(w),
             Err(e) => {

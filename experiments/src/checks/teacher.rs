@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 
 use glint_arm::ArmSim;
 use glint_camera::Renderer;
+use glint_perception::dataset::ROBUST;
 use glint_perception::heightmap::HeightMap;
 use glint_perception::net::Weights;
 use glint_perception::policy::{bin_angle, depth_bins};
-use glint_perception::train::ROBUST;
 use glint_planner::Planner;
 use glint_shared::config::CellConfig;
 use glint_shared::grasp_quality::{Jaw, MetricScene, QualityParams, robust_quality};
@@ -137,7 +137,7 @@ pub fn background(
             let hm = HeightMap::from_frame(&frame, &grid, None)?;
             let pose = frame.camera_pose.to_isometry();
             let truth = HeightMap::from_depth(&render.truth_depth, &frame.intrinsics, &pose, &grid)?;
-            let metric = MetricScene::new(&scene.objects).map_err(anyhow::Error::msg)?;
+            let metric = MetricScene::new(&scene.objects)?;
             let zs = depth_bins(&hm, min_tcp);
             let map = teacher.score(&hm, &zs);
             let object = |r: i64, c: i64| {

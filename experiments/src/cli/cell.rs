@@ -55,7 +55,7 @@ pub struct GraspArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Catalogue set to draw objects from on reset.
-    #[arg(long, default_value = "test-opaque")]
+    #[arg(long, default_value = "test-opaque", value_parser = super::sets())]
     pub set: String,
     #[arg(long, default_value_t = 1)]
     pub objects: u32,

@@ -75,7 +75,7 @@ pub fn run(cfg: &CellConfig, cmd: Check) -> anyhow::Result<bool> {
         Check::Kinematics { nx, ny, angles } => crate::checks::kinematics(cfg, nx, ny, angles),
         Check::Labels { grasps, threads, seed, verbose } => crate::checks::labels(cfg, grasps, threads, seed, verbose),
         Check::Teacher { weights, scenes, threads } => {
-            crate::checks::teacher::check_teacher(cfg, &crate::data::teacher::resolve(&weights), scenes, threads)
+            crate::checks::teacher::check_teacher(cfg, &glint_shared::paths::resolve(&weights), scenes, threads)
         }
         Check::Students => crate::data::pairs::check_students(cfg, &crate::checks::real::real_frames_dir()),
         Check::Sensor { scenes } => crate::checks::sensor::sensor(cfg, scenes),

@@ -64,7 +64,7 @@ pub enum Eval {
         #[arg(long, default_value = "standard")]
         scenario: String,
         /// The object sets, one category each (repeatable).
-        #[arg(long = "set", default_values_t = ["test-opaque".to_string(), "test-transparent".into(), "test-specular".into()])]
+        #[arg(long = "set", default_values_t = ["test-opaque".to_string(), "test-transparent".into(), "test-specular".into()], value_parser = super::sets())]
         sets: Vec<String>,
         /// Use the configured router endpoint instead of a free loopback port.
         #[arg(long)]
@@ -83,7 +83,7 @@ pub struct RunArgs {
     pub method: String,
     #[arg(long, default_value_t = 15)]
     pub attempts: usize,
-    #[arg(long, default_value = "test-opaque")]
+    #[arg(long, default_value = "test-opaque", value_parser = super::sets())]
     pub set: String,
     /// Objects per scene.
     #[arg(long, default_value_t = 1)]

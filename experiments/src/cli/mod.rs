@@ -147,6 +147,12 @@ pub(crate) fn grasp_sources() -> clap::builder::PossibleValuesParser {
     clap::builder::PossibleValuesParser::new(glint_shared::method::Method::NAMES.into_iter().chain(truth))
 }
 
+/// The catalogue's object sets by name.
+pub(crate) fn sets() -> clap::builder::PossibleValuesParser {
+    let names: Vec<String> = glint_shared::catalogue::Catalogue::standard().set_names().map(String::from).collect();
+    clap::builder::PossibleValuesParser::new(names)
+}
+
 /// The grasp policies by name.
 pub(crate) fn policies() -> clap::builder::PossibleValuesParser {
     clap::builder::PossibleValuesParser::new(glint_shared::method::PolicyName::NAMES)
@@ -307,11 +313,16 @@ mod tests {
         for old in ["teacher-data", "capture-pairs", "heatmaps", "catalogue", "status"] {
             assert!(!help.contains(&format!("\n  {old} ")), "--help hides {old}:\n{help}");
         }
-        // Methods, policies and nodes are checked by name when the line is parsed, from the
-        // one list of each.
-        for bad in
-            [&["run", "--method", "depth"][..], &["cell", "node", "router2"], &["cell", "grasp", "--policy", "x"]]
-        {
+        // Methods, policies, nodes and the catalogue's sets are checked by name when the line
+        // is parsed, from the one list of each.
+        for bad in [
+            &["run", "--method", "depth"][..],
+            &["cell", "node", "router2"],
+            &["cell", "grasp", "--policy", "x"],
+            &["cell", "grasp", "--set", "glass"],
+            &["experiment", "eval", "isolated", "--set", "test-opaque", "--set", "glass"],
+            &["figure", "capture", "--set", "glass"],
+        ] {
             let e = Cli::try_parse_from(std::iter::once("glint").chain(bad.iter().copied())).expect_err("refused");
             assert!(e.to_string().contains("possible values"), "{bad:?}: {e}");
         }
@@ -319,5 +330,12 @@ mod tests {
         for m in glint_shared::method::Method::NAMES.into_iter().chain(["truth"]) {
             assert!(e.contains(m), "the error lists {m}: {e}");
         }
+        let e = Cli::try_parse_from(["glint", "run", "--set", "glass"]).expect_err("refused").to_string();
+        for set in glint_shared::catalogue::Catalogue::standard().set_names() {
+            assert!(e.contains(set), "the error lists {set}: {e}");
+        }
+        // Lighting scenarios are the cell config's own (it may name more), so they are checked
+        // against the loaded config before any work starts (the experiment's validation, and
+        // `figure capture|catalogue`).
     }
 }

@@ -6,21 +6,20 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 
-use glint_perception::colour::ColourMap;
 use glint_perception::heightmap::HeightMap;
 use glint_perception::net::arch_of;
-use glint_perception::pairs::{PairImage, PairSet, labels_on_rays, object_validity};
-use glint_perception::policy::{DEPTH_BINS, Teacher, depth_bins};
-use glint_perception::seen::Rays;
+use glint_perception::pairs::{PairImage, PairSet, object_validity};
+use glint_perception::policy::Teacher;
 use glint_perception::student::{StudentConfig, train_student};
 use glint_shared::config::CellConfig;
 use glint_shared::keys::NodeName;
 use glint_shared::msg::ObjectSelection;
+use glint_shared::paths::resolve;
 use glint_shared::rng::Rng;
 
 use crate::cell::RunningCell;
 use crate::cell::client::CellClient;
-use crate::data::teacher::{cell_grid, load_weights, resolve};
+use crate::data::teacher::{cell_grid, load_weights};
 
 /// Depth validity over the object regions below which an image is dropped (D -> D'):
 /// set from opaque frames only (see `docs/students.md`).
@@ -66,20 +65,7 @@ async fn capture_one(
         return Ok(Captured { validity, image: None, label_s: 0.0 });
     }
     let t = Instant::now();
-    let colour = ColourMap::from_frame(&frame, &grid)?;
-    let map = teacher.score(&hm, &depth_bins(&hm, cfg.planner.min_tcp_height_m as f32));
-    // Labels and heights on the rays the colour is read along (no parallax).
-    let rays = Rays::new(&hm, &frame.camera_pose.to_isometry());
-    let seen = rays.seen_heights();
-    let image = PairImage {
-        seed,
-        objects,
-        lux: frame.lux as f32,
-        validity,
-        colour: colour.c.iter().map(|v| (v * 255.0).round() as u8).collect(),
-        height_dmm: seen.h.iter().map(|h| (h * 1e4).round().clamp(-32768.0, 32767.0) as i16).collect(),
-        labels: labels_on_rays(&map, DEPTH_BINS, &rays.output_cells(map.oh, map.ow)),
-    };
+    let image = PairImage::label(&frame, &hm, teacher, cfg.planner.min_tcp_height_m as f32, seed, objects, validity)?;
     Ok(Captured { validity, image: Some(image), label_s: t.elapsed().as_secs_f64() })
 }
 

@@ -4,15 +4,14 @@ use std::path::{Path, PathBuf};
 
 use glint_arm::ArmSim;
 use glint_camera::Renderer;
+use glint_perception::dataset::{Dataset, Labeller, Manifest, ROBUST, Sample, SceneInfo};
 use glint_perception::heightmap::{Grid, HeightMap};
 use glint_perception::net::{CROP, Weights};
-use glint_perception::policy::{angle_bin, bin_angle, depth_bins};
-use glint_perception::train::{Dataset, Manifest, ROBUST, Sample, SceneInfo, TrainConfig};
+use glint_perception::train::TrainConfig;
 use glint_planner::Planner;
 use glint_shared::config::CellConfig;
-use glint_shared::grasp_quality::{Jaw, MetricScene, QualityParams, robust_quality};
-use glint_shared::grasp_truth::truth_grasps;
-use glint_shared::msg::{Grasp, ObjectSelection};
+use glint_shared::grasp_quality::{Jaw, QualityParams};
+use glint_shared::msg::ObjectSelection;
 use glint_shared::rng::Rng;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -43,36 +42,6 @@ pub fn cell_grid(cfg: &CellConfig) -> Grid {
     Grid::centred(hx, hy, CROP / 2)
 }
 
-/// Where a scene's k-th labelled grasp is drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SampleKind {
-    /// A ground-truth grasp of an object, perturbed (mostly positives).
-    Truth,
-    /// Anywhere within 5 cm of an object (its rims, the table beside it, shadow holes).
-    Near,
-    /// Anywhere in the workspace: bare table far from every object and the sensor's holes
-    /// there, which the teacher otherwise never saw (issue 19: it scored bare table at a
-    /// median 0.11 and in-front readings at up to 0.58, where its labels say nothing).
-    Anywhere,
-}
-
-/// One grasp in `ANYWHERE_EVERY` is drawn anywhere in the workspace.
-pub const ANYWHERE_EVERY: usize = 4;
-
-impl SampleKind {
-    /// Even grasps are perturbed ground truth, the rest near an object, except every
-    /// `ANYWHERE_EVERY`-th, which lies anywhere.
-    pub fn of(k: usize) -> Self {
-        if k % ANYWHERE_EVERY == ANYWHERE_EVERY - 1 {
-            Self::Anywhere
-        } else if k.is_multiple_of(2) {
-            Self::Truth
-        } else {
-            Self::Near
-        }
-    }
-}
-
 struct SceneData {
     info: SceneInfo,
     map: Vec<f32>,
@@ -84,12 +53,16 @@ struct SceneData {
 /// grid: half perturbed ground-truth grasps, half random grasps near an object.
 pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
     let planner = Planner::new(cfg)?;
-    let jaw = Jaw::sawyer(&planner.robot);
-    let params = QualityParams::default();
     let renderer = Renderer::new(cfg)?;
     let grid = cell_grid(cfg);
-    let min_tcp = cfg.planner.min_tcp_height_m;
-    let half_size = glint_shared::cell::CellGeometry::new(cfg).half_size;
+    let labeller = Labeller {
+        grid,
+        jaw: Jaw::sawyer(&planner.robot),
+        params: QualityParams::default(),
+        max_width_m: planner.robot.max_grasp_width_m(),
+        min_tcp_m: cfg.planner.min_tcp_height_m,
+        half_size: glint_shared::cell::CellGeometry::new(cfg).half_size,
+    };
     let held_from = a.scenes - (a.scenes * 15).div_ceil(100);
     let t0 = std::time::Instant::now();
     let pb = bar(a.scenes as u64, "teacher data");
@@ -103,65 +76,8 @@ pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
         let render = renderer.render_depth(&scene, seed)?;
         let frame = renderer.frame(&render, "standard", seed, seed, 0);
         let hm = HeightMap::from_frame(&frame, &grid, None)?;
-        let metric = MetricScene::new(&scene.objects).map_err(anyhow::Error::msg)?;
-        let zs = depth_bins(&hm, min_tcp as f32);
+        let samples = labeller.label_scene(&hm, &scene.objects, s as u32, seed, a.per_scene, &mut r)?;
         let objs: Vec<_> = scene.objects.iter().filter(|o| o.in_workspace).collect();
-        let mut samples = Vec::with_capacity(a.per_scene);
-        for k in 0..a.per_scene {
-            if objs.is_empty() {
-                break;
-            }
-            let o = objs[r.below(objs.len() as u64) as usize];
-            let truth = truth_grasps(o, planner.robot.max_grasp_width_m(), min_tcp);
-            let kind = SampleKind::of(k);
-            let (x, y, angle, zb) = if kind == SampleKind::Truth && !truth.is_empty() {
-                let t = &truth[r.below(truth.len() as u64) as usize].grasp;
-                let tz = t.z_m.unwrap_or(min_tcp) as f32;
-                let near = (0..zs.len()).min_by(|&i, &j| (zs[i] - tz).abs().total_cmp(&(zs[j] - tz).abs()));
-                let zb = if r.below(2) == 0 { near.unwrap_or(0) } else { r.below(zs.len() as u64) as usize };
-                (t.x_m + 0.006 * r.normal(), t.y_m + 0.006 * r.normal(), t.angle_rad + 0.15 * r.normal(), zb)
-            } else if kind == SampleKind::Anywhere {
-                (
-                    r.uniform(-half_size[0], half_size[0]),
-                    r.uniform(-half_size[1], half_size[1]),
-                    r.uniform(0.0, std::f64::consts::PI),
-                    r.below(zs.len() as u64) as usize,
-                )
-            } else {
-                let p = o.pose.position_m;
-                (
-                    p[0] + r.uniform(-0.05, 0.05),
-                    p[1] + r.uniform(-0.05, 0.05),
-                    r.uniform(0.0, std::f64::consts::PI),
-                    r.below(zs.len() as u64) as usize,
-                )
-            };
-            let (row, col) = grid.nearest_corner(x, y);
-            let half = (CROP / 2) as i64;
-            if row < half || col < half || row + half > grid.rows as i64 || col + half > grid.cols as i64 {
-                continue;
-            }
-            let bin = angle_bin(angle);
-            let (gx, gy) = grid.corner(row as usize, col as usize);
-            let g = Grasp {
-                x_m: gx,
-                y_m: gy,
-                angle_rad: bin_angle(bin),
-                z_m: Some(zs[zb] as f64),
-                quality: None,
-                ray_from_m: None,
-            };
-            let q = robust_quality(&metric, &g, &jaw, &params, seed * 131 + k as u64) as f32;
-            samples.push(Sample {
-                scene: s as u32,
-                row: row as u16,
-                col: col as u16,
-                angle: bin as u8,
-                depth_bin: zb as u8,
-                z_m: zs[zb],
-                quality: q,
-            });
-        }
         pb.inc(1);
         Ok(SceneData {
             info: SceneInfo {
@@ -183,7 +99,7 @@ pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
         maps.push(d.map);
         samples.extend(d.samples);
     }
-    let positives = samples.iter().filter(|s| glint_perception::train::is_robust(s.quality)).count();
+    let positives = samples.iter().filter(|s| glint_perception::dataset::is_robust(s.quality)).count();
     let manifest = Manifest {
         schema: 1,
         made_by: format!("glint data teacher --scenes {} --per-scene {} --seed {}", a.scenes, a.per_scene, a.seed),
@@ -198,7 +114,7 @@ pub fn make_data(cfg: &CellConfig, a: &DataArgs) -> anyhow::Result<Dataset> {
         positives,
         label_metric: format!(
             "glint_shared::grasp_quality::robust_quality ({} perturbed copies, friction {}), robust >= {ROBUST}",
-            params.samples, params.friction
+            labeller.params.samples, labeller.params.friction
         ),
         seconds: t0.elapsed().as_secs_f64(),
     };
@@ -284,22 +200,4 @@ pub fn load_weights(path: &Path) -> anyhow::Result<Weights> {
             glint_shared::paths::searched(path)
         )
     })
-}
-
-/// A config's relative path from the working directory or the data directory
-/// ([`glint_shared::paths`]; the config loader has anchored those beside its file).
-pub fn resolve(p: &str) -> PathBuf {
-    glint_shared::paths::resolve(p)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn one_grasp_in_four_lies_anywhere_half_are_perturbed_truth() {
-        let kinds: Vec<_> = (0..8).map(SampleKind::of).collect();
-        use SampleKind::*;
-        assert_eq!(kinds, [Truth, Near, Truth, Anywhere, Truth, Near, Truth, Anywhere]);
-    }
 }

@@ -28,7 +28,7 @@ pub struct CaptureArgs {
     /// Scene seed (objects dropped with it) when rendering in this process.
     #[arg(long, default_value_t = 1)]
     pub scene_seed: u64,
-    #[arg(long, default_value = "test-opaque")]
+    #[arg(long, default_value = "test-opaque", value_parser = crate::cli::sets())]
     pub set: String,
     #[arg(long, default_value_t = 5)]
     pub objects: u32,
@@ -52,6 +52,7 @@ pub fn scene_here(cfg: &CellConfig, seed: u64, sel: &ObjectSelection) -> anyhow:
 }
 
 pub async fn capture(cfg: &CellConfig, a: &CaptureArgs) -> anyhow::Result<bool> {
+    cfg.lighting.scenario(&a.scenario)?;
     let stem = a.name.clone().unwrap_or_else(|| a.scenario.clone());
     anyhow::ensure!(!(a.live && a.truth), "--truth needs a frame rendered here: the live camera sends no ground truth");
     let mut truth = None;
@@ -88,6 +89,7 @@ const TILE: u32 = 128;
 
 /// Renders every test object alone at the workspace centre and tiles colour | depth.
 pub fn catalogue(cfg: &CellConfig, out: &Path, scenario: &str) -> anyhow::Result<bool> {
+    cfg.lighting.scenario(scenario)?;
     let cat = Catalogue::standard();
     let renderer = Renderer::new(cfg)?;
     let sets = ["test-opaque", "test-transparent", "test-specular"];

@@ -17,8 +17,9 @@ use glint_perception::{HeightMap, METHODS, Method, Perception};
 use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
 use glint_shared::msg::{ObjectSelection, RgbdFrame};
+use glint_shared::paths::resolve;
 
-use crate::data::teacher::{load_weights, resolve};
+use crate::data::teacher::load_weights;
 
 /// Objects per category (the first ones of each test set) and the tile scale.
 const PER_SET: usize = 2;

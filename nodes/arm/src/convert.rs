@@ -5,7 +5,7 @@ use nalgebra::Isometry3;
 use rapier3d::prelude::ColliderBuilder;
 
 use glint_shared::robot::Primitive;
-use glint_shared::scene::Shape;
+use glint_shared::scene::{Shape, ShapeError};
 use glint_shared::shapes::{object_shape, primitive_shape};
 
 pub use glint_shared::shapes::{from_parry as from_rapier, pose_from_parry as pose_of, to_parry as to_rapier};
@@ -25,7 +25,7 @@ pub fn primitive_collider(origin: &Isometry3<f64>, p: &Primitive) -> ColliderBui
 const ROBOT_BOX_ROUNDING_M: f64 = 0.0005;
 
 /// An object's shape as a collider builder (no mass or material yet).
-pub fn object_collider(s: &Shape) -> Result<ColliderBuilder, String> {
+pub fn object_collider(s: &Shape) -> Result<ColliderBuilder, ShapeError> {
     let (shape, pose) = object_shape(s)?;
     Ok(ColliderBuilder::new(shape).position(pose))
 }

@@ -25,6 +25,8 @@ use crate::world::CellWorld;
 pub enum ArmError {
     #[error("bad input: {0}")]
     BadInput(String),
+    #[error("bad input: {0}")]
+    Object(#[from] glint_shared::scene::ObjectError),
     #[error("unknown catalogue {what}: {name:?}")]
     Unknown { what: &'static str, name: String },
     #[error("the plan starts at {plan:?} but the arm is at {arm:?} (max difference {diff:.4} rad)")]
@@ -139,7 +141,7 @@ impl ArmSim {
             let x = r.uniform(-s.drop_box_m[0] / 2.0, s.drop_box_m[0] / 2.0);
             let y = r.uniform(-s.drop_box_m[1] / 2.0, s.drop_box_m[1] / 2.0);
             let pose = Isometry3::from_parts(Translation3::new(x, y, z), quat(r.unit_quaternion()));
-            w.add_object(i as u32, spec, &pose).map_err(ArmError::BadInput)?;
+            w.add_object(i as u32, spec, &pose)?;
         }
         // Settle: until everything is still for 0.25 s, or settle_max_s.
         let mut still = 0.0;

@@ -9,7 +9,7 @@ use rapier3d::prelude::*;
 use glint_shared::cell::CellGeometry;
 use glint_shared::config::CellConfig;
 use glint_shared::robot::{ArmFk, DOF, Sawyer};
-use glint_shared::scene::{ObjectSpec, SceneObject};
+use glint_shared::scene::{ObjectError, ObjectSpec, SceneObject};
 
 use crate::convert::{from_rapier, object_collider, pose_of, primitive_collider, to_rapier};
 
@@ -196,7 +196,7 @@ impl CellWorld {
     }
 
     /// Adds an object as a dynamic body.
-    pub fn add_object(&mut self, id: u32, spec: &ObjectSpec, pose: &Isometry3<f64>) -> Result<(), String> {
+    pub fn add_object(&mut self, id: u32, spec: &ObjectSpec, pose: &Isometry3<f64>) -> Result<(), ObjectError> {
         let body = RigidBodyBuilder::dynamic()
             .pose(to_rapier(pose))
             .ccd_enabled(true)
@@ -204,7 +204,7 @@ impl CellWorld {
             .linear_damping(OBJECT_LINEAR_DAMPING);
         let h = self.world.insert_body(body);
         let col = object_collider(&spec.shape)
-            .map_err(|e| format!("object {}: {e}", spec.name))?
+            .map_err(|e| ObjectError::new(&spec.name, e))?
             .user_data(Part::Object(id).code())
             .mass(spec.mass_kg as f32)
             .friction(spec.material.friction as f32)

@@ -51,7 +51,11 @@ pub enum CameraError {
     #[error("unknown lighting scenario: {0}")]
     Scenario(String),
     #[error("bad scene: {0}")]
-    Scene(String),
+    Scene(#[from] scene::SceneError),
+    #[error("bad frame: {0}")]
+    Frame(#[from] glint_shared::msg::FrameSizeError),
+    #[error("the robot's model: {0}")]
+    Robot(String),
     #[error("cannot write {path}: {reason}")]
     Write { path: String, reason: String },
 }

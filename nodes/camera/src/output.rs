@@ -38,7 +38,7 @@ pub fn depth_preview(depth_m: &[f32], range: (f32, f32)) -> Vec<u8> {
 /// Writes `<stem>_color.png`, `<stem>_depth.png` (u16 mm), `<stem>_depth_preview.png`
 /// and `<stem>_camera.json` into `dir`; returns the paths.
 pub fn save_frame(frame: &RgbdFrame, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, CameraError> {
-    frame.validate().map_err(CameraError::Scene)?;
+    frame.validate()?;
     std::fs::create_dir_all(dir).map_err(|e| write_err(dir, e))?;
     let (w, h) = (frame.intrinsics.width, frame.intrinsics.height);
     let color = dir.join(format!("{stem}_color.png"));

@@ -78,7 +78,7 @@ impl Renderer {
     pub fn new(cfg: &CellConfig) -> Result<Self, CameraError> {
         let model = CameraModel::from_config(&cfg.camera)?;
         let sensor = Sensor::new(&model, StructuredLight::default());
-        let robot = Sawyer::load().map_err(|e| CameraError::Scene(e.to_string()))?;
+        let robot = Sawyer::load().map_err(|e| CameraError::Robot(e.to_string()))?;
         Ok(Self {
             model,
             camera: cfg.camera.clone(),
@@ -121,7 +121,7 @@ impl Renderer {
         if let Some(t) = self.table {
             lights.table = t;
         }
-        let scene = RenderScene::new(state, &self.cell, &self.robot, skip).map_err(CameraError::Scene)?;
+        let scene = RenderScene::new(state, &self.cell, &self.robot, skip)?;
         let t0 = std::time::Instant::now();
         let ir_scene = IrScene::new(&scene, &self.model, &self.sensor.pattern, self.sensor.params.optics, seed);
         let tc = std::time::Instant::now();

@@ -7,6 +7,7 @@
 
 use parry3d::math::{Pose, Vector};
 
+use glint_shared::scene::ShapeError;
 use glint_shared::shapes::revolved_outline;
 
 /// One revolved outline segment, ready for casting.
@@ -31,7 +32,7 @@ pub struct Revolved {
 }
 
 impl Revolved {
-    pub fn new(profile: &[[f64; 2]], wall: f64, open_top: bool) -> Result<Self, String> {
+    pub fn new(profile: &[[f64; 2]], wall: f64, open_top: bool) -> Result<Self, ShapeError> {
         let outline = revolved_outline(profile, wall, open_top)?;
         let mut pieces = Vec::with_capacity(outline.len());
         for [a, b] in outline {

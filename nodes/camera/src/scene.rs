@@ -7,10 +7,10 @@ use parry3d::query::Ray;
 use parry3d::shape::{ShapeType, SharedShape};
 
 use glint_shared::cell::CellGeometry;
+use glint_shared::geometry::PoseError;
 use glint_shared::msg::SceneState;
 use glint_shared::robot::{ARM_LINKS, Sawyer};
-use glint_shared::scene::Shape;
-use glint_shared::scene::{Category, Pattern};
+use glint_shared::scene::{Category, ObjectError, Pattern, Shape, ShapeError};
 use glint_shared::shapes::{object_shape, primitive_shape, to_parry};
 
 use crate::convex::Convex;
@@ -158,15 +158,24 @@ fn sphere_hit(c: Vector, r: f32, o: Vector, d: Vector, max_t: f32) -> bool {
     d2 <= r * r && tc + r >= 0.0 && tc - r <= max_t
 }
 
+/// What makes a published scene state unrenderable.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SceneError {
+    #[error(transparent)]
+    Object(#[from] ObjectError),
+    #[error("link {name}: {fault}")]
+    Link { name: String, fault: PoseError },
+}
+
 impl RenderScene {
     /// Builds the scene a camera sees from a published scene state. `skip` leaves out
     /// the object with that instance id (for with/without comparisons).
-    pub fn new(state: &SceneState, cell: &CellGeometry, robot: &Sawyer, skip: Option<u32>) -> Result<Self, String> {
+    pub fn new(state: &SceneState, cell: &CellGeometry, robot: &Sawyer, skip: Option<u32>) -> Result<Self, SceneError> {
         let mut items = Vec::new();
         let mut objects = Vec::new();
         for o in state.objects.iter().filter(|o| o.in_workspace && Some(o.id) != skip) {
-            o.pose.validate().map_err(|e| format!("object {}: {e}", o.spec.name))?;
-            let named = |e: String| format!("object {}: {e}", o.spec.name);
+            o.pose.validate().map_err(|e| ObjectError::new(&o.spec.name, e))?;
+            let named = |e: ShapeError| ObjectError::new(&o.spec.name, e);
             let (geom, local) = match &o.spec.shape {
                 Shape::Revolved { profile_m, wall_m, open_top } => {
                     (Geom::Revolved(Revolved::new(profile_m, *wall_m, *open_top).map_err(named)?), Pose::IDENTITY)
@@ -194,7 +203,7 @@ impl RenderScene {
         let robot_optics = Optics::Diffuse { albedo: [0.45, 0.06, 0.05], pattern: Pattern::Plain };
         for (li, cols) in robot.link_colliders.iter().enumerate() {
             let Some(lp) = state.links.iter().find(|l| l.name == ARM_LINKS[li]) else { continue };
-            lp.pose.validate().map_err(|e| format!("link {}: {e}", lp.name))?;
+            lp.pose.validate().map_err(|fault| SceneError::Link { name: lp.name.clone(), fault })?;
             let link = lp.pose.to_isometry();
             let mut all: Vec<_> = cols.iter().map(|c| (link * c.origin, c.primitive.clone())).collect();
             if li == 8 {

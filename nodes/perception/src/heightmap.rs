@@ -65,7 +65,7 @@ impl HeightMap {
         grid: &Grid,
         world_from_camera: Option<Isometry3<f64>>,
     ) -> Result<Self, PerceptionError> {
-        frame.validate().map_err(PerceptionError::BadFrame)?;
+        frame.validate().map_err(|e| PerceptionError::BadFrame(e.to_string()))?;
         let depth = frame.depth_values();
         let pose = match world_from_camera {
             Some(p) => p,
@@ -80,7 +80,7 @@ impl HeightMap {
     /// Everything [`from_frame`](Self::from_frame) checks before it projects: buffer sizes,
     /// the camera pose, the intrinsics and every depth value.
     pub fn check_frame(frame: &RgbdFrame) -> Result<(), PerceptionError> {
-        frame.validate().map_err(PerceptionError::BadFrame)?;
+        frame.validate().map_err(|e| PerceptionError::BadFrame(e.to_string()))?;
         frame.camera_pose.validate().map_err(|e| PerceptionError::BadFrame(format!("camera pose: {e}")))?;
         check_depth(&frame.depth_values(), &frame.intrinsics)
     }

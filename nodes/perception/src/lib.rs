@@ -2,6 +2,7 @@
 //! height map every frame is resampled to, the grasp policies, and the `propose` node.
 
 pub mod colour;
+pub mod dataset;
 pub mod heightmap;
 pub mod net;
 pub mod node;

@@ -18,11 +18,14 @@ use serde::{Deserialize, Serialize};
 
 use glint_shared::rng::Rng;
 
+use glint_shared::msg::RgbdFrame;
+
 use crate::PerceptionError;
-use crate::colour::UNSEEN;
-use crate::heightmap::Grid;
+use crate::colour::{ColourMap, UNSEEN};
+use crate::heightmap::{Grid, HeightMap};
 use crate::net::{ANGLES, CROP, STRIDE, out_len};
-use crate::policy::ScoreMap;
+use crate::policy::{DEPTH_BINS, ScoreMap, Teacher, depth_bins};
+use crate::seen::Rays;
 
 /// Rotations of the augmentation (the paper: 32), 360 / 32 = 11.25 degrees: half an
 /// angle bin's period, so each step shifts the bins by exactly one.
@@ -64,6 +67,36 @@ pub struct PairImage {
     /// `[ANGLES, oh, ow]`.
     #[serde(with = "serde_bytes")]
     pub labels: Vec<u8>,
+}
+
+impl PairImage {
+    /// Labels one opaque scene's frame: its colour on the grid, the heights the camera sees
+    /// on each cell's ray, and the teacher's max-over-heights probability read along the same
+    /// rays (no parallax between the colour and its labels). `hm` is the frame's height map
+    /// on the set's grid, `validity` its [`object_validity`].
+    pub fn label(
+        frame: &RgbdFrame,
+        hm: &HeightMap,
+        teacher: &Teacher,
+        min_tcp_m: f32,
+        seed: u64,
+        objects: u32,
+        validity: f32,
+    ) -> Result<Self, PerceptionError> {
+        let colour = ColourMap::from_frame(frame, &hm.grid)?;
+        let map = teacher.score(hm, &depth_bins(hm, min_tcp_m));
+        let rays = Rays::new(hm, &frame.camera_pose.to_isometry());
+        let seen = rays.seen_heights();
+        Ok(Self {
+            seed,
+            objects,
+            lux: frame.lux as f32,
+            validity,
+            colour: colour.c.iter().map(|v| (v * 255.0).round() as u8).collect(),
+            height_dmm: seen.h.iter().map(|h| (h * 1e4).round().clamp(-32768.0, 32767.0) as i16).collect(),
+            labels: labels_on_rays(&map, DEPTH_BINS, &rays.output_cells(map.oh, map.ow)),
+        })
+    }
 }
 
 /// A paired data set: training and validation images on one grid.

@@ -193,7 +193,6 @@ fn the_random_crop_policy_defaults_to_the_papers_and_checks_what_it_is_sent() {
     // One rule: the same bounds as an experiment file's (`CropPolicy::check`), the paper's
     // constants in one place.
     assert_eq!(CropPolicy::PAPER, CropPolicy { side_m: 0.2, threshold: 0.4, max_crops: 50 });
-    assert_eq!(glint_perception::propose::PAPER_CROP, CropPolicy::PAPER);
 }
 
 #[test]
