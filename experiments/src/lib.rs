@@ -15,5 +15,8 @@ pub mod checks;
 pub mod cli;
 pub mod data;
 pub mod figures;
+pub mod models;
+pub mod names;
 pub mod reproduce;
 pub mod runner;
+pub mod work;

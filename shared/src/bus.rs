@@ -3,41 +3,43 @@
 //! Topology: each cell has one Zenoh router (started by `glint cell up` or `glint cell router`)
 //! listening on `zenoh.router`; every node is a Zenoh *client* of it. Multicast
 //! scouting and gossip are off in every session, so nothing is ever sent beyond the
-//! configured endpoints; by default those are loopback only, and [`check_endpoint`]
+//! configured endpoints; by default those are loopback only, and [`crate::endpoint::check_endpoint`]
 //! refuses anything else unless `allow_non_loopback` is set.
 
 use std::time::Duration;
 
 use zenoh::Session;
 
-use crate::codec::{decode, encode};
+use crate::codec::{CodecError, decode, encode};
 use crate::config::ZenohConfig;
-use crate::error::BusError;
-use crate::msg::{ErrorReply, Message};
-pub use crate::telemetry::{NodeBus, Topic};
+use crate::endpoint::{EndpointError, check_endpoint};
+use crate::msg::{ErrorKind, ErrorReply, Message, QueryTrace};
 
-/// Accepts `tcp/127.x.y.z:port`, `tcp/localhost:port`, `tcp/[::1]:port` and
-/// `unixsock-stream/<path>`; anything else only with `allow_non_loopback`.
-pub fn check_endpoint(endpoint: &str, allow_non_loopback: bool) -> Result<(), BusError> {
-    let bad = || BusError::NotLoopback { endpoint: endpoint.to_string() };
-    if endpoint.starts_with("unixsock-stream/") {
-        return Ok(());
-    }
-    let Some(addr) = endpoint.strip_prefix("tcp/") else {
-        return Err(BusError::Config(format!(
-            "endpoint {endpoint:?} must be tcp/<host>:<port> or unixsock-stream/<path>"
-        )));
-    };
-    let addr = addr.split('#').next().unwrap_or(addr);
-    let (host, port) =
-        addr.rsplit_once(':').ok_or_else(|| BusError::Config(format!("endpoint {endpoint:?} has no port")))?;
-    port.parse::<u16>().map_err(|_| BusError::Config(format!("endpoint {endpoint:?} has a bad port {port:?}")))?;
-    if allow_non_loopback {
-        return Ok(());
-    }
-    let loopback =
-        host == "localhost" || host == "[::1]" || host.parse::<std::net::Ipv4Addr>().is_ok_and(|ip| ip.is_loopback());
-    if loopback { Ok(()) } else { Err(bad()) }
+/// Problems opening or using the Zenoh bus.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BusError {
+    #[error(transparent)]
+    Endpoint(#[from] EndpointError),
+    #[error("zenoh config: {0}")]
+    Config(String),
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    #[error(
+        "no Zenoh router answers at {endpoint}: start the cell with `glint cell up` (or only its router with `glint cell router`), or name another with --router"
+    )]
+    NoRouter { endpoint: String },
+    #[error("no reply from {key} within {timeout_ms} ms")]
+    Timeout { key: String, timeout_ms: u64 },
+    #[error("no reply from {key}: no node serves it (not running, or it left during the request)")]
+    NoReply { key: String },
+    #[error("{key} replied with an error: {kind:?}: {message}")]
+    Remote { key: String, kind: ErrorKind, message: String },
+    /// An error reply whose payload is no `ErrorReply` (not a Glint node's).
+    #[error("{key} replied with an error Glint cannot read: {message}")]
+    Undecodable { key: String, message: String },
+    #[error(transparent)]
+    Codec(#[from] CodecError),
 }
 
 fn insert(cfg: &mut zenoh::Config, key: &str, value: &str) -> Result<(), BusError> {
@@ -173,15 +175,15 @@ where
     Rep: Message,
     F: FnMut(Req) -> Result<Rep, ErrorReply>,
 {
-    serve_traced(session, key, None, handler).await
+    serve_traced(session, key, None::<&NoTrace>, handler).await
 }
 
 /// [`serve`], also publishing every query answered as a [`crate::msg::QueryTrace`] on
 /// `trace` (the request's and reply's bytes as they crossed the bus).
-pub async fn serve_traced<Req, Rep, F>(
+pub async fn serve_traced<Req, Rep, F, T: TraceSink>(
     session: &Session,
     key: &str,
-    trace: Option<&crate::telemetry::Topic>,
+    trace: Option<&T>,
     mut handler: F,
 ) -> Result<(), BusError>
 where
@@ -212,7 +214,7 @@ where
             tracing::warn!(key, error = %e, "could not send reply");
         }
         if let Some(t) = trace {
-            let rec = crate::msg::QueryTrace {
+            let rec = QueryTrace {
                 schema: crate::msg::SCHEMA_VERSION,
                 header: crate::msg::Header::new(0, ""),
                 key: key.to_string(),
@@ -221,12 +223,28 @@ where
                 error,
                 handler_ms,
             };
-            if let Err(e) = t.put_async(&rec).await {
+            if let Err(e) = t.put_trace(&rec).await {
                 tracing::warn!(key, error = %e, "could not publish the query trace");
             }
         }
     }
     Ok(())
+}
+
+/// Where [`serve_traced`] publishes its query traces (the telemetry's topic,
+/// `glint_shared::telemetry::Topic`).
+pub trait TraceSink: Sync {
+    fn put_trace(&self, t: &QueryTrace) -> impl std::future::Future<Output = Result<(), BusError>> + Send;
+}
+
+/// No traces ([`serve`]).
+#[derive(Debug, Clone, Copy)]
+pub struct NoTrace;
+
+impl TraceSink for NoTrace {
+    async fn put_trace(&self, _: &QueryTrace) -> Result<(), BusError> {
+        Ok(())
+    }
 }
 
 /// One request's reply bytes, or the error reply: decoding, then `handler` on a blocking
@@ -245,7 +263,7 @@ where
         ));
     }
     let req = decode::<Req>(request).map_err(|e| {
-        let kind = if matches!(e, crate::error::CodecError::SchemaVersion { .. }) {
+        let kind = if matches!(e, crate::codec::CodecError::SchemaVersion { .. }) {
             ErrorKind::SchemaVersion
         } else {
             ErrorKind::BadInput

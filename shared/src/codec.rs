@@ -6,8 +6,21 @@
 //! without base64, and it is compact. JSON was rejected for images (base64, slow);
 //! protobuf/FlatBuffers need generated code and a schema compiler in every client.
 
-use crate::error::CodecError;
 use crate::msg::{Message, SCHEMA_VERSION};
+
+/// Problems decoding or encoding a message.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CodecError {
+    #[error("empty payload (expected a CBOR-encoded {expected})")]
+    Empty { expected: &'static str },
+    #[error("payload is not a valid CBOR {expected}: {reason}")]
+    Malformed { expected: &'static str, reason: String },
+    #[error("{expected} has schema version {got}, this build speaks version {want}")]
+    SchemaVersion { expected: &'static str, got: u32, want: u32 },
+    #[error("could not encode {what}: {reason}")]
+    Encode { what: &'static str, reason: String },
+}
 
 /// Encodes a message.
 pub fn encode<T: Message>(msg: &T) -> Result<Vec<u8>, CodecError> {

@@ -16,7 +16,7 @@ pub mod catalogue;
 pub mod cell;
 pub mod codec;
 pub mod config;
-pub mod error;
+pub mod endpoint;
 pub mod geometry;
 pub mod grasp_quality;
 pub mod grasp_truth;
@@ -31,4 +31,7 @@ pub mod scene;
 pub mod shapes;
 pub mod telemetry;
 
-pub use error::{BusError, CodecError, ConfigError, ModelError};
+pub use bus::BusError;
+pub use codec::CodecError;
+pub use config::ConfigError;
+pub use robot::ModelError;

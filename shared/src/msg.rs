@@ -399,8 +399,12 @@ pub struct CropPolicy {
 }
 
 impl CropPolicy {
-    /// The paper's random crops ([`crate::paper::CROP`]).
-    pub const PAPER: CropPolicy = crate::paper::CROP;
+    /// The paper's random crops ([`crate::paper::CROP_SIDE_M`] and the two after it).
+    pub const PAPER: CropPolicy = CropPolicy {
+        side_m: crate::paper::CROP_SIDE_M,
+        threshold: crate::paper::CROP_THRESHOLD,
+        max_crops: crate::paper::CROP_MAX_CROPS,
+    };
     /// The smallest crop side (m) and the most crops one attempt may try.
     pub const MIN_SIDE_M: f64 = 0.02;
     pub const MAX_CROPS: u32 = 1000;

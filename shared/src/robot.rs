@@ -8,7 +8,23 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use crate::error::ModelError;
+/// Problems with the robot model.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ModelError {
+    #[error("URDF does not parse: {0}")]
+    Urdf(String),
+    #[error("URDF lacks {0}")]
+    Missing(String),
+    #[error("URDF chain: {0}")]
+    Chain(String),
+    #[error("unsupported in the URDF: {0}")]
+    Unsupported(String),
+    #[error("joint {joint} is not finite")]
+    NotFinite { joint: &'static str },
+    #[error("joint {joint} = {value:.4} rad is outside its limits [{lower:.4}, {upper:.4}]")]
+    OutOfLimits { joint: &'static str, value: f64, lower: f64, upper: f64 },
+}
 
 /// The Sawyer URDF shipped with Glint.
 pub const SAWYER_URDF: &str = include_str!("../assets/sawyer.urdf");

@@ -5,7 +5,8 @@
 //!   ([`PublishStats`]), and its log lines, published on `glint/<cell>/log/<node>`;
 //! - [`BusLogLayer`]: the `tracing` layer that routes a node's events (those inside its
 //!   `node` span, with fields `cell` and `node`) to that node's log topic;
-//! - query traces: [`crate::bus::serve_traced`] publishes every query a node answered.
+//! - query traces: [`crate::bus::serve_traced`] publishes every query a node answered on a
+//!   [`Topic`] (its [`crate::bus::TraceSink`]).
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -15,10 +16,10 @@ use tracing_subscriber::layer::Context;
 use tracing_subscriber::registry::LookupSpan;
 use zenoh::Session;
 
+use crate::bus::{BusError, TraceSink};
 use crate::codec::encode;
-use crate::error::BusError;
 use crate::keys::{Keys, NodeName};
-use crate::msg::{Header, LogLevel, LogLine, Message, PublishStats, SCHEMA_VERSION, StatsRequest};
+use crate::msg::{Header, LogLevel, LogLine, Message, PublishStats, QueryTrace, SCHEMA_VERSION, StatsRequest};
 
 /// Messages published per key by one node since it started.
 #[derive(Debug, Clone, Default)]
@@ -42,6 +43,12 @@ pub struct Topic {
     publisher: zenoh::pubsub::Publisher<'static>,
     key: String,
     counts: Counts,
+}
+
+impl TraceSink for Topic {
+    fn put_trace(&self, t: &QueryTrace) -> impl std::future::Future<Output = Result<(), BusError>> + Send {
+        self.put_async(t)
+    }
 }
 
 impl Topic {

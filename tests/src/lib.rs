@@ -116,9 +116,9 @@ fn decode_addr(hex: &str, v6: bool) -> String {
 }
 
 /// The kind and message of an error reply (panics on any other error).
-pub fn remote_kind(e: &glint_shared::error::BusError) -> (glint_shared::msg::ErrorKind, String) {
+pub fn remote_kind(e: &glint_shared::BusError) -> (glint_shared::msg::ErrorKind, String) {
     match e {
-        glint_shared::error::BusError::Remote { kind, message, .. } => (*kind, message.clone()),
+        glint_shared::BusError::Remote { kind, message, .. } => (*kind, message.clone()),
         other => panic!("expected an error reply, got {other}"),
     }
 }

@@ -9,9 +9,9 @@ use std::process::Child;
 use std::time::Duration;
 
 use glint_experiments::cell::client::CellClient;
+use glint_shared::BusError;
 use glint_shared::bus;
 use glint_shared::config::CellConfig;
-use glint_shared::error::BusError;
 use glint_shared::msg::ObjectSelection;
 use glint_tests::runner::{endpoint, temp_dir};
 

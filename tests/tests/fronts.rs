@@ -35,34 +35,24 @@ fn without_wall(l: &str) -> String {
     }
 }
 
+// One test per case: they run side by side (most of each is a cell starting and waiting).
 #[test]
-fn run_gives_the_outcomes_it_gave_before_the_engine() {
-    let cases: [(&[&str], &str); 3] = [
-        (&["run", "--attempts", "8", "--seed", "3", "--set", "test-transparent"], "run-fc-gqcnn-glass.txt"),
-        (
-            &[
-                "run",
-                "--attempts",
-                "4",
-                "--seed",
-                "7",
-                "--objects",
-                "3",
-                "--set",
-                "test-specular",
-                "--method",
-                "rgbd-m",
-            ],
-            "run-rgbd-m-three.txt",
-        ),
-        (
-            &["run", "--attempts", "6", "--seed", "1", "--method", "truth", "--set", "test-transparent"],
-            "run-truth-glass.txt",
-        ),
-    ];
-    for (args, file) in cases {
-        assert_eq!(lines(args, |l| l.starts_with("trial")), golden(file), "{args:?}");
-    }
+fn run_gives_the_outcomes_it_gave_before_the_engine_fc_gqcnn_on_glass() {
+    let args = ["run", "--attempts", "8", "--seed", "3", "--set", "test-transparent"];
+    assert_eq!(lines(&args, |l| l.starts_with("trial")), golden("run-fc-gqcnn-glass.txt"));
+}
+
+#[test]
+fn run_gives_the_outcomes_it_gave_before_the_engine_rgbd_m_on_three_metal_objects() {
+    let args =
+        ["run", "--attempts", "4", "--seed", "7", "--objects", "3", "--set", "test-specular", "--method", "rgbd-m"];
+    assert_eq!(lines(&args, |l| l.starts_with("trial")), golden("run-rgbd-m-three.txt"));
+}
+
+#[test]
+fn run_gives_the_outcomes_it_gave_before_the_engine_truth_on_glass() {
+    let args = ["run", "--attempts", "6", "--seed", "1", "--method", "truth", "--set", "test-transparent"];
+    assert_eq!(lines(&args, |l| l.starts_with("trial")), golden("run-truth-glass.txt"));
 }
 
 #[test]

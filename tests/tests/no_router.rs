@@ -1,7 +1,7 @@
 //! With no router running, a client command says so in one line: the endpoint, how to
 //! start a router, and nothing of Zenoh's internals (no source paths, no type names).
 
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 use glint_tests::runner::{endpoint, temp_dir};
 
@@ -13,6 +13,7 @@ fn client_commands_say_in_one_line_that_no_router_answers() {
     let out = d.join("rec");
     let commands: [&[&str]; 3] =
         [&["status"], &["grasp", "--seed", "1", "--truth"], &["record", "--out", out.to_str().expect("utf-8")]];
+    // All three at once: each waits out Zenoh's connect timeout.
     let runs: Vec<_> = commands
         .iter()
         .map(|args| {
@@ -23,12 +24,14 @@ fn client_commands_say_in_one_line_that_no_router_answers() {
                 .args(["--router", &router])
                 .args(*args)
                 .env_remove("GLINT_LOG")
-                .output();
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn();
             (args, router, c)
         })
         .collect();
-    for (args, router, out) in runs {
-        let out = out.expect("run glint");
+    for (args, router, child) in runs {
+        let out = child.and_then(|c| c.wait_with_output()).expect("run glint");
         let err = String::from_utf8_lossy(&out.stderr);
         let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
         assert!(!out.status.success(), "{args:?} succeeded without a router");

@@ -6,8 +6,8 @@
 use std::time::Duration;
 
 use glint_experiments::cell::client::CellClient;
+use glint_shared::BusError;
 use glint_shared::bus::request_raw;
-use glint_shared::error::BusError;
 use glint_shared::msg::{ErrorKind, ObjectSelection, Proposal};
 use glint_tests::{Procs, STEP, remote_kind, spawn, test_config};
 use tokio::time::timeout;

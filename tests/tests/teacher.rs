@@ -4,7 +4,7 @@
 //! stderr and checks only the weights.
 
 use glint_experiments::checks::teacher::real_frame_grasps;
-use glint_experiments::data::teacher::load_weights;
+use glint_experiments::models::load_weights;
 use glint_shared::config::CellConfig;
 use glint_shared::paths::resolve;
 

@@ -2,9 +2,9 @@
 
 use std::time::Duration;
 
+use glint_shared::BusError;
 use glint_shared::bus::{self, request};
 use glint_shared::config::CellConfig;
-use glint_shared::error::BusError;
 use glint_shared::keys::Keys;
 use glint_shared::msg::{
     ArmPlan, ExecuteRequest, Grasp, GraspOutcome, Header, ObjectSelection, PlanRequest, ResetRequest, SCHEMA_VERSION,

@@ -53,28 +53,11 @@ async fn run_node_inner(node: NodeName, cfg: CellConfig, session: zenoh::Session
             glint_arm::node::run(session, cfg, home).await
         }
         NodeName::Camera => glint_camera::node::run(session, cfg).await,
-        NodeName::Perception => glint_perception::node::run(session, cfg.clone(), load_perception(&cfg)?).await,
+        NodeName::Perception => {
+            glint_perception::node::run(session, cfg.clone(), crate::models::load_perception(&cfg)?).await
+        }
         other => bail!("node {other} does not run in a cell's process (available: camera, perception, planner, arm)"),
     }
-}
-
-/// The perception node's networks from the config's weight files (a student whose
-/// weights are missing makes its methods answer so).
-pub fn load_perception(cfg: &CellConfig) -> anyhow::Result<glint_perception::Perception> {
-    let path = glint_shared::paths::resolve(&cfg.perception.teacher_weights);
-    let w = crate::data::teacher::load_weights(&path)?;
-    let student = |p: &str| {
-        let path = glint_shared::paths::resolve(p);
-        match glint_perception::net::Weights::load(&path) {
-            Ok(w) => Some(w),
-            Err(e) => {
-                tracing::warn!("{e}: its methods will answer that the weights are missing");
-                None
-            }
-        }
-    };
-    let (rgb, rgbd) = (student(&cfg.perception.rgb_st_weights), student(&cfg.perception.rgbd_st_weights));
-    Ok(glint_perception::Perception::new(cfg, &w)?.with_students(rgb.as_ref(), rgbd.as_ref())?)
 }
 
 /// A running cell: a session (the router's, or a client's when the cell joins another

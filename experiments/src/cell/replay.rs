@@ -102,7 +102,7 @@ pub fn check(cfg: &CellConfig, msgs: &[Recorded], trial: Option<u32>) -> anyhow:
                 let req = decode::<ProposeRequest>(&trace.request)?;
                 let p = match &mut perception {
                     Some(p) => p,
-                    None => perception.insert(crate::cell::load_perception(cfg)?),
+                    None => perception.insert(crate::models::load_perception(cfg)?),
                 };
                 let now = glint_perception::node::answer(p, &req, 0);
                 match (now, trace.error) {

@@ -10,6 +10,7 @@ pub mod colour;
 pub mod parallax;
 pub mod real;
 pub mod sensor;
+pub mod students;
 pub mod teacher;
 pub mod trials;
 
@@ -19,7 +20,8 @@ use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
 use glint_shared::robot::FK_VECTORS;
 
-use crate::checks::trials::{GraspKind, Trial, parallel, scripted_attempt};
+use crate::checks::trials::{GraspKind, Trial, scripted_attempt};
+use crate::work::parallel;
 
 /// FK against sawyer.md §5 and IK coverage of the workspace.
 pub fn kinematics(cfg: &CellConfig, nx: usize, ny: usize, angles: usize) -> anyhow::Result<bool> {

@@ -19,7 +19,7 @@ use glint_shared::geometry::Pose;
 use glint_shared::msg::SceneState;
 use glint_shared::scene::{Category, SceneObject, Shape};
 
-use crate::data::teacher::cell_grid;
+use crate::models::cell_grid;
 
 /// The acceptance line: after, at most this far for objects up to 8 cm tall, mm.
 pub const AFTER_MAX_MM: f64 = 3.0;

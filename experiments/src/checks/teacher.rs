@@ -15,7 +15,8 @@ use glint_shared::config::CellConfig;
 use glint_shared::grasp_quality::{Jaw, MetricScene, QualityParams, robust_quality};
 use glint_shared::msg::{Grasp, ObjectSelection};
 
-use crate::data::teacher::{DataArgs, cell_grid, load_weights, make_data};
+use crate::data::teacher::{DataArgs, make_data};
+use crate::models::{cell_grid, load_weights};
 
 /// Top grasp of the teacher on each real frame: (frame, pixel, on the segmask).
 pub fn real_frame_grasps(cfg: &CellConfig, w: &Weights, dir: &Path) -> anyhow::Result<Vec<(usize, [f64; 2], bool)>> {

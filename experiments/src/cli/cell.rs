@@ -55,7 +55,7 @@ pub struct GraspArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Catalogue set to draw objects from on reset.
-    #[arg(long, default_value = "test-opaque", value_parser = super::sets())]
+    #[arg(long, default_value = "test-opaque", value_parser = crate::names::sets())]
     pub set: String,
     #[arg(long, default_value_t = 1)]
     pub objects: u32,
@@ -73,10 +73,10 @@ pub struct GraspArgs {
     #[arg(long)]
     pub z: Option<f64>,
     /// Let perception choose the grasp from a captured frame.
-    #[arg(long, conflicts_with_all = ["x", "y", "truth"], value_parser = super::grasp_sources())]
+    #[arg(long, conflicts_with_all = ["x", "y", "truth"], value_parser = crate::names::grasp_sources())]
     pub method: Option<String>,
     /// Policy of the method.
-    #[arg(long, default_value = "argmax", value_parser = super::policies())]
+    #[arg(long, default_value = "argmax", value_parser = crate::names::policies())]
     pub policy: String,
 }
 
@@ -139,7 +139,8 @@ pub async fn run(cfg: &CellConfig, cmd: CellCmd) -> anyhow::Result<bool> {
 /// experiment, nothing recorded), with the grasp from a method, the truth, or the command
 /// line.
 async fn grasp(cfg: &CellConfig, a: &GraspArgs) -> anyhow::Result<bool> {
-    use crate::runner::attempt::{AttemptSpec, GraspSource, Outcome, SceneSource, TRUTH, attempt};
+    use crate::names::TRUTH;
+    use crate::runner::attempt::{AttemptSpec, GraspSource, Outcome, SceneSource, attempt};
     let mut client = CellClient::connect(cfg, Duration::from_secs(5)).await?;
     let (seed, scene) = match a.seed {
         Some(seed) => (seed, SceneSource::Reset(ObjectSelection::FromSet { set: a.set.clone(), count: a.objects })),

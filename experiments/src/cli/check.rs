@@ -77,7 +77,7 @@ pub fn run(cfg: &CellConfig, cmd: Check) -> anyhow::Result<bool> {
         Check::Teacher { weights, scenes, threads } => {
             crate::checks::teacher::check_teacher(cfg, &glint_shared::paths::resolve(&weights), scenes, threads)
         }
-        Check::Students => crate::data::pairs::check_students(cfg, &crate::checks::real::real_frames_dir()),
+        Check::Students => crate::checks::students::check_students(cfg, &crate::checks::real::real_frames_dir()),
         Check::Sensor { scenes } => crate::checks::sensor::sensor(cfg, scenes),
         Check::Colour { scenes, seed } => crate::checks::colour::colour(cfg, scenes, seed),
         Check::Parallax { seed } => crate::checks::parallax::parallax(cfg, seed),

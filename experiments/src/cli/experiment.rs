@@ -53,9 +53,9 @@ pub struct ReportArgs {
 pub enum Eval {
     /// Each test object alone, several attempts, per category (opaque, transparent, specular).
     Isolated {
-        #[arg(long, default_value = "fc-gqcnn", value_parser = super::grasp_sources())]
+        #[arg(long, default_value = "fc-gqcnn", value_parser = crate::names::grasp_sources())]
         method: String,
-        #[arg(long, default_value = "argmax", value_parser = super::policies())]
+        #[arg(long, default_value = "argmax", value_parser = crate::names::policies())]
         policy: String,
         #[arg(long, default_value_t = 5)]
         per_object: usize,
@@ -64,7 +64,7 @@ pub enum Eval {
         #[arg(long, default_value = "standard")]
         scenario: String,
         /// The object sets, one category each (repeatable).
-        #[arg(long = "set", default_values_t = ["test-opaque".to_string(), "test-transparent".into(), "test-specular".into()], value_parser = super::sets())]
+        #[arg(long = "set", default_values_t = ["test-opaque".to_string(), "test-transparent".into(), "test-specular".into()], value_parser = crate::names::sets())]
         sets: Vec<String>,
         /// Use the configured router endpoint instead of a free loopback port.
         #[arg(long)]
@@ -79,11 +79,11 @@ pub enum Eval {
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// How grasps are chosen: a perception method on a captured frame, or the truth.
-    #[arg(long, default_value = "fc-gqcnn", value_parser = super::grasp_sources())]
+    #[arg(long, default_value = "fc-gqcnn", value_parser = crate::names::grasp_sources())]
     pub method: String,
     #[arg(long, default_value_t = 15)]
     pub attempts: usize,
-    #[arg(long, default_value = "test-opaque", value_parser = super::sets())]
+    #[arg(long, default_value = "test-opaque", value_parser = crate::names::sets())]
     pub set: String,
     /// Objects per scene.
     #[arg(long, default_value_t = 1)]

@@ -141,23 +141,6 @@ impl Command {
     }
 }
 
-/// The grasp sources a command line may name: every method, and the ground truth.
-pub(crate) fn grasp_sources() -> clap::builder::PossibleValuesParser {
-    let truth = std::iter::once(crate::runner::attempt::TRUTH);
-    clap::builder::PossibleValuesParser::new(glint_shared::method::Method::NAMES.into_iter().chain(truth))
-}
-
-/// The catalogue's object sets by name.
-pub(crate) fn sets() -> clap::builder::PossibleValuesParser {
-    let names: Vec<String> = glint_shared::catalogue::Catalogue::standard().set_names().map(String::from).collect();
-    clap::builder::PossibleValuesParser::new(names)
-}
-
-/// The grasp policies by name.
-pub(crate) fn policies() -> clap::builder::PossibleValuesParser {
-    clap::builder::PossibleValuesParser::new(glint_shared::method::PolicyName::NAMES)
-}
-
 /// Loads the config named on the command line (or ./cell.toml, or the defaults) and
 /// applies the overrides.
 pub fn load_config(c: &Common) -> anyhow::Result<CellConfig> {

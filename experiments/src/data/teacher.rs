@@ -1,21 +1,20 @@
-//! `glint data teacher` and `glint train teacher` (its check: `crate::checks::teacher`).
+//! `glint data teacher` and `glint train teacher` (its check: `glint check teacher`).
 
 use std::path::{Path, PathBuf};
 
 use glint_arm::ArmSim;
 use glint_camera::Renderer;
 use glint_perception::dataset::{Dataset, Labeller, Manifest, ROBUST, Sample, SceneInfo};
-use glint_perception::heightmap::{Grid, HeightMap};
-use glint_perception::net::{CROP, Weights};
+use glint_perception::heightmap::HeightMap;
 use glint_perception::train::TrainConfig;
 use glint_planner::Planner;
 use glint_shared::config::CellConfig;
 use glint_shared::grasp_quality::{Jaw, QualityParams};
 use glint_shared::msg::ObjectSelection;
 use glint_shared::rng::Rng;
-use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::checks::trials::parallel;
+use crate::models::cell_grid;
+use crate::work::{bar, parallel};
 
 /// What `glint data teacher` makes.
 #[derive(Debug, Clone)]
@@ -25,21 +24,6 @@ pub struct DataArgs {
     pub per_scene: usize,
     pub seed: u64,
     pub threads: usize,
-}
-
-pub(crate) fn bar(n: u64, what: &str) -> ProgressBar {
-    let b = ProgressBar::new(n);
-    b.set_style(
-        ProgressStyle::with_template(&format!("{what} {{bar:40}} {{pos}}/{{len}} [{{elapsed}} < {{eta}}] {{msg}}"))
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    b
-}
-
-/// The grid perception uses for this cell.
-pub fn cell_grid(cfg: &CellConfig) -> Grid {
-    let [hx, hy] = glint_shared::cell::CellGeometry::new(cfg).half_size;
-    Grid::centred(hx, hy, CROP / 2)
 }
 
 struct SceneData {
@@ -189,15 +173,4 @@ pub fn train_teacher(data: &Path, out: &Path, tc: &TrainConfig) -> anyhow::Resul
         out.display()
     );
     Ok(last.average_precision >= 0.8)
-}
-
-/// Loads teacher weights, naming where they were looked for and the command that makes
-/// them when they are missing.
-pub fn load_weights(path: &Path) -> anyhow::Result<Weights> {
-    Weights::load(path).map_err(|e| {
-        anyhow::anyhow!(
-            "{e}; {} (make them with `glint data teacher` then `glint train teacher`)",
-            glint_shared::paths::searched(path)
-        )
-    })
 }

@@ -28,7 +28,7 @@ pub struct CaptureArgs {
     /// Scene seed (objects dropped with it) when rendering in this process.
     #[arg(long, default_value_t = 1)]
     pub scene_seed: u64,
-    #[arg(long, default_value = "test-opaque", value_parser = crate::cli::sets())]
+    #[arg(long, default_value = "test-opaque", value_parser = crate::names::sets())]
     pub set: String,
     #[arg(long, default_value_t = 5)]
     pub objects: u32,

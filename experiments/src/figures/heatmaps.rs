@@ -19,7 +19,7 @@ use glint_shared::config::CellConfig;
 use glint_shared::msg::{ObjectSelection, RgbdFrame};
 use glint_shared::paths::resolve;
 
-use crate::data::teacher::load_weights;
+use crate::models::load_weights;
 
 /// Objects per category (the first ones of each test set) and the tile scale.
 const PER_SET: usize = 2;

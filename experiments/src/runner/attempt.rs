@@ -10,8 +10,8 @@
 
 use std::time::{Duration, Instant};
 
+use glint_shared::BusError;
 use glint_shared::config::LightingConfig;
-use glint_shared::error::BusError;
 use glint_shared::grasp_truth::truth_grasps;
 use glint_shared::msg::{CropPolicy, ErrorKind, Grasp, GraspOutcome, ObjectSelection, SceneState};
 use glint_shared::robot::Sawyer;
@@ -19,9 +19,8 @@ use glint_shared::robot::Sawyer;
 use super::shadow::shadow_grasp;
 use super::spec::Timeouts;
 use crate::cell::client::CellClient;
+use crate::names::TRUTH;
 
-/// The grasp source named `truth` in experiment files and on the command line.
-pub const TRUTH: &str = "truth";
 /// Truth grasps of the target tried, narrowest width first, until the planner accepts one
 /// (a wall or the arm's reach may rule out the first).
 pub const TRUTH_CANDIDATES: usize = 8;

@@ -63,7 +63,7 @@ pub async fn run_file(
     let db = db.map(Path::to_path_buf).unwrap_or_else(|| default_db(&e));
     let store = Arc::new(Mutex::new(store::Store::open(&db, &e)?));
     let t0 = std::time::Instant::now();
-    let bar = crate::data::teacher::bar(0, &format!("{} trials", e.name));
+    let bar = crate::work::bar(0, &format!("{} trials", e.name));
     let r = execute(cfg, &e, store, cells, record, &bar).await;
     bar.finish_and_clear();
     let r = r?;

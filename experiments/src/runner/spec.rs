@@ -11,8 +11,8 @@ use glint_shared::config::CellConfig;
 
 /// The paper's constants the experiment files follow ([`glint_shared::paper`]).
 pub const PAPER_CONSECUTIVE_FAILURES: u32 = glint_shared::paper::CONSECUTIVE_FAILURES;
-pub const PAPER_CROP_SIDE_M: f64 = glint_shared::paper::CROP.side_m;
-pub const PAPER_CROP_THRESHOLD: f64 = glint_shared::paper::CROP.threshold;
+pub const PAPER_CROP_SIDE_M: f64 = glint_shared::paper::CROP_SIDE_M;
+pub const PAPER_CROP_THRESHOLD: f64 = glint_shared::paper::CROP_THRESHOLD;
 pub const PAPER_TRIALS: u32 = glint_shared::paper::TRIALS;
 
 /// One experiment file.
@@ -156,10 +156,10 @@ impl Experiment {
             bail!(bad("methods", "empty"));
         }
         for m in &self.methods {
-            if m != super::attempt::TRUTH
+            if m != crate::names::TRUTH
                 && let Err(e) = m.parse::<glint_shared::method::Method>()
             {
-                bail!(bad("methods", format!("{e}, or {:?} for the scene's ground truth", super::attempt::TRUTH)));
+                bail!(bad("methods", format!("{e}, or {:?} for the scene's ground truth", crate::names::TRUTH)));
             }
         }
         let cat = Catalogue::standard();

@@ -107,7 +107,10 @@ pub async fn run(
     let mut busy: Vec<String> = Vec::new();
     let mut last_live = Instant::now();
     // Per cell: the runner's side of the bus there (its stats) and its attempt topic.
-    let mut announce: std::collections::HashMap<String, (bus::NodeBus, Arc<bus::Topic>)> = Default::default();
+    let mut announce: std::collections::HashMap<
+        String,
+        (glint_shared::telemetry::NodeBus, Arc<glint_shared::telemetry::Topic>),
+    > = Default::default();
     let lost = Duration::from_secs_f64(e.timeouts.cell_lost_s);
     let robot = Arc::new(Sawyer::load()?);
     loop {
@@ -125,7 +128,7 @@ pub async fn run(
                 c.cell.id = cell.clone();
                 if !announce.contains_key(&cell) {
                     let keys = Keys::new(&cell);
-                    let nb = bus::NodeBus::start(&session, &keys, NodeName::Runner).await?;
+                    let nb = glint_shared::telemetry::NodeBus::start(&session, &keys, NodeName::Runner).await?;
                     let topic = Arc::new(nb.topic(keys.attempts()).await?);
                     announce.insert(cell.clone(), (nb, topic));
                 }
@@ -173,7 +176,7 @@ pub async fn run(
 
 struct Worker {
     /// Where each finished attempt is announced (recorders flush on it).
-    attempts: Option<Arc<bus::Topic>>,
+    attempts: Option<Arc<glint_shared::telemetry::Topic>>,
     e: Experiment,
     client: CellClient,
     cell: String,

@@ -9,7 +9,7 @@ use glint_shared::msg::{
 };
 use glint_shared::robot::{ARM_JOINTS, ARM_LINKS, DOF};
 
-use crate::sim::ArmError;
+use crate::ArmError;
 use crate::world::{CellWorld, Part};
 
 /// Stop a guarded descent over this time once contact is made, s.

@@ -18,4 +18,32 @@ pub mod node;
 pub mod sim;
 pub mod world;
 
-pub use sim::{ArmError, ArmSim, Execution};
+pub use sim::{ArmSim, Execution};
+
+use glint_shared::msg::ErrorKind;
+use glint_shared::robot::DOF;
+
+/// Why the arm refused a request.
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum ArmError {
+    #[error("bad input: {0}")]
+    BadInput(String),
+    #[error("bad input: {0}")]
+    Object(#[from] glint_shared::scene::ObjectError),
+    #[error("unknown catalogue {what}: {name:?}")]
+    Unknown { what: &'static str, name: String },
+    #[error("the plan starts at {plan:?} but the arm is at {arm:?} (max difference {diff:.4} rad)")]
+    WrongStart { plan: [f64; DOF], arm: [f64; DOF], diff: f64 },
+    #[error("no scene: reset first")]
+    NoScene,
+}
+
+impl ArmError {
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            ArmError::NoScene => ErrorKind::NotReady,
+            _ => ErrorKind::BadInput,
+        }
+    }
+}

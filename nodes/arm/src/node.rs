@@ -23,7 +23,7 @@ fn lock(sim: &Mutex<ArmSim>) -> Result<std::sync::MutexGuard<'_, ArmSim>, ErrorR
 pub async fn run(session: zenoh::Session, cfg: CellConfig, home: [f64; 7]) -> anyhow::Result<()> {
     let keys = Keys::new(&cfg.cell.id);
     let sim = Arc::new(Mutex::new(ArmSim::new(&cfg, home)));
-    let bus_io = bus::NodeBus::start(&session, &keys, NodeName::Arm).await?;
+    let bus_io = glint_shared::telemetry::NodeBus::start(&session, &keys, NodeName::Arm).await?;
     let scene_pub = Arc::new(bus_io.topic(keys.scene()).await.context("scene topic")?);
     let joints_pub = bus_io.topic(keys.joint_states()).await.context("joint_states topic")?;
     let outcome_pub = bus_io.topic(keys.outcomes()).await.context("outcome topic")?;

@@ -3,46 +3,20 @@
 //! matter: the same seed gives bit-identical outcomes.
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
-use thiserror::Error;
 
 use glint_shared::catalogue::Catalogue;
 use glint_shared::config::CellConfig;
 use glint_shared::geometry::Pose;
 use glint_shared::msg::{
-    ArmPlan, ErrorKind, GraspOutcome, Header, JointState, LinkPose, ObjectSelection, PlanStep, SCHEMA_VERSION,
-    SceneState,
+    ArmPlan, GraspOutcome, Header, JointState, LinkPose, ObjectSelection, PlanStep, SCHEMA_VERSION, SceneState,
 };
 use glint_shared::rng::Rng;
 use glint_shared::robot::{ARM_LINKS, DOF, Sawyer};
 use glint_shared::scene::ObjectSpec;
 
+use crate::ArmError;
 use crate::execution::{Run, validate_plan};
 use crate::world::CellWorld;
-
-/// Why the arm refused a request.
-#[derive(Debug, Clone, Error, PartialEq)]
-#[non_exhaustive]
-pub enum ArmError {
-    #[error("bad input: {0}")]
-    BadInput(String),
-    #[error("bad input: {0}")]
-    Object(#[from] glint_shared::scene::ObjectError),
-    #[error("unknown catalogue {what}: {name:?}")]
-    Unknown { what: &'static str, name: String },
-    #[error("the plan starts at {plan:?} but the arm is at {arm:?} (max difference {diff:.4} rad)")]
-    WrongStart { plan: [f64; DOF], arm: [f64; DOF], diff: f64 },
-    #[error("no scene: reset first")]
-    NoScene,
-}
-
-impl ArmError {
-    pub fn kind(&self) -> ErrorKind {
-        match self {
-            ArmError::NoScene => ErrorKind::NotReady,
-            _ => ErrorKind::BadInput,
-        }
-    }
-}
 
 /// Everything one execution produced.
 #[derive(Debug, Clone)]

@@ -31,7 +31,7 @@ pub fn validate_request(
 pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()> {
     let keys = Keys::new(&cfg.cell.id);
     let renderer = Renderer::new(&cfg).context("camera setup")?;
-    let bus_io = bus::NodeBus::start(&session, &keys, NodeName::Camera).await?;
+    let bus_io = glint_shared::telemetry::NodeBus::start(&session, &keys, NodeName::Camera).await?;
     let publisher = bus_io.topic(keys.frames()).await?;
     let _alive = bus::declare_alive(&session, &keys.alive(NodeName::Camera)).await?;
     tracing::info!(cell = %cfg.cell.id, "camera ready");

@@ -41,7 +41,7 @@ pub async fn run(
     use glint_shared::keys::{Keys, NodeName};
     use glint_shared::msg::ErrorReply;
     let keys = Keys::new(&cfg.cell.id);
-    let bus_io = bus::NodeBus::start(&session, &keys, NodeName::Perception).await?;
+    let bus_io = glint_shared::telemetry::NodeBus::start(&session, &keys, NodeName::Perception).await?;
     let publisher = bus_io.topic(keys.proposals()).await?;
     let trace = bus_io.topic(keys.trace(NodeName::Perception, "propose")).await?;
     let _alive = bus::declare_alive(&session, &keys.alive(NodeName::Perception)).await?;

@@ -24,7 +24,7 @@ use crate::PerceptionError;
 use crate::colour::{ColourMap, UNSEEN};
 use crate::heightmap::{Grid, HeightMap};
 use crate::net::{ANGLES, CROP, STRIDE, out_len};
-use crate::policy::{DEPTH_BINS, ScoreMap, Teacher, depth_bins};
+use crate::policy::{DEPTH_BINS, ScoreMap, Teacher, colour_in, depth_bins, height_in};
 use crate::seen::Rays;
 
 /// Rotations of the augmentation (the paper: 32), 360 / 32 = 11.25 degrees: half an
@@ -32,22 +32,6 @@ use crate::seen::Rays;
 pub const ROTATIONS: u32 = 32;
 /// A cell counts as part of an object when it stands this far above the table, m.
 pub const OBJECT_M: f32 = 0.004;
-/// Colour normalisation of the students' input: (c - 0.5) / 0.25, c in [0, 1].
-pub const COLOUR_MEAN: f32 = 0.5;
-pub const COLOUR_STD: f32 = 0.25;
-/// Height normalisation of RGBD-ST's depth channel: h / 0.05 m.
-pub const HEIGHT_STD: f32 = 0.05;
-
-/// A student's colour input from a colour value in [0, 1].
-pub fn colour_in(v: f32) -> f32 {
-    (v - COLOUR_MEAN) / COLOUR_STD
-}
-
-/// RGBD-ST's depth input from a height above the table, m.
-pub fn height_in(h: f32) -> f32 {
-    h / HEIGHT_STD
-}
-
 /// One paired image on the workspace grid.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PairImage {
@@ -381,7 +365,9 @@ mod tests {
     fn object_cells_and_input_scales_are_the_documented_ones() {
         // An object stands 4 mm above the table (as perception's object mask); colour
         // (c - 0.5) / 0.25, height h / 5 cm.
-        assert_eq!((OBJECT_M, COLOUR_MEAN, COLOUR_STD, HEIGHT_STD), (0.004, 0.5, 0.25, 0.05));
+        assert_eq!(OBJECT_M, 0.004);
+        use crate::policy::{COLOUR_MEAN, COLOUR_STD, HEIGHT_STD};
+        assert_eq!((COLOUR_MEAN, COLOUR_STD, HEIGHT_STD), (0.5, 0.25, 0.05));
         assert_eq!((colour_in(1.0), height_in(0.1)), (2.0, 2.0));
     }
 

@@ -96,6 +96,22 @@ impl Teacher {
     }
 }
 
+/// Colour normalisation of the students' input: (c - 0.5) / 0.25, c in [0, 1].
+pub const COLOUR_MEAN: f32 = 0.5;
+pub const COLOUR_STD: f32 = 0.25;
+/// Height normalisation of RGBD-ST's depth channel: h / 0.05 m.
+pub const HEIGHT_STD: f32 = 0.05;
+
+/// A student's colour input from a colour value in [0, 1].
+pub fn colour_in(v: f32) -> f32 {
+    (v - COLOUR_MEAN) / COLOUR_STD
+}
+
+/// RGBD-ST's depth input from a height above the table, m.
+pub fn height_in(h: f32) -> f32 {
+    h / HEIGHT_STD
+}
+
 /// A student network ready to run: RGB-ST (colour on the grid) or RGBD-ST (colour and
 /// the height map).
 #[derive(Debug)]
@@ -122,10 +138,10 @@ impl Student {
         hm: Option<&HeightMap>,
     ) -> Result<Vec<f32>, PerceptionError> {
         let g = colour.grid;
-        let mut x: Vec<f32> = colour.c.iter().map(|v| crate::pairs::colour_in(*v)).collect();
+        let mut x: Vec<f32> = colour.c.iter().map(|v| colour_in(*v)).collect();
         if self.channels == 4 {
             let hm = hm.ok_or_else(|| PerceptionError::BadFrame("RGBD-ST needs the depth image".into()))?;
-            x.extend(hm.h.iter().map(|h| crate::pairs::height_in(*h)));
+            x.extend(hm.h.iter().map(|h| height_in(*h)));
         }
         let input = Tensor::<4>::from_data(TensorData::new(x, [1, self.channels, g.rows, g.cols]), &self.device);
         Ok(sigmoid(self.net.forward(input)).into_data().try_to_vec::<f32>().unwrap_or_default())

@@ -28,7 +28,7 @@ pub enum Policy {
 
 impl Policy {
     /// The policy named in a request, with the random-crop parameters it carries (absent:
-    /// the paper's, [`glint_shared::paper::CROP`]).
+    /// the paper's, [`CropPolicy::PAPER`]).
     /// `max_side_m`: the workspace's shorter side ([`CropPolicy::check`]).
     pub fn parse(name: &str, seed: u64, crop: Option<&CropPolicy>, max_side_m: f64) -> Result<Self, PerceptionError> {
         let kind: PolicyName = name.parse().map_err(|_| PerceptionError::UnknownPolicy(name.into()))?;
@@ -38,7 +38,7 @@ impl Policy {
             }
             PolicyName::Argmax => Ok(Self::Argmax),
             PolicyName::RandomCrop => {
-                let c = crop.unwrap_or(&glint_shared::paper::CROP);
+                let c = crop.unwrap_or(&CropPolicy::PAPER);
                 c.check(max_side_m)
                     .map_err(|(field, why)| PerceptionError::BadPolicy(format!("crop {field} {why}")))?;
                 Ok(Self::RandomCrop { side_m: c.side_m, threshold: c.threshold as f32, max_crops: c.max_crops, seed })

@@ -11,7 +11,8 @@ use glint_shared::rng::Rng;
 
 use crate::PerceptionError;
 use crate::net::{ANGLES, GraspNet, Weights, out_len, soft_bce_with_logits};
-use crate::pairs::{Augment, HEIGHT_STD, PairImage, PairSet, crop, object_cells};
+use crate::pairs::{Augment, PairImage, PairSet, crop, object_cells};
+use crate::policy::HEIGHT_STD;
 use crate::train::Metrics;
 
 /// A label at or above this counts as a good grasp for precision and AP (the teacher's

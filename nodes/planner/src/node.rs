@@ -15,7 +15,7 @@ use crate::plan::Planner;
 pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()> {
     let keys = Keys::new(&cfg.cell.id);
     let planner = Planner::new(&cfg).context("planner setup")?;
-    let bus_io = bus::NodeBus::start(&session, &keys, NodeName::Planner).await?;
+    let bus_io = glint_shared::telemetry::NodeBus::start(&session, &keys, NodeName::Planner).await?;
     let publisher = bus_io.topic(keys.plans()).await?;
     let trace = bus_io.topic(keys.trace(NodeName::Planner, "plan")).await?;
     let _alive = bus::declare_alive(&session, &keys.alive(NodeName::Planner)).await?;

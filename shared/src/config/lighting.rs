@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::ConfigError;
+use super::ConfigError;
 
 /// Lighting: named scenarios, each overhead lights plus an optional floor lamp.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

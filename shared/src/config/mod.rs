@@ -5,8 +5,6 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::ConfigError;
-
 mod camera;
 mod cell;
 mod lighting;
@@ -16,6 +14,18 @@ pub use camera::*;
 pub use cell::*;
 pub use lighting::*;
 use zenoh::generate_credentials;
+
+/// Problems with a cell configuration.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigError {
+    #[error("cannot read config file {path}: {reason}")]
+    Read { path: String, reason: String },
+    #[error("config {path} does not parse: {reason}")]
+    Parse { path: String, reason: String },
+    #[error("config value {field} is invalid: {reason}")]
+    Invalid { field: String, reason: String },
+}
 pub use zenoh::*;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -160,10 +170,10 @@ impl CellConfig {
         if id.is_empty() || !id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
             return Err(invalid("cell.id", format!("{id:?} must be letters, digits, '-' or '_'")));
         }
-        crate::bus::check_endpoint(&self.zenoh.router, self.zenoh.allow_non_loopback)
+        crate::endpoint::check_endpoint(&self.zenoh.router, self.zenoh.allow_non_loopback)
             .map_err(|e| invalid("zenoh.router", e.to_string()))?;
         for p in &self.zenoh.peers {
-            crate::bus::check_endpoint(p, self.zenoh.allow_non_loopback)
+            crate::endpoint::check_endpoint(p, self.zenoh.allow_non_loopback)
                 .map_err(|e| invalid("zenoh.peers", e.to_string()))?;
             if *p == self.zenoh.router {
                 return Err(invalid("zenoh.peers", format!("{p} is this cell's own router")));

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::ConfigError;
+use super::ConfigError;
 
 /// How nodes reach each other: every node is a Zenoh client of the cell's router.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
