@@ -8,8 +8,14 @@
 //! - [`data`]: the teacher's data and the students' paired images, and their training;
 //! - [`checks`]: `glint check ...`;
 //! - [`figures`]: captures, the catalogue sheet, the heatmaps;
-//! - [`reproduce`]: the whole paper from nothing.
+//! - [`reproduce`]: the whole paper from nothing;
+//! - [`bench`]: `glint bench`, the speed of a frame and the proposals beside another build;
+//! - leaves every domain may use: [`models`] (the trained networks' files, the cell's
+//!   grid), [`names`] (the names a command line takes), [`work`] (threads, progress bars).
+//!
+//! No module imports one that imports it back (`docs/architecture.md`).
 
+pub mod bench;
 pub mod cell;
 pub mod checks;
 pub mod cli;

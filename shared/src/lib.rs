@@ -11,6 +11,7 @@
 //! - [`paths`]: where models, experiment files and real frames are found.
 
 pub mod access;
+pub mod bench;
 pub mod bus;
 pub mod catalogue;
 pub mod cell;

@@ -93,6 +93,8 @@ pub enum Command {
     /// Figures: one RGB-D frame as files, the catalogue sheet, the paper's Figure 4.
     #[command(subcommand)]
     Figure(FigureCmd),
+    /// The speed of a frame's stages and of the proposals, medians, beside another build's.
+    Bench(crate::bench::BenchArgs),
     // The names from before the verb groups, hidden, for one release.
     #[command(hide = true)]
     Up(UpArgs),
@@ -208,6 +210,7 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Replay(a) => crate::cell::replay::replay(&cfg, &a).await?,
         Command::Figure(f) => figures::run(&cfg, f).await?,
+        Command::Bench(a) => crate::bench::bench(&cfg, &a, cli.common.config.as_ref())?,
         old => anyhow::bail!("{old:?} has no verb group (a bug of the command line)"),
     };
     Ok(code(ok))

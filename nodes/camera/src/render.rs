@@ -68,7 +68,7 @@ pub struct Renderer {
     pub sensor: Sensor,
     /// A table surface for the colour image in place of the scenario's (calibration).
     pub table: Option<crate::table::TableSurface>,
-    robot: Sawyer,
+    pub robot: Sawyer,
     cell: CellGeometry,
 }
 

@@ -1,0 +1,185 @@
+//! `glint bench`: the speed of a frame's stages and of each method's proposal on the bench
+//! scene (`glint_shared::bench`: ten household objects and the arm, standard light),
+//! medians over rounds, and beside them another `glint` binary's (a previous commit's
+//! build) measured in the same run, round for round, so that a change's gain is a ratio
+//! on one machine at one time, not a remembered number.
+//!
+//! Each process first runs one untimed round (thread pools, caches, page faults), then its
+//! timed rounds. A stage's figure is wall time in milliseconds on all the cores the process
+//! has: `frame` the whole RGB-D frame; `frame.ir` the depth side's photon trace and
+//! per-pixel pass (a depth-only render less its matching); `frame.match` IR noise,
+//! matching and depth; `frame.colour` the frame less the depth-only render;
+//! `propose.<method>` one argmax proposal on the frame (height map, network, policy).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::Args;
+
+use glint_camera::Renderer;
+use glint_perception::{Perception, Policy};
+use glint_shared::config::CellConfig;
+use glint_shared::msg::{RgbdFrame, SceneState};
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Timed rounds (each stage once per round).
+    #[arg(long, default_value_t = 11)]
+    pub rounds: usize,
+    /// Another glint binary, e.g. a previous commit's build: one round of its own
+    /// (`bench --rounds 1 --json`) runs after each of this binary's, and its medians are
+    /// printed beside this one's with the ratio.
+    #[arg(long)]
+    pub against: Option<PathBuf>,
+    /// Print the rounds as JSON on stdout instead of the table (what --against reads).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The methods whose proposals are timed.
+pub const METHODS: [&str; 3] = ["fc-gqcnn", "rgb-st", "rgbd-m"];
+
+/// Stage name -> milliseconds, one round.
+pub type Round = BTreeMap<String, f64>;
+
+struct Bench {
+    renderer: Renderer,
+    scene: SceneState,
+    perception: Perception,
+    frame: RgbdFrame,
+    seeded: bool,
+}
+
+impl Bench {
+    fn new(cfg: &CellConfig) -> anyhow::Result<Self> {
+        let renderer = Renderer::new(cfg)?;
+        let scene = glint_shared::bench::clutter_10(&renderer.robot);
+        let frame = renderer.frame(&renderer.render(&scene, "standard", 1, None)?, "standard", 1, scene.seed, 0);
+        // The shipped weights where they are found; else seeded ones (a proposal's cost does
+        // not depend on the weights' values, only which grasp it picks).
+        let (perception, seeded) = match crate::models::load_perception(cfg) {
+            Ok(p) if p.rgb_st.is_some() && p.rgbd_st.is_some() => (p, false),
+            _ => {
+                use glint_perception::net::{GraspNet, Weights};
+                let device = glint_perception::device();
+                device.seed(1);
+                let w = |c| Weights::from_net(&GraspNet::with_inputs(&device, c), 0.0, 0.05);
+                let p = Perception::new(cfg, &w(1))?.with_students(Some(&w(3)), Some(&w(4)))?;
+                (p, true)
+            }
+        };
+        Ok(Self { renderer, scene, perception, frame, seeded })
+    }
+
+    fn round(&self) -> anyhow::Result<Round> {
+        let mut r = Round::new();
+        let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        self.renderer.render(&self.scene, "standard", 1, None)?;
+        let frame = ms(t);
+        let t = Instant::now();
+        let depth = self.renderer.render_depth(&self.scene, 1)?;
+        let depth_only = ms(t);
+        r.insert("frame".into(), frame);
+        r.insert("frame.ir".into(), depth_only - depth.timings[2] * 1e3);
+        r.insert("frame.match".into(), depth.timings[2] * 1e3);
+        r.insert("frame.colour".into(), frame - depth_only);
+        for m in METHODS {
+            let t = Instant::now();
+            self.perception.propose(&self.frame, m, Policy::Argmax)?;
+            r.insert(format!("propose.{m}"), ms(t));
+        }
+        Ok(r)
+    }
+}
+
+/// The median of each stage over rounds.
+pub fn medians(rounds: &[Round]) -> Round {
+    let mut by: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for r in rounds {
+        for (k, v) in r {
+            by.entry(k.clone()).or_default().push(*v);
+        }
+    }
+    by.into_iter()
+        .map(|(k, mut v)| {
+            v.sort_by(f64::total_cmp);
+            let n = v.len();
+            let m = if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 };
+            (k, m)
+        })
+        .collect()
+}
+
+/// One round of the other binary, in a process of its own.
+fn other_round(bin: &PathBuf, config: Option<&PathBuf>) -> anyhow::Result<Vec<Round>> {
+    let mut cmd = std::process::Command::new(bin);
+    if let Some(c) = config {
+        cmd.arg("--config").arg(c);
+    }
+    let out = cmd.args(["bench", "--rounds", "1", "--json"]).output().with_context(|| format!("{}", bin.display()))?;
+    if !out.status.success() {
+        bail!("{} bench failed: {}", bin.display(), String::from_utf8_lossy(&out.stderr).trim());
+    }
+    serde_json::from_slice(&out.stdout).with_context(|| format!("{} bench --json", bin.display()))
+}
+
+/// `glint bench`.
+pub fn bench(cfg: &CellConfig, a: &BenchArgs, config: Option<&PathBuf>) -> anyhow::Result<bool> {
+    if a.rounds == 0 {
+        bail!("--rounds must be at least 1");
+    }
+    let b = Bench::new(cfg)?;
+    b.round()?;
+    let (mut own, mut other) = (Vec::new(), Vec::new());
+    for i in 0..a.rounds {
+        own.push(b.round()?);
+        if let Some(bin) = &a.against {
+            other.extend(other_round(bin, config)?);
+            if !a.json {
+                eprintln!("  round {} of {}", i + 1, a.rounds);
+            }
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string(&own)?);
+        return Ok(true);
+    }
+    let (threads, mine) = (rayon::current_num_threads(), medians(&own));
+    println!(
+        "bench scene: {} objects and the arm, standard light, {}x{}; {} weights; {threads} threads; {} rounds",
+        b.scene.objects.len(),
+        b.frame.intrinsics.width,
+        b.frame.intrinsics.height,
+        if b.seeded { "seeded (no shipped students found)" } else { "the shipped" },
+        a.rounds
+    );
+    let theirs = (!other.is_empty()).then(|| medians(&other));
+    match &a.against {
+        Some(bin) => {
+            println!("{:<20} {:>10} {:>10} {:>7}   (against {})", "stage", "ms", "against", "ratio", bin.display())
+        }
+        None => println!("{:<20} {:>10}", "stage", "ms"),
+    }
+    for (k, v) in &mine {
+        match theirs.as_ref().and_then(|t| t.get(k)) {
+            Some(o) => println!("{k:<20} {v:>10.1} {o:>10.1} {:>7.3}", v / o),
+            None => println!("{k:<20} {v:>10.1}"),
+        }
+    }
+    Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stages_median_is_the_middle_round_or_the_mean_of_the_two_middle_ones() {
+        let r = |v: f64| Round::from([("frame".to_string(), v)]);
+        assert_eq!(medians(&[r(5.0), r(1.0), r(3.0)])["frame"], 3.0);
+        assert_eq!(medians(&[r(5.0), r(1.0), r(3.0), r(4.0)])["frame"], 3.5);
+    }
+}
