@@ -9,7 +9,9 @@
 //! has: `frame` the whole RGB-D frame; `frame.ir` the depth side's photon trace and
 //! per-pixel pass (a depth-only render less its matching); `frame.match` IR noise,
 //! matching and depth; `frame.colour` the frame less the depth-only render;
-//! `propose.<method>` one argmax proposal on the frame (height map, network, policy).
+//! `propose.<method>` one argmax proposal on the frame (height map, network, policy), and
+//! inside it `propose.height_map` and `propose.colour_map` (the frame resampled to the grid)
+//! and each network alone (`net.*`: the teacher over its 8 grasp heights, the students).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -90,6 +92,25 @@ impl Bench {
             let t = Instant::now();
             self.perception.propose(&self.frame, m, Policy::Argmax)?;
             r.insert(format!("propose.{m}"), ms(t));
+        }
+        // Inside a proposal: the resampling to the grid and each network alone.
+        let p = &self.perception;
+        let t = Instant::now();
+        let hm = glint_perception::HeightMap::from_frame(&self.frame, &p.grid, None)?;
+        r.insert("propose.height_map".into(), ms(t));
+        let t = Instant::now();
+        let colour = glint_perception::colour::ColourMap::from_frame(&self.frame, &p.grid)?;
+        r.insert("propose.colour_map".into(), ms(t));
+        let zs = glint_perception::policy::depth_bins(&hm, p.min_tcp_m);
+        let t = Instant::now();
+        p.teacher.score(&hm, &zs);
+        r.insert("net.teacher_8_heights".into(), ms(t));
+        for (name, s) in [("rgb_st", &p.rgb_st), ("rgbd_st", &p.rgbd_st)] {
+            if let Some(s) = s {
+                let t = Instant::now();
+                s.score(&colour, Some(&hm))?;
+                r.insert(format!("net.{name}"), ms(t));
+            }
         }
         Ok(r)
     }

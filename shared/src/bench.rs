@@ -59,6 +59,7 @@ mod tests {
         let count = |c: Category| s.objects.iter().filter(|o| o.spec.material.category == c).count();
         assert_eq!((count(Category::Opaque), count(Category::Transparent), count(Category::Specular)), (4, 3, 3));
         assert_eq!(s.links.len(), crate::robot::ARM_LINKS.len());
-        assert_eq!(s, super::clutter_10(&robot), "fixed");
+        let again = super::clutter_10(&robot);
+        assert_eq!((&s.objects, &s.links), (&again.objects, &again.links), "fixed (all but the header's time)");
     }
 }

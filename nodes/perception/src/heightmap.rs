@@ -6,6 +6,7 @@
 //! its pixel-based model tied to one camera, `docs/sources.md` (FC-GQCNN)).
 
 use nalgebra::{Isometry3, Point3, Vector3};
+use rayon::prelude::*;
 
 use glint_shared::msg::{Intrinsics, RgbdFrame};
 
@@ -95,23 +96,29 @@ impl HeightMap {
         let (w, hgt) = (k.width as usize, k.height as usize);
         check_depth(depth, k)?;
         let n = grid.rows * grid.cols;
+        // Each pixel's return and its cell, image rows in parallel (in order); then the top
+        // surface: the highest return in a cell (a maximum: the same in any order).
+        let hits: Vec<(usize, f32)> = (0..hgt)
+            .into_par_iter()
+            .flat_map_iter(|v| {
+                (0..w).filter_map(move |u| {
+                    let d = depth[v * w + u] as f64;
+                    if d <= 0.0 {
+                        return None;
+                    }
+                    let p = pose * Point3::new((u as f64 - k.cx) * d / k.fx, (v as f64 - k.cy) * d / k.fy, d);
+                    let c = ((p.x - grid.x0) / grid.res).floor();
+                    let r = ((p.y - grid.y0) / grid.res).floor();
+                    if c < 0.0 || r < 0.0 || c >= grid.cols as f64 || r >= grid.rows as f64 {
+                        return None;
+                    }
+                    Some((r as usize * grid.cols + c as usize, p.z as f32))
+                })
+            })
+            .collect();
         let mut h = vec![f32::NEG_INFINITY; n];
-        for v in 0..hgt {
-            for u in 0..w {
-                let d = depth[v * w + u] as f64;
-                if d <= 0.0 {
-                    continue;
-                }
-                let p = pose * Point3::new((u as f64 - k.cx) * d / k.fx, (v as f64 - k.cy) * d / k.fy, d);
-                let c = ((p.x - grid.x0) / grid.res).floor();
-                let r = ((p.y - grid.y0) / grid.res).floor();
-                if c < 0.0 || r < 0.0 || c >= grid.cols as f64 || r >= grid.rows as f64 {
-                    continue;
-                }
-                let i = r as usize * grid.cols + c as usize;
-                // The top surface: the highest return in a cell.
-                h[i] = h[i].max(p.z as f32);
-            }
+        for (i, z) in hits {
+            h[i] = h[i].max(z);
         }
         if !h.iter().any(|x| x.is_finite()) {
             return Err(PerceptionError::BadFrame(

@@ -4,6 +4,7 @@
 pub mod colour;
 pub mod dataset;
 pub mod heightmap;
+pub mod infer;
 pub mod net;
 pub mod node;
 pub mod pairs;

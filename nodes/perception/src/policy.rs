@@ -5,6 +5,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::PerceptionError;
 use crate::heightmap::HeightMap;
+use crate::infer::{FastNet, channels_last};
 use crate::net::{ANGLES, CROP, GraspNet, STRIDE, Weights, out_len};
 
 /// Grasp-height bins per proposal (FC-GQCNN used 16 depth bins; heights above the table
@@ -31,10 +32,11 @@ pub fn angle_bin(a: f64) -> usize {
     ((a / std::f64::consts::PI * ANGLES as f64).floor() as usize).min(ANGLES - 1)
 }
 
-/// The network ready to run.
+/// The network ready to run: burn's for crops, the inference pass ([`FastNet`]) for maps.
 #[derive(Debug)]
 pub struct Teacher {
     pub net: GraspNet,
+    pub fast: FastNet,
     pub mean: f32,
     pub std: f32,
     pub device: Device,
@@ -63,7 +65,13 @@ impl ScoreMap {
 
 impl Teacher {
     pub fn from_weights(w: &Weights, device: Device) -> Result<Self, PerceptionError> {
-        Ok(Self { net: w.to_net(&device)?, mean: w.input_mean, std: w.input_std, device })
+        Ok(Self {
+            net: w.to_net(&device)?,
+            fast: FastNet::from_weights(w)?,
+            mean: w.input_mean,
+            std: w.input_std,
+            device,
+        })
     }
 
     /// Normalised network input for grasp height `z` from heights `h`.
@@ -71,12 +79,21 @@ impl Teacher {
         (z - h - self.mean) / self.std
     }
 
-    /// Scores every output cell, angle and depth bin of `hm`.
+    /// Scores every output cell, angle and depth bin of `hm` ([`FastNet::teacher_maps`]:
+    /// the first layer once for all heights, the heights in parallel).
     pub fn score(&self, hm: &HeightMap, zs: &[f32]) -> ScoreMap {
         let g = hm.grid;
         let (oh, ow) = (out_len(g.rows), out_len(g.cols));
-        // One pass per grasp height, each on a thread of its own: measured faster here than
-        // one batched pass (flex parallelises these small-channel convolutions poorly).
+        let base: Vec<f32> = hm.h.iter().map(|&h| -h / self.std).collect();
+        let offsets: Vec<f32> = zs.iter().map(|&z| (z - self.mean) / self.std).collect();
+        ScoreMap { oh, ow, p: self.fast.teacher_maps(&base, g.rows, g.cols, &offsets) }
+    }
+
+    /// [`Teacher::score`] through burn, one pass per grasp height on a thread of its own (the
+    /// path before the inference pass; kept to compare the two).
+    pub fn score_burn(&self, hm: &HeightMap, zs: &[f32]) -> ScoreMap {
+        let g = hm.grid;
+        let (oh, ow) = (out_len(g.rows), out_len(g.cols));
         let run = |z: f32| -> Vec<f32> {
             let x: Vec<f32> = hm.h.iter().map(|&h| self.normalise(z, h)).collect();
             let input = Tensor::<4>::from_data(TensorData::new(x, [1, 1, g.rows, g.cols]), &self.device);
@@ -91,8 +108,7 @@ impl Teacher {
 
     /// Scores a batch of crops (already normalised, `[n, 1, CROP, CROP]` row-major): `[n, ANGLES]`.
     pub fn score_crops(&self, crops: Vec<f32>, n: usize) -> Vec<f32> {
-        let input = Tensor::<4>::from_data(TensorData::new(crops, [n, 1, CROP, CROP]), &self.device);
-        sigmoid(self.net.forward(input)).into_data().try_to_vec::<f32>().unwrap_or_default()
+        self.fast.crop_probabilities(&crops, n)
     }
 }
 
@@ -117,6 +133,7 @@ pub fn height_in(h: f32) -> f32 {
 #[derive(Debug)]
 pub struct Student {
     pub net: GraspNet,
+    pub fast: FastNet,
     pub channels: usize,
     pub device: Device,
 }
@@ -127,23 +144,42 @@ impl Student {
         if channels == 1 {
             return Err(PerceptionError::Weights(format!("{:?} is the depth teacher, not a student", w.arch)));
         }
-        Ok(Self { net: w.to_net(&device)?, channels, device })
+        Ok(Self { net: w.to_net(&device)?, fast: FastNet::from_weights(w)?, channels, device })
+    }
+
+    /// The network's input: colour (and RGBD-ST's heights) channel-major on the grid.
+    fn input(&self, colour: &crate::colour::ColourMap, hm: Option<&HeightMap>) -> Result<Vec<f32>, PerceptionError> {
+        let mut x: Vec<f32> = colour.c.iter().map(|v| colour_in(*v)).collect();
+        if self.channels == 4 {
+            let hm = hm.ok_or_else(|| PerceptionError::BadFrame("RGBD-ST needs the depth image".into()))?;
+            x.extend(hm.h.iter().map(|h| height_in(*h)));
+        }
+        Ok(x)
     }
 
     /// Success probabilities `[ANGLES, oh, ow]` over the grid of `colour` (RGBD-ST also
-    /// reads `hm`, on the same grid).
+    /// reads `hm`, on the same grid), by the inference pass ([`FastNet`]).
     pub fn score(
         &self,
         colour: &crate::colour::ColourMap,
         hm: Option<&HeightMap>,
     ) -> Result<Vec<f32>, PerceptionError> {
         let g = colour.grid;
-        let mut x: Vec<f32> = colour.c.iter().map(|v| colour_in(*v)).collect();
-        if self.channels == 4 {
-            let hm = hm.ok_or_else(|| PerceptionError::BadFrame("RGBD-ST needs the depth image".into()))?;
-            x.extend(hm.h.iter().map(|h| height_in(*h)));
-        }
-        let input = Tensor::<4>::from_data(TensorData::new(x, [1, self.channels, g.rows, g.cols]), &self.device);
+        let x = self.input(colour, hm)?;
+        Ok(self.fast.probabilities(&channels_last(&x, self.channels, g.rows, g.cols), g.rows, g.cols))
+    }
+
+    /// [`Student::score`] through burn (the path before the inference pass; kept to compare).
+    pub fn score_burn(
+        &self,
+        colour: &crate::colour::ColourMap,
+        hm: Option<&HeightMap>,
+    ) -> Result<Vec<f32>, PerceptionError> {
+        let g = colour.grid;
+        let input = Tensor::<4>::from_data(
+            TensorData::new(self.input(colour, hm)?, [1, self.channels, g.rows, g.cols]),
+            &self.device,
+        );
         Ok(sigmoid(self.net.forward(input)).into_data().try_to_vec::<f32>().unwrap_or_default())
     }
 }

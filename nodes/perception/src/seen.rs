@@ -18,6 +18,7 @@
 //! made (from the depth of opaque training scenes, which is sound there).
 
 use nalgebra::{Isometry3, Point3, Vector3};
+use rayon::prelude::*;
 
 use crate::heightmap::HeightMap;
 use crate::net::{CROP, STRIDE};
@@ -115,13 +116,13 @@ impl<'a> Rays<'a> {
     /// colour map's cells.
     pub fn seen_heights(&self) -> HeightMap {
         let g = self.hm.grid;
-        let mut h = Vec::with_capacity(g.rows * g.cols);
-        for r in 0..g.rows {
-            for c in 0..g.cols {
-                let (x, y) = g.corner(r, c);
-                h.push(self.seen(x + g.res / 2.0, y + g.res / 2.0)[2] as f32);
-            }
-        }
+        let h = (0..g.rows * g.cols)
+            .into_par_iter()
+            .map(|i| {
+                let (x, y) = g.corner(i / g.cols, i % g.cols);
+                self.seen(x + g.res / 2.0, y + g.res / 2.0)[2] as f32
+            })
+            .collect();
         HeightMap { grid: g, h, valid: self.hm.valid.clone() }
     }
 
@@ -129,14 +130,14 @@ impl<'a> Rays<'a> {
     /// sees.
     pub fn output_cells(&self, oh: usize, ow: usize) -> RayCells {
         let g = self.hm.grid;
-        let mut seen = Vec::with_capacity(oh * ow);
-        for i in 0..oh {
-            for j in 0..ow {
-                let (r, c) = ScoreMap::corner(i, j);
+        let seen = (0..oh * ow)
+            .into_par_iter()
+            .map(|q| {
+                let (r, c) = ScoreMap::corner(q / ow, q % ow);
                 let (x, y) = g.corner(r, c);
-                seen.push(self.seen(x, y));
-            }
-        }
+                self.seen(x, y)
+            })
+            .collect();
         RayCells { camera: self.camera, oh, ow, seen, grid: g }
     }
 }
@@ -145,9 +146,9 @@ impl<'a> Rays<'a> {
 fn median3(hm: &HeightMap) -> Vec<f32> {
     let g = hm.grid;
     let mut out = vec![0.0; g.rows * g.cols];
-    let mut w = Vec::with_capacity(9);
-    for r in 0..g.rows {
-        for c in 0..g.cols {
+    out.par_chunks_mut(g.cols).enumerate().for_each(|(r, row)| {
+        let mut w = Vec::with_capacity(9);
+        for (c, o) in row.iter_mut().enumerate() {
             w.clear();
             for rr in r.saturating_sub(1)..(r + 2).min(g.rows) {
                 for cc in c.saturating_sub(1)..(c + 2).min(g.cols) {
@@ -156,9 +157,9 @@ fn median3(hm: &HeightMap) -> Vec<f32> {
                 }
             }
             w.sort_by(f32::total_cmp);
-            out[r * g.cols + c] = w[w.len() / 2];
+            *o = w[w.len() / 2];
         }
-    }
+    });
     out
 }
 
