@@ -15,7 +15,7 @@ use glint_shared::codec::{decode, encode};
 use glint_shared::config::CellConfig;
 use glint_shared::msg::*;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestRunner};
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
 static INPUTS: AtomicU64 = AtomicU64::new(0);
 static DECODES: AtomicU64 = AtomicU64::new(0);
@@ -282,9 +282,14 @@ fn peak_rss_kib() -> Option<u64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
-fn run(name: &str, strategy: impl Strategy<Value = Vec<u8>>) {
-    let mut runner = TestRunner::new(Config { cases: CASES, failure_persistence: None, ..Config::default() });
+/// `cases` inputs drawn from `strategy` with seed `seed` (each run its own stream), every
+/// one through [`all`].
+fn run(name: &str, strategy: impl Strategy<Value = Vec<u8>>, cases: u32, seed: u8) {
+    let t = std::time::Instant::now();
+    let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &[seed; 32]);
+    let mut runner = TestRunner::new_with_rng(Config { cases, failure_persistence: None, ..Config::default() }, rng);
     runner.run(&strategy, |bytes| all(&bytes).map_err(TestCaseError::fail)).unwrap_or_else(|e| panic!("{name}: {e}"));
+    println!("  {name} (seed {seed}): {cases} inputs in {:.1} s", t.elapsed().as_secs_f64());
 }
 
 #[test]
@@ -295,25 +300,33 @@ fn every_decoder_and_request_validator_rejects_bad_input_without_panicking_and_n
         all(b).expect("golden");
     }
     let before = peak_rss_kib();
-    run("random bytes", prop::collection::vec(any::<u8>(), 0..512));
-    let gm = g.clone();
-    run(
-        "mutated golden messages",
-        (0..gm.len(), prop::collection::vec((any::<u8>(), any::<usize>(), any::<u8>()), 1..6))
-            .prop_map(move |(i, edits)| mutate(gm[i].clone(), &edits)),
-    );
-    // Golden messages with one type's header grafted onto another's body, and a valid
-    // CBOR map prefix followed by random bytes.
-    let gs = g.clone();
-    run(
-        "spliced messages",
-        (0..gs.len(), 0..gs.len(), any::<usize>(), any::<usize>()).prop_map(move |(a, b, i, j)| {
-            let (x, y) = (&gs[a], &gs[b]);
-            let (i, j) = (i % (x.len() + 1), j % (y.len() + 1));
-            [&x[..i], &y[j..]].concat()
-        }),
-    );
-    run("random requests", random_request());
+    // Seven runs on two threads, the longest first: the random requests (most of the time:
+    // they decode and reach the validators) in four parts of their own seeds.
+    let (gm, gs) = (g.clone(), g.clone());
+    let job = |i: usize| match i {
+        0..=3 => run("random requests", random_request(), CASES / 4, 10 + i as u8),
+        4 => run(
+            "spliced messages",
+            // Golden messages with one type's header grafted onto another's body, and a valid
+            // CBOR map prefix followed by random bytes.
+            (0..gs.len(), 0..gs.len(), any::<usize>(), any::<usize>()).prop_map(|(a, b, i, j)| {
+                let (x, y) = (&gs[a], &gs[b]);
+                let (i, j) = (i % (x.len() + 1), j % (y.len() + 1));
+                [&x[..i], &y[j..]].concat()
+            }),
+            CASES,
+            4,
+        ),
+        5 => run(
+            "mutated golden messages",
+            (0..gm.len(), prop::collection::vec((any::<u8>(), any::<usize>(), any::<u8>()), 1..6))
+                .prop_map(|(i, edits)| mutate(gm[i].clone(), &edits)),
+            CASES,
+            5,
+        ),
+        _ => run("random bytes", prop::collection::vec(any::<u8>(), 0..512), CASES, 6),
+    };
+    glint_experiments::work::parallel(7, 2, job);
     let inputs = INPUTS.load(Ordering::Relaxed);
     let decodes = DECODES.load(Ordering::Relaxed);
     let (validated, refusals) = (VALIDATED.load(Ordering::Relaxed), REFUSED.load(Ordering::Relaxed));

@@ -1,8 +1,8 @@
 //! The grasp network's forward pass for inference on the CPU, without burn.
 //!
 //! Training runs in burn (autodiff, the optimiser); a proposal only needs the forward pass,
-//! and for this network's layer shapes burn's CPU backend reached about 7 GMAC/s on the
-//! 2-core machine (README: "Speed"). Here every convolution is one matrix product per block
+//! and for this network's layer shapes burn's CPU backend reached about 6 GMAC/s on the
+//! 2-core machine (the teacher's 8 heights, about 0.87 G multiply-adds, in 133 ms). Here every convolution is one matrix product per block
 //! of output pixels: the block's receptive fields laid out as rows (`im2col`, channels last)
 //! times the layer's weights, through nalgebra's GEMM (which hands `f32` products to the
 //! `matrixmultiply` crate's SIMD kernels, already in the build through nalgebra), with the
@@ -11,7 +11,7 @@
 //! Blocks are [`BLOCK`] output pixels whatever the thread count, and each output value is
 //! one block's product, so the result is the same bit for bit on 1 thread or many. It is
 //! not bit for bit burn's (sums in another order): the two agree to about 1e-5 on logits
-//! (test), and the shipped weights' proposals are compared in the README.
+//! (tests), on the shipped networks too (`tests/tests/inference.rs`).
 
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut};
 use rayon::prelude::*;
