@@ -73,3 +73,38 @@ fn eval_isolated_gives_the_outcomes_it_gave_before_the_engine() {
         lines(&args, |l| l.starts_with("  transparent-") || l.starts_with("  specular-") || l.starts_with("test-"));
     assert_eq!(got, golden("eval-isolated.txt"));
 }
+
+/// `glint cell grasp` on a running cell gives, for the same seeds, the outcome `glint grasp`
+/// gave before the engine (`tests/golden/grasp.txt`, recorded with the binary of 2b6b09a):
+/// the truth, a method on depth, a colour method on glass, a given grasp with a guarded
+/// descent. The whole outcome is compared (contacts, poses, times) but its header and wall time.
+#[test]
+fn grasp_gives_the_outcomes_it_gave_before_the_engine() {
+    use glint_tests::runner::{endpoint, glint, wait_live};
+    let (router, cell) = (endpoint(), "fronts-grasp");
+    let _cell = glint_tests::Procs(vec![glint(BIN, &["--router", &router, "--cell", cell, "cell", "up"])]);
+    wait_live(BIN, &glint_tests::cell_toml(), &router, cell);
+    for line in golden("grasp.txt") {
+        let (args, want) = line.split_once('\t').expect("args, a tab, the outcome");
+        let mut cmd = vec!["--router", router.as_str(), "--cell", cell, "cell", "grasp"];
+        cmd.extend(args.split(' '));
+        let out = Command::new(BIN)
+            .arg("--config")
+            .arg(glint_tests::cell_toml())
+            .args(&cmd)
+            .output()
+            .unwrap_or_else(|e| panic!("{args}: {e}"));
+        let text = String::from_utf8_lossy(&out.stdout);
+        let json = text
+            .split_once("outcome: ")
+            .and_then(|(_, rest)| rest.split_once("\nsummary:"))
+            .unwrap_or_else(|| panic!("{args}: no outcome in {text}"))
+            .0;
+        let mut got: serde_json::Value = serde_json::from_str(json).expect("outcome JSON");
+        let o = got.as_object_mut().expect("an object");
+        o.remove("header");
+        o.remove("wall_ms");
+        let want: serde_json::Value = serde_json::from_str(want).expect("golden JSON");
+        assert_eq!(got, want, "{args}");
+    }
+}
