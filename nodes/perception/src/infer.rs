@@ -139,6 +139,17 @@ impl FastNet {
         }
         let layer = |i: usize| Conv::new(&t[2 * i], &t[2 * i + 1]);
         let layers = [layer(0)?, layer(1)?, layer(2)?, layer(3)?, layer(4)?, layer(5)?];
+        if let Some(w) = layers.windows(2).find(|w| w[1].cin != w[0].cout) {
+            return Err(PerceptionError::Weights(format!(
+                "a layer of {} inputs after one of {} outputs",
+                w[1].cin, w[0].cout
+            )));
+        }
+        // The trunk's kernels: 32 x 32 cells in, one output cell out (`crate::net::out_len`).
+        let kernels: Vec<usize> = layers.iter().map(|l| l.k).collect();
+        if kernels != [5, 3, 3, 4, 1, 1] {
+            return Err(PerceptionError::Weights(format!("kernels {kernels:?}, the network's are [5, 3, 3, 4, 1, 1]")));
+        }
         if layers[5].cout != ANGLES {
             return Err(PerceptionError::Weights(format!("{} outputs, not {ANGLES} angle bins", layers[5].cout)));
         }
@@ -331,8 +342,20 @@ mod tests {
     #[test]
     fn weights_of_another_shape_are_refused() {
         let device = crate::device();
-        let mut w = Weights::from_net(&GraspNet::new(&device), 0.0, 1.0);
+        let good = Weights::from_net(&GraspNet::new(&device), 0.0, 1.0);
+        let mut w = good.clone();
         w.tensors.pop();
-        assert!(FastNet::from_weights(&w).is_err());
+        assert!(FastNet::from_weights(&w).is_err(), "a tensor short");
+        // conv2's weights and bias from a 3-channel network: 16 -> 32 still, but conv1 now
+        // has 3 inputs; then a chain that does not fit (conv3 given conv2's weights).
+        let rgb = Weights::from_net(&GraspNet::with_inputs(&device, 3), 0.0, 1.0);
+        let mut w = good.clone();
+        w.tensors[0] = rgb.tensors[0].clone();
+        assert_eq!(FastNet::from_weights(&w).expect("a 3-channel first layer").inputs(), 3);
+        let mut w = good.clone();
+        w.tensors[4] = good.tensors[2].clone();
+        w.tensors[5] = good.tensors[3].clone();
+        let e = FastNet::from_weights(&w).expect_err("conv3 with 16 inputs after 32 outputs");
+        assert!(e.to_string().contains("16 inputs after one of 32 outputs"), "{e}");
     }
 }
