@@ -2,6 +2,7 @@
 //! shipped networks and rendered frames: the score maps agree to about 1e-6 and the
 //! proposals' grasps are the same (the policy's choice, not only the maps).
 
+use glint_perception::Policy;
 use glint_perception::heightmap::HeightMap;
 use glint_perception::policy::depth_bins;
 use glint_shared::msg::ObjectSelection;
@@ -48,5 +49,22 @@ fn the_shipped_networks_score_rendered_frames_as_burn_does() {
             assert_eq!(argmax(&fast), argmax(&slow), "{set}: the {}-channel student's best cell", s.channels);
         }
         eprintln!("{set}: teacher maps within {d:.2e}");
+        // FC-GQCNN scores only the cells a grasp may be centred on: the same choice and the
+        // same published map as from the whole map, under both policies.
+        let objects = glint_perception::propose::object_mask(&hm, p.min_object_m);
+        let step = zs[1] - zs[0];
+        let whole = p.dense_of(&frame, &hm, glint_perception::Method::FcGqcnn).expect("dense");
+        let project = |x: f64, y: f64, z: f64| ([x, y], z);
+        for policy in [Policy::Argmax, Policy::RandomCrop { side_m: 0.2, threshold: 0.4, max_crops: 50, seed }] {
+            let mut a = p.choose_dense(&hm, &whole, Some((&objects, step)), policy, project);
+            let mut b = p.choose(&hm, policy, project);
+            a.header.stamp_ns = 0;
+            b.header.stamp_ns = 0;
+            assert_eq!((&a.grasp, &a.reason, a.crops_tried), (&b.grasp, &b.reason, b.crops_tried), "{set}: {policy:?}");
+            assert_eq!(a.score_map, b.score_map, "{set}: {policy:?}: the published map");
+            if a.grasp.is_some() {
+                assert_eq!((a.pixel, a.quality), (b.pixel, b.quality), "{set}: {policy:?}");
+            }
+        }
     }
 }

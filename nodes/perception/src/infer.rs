@@ -210,6 +210,22 @@ impl FastNet {
     /// `a` times the sum of its weights to each channel's bias. One channel only.
     /// Returns `[offsets][ANGLES, oh, ow]` probabilities, the offsets in parallel.
     pub fn teacher_maps(&self, base: &[f32], h: usize, w: usize, offsets: &[f32]) -> Vec<f32> {
+        self.teacher_maps_at(base, h, w, offsets, None)
+    }
+
+    /// [`FastNet::teacher_maps`] on the output cells `keep` marks (`oh * ow` flags) only, the
+    /// others `-inf`: the fully connected layers, about half the work, run on the kept
+    /// cells alone (FC-GQCNN masks its output with the object mask too). A kept cell's
+    /// probability is the whole map's bit for bit: each output is its own column of the
+    /// same products, whichever block it falls in (test).
+    pub fn teacher_maps_at(
+        &self,
+        base: &[f32],
+        h: usize,
+        w: usize,
+        offsets: &[f32],
+        keep: Option<&[bool]>,
+    ) -> Vec<f32> {
         let l0 = &self.layers[0];
         let (y0, h1, w1) = l0.forward(base, h, w, 0.0, false);
         let sums: Vec<f32> = l0.w.row_iter().map(|r| r.sum()).collect();
@@ -222,11 +238,44 @@ impl FastNet {
                         *v = (*v + a * s).max(0.0);
                     }
                 }
-                let (logits, oh, ow) = self.rest(&y, h1, w1);
-                planes(&logits, oh, ow)
+                match keep {
+                    None => {
+                        let (logits, oh, ow) = self.rest(&y, h1, w1);
+                        planes(&logits, oh, ow)
+                    }
+                    Some(keep) => self.rest_at(&y, h1, w1, keep),
+                }
             })
             .collect();
         maps.concat()
+    }
+
+    /// [`FastNet::rest`] on the kept output cells only: `[ANGLES, oh, ow]` probabilities,
+    /// `-inf` elsewhere.
+    fn rest_at(&self, x: &[f32], h: usize, w: usize, keep: &[bool]) -> Vec<f32> {
+        let l = &self.layers;
+        let (x, h3, w3) = self.trunk(x, h, w);
+        let (k, cin) = (l[3].k, l[3].cin);
+        let (oh, ow) = (h3 + 1 - k, w3 + 1 - k);
+        let kept: Vec<usize> = (0..oh * ow).filter(|&q| keep.get(q).copied().unwrap_or(false)).collect();
+        let y = l[3].apply(kept.len(), 0.0, true, |p0, m, col| {
+            for &q in &kept[p0..p0 + m] {
+                let (oy, ox) = (q / ow, q % ow);
+                for ky in 0..k {
+                    let at = ((oy + ky) * w3 + ox) * cin;
+                    col.extend_from_slice(&x[at..at + k * cin]);
+                }
+            }
+        });
+        let y = l[4].dense(&y, kept.len(), true);
+        let logits = l[5].dense(&y, kept.len(), false);
+        let mut p = vec![f32::NEG_INFINITY; ANGLES * oh * ow];
+        for (px, &q) in logits.chunks_exact(ANGLES).zip(&kept) {
+            for (kb, v) in px.iter().enumerate() {
+                p[kb * oh * ow + q] = 1.0 / (1.0 + (-v).exp());
+            }
+        }
+        p
     }
 }
 
@@ -304,6 +353,30 @@ mod tests {
             let x: Vec<f32> = base.iter().map(|v| v + a).collect();
             let d = max_diff(&maps[i * per..(i + 1) * per], &burn_probabilities(&net, &x, 1, h, w));
             assert!(d < 1e-5, "offset {a}: probabilities differ by {d}");
+        }
+    }
+
+    #[test]
+    fn the_kept_cells_of_a_masked_map_are_the_whole_maps_bit_for_bit() {
+        let device = crate::device();
+        device.seed(12);
+        let net = GraspNet::new(&device);
+        let fast = FastNet::from_weights(&Weights::from_net(&net, 0.0, 1.0)).expect("weights");
+        let (h, w) = (120, 88);
+        let (oh, ow) = (crate::net::out_len(h), crate::net::out_len(w));
+        let base = input(h * w, 13);
+        let offsets = [-0.4f32, 0.9];
+        let whole = fast.teacher_maps(&base, h, w, &offsets);
+        // A ragged mask: blocks of the kept cells do not line up with the whole map's.
+        let keep: Vec<bool> = (0..oh * ow).map(|q| (q * 7 + q / 5) % 3 == 0).collect();
+        let masked = fast.teacher_maps_at(&base, h, w, &offsets, Some(&keep));
+        assert_eq!(masked.len(), whole.len());
+        for (i, (m, v)) in masked.iter().zip(&whole).enumerate() {
+            if keep[i % (oh * ow)] {
+                assert_eq!(m.to_bits(), v.to_bits(), "kept cell {i}");
+            } else {
+                assert_eq!(*m, f32::NEG_INFINITY, "cell {i}");
+            }
         }
     }
 

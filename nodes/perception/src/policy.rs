@@ -89,6 +89,16 @@ impl Teacher {
         ScoreMap { oh, ow, p: self.fast.teacher_maps(&base, g.rows, g.cols, &offsets) }
     }
 
+    /// [`Teacher::score`] on the output cells `keep` marks only (the others `-inf`;
+    /// [`FastNet::teacher_maps_at`]).
+    pub fn score_at(&self, hm: &HeightMap, zs: &[f32], keep: &[bool]) -> ScoreMap {
+        let g = hm.grid;
+        let (oh, ow) = (out_len(g.rows), out_len(g.cols));
+        let base: Vec<f32> = hm.h.iter().map(|&h| -h / self.std).collect();
+        let offsets: Vec<f32> = zs.iter().map(|&z| (z - self.mean) / self.std).collect();
+        ScoreMap { oh, ow, p: self.fast.teacher_maps_at(&base, g.rows, g.cols, &offsets, Some(keep)) }
+    }
+
     /// [`Teacher::score`] through burn, one pass per grasp height on a thread of its own (the
     /// path before the inference pass; kept to compare the two).
     pub fn score_burn(&self, hm: &HeightMap, zs: &[f32]) -> ScoreMap {

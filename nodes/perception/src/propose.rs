@@ -166,8 +166,16 @@ impl Perception {
 
     /// The teacher's dense scores, max over grasp heights, with the height of the best.
     fn teacher_dense(&self, hm: &HeightMap) -> (Dense, Vec<f32>) {
+        self.teacher_dense_at(hm, None)
+    }
+
+    /// [`Perception::teacher_dense`] on the cells `keep` marks only (the others `-inf`).
+    fn teacher_dense_at(&self, hm: &HeightMap, keep: Option<&[bool]>) -> (Dense, Vec<f32>) {
         let zs = depth_bins(hm, self.min_tcp_m);
-        let s = self.teacher.score(hm, &zs);
+        let s = match keep {
+            Some(keep) => self.teacher.score_at(hm, &zs, keep),
+            None => self.teacher.score(hm, &zs),
+        };
         let n = ANGLES * s.oh * s.ow;
         let mut p = vec![f32::NEG_INFINITY; n];
         let mut z = vec![None; n];
@@ -317,10 +325,28 @@ impl Perception {
     /// FC-GQCNN: the teacher's scores over `hm`, grasp centres on the depth's object mask,
     /// the choice refined between cells; `project` maps a world point to (pixel, depth).
     pub fn choose(&self, hm: &HeightMap, policy: Policy, project: impl Fn(f64, f64, f64) -> ([f64; 2], f64)) -> Choice {
-        let (dense, zs) = self.teacher_dense(hm);
         let objects = object_mask(hm, self.min_object_m);
+        // Only the cells a grasp may be centred on are scored: the policy and the published
+        // map read no other (the same choice and map as scoring every cell).
+        let (oh, ow) = (crate::net::out_len(hm.grid.rows), crate::net::out_len(hm.grid.cols));
+        let keep = self.allowed_cells(&hm.grid, oh, ow, Some(&objects));
+        let (dense, zs) = self.teacher_dense_at(hm, Some(&keep));
         let step = if zs.len() > 1 { zs[1] - zs[0] } else { 0.01 };
         self.choose_dense(hm, &dense, Some((&objects, step)), policy, project)
+    }
+
+    /// The output cells a grasp may be centred on: inside the workspace, and on an object
+    /// of `objects` (the depth's object mask) when given.
+    fn allowed_cells(&self, g: &Grid, oh: usize, ow: usize, objects: Option<&[bool]>) -> Vec<bool> {
+        (0..oh * ow)
+            .map(|idx| {
+                let (r, c) = ScoreMap::corner(idx / ow, idx % ow);
+                let (x, y) = g.corner(r, c);
+                x.abs() <= self.half_size[0]
+                    && y.abs() <= self.half_size[1]
+                    && objects.is_none_or(|objects| on_object(objects, g, r, c))
+            })
+            .collect()
     }
 
     /// Applies the policy to one method's dense scores. With `depth_mask` (the depth
@@ -337,16 +363,7 @@ impl Perception {
     ) -> Choice {
         let g = hm.grid;
         let cells = s.oh * s.ow;
-        // Cells a grasp may be centred on: inside the workspace (and on an object).
-        let allowed: Vec<bool> = (0..cells)
-            .map(|idx| {
-                let (r, c) = ScoreMap::corner(idx / s.ow, idx % s.ow);
-                let (x, y) = g.corner(r, c);
-                x.abs() <= self.half_size[0]
-                    && y.abs() <= self.half_size[1]
-                    && depth_mask.is_none_or(|(objects, _)| on_object(objects, &g, r, c))
-            })
-            .collect();
+        let allowed = self.allowed_cells(&g, s.oh, s.ow, depth_mask.map(|(objects, _)| objects));
         // Best (probability, angle) per cell over the angles whose fingers fit.
         let mut best = vec![(f32::NEG_INFINITY, 0usize); cells];
         for (idx, slot) in best.iter_mut().enumerate() {
