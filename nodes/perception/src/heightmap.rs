@@ -156,8 +156,10 @@ pub fn neighbours4(i: usize, rows: usize, cols: usize) -> impl Iterator<Item = u
 /// Fills cells without a reading from their filled neighbours (mean of the 4-neighbourhood,
 /// grown ring by ring); what is left after 64 rings reads as table (0).
 fn fill_holes(h: &mut [f32], rows: usize, cols: usize) {
+    // The holes left, in index order: each pass fills those with a neighbour that has a
+    // height (from the heights before the pass), and only the rest are looked at again.
+    let mut holes: Vec<usize> = (0..h.len()).filter(|&i| !h[i].is_finite()).collect();
     for _ in 0..64 {
-        let holes: Vec<usize> = (0..h.len()).filter(|&i| !h[i].is_finite()).collect();
         if holes.is_empty() {
             return;
         }
@@ -177,9 +179,10 @@ fn fill_holes(h: &mut [f32], rows: usize, cols: usize) {
         if updates.is_empty() {
             break;
         }
-        for (i, v) in updates {
+        for &(i, v) in &updates {
             h[i] = v;
         }
+        holes.retain(|&i| !h[i].is_finite());
     }
     for x in h.iter_mut().filter(|x| !x.is_finite()) {
         *x = 0.0;

@@ -208,15 +208,26 @@ impl Perception {
         if m == Method::FcGqcnn {
             return Ok(self.teacher_dense(hm).0);
         }
-        let colour = ColourMap::from_frame(frame, &self.grid)?;
+        self.dense_with(frame, hm, &ColourMap::from_frame(frame, &self.grid)?, m)
+    }
+
+    /// [`Perception::dense_of`] for a method that reads colour, given the frame's colour map.
+    fn dense_with(
+        &self,
+        frame: &RgbdFrame,
+        hm: &HeightMap,
+        colour: &ColourMap,
+        m: Method,
+    ) -> Result<Dense, PerceptionError> {
         let student = self.student(m)?;
         // The student's colour, its height input, its labels and the fusion's teacher map
-        // all on the camera's rays through each cell (no parallax).
+        // all on the camera's rays through each cell (no parallax). The network and the
+        // output cells' rays run side by side.
         let rays = Rays::new(hm, &frame.camera_pose.to_isometry());
         let seen = (student.channels == 4).then(|| rays.seen_heights());
-        let sp = student.score(&colour, seen.as_ref())?;
         let (oh, ow) = (crate::net::out_len(self.grid.rows), crate::net::out_len(self.grid.cols));
-        let cells = rays.output_cells(oh, ow);
+        let (sp, cells) = rayon::join(|| student.score(colour, seen.as_ref()), || rays.output_cells(oh, ow));
+        let sp = sp?;
         Ok(match m {
             Method::FcGqcnn | Method::RgbSt | Method::RgbdSt => {
                 Dense { oh, ow, z: vec![None; sp.len()], p: sp, rays: Some(cells) }
@@ -249,7 +260,12 @@ impl Perception {
     /// Chooses a grasp in `frame` with `method` and `policy`.
     pub fn propose(&self, frame: &RgbdFrame, method: &str, policy: Policy) -> Result<Choice, PerceptionError> {
         let m = parse_method(method)?;
-        let hm = HeightMap::from_frame(frame, &self.grid, None)?;
+        // The height map, and for the methods that read colour the colour map beside it.
+        let (hm, colour) = rayon::join(
+            || HeightMap::from_frame(frame, &self.grid, None),
+            || (m != Method::FcGqcnn).then(|| ColourMap::from_frame(frame, &self.grid)).transpose(),
+        );
+        let (hm, colour) = (hm?, colour?);
         let pose = frame.camera_pose.to_isometry();
         let project = |x: f64, y: f64, z: f64| {
             let p = pose.inverse() * Point3::new(x, y, z);
@@ -259,7 +275,10 @@ impl Perception {
         if m == Method::FcGqcnn {
             return Ok(self.choose(&hm, policy, project));
         }
-        let dense = self.dense_of(frame, &hm, m)?;
+        let dense = match &colour {
+            Some(colour) => self.dense_with(frame, &hm, colour, m)?,
+            None => self.dense_of(frame, &hm, m)?,
+        };
         Ok(self.choose_dense(&hm, &dense, None, policy, project))
     }
 
