@@ -11,7 +11,9 @@
 //! matching and depth; `frame.colour` the frame less the depth-only render;
 //! `propose.<method>` one argmax proposal on the frame (height map, network, policy), and
 //! inside it `propose.height_map` and `propose.colour_map` (the frame resampled to the grid)
-//! and each network alone (`net.*`: the teacher over its 8 grasp heights, the students).
+//! and each network alone (`net.*`: the teacher over its 8 grasp heights, the students);
+//! with `--attempts`, one isolated attempt over Zenoh per round (`attempt`, its wall time,
+//! and its steps `attempt.reset` ... `attempt.execute`, the engine's own step times).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -38,6 +40,10 @@ pub struct BenchArgs {
     /// Print the rounds as JSON on stdout instead of the table (what --against reads).
     #[arg(long)]
     pub json: bool,
+    /// Also time one isolated attempt per round through a cell started in this process on a
+    /// free loopback port (fc-gqcnn, one object of the opaque test set, the step times).
+    #[arg(long)]
+    pub attempts: bool,
 }
 
 /// The methods whose proposals are timed.
@@ -135,34 +141,97 @@ pub fn medians(rounds: &[Round]) -> Round {
 }
 
 /// One round of the other binary, in a process of its own.
-fn other_round(bin: &PathBuf, config: Option<&PathBuf>) -> anyhow::Result<Vec<Round>> {
+fn other_round(bin: &PathBuf, config: Option<&PathBuf>, attempts: bool) -> anyhow::Result<Vec<Round>> {
     let mut cmd = std::process::Command::new(bin);
     if let Some(c) = config {
         cmd.arg("--config").arg(c);
     }
-    let out = cmd.args(["bench", "--rounds", "1", "--json"]).output().with_context(|| format!("{}", bin.display()))?;
+    cmd.args(["bench", "--rounds", "1", "--json"]);
+    if attempts {
+        cmd.arg("--attempts");
+    }
+    let out = cmd.output().with_context(|| format!("{}", bin.display()))?;
     if !out.status.success() {
         bail!("{} bench failed: {}", bin.display(), String::from_utf8_lossy(&out.stderr).trim());
     }
     serde_json::from_slice(&out.stdout).with_context(|| format!("{} bench --json", bin.display()))
 }
 
+/// One attempt's stages through a running cell, ms.
+async fn attempt_round(cell: &mut AttemptCell, round: usize) -> anyhow::Result<Round> {
+    use crate::runner::attempt::{AttemptSpec, GraspSource, SceneSource, attempt};
+    let spec = AttemptSpec {
+        seed: 1 + round as u64,
+        scene: SceneSource::Reset(glint_shared::msg::ObjectSelection::FromSet { set: "test-opaque".into(), count: 1 }),
+        lighting: "standard".into(),
+        source: GraspSource::named("fc-gqcnn", "argmax", None),
+    };
+    let t = crate::runner::spec::Timeouts::default();
+    let at = attempt(&mut cell.client, &spec, &t, &cell.cfg.lighting, &cell.robot, cell.cfg.planner.min_tcp_height_m)
+        .await?
+        .map_err(|i| anyhow::anyhow!("attempt: {}: {}", i.step.as_str(), i.reason))?;
+    let s = &at.steps;
+    Ok(Round::from([
+        ("attempt".to_string(), at.wall_ms),
+        ("attempt.reset".to_string(), s.reset_ms),
+        ("attempt.capture".to_string(), s.capture_ms),
+        ("attempt.propose".to_string(), s.propose_ms),
+        ("attempt.plan".to_string(), s.plan_ms),
+        ("attempt.execute".to_string(), s.execute_ms),
+    ]))
+}
+
+/// A cell in this process for the attempt stages, and its client.
+struct AttemptCell {
+    cell: crate::cell::RunningCell,
+    client: crate::cell::client::CellClient,
+    cfg: CellConfig,
+    robot: glint_shared::robot::Sawyer,
+}
+
+impl AttemptCell {
+    async fn start(cfg: &CellConfig) -> anyhow::Result<Self> {
+        let mut cfg = cfg.clone();
+        cfg.zenoh.router = format!("tcp/127.0.0.1:{}", crate::cell::free_loopback_port()?);
+        let nodes = crate::cell::SIM_NODES;
+        let mut cell = crate::cell::RunningCell::start(&cfg, &nodes).await?;
+        cell.wait_ready(&cfg, &nodes, std::time::Duration::from_secs(30)).await?;
+        let client = crate::cell::client::CellClient::connect(&cfg, std::time::Duration::from_secs(5)).await?;
+        Ok(Self { cell, client, robot: glint_shared::robot::Sawyer::load()?, cfg })
+    }
+}
+
 /// `glint bench`.
-pub fn bench(cfg: &CellConfig, a: &BenchArgs, config: Option<&PathBuf>) -> anyhow::Result<bool> {
+pub async fn bench(cfg: &CellConfig, a: &BenchArgs, config: Option<&PathBuf>) -> anyhow::Result<bool> {
     if a.rounds == 0 {
         bail!("--rounds must be at least 1");
     }
     let b = Bench::new(cfg)?;
     b.round()?;
+    let mut cell = match a.attempts {
+        true => {
+            let mut c = AttemptCell::start(cfg).await?;
+            attempt_round(&mut c, 0).await?;
+            Some(c)
+        }
+        false => None,
+    };
     let (mut own, mut other) = (Vec::new(), Vec::new());
     for i in 0..a.rounds {
-        own.push(b.round()?);
+        let mut r = b.round()?;
+        if let Some(c) = cell.as_mut() {
+            r.extend(attempt_round(c, i + 1).await?);
+        }
+        own.push(r);
         if let Some(bin) = &a.against {
-            other.extend(other_round(bin, config)?);
+            other.extend(other_round(bin, config, a.attempts)?);
             if !a.json {
                 eprintln!("  round {} of {}", i + 1, a.rounds);
             }
         }
+    }
+    if let Some(c) = cell {
+        c.cell.stop().await;
     }
     if a.json {
         println!("{}", serde_json::to_string(&own)?);

@@ -210,7 +210,7 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Replay(a) => crate::cell::replay::replay(&cfg, &a).await?,
         Command::Figure(f) => figures::run(&cfg, f).await?,
-        Command::Bench(a) => crate::bench::bench(&cfg, &a, cli.common.config.as_ref())?,
+        Command::Bench(a) => crate::bench::bench(&cfg, &a, cli.common.config.as_ref()).await?,
         old => anyhow::bail!("{old:?} has no verb group (a bug of the command line)"),
     };
     Ok(code(ok))
