@@ -193,10 +193,9 @@ impl AttemptCell {
     async fn start(cfg: &CellConfig) -> anyhow::Result<Self> {
         let mut cfg = cfg.clone();
         cfg.zenoh.router = format!("tcp/127.0.0.1:{}", crate::cell::free_loopback_port()?);
-        let nodes = crate::cell::SIM_NODES;
-        let mut cell = crate::cell::RunningCell::start(&cfg, &nodes).await?;
-        cell.wait_ready(&cfg, &nodes, std::time::Duration::from_secs(30)).await?;
-        let client = crate::cell::client::CellClient::connect(&cfg, std::time::Duration::from_secs(5)).await?;
+        let (cell, client) =
+            crate::cell::RunningCell::start_ready(&cfg, &crate::cell::SIM_NODES, std::time::Duration::from_secs(30))
+                .await?;
         Ok(Self { cell, client, robot: glint_shared::robot::Sawyer::load()?, cfg })
     }
 }

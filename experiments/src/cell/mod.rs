@@ -95,6 +95,19 @@ impl RunningCell {
         }
     }
 
+    /// Starts `nodes` in this process, waits up to `wait` until they are live, and connects a
+    /// client to them.
+    pub async fn start_ready(
+        cfg: &CellConfig,
+        nodes: &[NodeName],
+        wait: Duration,
+    ) -> anyhow::Result<(Self, client::CellClient)> {
+        let mut cell = Self::start(cfg, nodes).await?;
+        cell.wait_ready(cfg, nodes, wait).await?;
+        let client = client::CellClient::connect(cfg, Duration::from_secs(5)).await?;
+        Ok((cell, client))
+    }
+
     /// Waits until every node's liveliness token is visible, or fails after `wait`; a
     /// node of this process that stopped on the way (missing weights, a bad config)
     /// fails it at once with that node's error.

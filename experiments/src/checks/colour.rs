@@ -442,7 +442,7 @@ pub fn colour(cfg: &CellConfig, scenes: usize, seed: u64) -> anyhow::Result<bool
         board_noise[0].noise,
         real.as_ref().map_or("absent".into(), |r| format!("{:.2}", r.noise[0].noise)),
         t0.elapsed().as_secs_f64(),
-        if failed.is_empty() { "PASS".to_string() } else { format!("FAIL ({})", failed.join("; ")) }
+        super::verdict(&failed)
     );
     Ok(failed.is_empty())
 }

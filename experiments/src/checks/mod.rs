@@ -23,6 +23,11 @@ use glint_shared::robot::FK_VECTORS;
 use crate::checks::trials::{GraspKind, Trial, scripted_attempt};
 use crate::work::parallel;
 
+/// A check's verdict on its summary line: PASS, or FAIL with the lines it failed.
+pub(crate) fn verdict(failed: &[&str]) -> String {
+    if failed.is_empty() { "PASS".to_string() } else { format!("FAIL ({})", failed.join("; ")) }
+}
+
 /// FK against sawyer.md §5 and IK coverage of the workspace.
 pub fn kinematics(cfg: &CellConfig, nx: usize, ny: usize, angles: usize) -> anyhow::Result<bool> {
     let planner = Planner::new(cfg)?;

@@ -483,7 +483,7 @@ pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
         sp.polished.1 + sp.polished.2,
         sp.corr_1px,
         t0.elapsed().as_secs_f64(),
-        if failed.is_empty() { "PASS".to_string() } else { format!("FAIL ({})", failed.join("; ")) }
+        super::verdict(&failed)
     );
     Ok(failed.is_empty())
 }

@@ -75,9 +75,7 @@ pub async fn capture_pairs(cfg: &CellConfig, a: &PairArgs) -> anyhow::Result<boo
     let weights = load_weights(&resolve(&cfg.perception.teacher_weights))?;
     let teacher = Teacher::from_weights(&weights, glint_perception::device())?;
     let nodes = [NodeName::Arm, NodeName::Camera];
-    let mut cell = RunningCell::start(cfg, &nodes).await?;
-    cell.wait_ready(cfg, &nodes, Duration::from_secs(30)).await?;
-    let mut client = CellClient::connect(cfg, Duration::from_secs(5)).await?;
+    let (cell, mut client) = RunningCell::start_ready(cfg, &nodes, Duration::from_secs(30)).await?;
     let grid = cell_grid(cfg);
     let half = glint_shared::cell::CellGeometry::new(cfg).half_size;
     let mut set = PairSet { grid, half_size: half, train: Vec::new(), val: Vec::new() };

@@ -59,18 +59,24 @@ impl Conv {
     /// times the weights' sum per output channel (the same input offset on every pixel, see
     /// [`FastNet::teacher_maps`]), then ReLU if asked.
     fn forward(&self, x: &[f32], h: usize, w: usize, shift: f32, relu: bool) -> (Vec<f32>, usize, usize) {
-        let (k, cin) = (self.k, self.cin);
+        let k = self.k;
         let (oh, ow) = (h + 1 - k, w + 1 - k);
         let y = self.apply(oh * ow, shift, relu, |p0, n, col| {
             for p in p0..p0 + n {
-                let (oy, ox) = (p / ow, p % ow);
-                for ky in 0..k {
-                    let at = ((oy + ky) * w + ox) * cin;
-                    col.extend_from_slice(&x[at..at + k * cin]);
-                }
+                self.lay_out(x, w, p / ow, p % ow, col);
             }
         });
         (y, oh, ow)
+    }
+
+    /// Appends the receptive field of output pixel (oy, ox) of a `w`-wide channels-last map
+    /// to `col`, in the weights' (ky, kx, ci) order.
+    fn lay_out(&self, x: &[f32], w: usize, oy: usize, ox: usize, col: &mut Vec<f32>) {
+        let (k, cin) = (self.k, self.cin);
+        for ky in 0..k {
+            let at = ((oy + ky) * w + ox) * cin;
+            col.extend_from_slice(&x[at..at + k * cin]);
+        }
     }
 
     /// The layer on `n` inputs that each fill its whole kernel (rows of `k k cin`, in the
@@ -255,16 +261,11 @@ impl FastNet {
     fn rest_at(&self, x: &[f32], h: usize, w: usize, keep: &[bool]) -> Vec<f32> {
         let l = &self.layers;
         let (x, h3, w3) = self.trunk(x, h, w);
-        let (k, cin) = (l[3].k, l[3].cin);
-        let (oh, ow) = (h3 + 1 - k, w3 + 1 - k);
+        let (oh, ow) = (h3 + 1 - l[3].k, w3 + 1 - l[3].k);
         let kept: Vec<usize> = (0..oh * ow).filter(|&q| keep.get(q).copied().unwrap_or(false)).collect();
         let y = l[3].apply(kept.len(), 0.0, true, |p0, m, col| {
             for &q in &kept[p0..p0 + m] {
-                let (oy, ox) = (q / ow, q % ow);
-                for ky in 0..k {
-                    let at = ((oy + ky) * w3 + ox) * cin;
-                    col.extend_from_slice(&x[at..at + k * cin]);
-                }
+                l[3].lay_out(&x, w3, q / ow, q % ow, col);
             }
         });
         let y = l[4].dense(&y, kept.len(), true);

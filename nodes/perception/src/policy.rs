@@ -82,21 +82,17 @@ impl Teacher {
     /// Scores every output cell, angle and depth bin of `hm` ([`FastNet::teacher_maps`]:
     /// the first layer once for all heights, the heights in parallel).
     pub fn score(&self, hm: &HeightMap, zs: &[f32]) -> ScoreMap {
-        let g = hm.grid;
-        let (oh, ow) = (out_len(g.rows), out_len(g.cols));
-        let base: Vec<f32> = hm.h.iter().map(|&h| -h / self.std).collect();
-        let offsets: Vec<f32> = zs.iter().map(|&z| (z - self.mean) / self.std).collect();
-        ScoreMap { oh, ow, p: self.fast.teacher_maps(&base, g.rows, g.cols, &offsets) }
+        self.score_at(hm, zs, None)
     }
 
-    /// [`Teacher::score`] on the output cells `keep` marks only (the others `-inf`;
-    /// [`FastNet::teacher_maps_at`]).
-    pub fn score_at(&self, hm: &HeightMap, zs: &[f32], keep: &[bool]) -> ScoreMap {
+    /// [`Teacher::score`] on the output cells `keep` marks only, when given (the others
+    /// `-inf`; [`FastNet::teacher_maps_at`]).
+    pub fn score_at(&self, hm: &HeightMap, zs: &[f32], keep: Option<&[bool]>) -> ScoreMap {
         let g = hm.grid;
         let (oh, ow) = (out_len(g.rows), out_len(g.cols));
         let base: Vec<f32> = hm.h.iter().map(|&h| -h / self.std).collect();
         let offsets: Vec<f32> = zs.iter().map(|&z| (z - self.mean) / self.std).collect();
-        ScoreMap { oh, ow, p: self.fast.teacher_maps_at(&base, g.rows, g.cols, &offsets, Some(keep)) }
+        ScoreMap { oh, ow, p: self.fast.teacher_maps_at(&base, g.rows, g.cols, &offsets, keep) }
     }
 
     /// [`Teacher::score`] through burn, one pass per grasp height on a thread of its own (the

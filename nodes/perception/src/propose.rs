@@ -172,10 +172,7 @@ impl Perception {
     /// [`Perception::teacher_dense`] on the cells `keep` marks only (the others `-inf`).
     fn teacher_dense_at(&self, hm: &HeightMap, keep: Option<&[bool]>) -> (Dense, Vec<f32>) {
         let zs = depth_bins(hm, self.min_tcp_m);
-        let s = match keep {
-            Some(keep) => self.teacher.score_at(hm, &zs, keep),
-            None => self.teacher.score(hm, &zs),
-        };
+        let s = self.teacher.score_at(hm, &zs, keep);
         let n = ANGLES * s.oh * s.ow;
         let mut p = vec![f32::NEG_INFINITY; n];
         let mut z = vec![None; n];
