@@ -81,6 +81,62 @@ fn box_stats(img: &[f32], w: usize, h: usize, k: usize) -> (Vec<f32>, Vec<f32>) 
     (sx, sxx)
 }
 
+/// One row of the per-pixel peak search as d sweeps the band (see [`track_peaks`]).
+struct Tracks<'a> {
+    /// The scores at d - 1 and d - 2.
+    prev1: &'a mut [f32],
+    prev2: &'a mut [f32],
+    /// The best peak: its score, its disparity index and its two neighbours' scores.
+    best_v: &'a mut [f32],
+    best_i: &'a mut [f32],
+    best_a: &'a mut [f32],
+    best_c: &'a mut [f32],
+    /// The second-best peak's score.
+    second: &'a mut [f32],
+}
+
+/// Takes one disparity's scores `sc` into the peak search: the score at d - 1 (index
+/// `prev_index`, exact in f32) is a peak where it beats both neighbours; the best peak
+/// moves to it where it beats the best, and the second best keeps the larger of the
+/// two it leaves. Eight pixels at a time with lane selects (no branches), the rest one
+/// by one with the same rule.
+fn track_peaks(sc: &[f32], t: Tracks, prev_index: f32) {
+    use wide::f32x8;
+    let n = sc.len();
+    let lanes = n - n % 8;
+    let load = |s: &[f32], i: usize| f32x8::from(&s[i..i + 8]);
+    let store = |s: &mut [f32], i: usize, v: f32x8| s[i..i + 8].copy_from_slice(&v.to_array());
+    let idx = f32x8::splat(prev_index);
+    for i in (0..lanes).step_by(8) {
+        let (c, s1, s2, bv) = (load(sc, i), load(t.prev1, i), load(t.prev2, i), load(t.best_v, i));
+        let peak = s1.simd_gt(s2) & s1.simd_ge(c);
+        let top = peak & s1.simd_gt(bv);
+        let beaten = top.select(bv, s1);
+        let sd = load(t.second, i);
+        store(t.second, i, peak.select(sd.max(beaten), sd));
+        store(t.best_i, i, top.select(idx, load(t.best_i, i)));
+        store(t.best_a, i, top.select(s2, load(t.best_a, i)));
+        store(t.best_c, i, top.select(c, load(t.best_c, i)));
+        store(t.best_v, i, top.select(s1, bv));
+        store(t.prev2, i, s1);
+        store(t.prev1, i, c);
+    }
+    #[allow(clippy::needless_range_loop)] // seven parallel arrays, one index
+    for i in lanes..n {
+        let (c, s1, s2) = (sc[i], t.prev1[i], t.prev2[i]);
+        if s1 > s2 && s1 >= c {
+            if s1 > t.best_v[i] {
+                t.second[i] = t.second[i].max(t.best_v[i]);
+                (t.best_v[i], t.best_i[i], t.best_a[i], t.best_c[i]) = (s1, prev_index, s2, c);
+            } else {
+                t.second[i] = t.second[i].max(s1);
+            }
+        }
+        t.prev2[i] = s1;
+        t.prev1[i] = c;
+    }
+}
+
 /// Mean and standard deviation from window sums over n pixels.
 fn mean_sd(s: f32, ss: f32, n: f32) -> (f32, f32) {
     let m = s / n;
@@ -198,10 +254,11 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
             let (e0, e1) = (y0 as i32 - s as i32, y1 as i32 + s as i32);
             let ne = (e1 - e0) as usize;
             let ra = e0 - r;
-            let rb = e1 + r;
-            let nr = (rb - ra) as usize;
-            let mut hsum = vec![0f32; nr * w];
-            let mut col = vec![0f32; w];
+            // The window sums of I(x) R(x - d) at one score row: down the window's rows
+            // (`vsum`, slid one row at a time), then along the row (`hbox`: k shifted
+            // adds), so every inner loop runs on SIMD lanes.
+            let mut vsum = vec![0f32; w];
+            let mut hbox = vec![0f32; w];
             let mut score = vec![f32::NEG_INFINITY; ne * w];
             let mut wide = vec![f32::NEG_INFINITY; ne * w];
             let mut srow = vec![0f32; w];
@@ -209,62 +266,80 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
             // index, its neighbours) and the second-best peak.
             let mut prev2 = vec![f32::NEG_INFINITY; rows * w];
             let mut prev1 = vec![f32::NEG_INFINITY; rows * w];
-            let mut best = vec![(f32::NEG_INFINITY, 0u32, 0f32, 0f32); rows * w];
+            let mut best_v = vec![f32::NEG_INFINITY; rows * w];
+            let mut best_i = vec![0f32; rows * w];
+            let mut best_a = vec![0f32; rows * w];
+            let mut best_c = vec![0f32; rows * w];
             let mut second = vec![f32::NEG_INFINITY; rows * w];
             let (xa, xb) = (r as usize, w - r as usize);
+            let inner = xb - xa;
+            // Row yy of the image and of the reference at `off` (None off the image).
+            let rows_at = |yy: i32, off: usize| {
+                (yy >= 0 && yy < h as i32).then(|| {
+                    let yy = yy as usize;
+                    (&ir[yy * w..(yy + 1) * w], &refimg[yy * rw + off..yy * rw + off + w])
+                })
+            };
             for (di, d) in (p.d_min..=p.d_max + 1).enumerate() {
                 let beyond = d > p.d_max;
                 let off = (-d.min(p.d_max) - ru0) as usize;
                 if !beyond {
-                    // Horizontal window sums of I(x) R(x - d) on every row the band needs.
-                    for (j, yy) in (ra..rb).enumerate() {
-                        let hrow = &mut hsum[j * w..(j + 1) * w];
-                        if yy < 0 || yy >= h as i32 {
-                            hrow.iter_mut().for_each(|v| *v = 0.0);
-                            continue;
-                        }
-                        let yy = yy as usize;
-                        let irow = &ir[yy * w..(yy + 1) * w];
-                        let rrow = &refimg[yy * rw + off..yy * rw + off + w];
-                        let mut acc: f32 = irow[..k].iter().zip(&rrow[..k]).map(|(a, b)| a * b).sum();
-                        hrow[xa] = acc;
-                        for ((o, (ia, ra_)), (ib, rb_)) in
-                            hrow[xa + 1..xb].iter_mut().zip(irow.iter().zip(rrow)).zip(irow[k..].iter().zip(&rrow[k..]))
-                        {
-                            acc += ib * rb_ - ia * ra_;
-                            *o = acc;
+                    vsum.fill(0.0);
+                    for yy in ra..ra + k as i32 {
+                        if let Some((a, b)) = rows_at(yy, off) {
+                            for ((v, x), y) in vsum.iter_mut().zip(a).zip(b) {
+                                *v += x * y;
+                            }
                         }
                     }
                 }
                 // Every window's score at this disparity, on the band's rows and `shift`
                 // rows either side (-inf where no whole window fits or beyond the band).
-                col.iter_mut().for_each(|v| *v = 0.0);
-                for jj in 0..k - 1 {
-                    for (c, v) in col.iter_mut().zip(&hsum[jj * w..(jj + 1) * w]) {
-                        *c += v;
-                    }
-                }
                 for e in 0..ne {
                     let yy = e0 + e as i32;
-                    for (c, v) in col.iter_mut().zip(&hsum[(e + k - 1) * w..(e + k) * w]) {
-                        *c += v;
-                    }
                     let out = &mut score[e * w..(e + 1) * w];
                     if beyond || yy < r || yy >= h as i32 - r {
-                        out.iter_mut().for_each(|v| *v = f32::NEG_INFINITY);
+                        out.fill(f32::NEG_INFINITY);
                     } else {
+                        // hbox[i]: the window centred on column i + r.
+                        hbox[..inner].copy_from_slice(&vsum[..inner]);
+                        for j in 1..k {
+                            for (o, v) in hbox[..inner].iter_mut().zip(&vsum[j..j + inner]) {
+                                *o += v;
+                            }
+                        }
                         let y = yy as usize;
                         let (mi, ii) = (&mu_i[y * w..(y + 1) * w], &inv_i[y * w..(y + 1) * w]);
                         let (nm, ir_) =
                             (&nmu_r[y * rw + off..y * rw + off + w], &inv_r[y * rw + off..y * rw + off + w]);
                         let terms =
-                            col[xa..xb].iter().zip(&nm[xa..xb]).zip(&mi[xa..xb]).zip(&ii[xa..xb]).zip(&ir_[xa..xb]);
+                            hbox[..inner].iter().zip(&nm[xa..xb]).zip(&mi[xa..xb]).zip(&ii[xa..xb]).zip(&ir_[xa..xb]);
                         for (o, ((((c, m), a), fi), fr)) in out[xa..xb].iter_mut().zip(terms) {
                             *o = (c - m * a) * fi * fr;
                         }
                     }
-                    for (c, v) in col.iter_mut().zip(&hsum[e * w..(e + 1) * w]) {
-                        *c -= v;
+                    // Slide the window down a row: row ra + e leaves, ra + e + k enters.
+                    if !beyond && e + 1 < ne {
+                        let (top, bottom) = (ra + e as i32, ra + (e + k) as i32);
+                        match (rows_at(top, off), rows_at(bottom, off)) {
+                            (Some((a0, b0)), Some((a1, b1))) => {
+                                let old = a0.iter().zip(b0);
+                                for ((v, (x0, y0)), (x1, y1)) in vsum.iter_mut().zip(old).zip(a1.iter().zip(b1)) {
+                                    *v += x1 * y1 - x0 * y0;
+                                }
+                            }
+                            (Some((a0, b0)), None) => {
+                                for ((v, x0), y0) in vsum.iter_mut().zip(a0).zip(b0) {
+                                    *v -= x0 * y0;
+                                }
+                            }
+                            (None, Some((a1, b1))) => {
+                                for ((v, x1), y1) in vsum.iter_mut().zip(a1).zip(b1) {
+                                    *v += x1 * y1;
+                                }
+                            }
+                            (None, None) => {}
+                        }
                     }
                 }
                 // Shiftable windows: the best score within `shift` px along x, then y.
@@ -301,23 +376,20 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
                         }
                         &srow
                     };
-                    let lo = j * w;
-                    for (x, &sc) in row.iter().enumerate().take(xb).skip(xa) {
-                        let li = lo + x;
-                        let (s1, s2) = (prev1[li], prev2[li]);
-                        // The score at d - 1 is a peak if it beats both neighbours.
-                        if s1 > s2 && s1 >= sc {
-                            let bj = &mut best[li];
-                            if s1 > bj.0 {
-                                second[li] = second[li].max(bj.0);
-                                *bj = (s1, (di - 1) as u32, s2, sc);
-                            } else {
-                                second[li] = second[li].max(s1);
-                            }
-                        }
-                        prev2[li] = s1;
-                        prev1[li] = sc;
-                    }
+                    let at = j * w + xa..j * w + xb;
+                    track_peaks(
+                        &row[xa..xb],
+                        Tracks {
+                            prev1: &mut prev1[at.clone()],
+                            prev2: &mut prev2[at.clone()],
+                            best_v: &mut best_v[at.clone()],
+                            best_i: &mut best_i[at.clone()],
+                            best_a: &mut best_a[at.clone()],
+                            best_c: &mut best_c[at.clone()],
+                            second: &mut second[at],
+                        },
+                        (di as f32) - 1.0,
+                    );
                 }
             }
             // Decide every pixel of the band.
@@ -328,7 +400,7 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
                 for x in 0..w {
                     let i = y * w + x;
                     let li = i - y0 * w;
-                    let (s1, bi, a, c) = best[li];
+                    let (s1, bi, a, c) = (best_v[li], best_i[li], best_a[li], best_c[li]);
                     if !s1.is_finite() {
                         continue;
                     }
