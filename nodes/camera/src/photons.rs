@@ -2,8 +2,6 @@
 //! landed and gathered by a Gaussian kernel. The IR path stores the projector's light
 //! (one channel), the colour path the lamps' light (three channels).
 
-use std::collections::HashMap;
-
 use parry3d::math::Vector;
 
 /// What a photon carries: one channel or three.
@@ -34,33 +32,17 @@ pub struct Photon<F> {
     pub flux: F,
 }
 
-/// A cheap, fixed hash for grid cells (multiply and fold): the map's order never
-/// matters, only its speed.
-#[derive(Debug, Default, Clone, Copy)]
-struct CellHasher(u64);
-
-impl std::hash::Hasher for CellHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 = (self.0.rotate_left(8) ^ *b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        }
-    }
-    fn write_i32(&mut self, v: i32) {
-        self.0 = (self.0.rotate_left(21) ^ v as u32 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    }
-}
-
-type CellMap = HashMap<(i32, i32, i32), (u32, u32), std::hash::BuildHasherDefault<CellHasher>>;
-
-/// Photons in a hash grid of cells of 6 sigma: the 3 sigma kernel around a point lies
-/// in the 2 x 2 x 2 cells nearest to it.
+/// Photons in a grid of cells of 6 sigma over their bounds: the 3 sigma kernel around a
+/// point lies in the 2 x 2 x 2 cells nearest to it. The grid is dense (a bench frame's
+/// photons span some 40 x 40 x 10 cells): a lookup is an index, not a hash.
 #[derive(Debug, Default)]
 pub struct PhotonMap<F> {
     photons: Vec<Photon<F>>,
-    cells: CellMap,
+    /// Per cell, the range of `photons` in it (row-major x, y, z from `origin`).
+    cells: Vec<(u32, u32)>,
+    /// The first cell's integer coordinates and the grid's size in cells.
+    origin: [i32; 3],
+    dims: [usize; 3],
     cell_m: f32,
     sigma: f32,
     /// Bounds of all photons, widened by the kernel's reach.
@@ -84,7 +66,15 @@ impl<F: Flux> PhotonMap<F> {
         // A stable sort keeps each cell's photons in emission order: sums are the same
         // on every run.
         photons.sort_by_key(|ph| key(ph.p));
-        let mut cells = CellMap::default();
+        let (mut origin, mut top) = ([i32::MAX; 3], [i32::MIN; 3]);
+        for ph in &photons {
+            let k = key(ph.p);
+            for (a, (o, t)) in [k.0, k.1, k.2].into_iter().zip(origin.iter_mut().zip(top.iter_mut())) {
+                (*o, *t) = ((*o).min(a), (*t).max(a));
+            }
+        }
+        let dims = if photons.is_empty() { [0; 3] } else { [0, 1, 2].map(|i| (top[i] - origin[i] + 1) as usize) };
+        let mut cells = vec![(0u32, 0u32); dims[0] * dims[1] * dims[2]];
         let mut start = 0;
         while start < photons.len() {
             let k = key(photons[start].p);
@@ -92,13 +82,21 @@ impl<F: Flux> PhotonMap<F> {
             while end < photons.len() && key(photons[end].p) == k {
                 end += 1;
             }
-            cells.insert(k, (start as u32, end as u32));
+            let at = |a: i32, i: usize| (a - origin[i]) as usize;
+            cells[(at(k.0, 0) * dims[1] + at(k.1, 1)) * dims[2] + at(k.2, 2)] = (start as u32, end as u32);
             start = end;
         }
         let reach = Vector::splat(3.0 * sigma);
         let lo = photons.iter().fold(Vector::splat(f32::INFINITY), |a, ph| a.min(ph.p)) - reach;
         let hi = photons.iter().fold(Vector::splat(f32::NEG_INFINITY), |a, ph| a.max(ph.p)) + reach;
-        Self { photons, cells, cell_m, sigma, lo, hi }
+        Self { photons, cells, origin, dims, cell_m, sigma, lo, hi }
+    }
+
+    /// The range of `photons` in cell (x, y, z), if the grid holds it.
+    fn cell(&self, x: i32, y: i32, z: i32) -> Option<(u32, u32)> {
+        let at = |a: i32, i: usize| usize::try_from(a - self.origin[i]).ok().filter(|v| *v < self.dims[i]);
+        let (x, y, z) = (at(x, 0)?, at(y, 1)?, at(z, 2)?);
+        Some(self.cells[(x * self.dims[1] + y) * self.dims[2] + z])
     }
 
     /// Irradiance at p (normal n) from the stored photons, in units of their flux per m^2.
@@ -117,7 +115,7 @@ impl<F: Flux> PhotonMap<F> {
         for dx in 0..=1 {
             for dy in 0..=1 {
                 for dz in 0..=1 {
-                    let Some(&(a, b)) = self.cells.get(&(kx + dx, ky + dy, kz + dz)) else { continue };
+                    let Some((a, b)) = self.cell(kx + dx, ky + dy, kz + dz) else { continue };
                     for ph in &self.photons[a as usize..b as usize] {
                         let r2 = (ph.p - p).length_squared();
                         if r2 < cut && ph.n.dot(n) > 0.5 {
@@ -128,5 +126,47 @@ impl<F: Flux> PhotonMap<F> {
             }
         }
         e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The grid gathers exactly the photons a sum over all of them finds within the
+    /// kernel's reach: at points among the photons, at their edges and far outside.
+    #[test]
+    fn the_grid_gathers_what_a_sum_over_every_photon_gathers() {
+        let mut r = glint_shared::rng::Rng::new(3);
+        let sigma = 0.004;
+        let photons: Vec<Photon<f32>> = (0..3000)
+            .map(|_| {
+                let p =
+                    Vector::new(r.uniform(-0.2, 0.3) as f32, r.uniform(-0.1, 0.1) as f32, r.uniform(0.0, 0.05) as f32);
+                let n = if r.unit() < 0.8 { Vector::Z } else { Vector::X };
+                Photon { p, n, flux: r.uniform(0.1, 1.0) as f32 }
+            })
+            .collect();
+        let map = PhotonMap::build(photons.clone(), sigma);
+        let (inv2s2, cut) = (1.0 / (2.0 * sigma * sigma), (3.0 * sigma).powi(2));
+        let mut lit = 0;
+        for _ in 0..2000 {
+            let p = Vector::new(
+                r.uniform(-0.25, 0.35) as f32,
+                r.uniform(-0.15, 0.15) as f32,
+                r.uniform(-0.02, 0.07) as f32,
+            );
+            let direct: f64 = photons
+                .iter()
+                .filter(|ph| (ph.p - p).length_squared() < cut && ph.n.dot(Vector::Z) > 0.5)
+                .map(|ph| {
+                    (ph.flux * inv2s2 / std::f32::consts::PI * (-(ph.p - p).length_squared() * inv2s2).exp()) as f64
+                })
+                .sum();
+            let got = map.irradiance(p, Vector::Z) as f64;
+            assert!((got - direct).abs() <= 1e-4 * direct.max(1.0), "at {p:?}: {got} against {direct}");
+            lit += usize::from(direct > 0.0);
+        }
+        assert!(lit > 200, "only {lit} points had photons near");
     }
 }

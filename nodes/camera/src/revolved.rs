@@ -19,10 +19,33 @@ enum Piece {
     Annulus { z: f64, r_in2: f64, r_out2: f64 },
 }
 
+/// Where a piece lies: its z range and the square of its largest radius (a ray that
+/// never comes that close to the axis, or never reaches that height, cannot meet it).
+#[derive(Debug, Clone, Copy)]
+struct Reach {
+    z0: f64,
+    z1: f64,
+    r2: f64,
+}
+
+impl Piece {
+    fn reach(&self) -> Reach {
+        match *self {
+            Piece::Cone { z0, z1, r0, k } => {
+                let r = r0.max(r0 + k * (z1 - z0));
+                Reach { z0, z1, r2: r * r }
+            }
+            Piece::Annulus { z, r_out2, .. } => Reach { z0: z, z1: z, r2: r_out2 },
+        }
+    }
+}
+
 /// A surface of revolution about its local z axis.
 #[derive(Debug, Clone)]
 pub struct Revolved {
     pieces: Vec<Piece>,
+    /// Each piece's [`Reach`], in the same order.
+    reach: Vec<Reach>,
     r_max: f64,
     /// Closed with a convex section: a ray leaving its outer surface outward cannot meet
     /// it again.
@@ -58,7 +81,8 @@ impl Revolved {
             |a: [f64; 2], b: [f64; 2], c: [f64; 2]| (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
         let n = ring.len();
         let convex = !open_top && (0..n).all(|i| turn(ring[i], ring[(i + 1) % n], ring[(i + 2) % n]) >= -1e-12);
-        Ok(Self { pieces, r_max, convex, z_lo: lo, z_hi: hi })
+        let reach = pieces.iter().map(Piece::reach).collect();
+        Ok(Self { pieces, reach, r_max, convex, z_lo: lo, z_hi: hi })
     }
 
     /// Whether a ray leaving the outer surface outward cannot meet the body again.
@@ -76,6 +100,20 @@ impl Revolved {
     /// First crossing of the surface along o + t d (world frame, d unit) with
     /// t in (t_min, max_t]: distance and a unit normal (either orientation).
     pub fn cast(&self, pose: &Pose, o: Vector, d: Vector, t_min: f32, max_t: f32) -> Option<(f32, Vector)> {
+        self.cast_culled(pose, o, d, t_min, max_t, true)
+    }
+
+    /// [`Self::cast`], passing over the pieces out of the ray's reach or not (`cull`):
+    /// the same answer either way, bit for bit.
+    fn cast_culled(
+        &self,
+        pose: &Pose,
+        o: Vector,
+        d: Vector,
+        t_min: f32,
+        max_t: f32,
+        cull: bool,
+    ) -> Option<(f32, Vector)> {
         let lo = pose.inverse_transform_point(o);
         let ld = pose.rotation.inverse() * d;
         let (o, d) = ([lo.x as f64, lo.y as f64, lo.z as f64], [ld.x as f64, ld.y as f64, ld.z as f64]);
@@ -108,7 +146,15 @@ impl Revolved {
         }
         let mut best = t_hi;
         let mut normal = None;
-        for piece in &self.pieces {
+        // Pieces the ray cannot reach are passed over: those wholly nearer the axis than
+        // the ray ever comes, and those above or below the heights it crosses inside the
+        // bounding cylinder (with margins far beyond the roots' rounding).
+        let (z_min, z_max) = (za.min(zb) - margin, za.max(zb) + margin);
+        let c2_floor = c2 * (1.0 - 1e-9) - 1e-12;
+        for (piece, reach) in self.pieces.iter().zip(&self.reach) {
+            if cull && (reach.r2 < c2_floor || reach.z1 < z_min || reach.z0 > z_max) {
+                continue;
+            }
             match *piece {
                 Piece::Annulus { z, r_in2, r_out2 } => {
                     if d[2].abs() < 1e-12 {
@@ -216,6 +262,36 @@ mod tests {
             } else {
                 assert!(again > 10, "the waisted body was never met again ({again})");
             }
+        }
+    }
+
+    /// Passing over the pieces a ray cannot reach never changes a cast: rays from all
+    /// around, aimed at and beside a glass, a jar and a waisted body, give the same hit
+    /// (distance and normal, bit for bit) with and without it, and some rays of each meet
+    /// the body and some miss.
+    #[test]
+    fn culling_the_pieces_out_of_reach_never_changes_a_cast() {
+        let jar = Revolved::new(&[[0.019, -0.03], [0.022, -0.027], [0.022, 0.018], [0.018, 0.03]], 0.004, false)
+            .expect("jar");
+        let waist = Revolved::new(&[[0.03, -0.04], [0.015, 0.0], [0.03, 0.04]], 0.0, false).expect("waist");
+        let pose = Pose::from_parts(Vector::new(0.1, -0.05, 0.04), parry3d::math::Rotation::from_rotation_x(0.3));
+        let mut r = glint_shared::rng::Rng::new(8);
+        let mut u = |a: f64| r.uniform(-a, a) as f32;
+        for body in [&glass(), &jar, &waist] {
+            let (mut hits, mut misses) = (0, 0);
+            for _ in 0..20000 {
+                let o = Vector::new(u(0.4), u(0.4), u(0.4));
+                let aim = pose.transform_point(Vector::new(u(0.05), u(0.05), u(0.06)));
+                let d = (aim - o).normalize();
+                let (a, b) =
+                    (body.cast_culled(&pose, o, d, 1e-4, 1.0, true), body.cast_culled(&pose, o, d, 1e-4, 1.0, false));
+                assert_eq!(
+                    a.map(|(t, n)| (t.to_bits(), n.to_array().map(f32::to_bits))),
+                    b.map(|(t, n)| (t.to_bits(), n.to_array().map(f32::to_bits)))
+                );
+                if a.is_some() { hits += 1 } else { misses += 1 }
+            }
+            assert!(hits > 1000 && misses > 1000, "{hits} hits, {misses} misses");
         }
     }
 

@@ -330,7 +330,7 @@ impl RenderScene {
             let reach = r + spread * (tc + r).clamp(0.0, len);
             oc.length_squared() - tc * tc <= reach * reach
         };
-        let wall = self.walls.iter().any(|w| {
+        let wall = self.walls.iter().filter(|w| !separated(w, p, q, half)).any(|w| {
             let top = if d.z > 1e-6 { ((w.hi.z - p.z) / d.z).clamp(0.0, len) } else { len };
             let grow = Vector::new(spread * top, spread * top, 0.0);
             let s = Slab { lo: w.lo - grow, hi: w.hi + grow };
@@ -391,6 +391,11 @@ impl RenderScene {
         self.blocked_table(p, d, len)
             || self.blocked_walls(p, d, len)
             || self.candidates(p, d).any(|i| self.item_blocks(i, p, d, len))
+    }
+
+    /// The walls as boxes: their low and high corners.
+    pub fn wall_boxes(&self) -> impl Iterator<Item = (Vector, Vector)> + '_ {
+        self.walls.iter().map(|w| (w.lo, w.hi))
     }
 
     /// Items that are glass or metal (they bend or mirror the projector's light).
@@ -463,6 +468,17 @@ fn item(geom: Geom, pose: Pose, frame: Pose, optics: Optics, surface: Surface) -
         Geom::Convex(_) => true,
     };
     Item { geom, pose, frame, center, radius: radius + 1e-4, optics, surface, convex }
+}
+
+/// Whether one of the box's face planes has p and the whole horizontal square of half
+/// side `half` centred at q strictly on its outer side: then no segment between them
+/// enters the box (a wall a shading point lies on cannot shadow the lights in front of
+/// it).
+fn separated(s: &Slab, p: Vector, q: Vector, half: f32) -> bool {
+    (0..3).any(|k| {
+        let ext = if k < 2 { half } else { 0.0 };
+        (p[k] < s.lo[k] && q[k] + ext < s.lo[k]) || (p[k] > s.hi[k] && q[k] - ext > s.hi[k])
+    })
 }
 
 fn inside(s: &Slab, p: Vector) -> bool {

@@ -38,18 +38,86 @@ const POLISHED: f32 = 0.03;
 /// measured on this grid and read bilinearly.
 pub const TABLE_SHADOW_M: f32 = 0.004;
 
-/// The visibility of each panel from the table top, on a grid whose nodes are traced
-/// when a shading point first needs them (of the 1.2 m square, the camera sees about a
-/// third directly; a node's value depends on nothing but the scene, so the image is the
-/// same whichever thread traces it first).
-#[derive(Debug, Default)]
-struct TableShadow {
-    x0: f32,
-    y0: f32,
+/// Spacing of the same grid on the walls' inner and top faces, m. A fifth of the image
+/// is wall (the bin's walls and their tops around the workspace), and each wall point
+/// measured the panels on the full 4 x 4 grid, since the robot's links stand in their
+/// cones: 1.5 us a pixel, more than twice a table pixel. The walls stand 0.8 m or more
+/// beyond the objects toward the lights' side, so their penumbrae are broad and this
+/// spacing (about three of the camera's pixels there) loses nothing a pixel shows.
+pub const WALL_SHADOW_M: f32 = 0.005;
+
+/// The visibility of each panel from one axis-aligned plane rectangle (the table top, a
+/// wall's inner or top face), on a grid whose nodes are traced when a shading point
+/// first needs them (of the table's 1.2 m square the camera sees about a third
+/// directly; a node's value depends on nothing but the scene, so the image is the same
+/// whichever thread traces it first).
+#[derive(Debug)]
+struct PlaneShadow {
+    /// The axis the plane is normal to, its coordinate on it and the outward normal's
+    /// sign there.
+    axis: usize,
+    at: f32,
+    sign: f32,
+    /// The in-plane axes, the grid's first node on them, its spacing on each and size:
+    /// the nodes span the rectangle exactly, so none lies off it (beyond a wall's top or
+    /// inside the next wall at a corner, where the light differs from the face's).
+    u: usize,
+    v: usize,
+    u0: f32,
+    v0: f32,
+    step_u: f32,
+    step_v: f32,
     cols: usize,
     rows: usize,
     /// Per panel (index into the lights), row-major visibility in [0, 1].
     vis: Vec<Option<Vec<OnceLock<f32>>>>,
+}
+
+impl PlaneShadow {
+    /// A grid over [lo, hi] on the in-plane axes (u, v) of the plane `axis` = `at`.
+    #[allow(clippy::too_many_arguments)]
+    fn new(lights: &Lights, axis: usize, at: f32, sign: f32, lo: [f32; 2], hi: [f32; 2], step: f32) -> Self {
+        let (u, v) = match axis {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        };
+        let count = |a: f32, b: f32| ((b - a) / step).ceil().max(1.0) as usize + 1;
+        let (cols, rows) = (count(lo[0], hi[0]), count(lo[1], hi[1]));
+        let (step_u, step_v) = ((hi[0] - lo[0]) / (cols - 1) as f32, (hi[1] - lo[1]) / (rows - 1) as f32);
+        let vis = lights
+            .points
+            .iter()
+            .map(|l| (l.size > 0.0).then(|| (0..cols * rows).map(|_| OnceLock::new()).collect()))
+            .collect();
+        Self { axis, at, sign, u, v, u0: lo[0], v0: lo[1], step_u, step_v, cols, rows, vis }
+    }
+
+    /// The outward normal.
+    fn normal(&self) -> Vector {
+        let mut n = Vector::ZERO;
+        n[self.axis] = self.sign;
+        n
+    }
+
+    /// Whether the shading point p (normal n) lies on this rectangle.
+    fn holds(&self, p: Vector, n: Vector) -> bool {
+        (p[self.axis] - self.at).abs() < 1e-4
+            && n[self.axis] * self.sign > 0.999
+            && p[self.u] >= self.u0
+            && p[self.v] >= self.v0
+            && p[self.u] <= self.u0 + (self.cols - 1) as f32 * self.step_u
+            && p[self.v] <= self.v0 + (self.rows - 1) as f32 * self.step_v
+    }
+
+    /// The world point of node (r, c).
+    fn node(&self, r: usize, c: usize) -> Vector {
+        let mut p = Vector::ZERO;
+        p[self.axis] = self.at;
+        p[self.u] = self.u0 + c as f32 * self.step_u;
+        p[self.v] = self.v0 + r as f32 * self.step_v;
+        p
+    }
 }
 
 /// The colour side of one render.
@@ -59,7 +127,8 @@ pub struct Shader<'a> {
     pub lights: &'a Lights,
     pub room: Room,
     pub caustics: Caustics,
-    shadow: TableShadow,
+    /// The table top first, then the walls' inner and top faces.
+    shadows: Vec<PlaneShadow>,
 }
 
 fn add(a: [f32; 3], b: [f32; 3], s: f32) -> [f32; 3] {
@@ -78,49 +147,62 @@ impl<'a> Shader<'a> {
             lights,
             room: Room::new(lights, ceiling_m, camera),
             caustics: Caustics::new(scene, lights),
-            shadow: TableShadow::default(),
+            shadows: Vec::new(),
         };
-        me.shadow = me.table_shadow();
+        me.shadows = me.plane_shadows();
         me
     }
 
-    /// The grid of each panel's visibility over the table top (the part the camera can
-    /// see through the workspace and its surroundings: 1.2 x 1.2 m around the centre),
-    /// nothing traced yet.
-    fn table_shadow(&self) -> TableShadow {
-        let half = 0.6f32;
-        let n = (2.0 * half / TABLE_SHADOW_M).ceil() as usize + 1;
-        let vis = self
-            .lights
-            .points
-            .iter()
-            .map(|l| (l.size > 0.0).then(|| (0..n * n).map(|_| OnceLock::new()).collect()))
-            .collect();
-        TableShadow { x0: -half, y0: -half, cols: n, rows: n, vis }
+    /// The grids of each panel's visibility, nothing traced yet: over the table top
+    /// (the part the camera can see through the workspace and its surroundings: 1.2 x
+    /// 1.2 m around the centre) and over each wall's inner face (the one toward the
+    /// workspace centre) and its top.
+    fn plane_shadows(&self) -> Vec<PlaneShadow> {
+        let l = self.lights;
+        let mut v = vec![PlaneShadow::new(l, 2, 0.0, 1.0, [-0.6, -0.6], [0.6, 0.6], TABLE_SHADOW_M)];
+        let walls: Vec<(Vector, Vector)> = self.scene.wall_boxes().collect();
+        for (i, &(lo, hi)) in walls.iter().enumerate() {
+            // The long horizontal axis is the wall's length; the other is its thickness.
+            let (k, along) = if hi.x - lo.x < hi.y - lo.y { (0, 1) } else { (1, 0) };
+            let (at, sign) = if hi[k] <= 0.0 { (hi[k], 1.0) } else { (lo[k], -1.0) };
+            // The inner face stops where another wall stands on it (the corners): a grid
+            // node inside that wall would see no panel and darken its neighbours.
+            let (mut a, mut b) = (lo[along], hi[along]);
+            for (j, &(olo, ohi)) in walls.iter().enumerate() {
+                if j != i && olo[k] <= at && ohi[k] >= at {
+                    if olo[along] <= a && ohi[along] > a {
+                        a = ohi[along];
+                    }
+                    if ohi[along] >= b && olo[along] < b {
+                        b = olo[along];
+                    }
+                }
+            }
+            v.push(PlaneShadow::new(l, k, at, sign, [a, lo.z], [b, hi.z], WALL_SHADOW_M));
+            v.push(PlaneShadow::new(l, 2, hi.z, 1.0, [lo.x, lo.y], [hi.x, hi.y], WALL_SHADOW_M));
+        }
+        v
     }
 
-    /// Panel `k`'s visibility from the table grid's node (r, c).
-    fn table_node(&self, k: usize, r: usize, c: usize) -> f32 {
-        let (t, l) = (&self.shadow, &self.lights.points[k]);
-        let p = Vector::new(t.x0 + c as f32 * TABLE_SHADOW_M, t.y0 + r as f32 * TABLE_SHADOW_M, 0.0);
-        let origin = p + Vector::Z * NUDGE;
+    /// Panel `k`'s visibility from node (r, c) of plane grid `g`.
+    fn plane_node(&self, g: &PlaneShadow, k: usize, r: usize, c: usize) -> f32 {
+        let l = &self.lights.points[k];
+        let n = g.normal();
+        let origin = g.node(r, c) + n * NUDGE;
         match self.scene.area_blockers(origin, l.position, l.size / 2.0, None) {
-            Some(b) => self.panel_visibility(&b, origin, Vector::Z, l.position, l.size, PANEL_GRID),
+            Some(b) => self.panel_visibility(&b, origin, n, l.position, l.size, PANEL_GRID),
             None => 1.0,
         }
     }
 
-    /// Panel `k`'s visibility from table point (x, y), when the grid covers it.
-    fn table_visibility(&self, k: usize, x: f32, y: f32) -> Option<f32> {
-        let t = &self.shadow;
-        let v = t.vis.get(k)?.as_ref()?;
-        let (gx, gy) = ((x - t.x0) / TABLE_SHADOW_M, (y - t.y0) / TABLE_SHADOW_M);
-        if gx < 0.0 || gy < 0.0 || gx >= (t.cols - 1) as f32 || gy >= (t.rows - 1) as f32 {
-            return None;
-        }
-        let (c, r) = (gx as usize, gy as usize);
+    /// Panel `k`'s visibility from point p (normal n), when a plane grid covers it.
+    fn plane_visibility(&self, k: usize, p: Vector, n: Vector) -> Option<f32> {
+        let g = self.shadows.iter().find(|g| g.holds(p, n))?;
+        let v = g.vis.get(k)?.as_ref()?;
+        let (gx, gy) = ((p[g.u] - g.u0) / g.step_u, (p[g.v] - g.v0) / g.step_v);
+        let (c, r) = ((gx as usize).min(g.cols - 2), (gy as usize).min(g.rows - 2));
         let (fx, fy) = (gx - c as f32, gy - r as f32);
-        let at = |r: usize, c: usize| *v[r * t.cols + c].get_or_init(|| self.table_node(k, r, c));
+        let at = |r: usize, c: usize| *v[r * g.cols + c].get_or_init(|| self.plane_node(g, k, r, c));
         Some(
             (at(r, c) * (1.0 - fx) + at(r, c + 1) * fx) * (1.0 - fy)
                 + (at(r + 1, c) * (1.0 - fx) + at(r + 1, c + 1) * fx) * fy,
@@ -175,7 +257,6 @@ impl<'a> Shader<'a> {
         let amb = self.lights.ambient_lux * (0.75 + 0.25 * n.z.max(-1.0));
         let mut e = self.lights.ambient_rgb.map(|c| c * amb);
         let origin = p + n * NUDGE;
-        let on_table = p.z.abs() < 1e-4 && n.z > 0.999;
         for (k, l) in self.lights.points.iter().enumerate() {
             let to = l.position - p;
             let d2 = to.length_squared();
@@ -186,7 +267,7 @@ impl<'a> Shader<'a> {
             let direct = l.intensity * cos / d2;
             let seen = if l.size == 0.0 {
                 if self.scene.blocked(origin, l.position) { 0.0 } else { 1.0 }
-            } else if let Some(v) = on_table.then(|| self.table_visibility(k, p.x, p.y)).flatten() {
+            } else if let Some(v) = own.is_none().then(|| self.plane_visibility(k, p, n)).flatten() {
                 v
             } else if let Some(b) = self.scene.area_blockers(origin, l.position, l.size / 2.0, own) {
                 let grid = if depth == 0 { PANEL_GRID } else { 2 };
@@ -270,5 +351,63 @@ impl<'a> Shader<'a> {
             acc = add(acc, self.trace(h.point + n * NUDGE, r, w * fw, depth + 1), 1.0 / k);
         }
         mul(acc, f)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glint_shared::cell::CellGeometry;
+    use glint_shared::config::CellConfig;
+    use glint_shared::robot::Sawyer;
+
+    /// The walls' visibility grids read what the exact measurement gives, on the bench
+    /// scene (the arm's links stand in the walls' cones): at random points of every
+    /// wall's inner face and top, the visibility of each panel in front of the face from
+    /// the grid within a sixteenth of the exact one at 95% of the points, within 0.1 at
+    /// 99%, and more than 0.25 off at no more than 0.5% (measured: 0.020, 0.052, 2 of
+    /// 1440); and some points are shadowed, so the comparison means something.
+    #[test]
+    fn the_walls_grids_read_what_the_exact_measurement_gives() {
+        let cfg = CellConfig::default();
+        let robot = Sawyer::load().expect("URDF");
+        let state = glint_shared::bench::clutter_10(&robot);
+        let scene = RenderScene::new(&state, &CellGeometry::new(&cfg), &robot, None).expect("scene");
+        let sc = cfg.lighting.scenario("standard").expect("standard");
+        let lights = Lights::new(&cfg.lighting, sc, 1);
+        let shader = Shader::new(&scene, &lights, cfg.lighting.ceiling_height_m as f32, Vector::new(0.0, 0.0, 0.8));
+        let mut r = glint_shared::rng::Rng::new(4);
+        let (mut errs, mut shadowed) = (Vec::new(), 0);
+        for g in &shader.shadows[1..] {
+            let n = g.normal();
+            for _ in 0..60 {
+                let mut p = g.node(0, 0);
+                p[g.u] = g.u0 + r.uniform(0.0, ((g.cols - 1) as f32 * g.step_u) as f64) as f32;
+                p[g.v] = g.v0 + r.uniform(0.0, ((g.rows - 1) as f32 * g.step_v) as f64) as f32;
+                // The panels in front of the face (shading skips the others).
+                let lit = |l: &&crate::light::PointLight| l.size > 0.0 && n.dot(l.position - p) > 0.0;
+                for (k, l) in lights.points.iter().enumerate().filter(|(_, l)| lit(l)) {
+                    let grid = shader.plane_visibility(k, p, n).expect("the grid holds its own points");
+                    let origin = p + n * NUDGE;
+                    let exact = match scene.area_blockers(origin, l.position, l.size / 2.0, None) {
+                        Some(b) => shader.panel_visibility(&b, origin, n, l.position, l.size, PANEL_GRID),
+                        None => 1.0,
+                    };
+                    errs.push((grid - exact).abs());
+                    shadowed += usize::from(exact < 0.9);
+                }
+            }
+        }
+        errs.sort_by(f32::total_cmp);
+        let at = |q: usize| errs[errs.len() * q / 100];
+        // The exact measurement itself moves in sixteenths (one of the 16 points of a
+        // panel's grid blocked or not), so the grid is held to that; the few points far
+        // off lie within millimetres of a corner, where the next wall casts a shadow
+        // sharper than the grid's spacing.
+        assert!(at(95) <= 1.0 / 16.0, "95th percentile difference {}", at(95));
+        assert!(at(99) <= 0.1, "99th percentile difference {}", at(99));
+        let far = errs.iter().filter(|e| **e > 0.25).count();
+        assert!(far * 200 <= errs.len(), "{far} of {} differ by more than 0.25", errs.len());
+        assert!(shadowed >= 10, "only {shadowed} shadowed samples of {}", errs.len());
     }
 }
