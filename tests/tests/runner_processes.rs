@@ -58,12 +58,28 @@ fn a_runner_killed_three_times_resumes_to_the_rows_of_an_uninterrupted_run_and_t
         let target = (before + 1 + r.below(2) as usize).min(n - 1);
         let mut c = spawn(&file, &killed, &[]);
         let t0 = Instant::now();
-        while count(&killed) < target {
+        // The time one attempt takes, from the last two new rows seen (a first guess until
+        // then): the kill lands at a random moment in the first half of the next attempt,
+        // however fast attempts are.
+        let (mut seen, mut last_row, mut attempt) = (before, None::<Instant>, Duration::from_millis(300));
+        loop {
+            let now = count(&killed);
+            if now > seen {
+                let t = Instant::now();
+                if let Some(l) = last_row {
+                    attempt = (t - l) / (now - seen) as u32;
+                }
+                (seen, last_row) = (now, Some(t));
+            }
+            if now >= target {
+                break;
+            }
             assert!(c.try_wait().expect("wait").is_none(), "the runner ended before it was killed");
             assert!(t0.elapsed() < Duration::from_secs(300), "no progress");
-            std::thread::sleep(Duration::from_millis(20));
+            std::thread::sleep(Duration::from_millis(10));
         }
-        std::thread::sleep(Duration::from_millis(r.below(700)));
+        let half_ms = (attempt.as_millis() as u64 / 2).max(1);
+        std::thread::sleep(Duration::from_millis(r.below(half_ms)));
         c.kill().expect("SIGKILL");
         let _ = c.wait();
         kills.push(count(&killed));
