@@ -195,9 +195,14 @@ impl<'a> Shader<'a> {
         }
     }
 
-    /// Panel `k`'s visibility from point p (normal n), when a plane grid covers it.
-    fn plane_visibility(&self, k: usize, p: Vector, n: Vector) -> Option<f32> {
-        let g = self.shadows.iter().find(|g| g.holds(p, n))?;
+    /// The plane grid that holds point p (normal n), if any: `own` is the item p lies
+    /// on (the grids are on the table and the walls, which are no item).
+    fn plane_of(&self, p: Vector, n: Vector, own: Option<usize>) -> Option<&PlaneShadow> {
+        own.is_none().then(|| self.shadows.iter().find(|g| g.holds(p, n))).flatten()
+    }
+
+    /// Panel `k`'s visibility from point p of plane grid `g`.
+    fn plane_visibility(&self, g: &PlaneShadow, k: usize, p: Vector) -> Option<f32> {
         let v = g.vis.get(k)?.as_ref()?;
         let (gx, gy) = ((p[g.u] - g.u0) / g.step_u, (p[g.v] - g.v0) / g.step_v);
         let (c, r) = ((gx as usize).min(g.cols - 2), (gy as usize).min(g.rows - 2));
@@ -257,6 +262,7 @@ impl<'a> Shader<'a> {
         let amb = self.lights.ambient_lux * (0.75 + 0.25 * n.z.max(-1.0));
         let mut e = self.lights.ambient_rgb.map(|c| c * amb);
         let origin = p + n * NUDGE;
+        let plane = self.plane_of(p, n, own);
         for (k, l) in self.lights.points.iter().enumerate() {
             let to = l.position - p;
             let d2 = to.length_squared();
@@ -267,7 +273,7 @@ impl<'a> Shader<'a> {
             let direct = l.intensity * cos / d2;
             let seen = if l.size == 0.0 {
                 if self.scene.blocked(origin, l.position) { 0.0 } else { 1.0 }
-            } else if let Some(v) = own.is_none().then(|| self.plane_visibility(k, p, n)).flatten() {
+            } else if let Some(v) = plane.and_then(|g| self.plane_visibility(g, k, p)) {
                 v
             } else if let Some(b) = self.scene.area_blockers(origin, l.position, l.size / 2.0, own) {
                 let grid = if depth == 0 { PANEL_GRID } else { 2 };
@@ -387,7 +393,8 @@ mod tests {
                 // The panels in front of the face (shading skips the others).
                 let lit = |l: &&crate::light::PointLight| l.size > 0.0 && n.dot(l.position - p) > 0.0;
                 for (k, l) in lights.points.iter().enumerate().filter(|(_, l)| lit(l)) {
-                    let grid = shader.plane_visibility(k, p, n).expect("the grid holds its own points");
+                    let holds = shader.plane_of(p, n, None).expect("a grid holds its own points");
+                    let grid = shader.plane_visibility(holds, k, p).expect("the panel has a grid");
                     let origin = p + n * NUDGE;
                     let exact = match scene.area_blockers(origin, l.position, l.size / 2.0, None) {
                         Some(b) => shader.panel_visibility(&b, origin, n, l.position, l.size, PANEL_GRID),
