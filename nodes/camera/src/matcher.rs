@@ -10,6 +10,14 @@ use rayon::prelude::*;
 
 use crate::pattern::DotPattern;
 
+mod islands;
+mod peaks;
+mod window;
+
+use islands::remove_islands;
+use peaks::{Tracks, track_peaks};
+use window::{box_stats, mean_sd, split};
+
 /// The matcher's constants (calibrated on opaque scenes only, see `sensor.rs`).
 #[derive(Debug, Clone, Copy)]
 pub struct MatchParams {
@@ -34,113 +42,6 @@ pub struct MatchParams {
     pub min_island_px: usize,
     /// Disparity quantisation, px.
     pub step_px: f32,
-}
-
-/// Window sums of x and x^2 (side k) at every pixel of a w x h image; pixels whose
-/// window leaves the image get none (NaN).
-fn box_stats(img: &[f32], w: usize, h: usize, k: usize) -> (Vec<f32>, Vec<f32>) {
-    let r = k / 2;
-    let mut sx = vec![f32::NAN; w * h];
-    let mut sxx = vec![f32::NAN; w * h];
-    // Horizontal running sums, then vertical.
-    let mut hs = vec![0f64; w * h];
-    let mut hss = vec![0f64; w * h];
-    for y in 0..h {
-        let row = &img[y * w..(y + 1) * w];
-        let (mut a, mut b) = (0f64, 0f64);
-        for x in 0..w {
-            let v = row[x] as f64;
-            a += v;
-            b += v * v;
-            if x >= k {
-                let o = row[x - k] as f64;
-                a -= o;
-                b -= o * o;
-            }
-            if x + 1 >= k {
-                hs[y * w + x - r] = a;
-                hss[y * w + x - r] = b;
-            }
-        }
-    }
-    for x in r..w.saturating_sub(r) {
-        let (mut a, mut b) = (0f64, 0f64);
-        for y in 0..h {
-            a += hs[y * w + x];
-            b += hss[y * w + x];
-            if y >= k {
-                a -= hs[(y - k) * w + x];
-                b -= hss[(y - k) * w + x];
-            }
-            if y + 1 >= k {
-                sx[(y - r) * w + x] = a as f32;
-                sxx[(y - r) * w + x] = b as f32;
-            }
-        }
-    }
-    (sx, sxx)
-}
-
-/// One row of the per-pixel peak search as d sweeps the band (see [`track_peaks`]).
-struct Tracks<'a> {
-    /// The scores at d - 1 and d - 2.
-    prev1: &'a mut [f32],
-    prev2: &'a mut [f32],
-    /// The best peak: its score, its disparity index and its two neighbours' scores.
-    best_v: &'a mut [f32],
-    best_i: &'a mut [f32],
-    best_a: &'a mut [f32],
-    best_c: &'a mut [f32],
-    /// The second-best peak's score.
-    second: &'a mut [f32],
-}
-
-/// Takes one disparity's scores `sc` into the peak search: the score at d - 1 (index
-/// `prev_index`, exact in f32) is a peak where it beats both neighbours; the best peak
-/// moves to it where it beats the best, and the second best keeps the larger of the
-/// two it leaves. Eight pixels at a time with lane selects (no branches), the rest one
-/// by one with the same rule.
-fn track_peaks(sc: &[f32], t: Tracks, prev_index: f32) {
-    use wide::f32x8;
-    let n = sc.len();
-    let lanes = n - n % 8;
-    let load = |s: &[f32], i: usize| f32x8::from(&s[i..i + 8]);
-    let store = |s: &mut [f32], i: usize, v: f32x8| s[i..i + 8].copy_from_slice(&v.to_array());
-    let idx = f32x8::splat(prev_index);
-    for i in (0..lanes).step_by(8) {
-        let (c, s1, s2, bv) = (load(sc, i), load(t.prev1, i), load(t.prev2, i), load(t.best_v, i));
-        let peak = s1.simd_gt(s2) & s1.simd_ge(c);
-        let top = peak & s1.simd_gt(bv);
-        let beaten = top.select(bv, s1);
-        let sd = load(t.second, i);
-        store(t.second, i, peak.select(sd.max(beaten), sd));
-        store(t.best_i, i, top.select(idx, load(t.best_i, i)));
-        store(t.best_a, i, top.select(s2, load(t.best_a, i)));
-        store(t.best_c, i, top.select(c, load(t.best_c, i)));
-        store(t.best_v, i, top.select(s1, bv));
-        store(t.prev2, i, s1);
-        store(t.prev1, i, c);
-    }
-    #[allow(clippy::needless_range_loop)] // seven parallel arrays, one index
-    for i in lanes..n {
-        let (c, s1, s2) = (sc[i], t.prev1[i], t.prev2[i]);
-        if s1 > s2 && s1 >= c {
-            if s1 > t.best_v[i] {
-                t.second[i] = t.second[i].max(t.best_v[i]);
-                (t.best_v[i], t.best_i[i], t.best_a[i], t.best_c[i]) = (s1, prev_index, s2, c);
-            } else {
-                t.second[i] = t.second[i].max(s1);
-            }
-        }
-        t.prev2[i] = s1;
-        t.prev1[i] = c;
-    }
-}
-
-/// Mean and standard deviation from window sums over n pixels.
-fn mean_sd(s: f32, ss: f32, n: f32) -> (f32, f32) {
-    let m = s / n;
-    (m, (ss / n - m * m).max(0.0).sqrt())
 }
 
 /// Why a pixel has no depth (the first test it failed, in the order the matcher applies
@@ -200,12 +101,6 @@ pub struct Reference {
     img: Vec<f32>,
     n_mean: Vec<f32>,
     inv_sd: Vec<f32>,
-}
-
-/// Per window: its mean and 1 / (sqrt(n) sigma) (0, 0 where it has no contrast or leaves
-/// the image), so that NCC = (sum - n mu_I mu_R) inv_I inv_R costs two multiplications.
-fn split(st: &[(f32, f32)], n: f32) -> (Vec<f32>, Vec<f32>) {
-    st.iter().map(|(m, sd)| if m.is_nan() || *sd <= 1e-6 { (0.0, 0.0) } else { (*m, 1.0 / (n.sqrt() * sd)) }).unzip()
 }
 
 impl Reference {
@@ -451,52 +346,6 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
         }
     }
     Matched { disparity, score, verdict }
-}
-
-/// Zeroes 4-connected regions of valid disparity (neighbours within 1 px) smaller than
-/// `min` pixels: the speckle filter of stereo and structured-light firmware.
-fn remove_islands(disp: &mut [f32], w: usize, h: usize, min: usize) {
-    if min <= 1 {
-        return;
-    }
-    let mut label = vec![u32::MAX; w * h];
-    let mut stack = Vec::new();
-    let mut region = Vec::new();
-    for start in 0..w * h {
-        if disp[start] <= 0.0 || label[start] != u32::MAX {
-            continue;
-        }
-        region.clear();
-        stack.push(start);
-        label[start] = start as u32;
-        while let Some(i) = stack.pop() {
-            region.push(i);
-            let (x, y) = (i % w, i / w);
-            let mut visit = |j: usize| {
-                if disp[j] > 0.0 && label[j] == u32::MAX && (disp[j] - disp[i]).abs() <= 1.0 {
-                    label[j] = start as u32;
-                    stack.push(j);
-                }
-            };
-            if x > 0 {
-                visit(i - 1);
-            }
-            if x + 1 < w {
-                visit(i + 1);
-            }
-            if y > 0 {
-                visit(i - w);
-            }
-            if y + 1 < h {
-                visit(i + w);
-            }
-        }
-        if region.len() < min {
-            for &i in &region {
-                disp[i] = 0.0;
-            }
-        }
-    }
 }
 
 #[cfg(test)]
