@@ -317,6 +317,15 @@ mod tests {
         sigmoid(net.forward(t)).into_data().try_to_vec::<f32>().expect("values")
     }
 
+    /// A seeded network of `c` input channels and its inference pass.
+    fn seeded(seed: u64, c: usize) -> (GraspNet, FastNet) {
+        let device = crate::device();
+        device.seed(seed);
+        let net = GraspNet::with_inputs(&device, c);
+        let fast = FastNet::from_weights(&Weights::from_net(&net, 0.0, 1.0)).expect("weights");
+        (net, fast)
+    }
+
     fn max_diff(a: &[f32], b: &[f32]) -> f32 {
         assert_eq!(a.len(), b.len());
         a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
@@ -341,10 +350,7 @@ mod tests {
 
     #[test]
     fn the_teachers_heights_share_the_first_layer_and_agree_with_one_pass_each() {
-        let device = crate::device();
-        device.seed(8);
-        let net = GraspNet::new(&device);
-        let fast = FastNet::from_weights(&Weights::from_net(&net, 0.0, 1.0)).expect("weights");
+        let (net, fast) = seeded(8, 1);
         let (h, w) = (64, 48);
         let base = input(h * w, 9);
         let offsets = [-0.7f32, 0.0, 1.3];
@@ -359,10 +365,7 @@ mod tests {
 
     #[test]
     fn the_kept_cells_of_a_masked_map_are_the_whole_maps_bit_for_bit() {
-        let device = crate::device();
-        device.seed(12);
-        let net = GraspNet::new(&device);
-        let fast = FastNet::from_weights(&Weights::from_net(&net, 0.0, 1.0)).expect("weights");
+        let (_, fast) = seeded(12, 1);
         let (h, w) = (120, 88);
         let (oh, ow) = (crate::net::out_len(h), crate::net::out_len(w));
         let base = input(h * w, 13);
@@ -383,10 +386,7 @@ mod tests {
 
     #[test]
     fn the_result_does_not_depend_on_the_thread_count() {
-        let device = crate::device();
-        device.seed(9);
-        let net = GraspNet::with_inputs(&device, 3);
-        let fast = FastNet::from_weights(&Weights::from_net(&net, 0.0, 1.0)).expect("weights");
+        let (_, fast) = seeded(9, 3);
         let (h, w) = (90, 70);
         let x = channels_last(&input(3 * h * w, 3), 3, h, w);
         let on = |threads: usize| {
@@ -401,14 +401,11 @@ mod tests {
 
     #[test]
     fn crops_are_scored_as_the_network_scores_them() {
-        let device = crate::device();
-        device.seed(10);
-        let net = GraspNet::new(&device);
-        let fast = FastNet::from_weights(&Weights::from_net(&net, 0.0, 1.0)).expect("weights");
+        let (net, fast) = seeded(10, 1);
         let n = 9;
         let x = input(n * CROP * CROP, 11);
         let p = fast.crop_probabilities(&x, n);
-        let t = Tensor::<4>::from_data(TensorData::new(x.clone(), [n, 1, CROP, CROP]), &device);
+        let t = Tensor::<4>::from_data(TensorData::new(x.clone(), [n, 1, CROP, CROP]), &crate::device());
         let d = max_diff(&p, &sigmoid(net.forward(t)).into_data().try_to_vec::<f32>().expect("values"));
         assert!(d < 1e-5, "crop probabilities differ by {d}");
     }
