@@ -219,11 +219,17 @@ impl Perception {
         let student = self.student(m)?;
         // The student's colour, its height input, its labels and the fusion's teacher map
         // all on the camera's rays through each cell (no parallax). The network and the
-        // output cells' rays run side by side.
-        let rays = Rays::new(hm, &frame.camera_pose.to_isometry());
-        let seen = (student.channels == 4).then(|| rays.seen_heights());
+        // output cells' rays run side by side (RGB-ST's network needs no ray: the rays'
+        // own set-up, the map's median, goes beside it too).
+        let pose = frame.camera_pose.to_isometry();
         let (oh, ow) = (crate::net::out_len(self.grid.rows), crate::net::out_len(self.grid.cols));
-        let (sp, cells) = rayon::join(|| student.score(colour, seen.as_ref()), || rays.output_cells(oh, ow));
+        let (sp, cells) = if student.channels == 4 {
+            let rays = Rays::new(hm, &pose);
+            let seen = rays.seen_heights();
+            rayon::join(|| student.score(colour, Some(&seen)), || rays.output_cells(oh, ow))
+        } else {
+            rayon::join(|| student.score(colour, None), || Rays::new(hm, &pose).output_cells(oh, ow))
+        };
         let sp = sp?;
         Ok(match m {
             Method::FcGqcnn | Method::RgbSt | Method::RgbdSt => {
