@@ -32,17 +32,22 @@ pub struct Photon<F> {
     pub flux: F,
 }
 
-/// Photons in a grid of cells of 6 sigma over their bounds: the 3 sigma kernel around a
-/// point lies in the 2 x 2 x 2 cells nearest to it. The grid is dense (a bench frame's
-/// photons span some 40 x 40 x 10 cells): a lookup is an index, not a hash.
+/// Photons in a grid of cells of 6 sigma: the 3 sigma kernel around a point lies in the
+/// 2 x 2 x 2 cells nearest to it. The grid is dense in x and y over the photons' bounds
+/// (a lookup is an index, not a hash; its size is bounded by the floor plan, some 10^5
+/// columns at most), and each column's photons are sorted by their z cell, where a
+/// lookup finds its two cells by bisection.
 #[derive(Debug, Default)]
 pub struct PhotonMap<F> {
+    /// Sorted by cell (x, y, z), each cell's photons in emission order.
     photons: Vec<Photon<F>>,
-    /// Per cell, the range of `photons` in it (row-major x, y, z from `origin`).
-    cells: Vec<(u32, u32)>,
-    /// The first cell's integer coordinates and the grid's size in cells.
-    origin: [i32; 3],
-    dims: [usize; 3],
+    /// Each photon's z cell.
+    zcell: Vec<i32>,
+    /// Per (x, y) column, row-major from `origin`, the range of `photons` in it.
+    columns: Vec<(u32, u32)>,
+    /// The first column's integer coordinates and the grid's size in columns.
+    origin: [i32; 2],
+    dims: [usize; 2],
     cell_m: f32,
     sigma: f32,
     /// Bounds of all photons, widened by the kernel's reach.
@@ -66,37 +71,39 @@ impl<F: Flux> PhotonMap<F> {
         // A stable sort keeps each cell's photons in emission order: sums are the same
         // on every run.
         photons.sort_by_key(|ph| key(ph.p));
-        let (mut origin, mut top) = ([i32::MAX; 3], [i32::MIN; 3]);
-        for ph in &photons {
-            let k = key(ph.p);
-            for (a, (o, t)) in [k.0, k.1, k.2].into_iter().zip(origin.iter_mut().zip(top.iter_mut())) {
-                (*o, *t) = ((*o).min(a), (*t).max(a));
-            }
+        let keys: Vec<(i32, i32, i32)> = photons.iter().map(|ph| key(ph.p)).collect();
+        let (mut origin, mut top) = ([i32::MAX; 2], [i32::MIN; 2]);
+        for k in &keys {
+            origin = [origin[0].min(k.0), origin[1].min(k.1)];
+            top = [top[0].max(k.0), top[1].max(k.1)];
         }
-        let dims = if photons.is_empty() { [0; 3] } else { [0, 1, 2].map(|i| (top[i] - origin[i] + 1) as usize) };
-        let mut cells = vec![(0u32, 0u32); dims[0] * dims[1] * dims[2]];
+        let dims = if photons.is_empty() { [0; 2] } else { [0, 1].map(|i| (top[i] - origin[i] + 1) as usize) };
+        let mut columns = vec![(0u32, 0u32); dims[0] * dims[1]];
         let mut start = 0;
-        while start < photons.len() {
-            let k = key(photons[start].p);
+        while start < keys.len() {
+            let (x, y, _) = keys[start];
             let mut end = start + 1;
-            while end < photons.len() && key(photons[end].p) == k {
+            while end < keys.len() && (keys[end].0, keys[end].1) == (x, y) {
                 end += 1;
             }
-            let at = |a: i32, i: usize| (a - origin[i]) as usize;
-            cells[(at(k.0, 0) * dims[1] + at(k.1, 1)) * dims[2] + at(k.2, 2)] = (start as u32, end as u32);
+            columns[(x - origin[0]) as usize * dims[1] + (y - origin[1]) as usize] = (start as u32, end as u32);
             start = end;
         }
         let reach = Vector::splat(3.0 * sigma);
         let lo = photons.iter().fold(Vector::splat(f32::INFINITY), |a, ph| a.min(ph.p)) - reach;
         let hi = photons.iter().fold(Vector::splat(f32::NEG_INFINITY), |a, ph| a.max(ph.p)) + reach;
-        Self { photons, cells, origin, dims, cell_m, sigma, lo, hi }
+        let zcell = keys.iter().map(|k| k.2).collect();
+        Self { photons, zcell, columns, origin, dims, cell_m, sigma, lo, hi }
     }
 
-    /// The range of `photons` in cell (x, y, z), if the grid holds it.
-    fn cell(&self, x: i32, y: i32, z: i32) -> Option<(u32, u32)> {
+    /// The photons of cells (x, y, z) and (x, y, z + 1), in that order.
+    fn pair(&self, x: i32, y: i32, z: i32) -> &[Photon<F>] {
         let at = |a: i32, i: usize| usize::try_from(a - self.origin[i]).ok().filter(|v| *v < self.dims[i]);
-        let (x, y, z) = (at(x, 0)?, at(y, 1)?, at(z, 2)?);
-        Some(self.cells[(x * self.dims[1] + y) * self.dims[2] + z])
+        let (Some(x), Some(y)) = (at(x, 0), at(y, 1)) else { return &[] };
+        let (a, b) = self.columns[x * self.dims[1] + y];
+        let zs = &self.zcell[a as usize..b as usize];
+        let (from, to) = (zs.partition_point(|c| *c < z), zs.partition_point(|c| *c <= z + 1));
+        &self.photons[a as usize + from..a as usize + to]
     }
 
     /// Irradiance at p (normal n) from the stored photons, in units of their flux per m^2.
@@ -114,13 +121,10 @@ impl<F: Flux> PhotonMap<F> {
         let cut = (3.0 * self.sigma).powi(2);
         for dx in 0..=1 {
             for dy in 0..=1 {
-                for dz in 0..=1 {
-                    let Some((a, b)) = self.cell(kx + dx, ky + dy, kz + dz) else { continue };
-                    for ph in &self.photons[a as usize..b as usize] {
-                        let r2 = (ph.p - p).length_squared();
-                        if r2 < cut && ph.n.dot(n) > 0.5 {
-                            e.add_kernel(ph.flux, norm, (-r2 * inv2s2).exp());
-                        }
+                for ph in self.pair(kx + dx, ky + dy, kz) {
+                    let r2 = (ph.p - p).length_squared();
+                    if r2 < cut && ph.n.dot(n) > 0.5 {
+                        e.add_kernel(ph.flux, norm, (-r2 * inv2s2).exp());
                     }
                 }
             }
