@@ -3,6 +3,7 @@
 //! glass body (internal reflections, total internal reflection, the Fresnel split at
 //! every exit).
 
+use arrayvec::ArrayVec;
 use parry3d::math::Vector;
 
 use glint_shared::rng::Rng;
@@ -75,18 +76,29 @@ pub struct Exit {
     pub path_m: f32,
 }
 
+/// The most crossings of a glass body's walls one walk follows (each lets at most one
+/// ray out, so a walk's exits fit on the stack: no allocation per glass hit).
+pub const GLASS_WALKS: usize = 5;
+
 /// Rays leaving glass item `i` entered at p (ray d, outward-facing normal n): each exit
 /// (Fresnel at the exit; total internal reflection keeps the light inside). At most four
 /// internal reflections are followed; light still inside after them, or whose share
 /// falls below 0.02, is absorbed.
-pub fn through_glass(scene: &RenderScene, i: usize, p: Vector, d: Vector, n: Vector, ior: f32) -> Vec<Exit> {
-    let mut out = Vec::new();
+pub fn through_glass(
+    scene: &RenderScene,
+    i: usize,
+    p: Vector,
+    d: Vector,
+    n: Vector,
+    ior: f32,
+) -> ArrayVec<Exit, GLASS_WALKS> {
+    let mut out = ArrayVec::new();
     let Some(t_in) = refract(d, n, 1.0 / ior) else { return out };
     let mut p = p - n * NUDGE;
     let mut dir = t_in;
     let mut share = 1.0f32;
     let mut path = 0.0f32;
-    for _ in 0..5 {
+    for _ in 0..GLASS_WALKS {
         let Some((t, n_out)) = scene.exit(i, p, dir) else { break };
         p += dir * t;
         path += t;

@@ -110,8 +110,9 @@ pub struct Item {
 pub struct Blockers {
     /// Whether a wall may.
     pub walls: bool,
-    /// The items that may.
-    pub items: Vec<usize>,
+    /// The items that may (inline up to 16: no allocation per shading point in a
+    /// typical scene).
+    pub items: smallvec::SmallVec<[usize; 16]>,
 }
 
 /// A ray hit.
@@ -339,7 +340,7 @@ impl RenderScene {
         // Objects; the robot's parts only where their link's sphere is in the cone.
         let skip = own.filter(|&i| self.items[i].convex);
         let near = |i: &usize| Some(*i) != skip && sphere(self.items[*i].center, self.items[*i].radius);
-        let mut items: Vec<usize> = (0..self.robot_from).filter(near).collect();
+        let mut items: smallvec::SmallVec<[usize; 16]> = (0..self.robot_from).filter(near).collect();
         for &(a, b, c, r) in &self.robot_groups {
             if sphere(c, r) {
                 items.extend((a..b).filter(near));

@@ -336,7 +336,7 @@ impl<'a> Shader<'a> {
         // pixel, so the metal carries no sampling noise; deeper bounces take the mirror
         // (several rays there would multiply: a polished bowl reflects itself with
         // weight 0.9 per bounce).
-        let dirs: Vec<Vector> = if rough > POLISHED && depth == 0 {
+        let dirs: arrayvec::ArrayVec<Vector, 4> = if rough > POLISHED && depth == 0 {
             let a = if n.x.abs() < 0.9 { Vector::X } else { Vector::Y };
             let t1 = n.cross(a).normalize();
             let t2 = n.cross(t1);
@@ -349,7 +349,7 @@ impl<'a> Shader<'a> {
                 })
                 .collect()
         } else {
-            vec![mirror]
+            std::iter::once(mirror).collect()
         };
         let k = dirs.len() as f32;
         let mut acc = [0.0f32; 3];
