@@ -274,29 +274,34 @@ impl RenderScene {
                 best = Some(Hit { t, point: o + d * t, normal: n, surface: Surface::Wall, item: None });
             }
         }
-        for i in self.candidates(o, d) {
+        self.any_candidate(o, d, |i| {
             let it = &self.items[i];
             if Some(i) == skip || !sphere_hit(it.center, it.radius, o, d, max_t) {
-                continue;
+                return false;
             }
             if let Some((t, normal)) = it.geom.cast(&it.pose, o, d, max_t, true) {
                 max_t = t;
                 let n = if normal.dot(d) > 0.0 { -normal } else { normal };
                 best = Some(Hit { t: max_t, point: o + d * max_t, normal: n, surface: it.surface, item: Some(i) });
             }
-        }
+            false
+        });
         best
     }
 
-    /// Indices of the items a ray may hit: every object, and the robot links whose group
-    /// sphere the ray's line passes through.
-    fn candidates(&self, o: Vector, d: Vector) -> impl Iterator<Item = usize> + '_ {
-        let groups = self
-            .robot_groups
-            .iter()
-            .filter(move |(_, _, c, r)| sphere_hit(*c, *r, o, d, f32::INFINITY))
-            .flat_map(|(a, b, _, _)| *a..*b);
-        (0..self.robot_from).chain(groups)
+    /// Calls `f` on the indices of the items a ray may hit, in order, until it returns
+    /// true (then true): every object, and the robot links whose group sphere the ray's
+    /// line passes through. Plain loops: this runs for every ray of the frame.
+    fn any_candidate(&self, o: Vector, d: Vector, mut f: impl FnMut(usize) -> bool) -> bool {
+        if (0..self.robot_from).any(&mut f) {
+            return true;
+        }
+        for &(a, b, c, r) in &self.robot_groups {
+            if sphere_hit(c, r, o, d, f32::INFINITY) && (a..b).any(&mut f) {
+                return true;
+            }
+        }
+        false
     }
 
     /// Where a ray that starts inside item `i` leaves it: distance and outward normal.
@@ -391,7 +396,7 @@ impl RenderScene {
         let Some((d, len)) = self.blocked_frame(p, q) else { return false };
         self.blocked_table(p, d, len)
             || self.blocked_walls(p, d, len)
-            || self.candidates(p, d).any(|i| self.item_blocks(i, p, d, len))
+            || self.any_candidate(p, d, |i| self.item_blocks(i, p, d, len))
     }
 
     /// The walls as boxes: their low and high corners.
