@@ -21,13 +21,17 @@ from collections import Counter
 
 from mcap.reader import NonSeekingReader, make_reader
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
+from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.Grid_pb2 import Grid
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
 SCHEMAS = {
     "foxglove.RawImage": RawImage,
+    "foxglove.CompressedImage": CompressedImage,
+    "foxglove.Grid": Grid,
     "foxglove.CameraCalibration": CameraCalibration,
     "foxglove.SceneUpdate": SceneUpdate,
     "foxglove.FrameTransforms": FrameTransforms,
@@ -52,6 +56,14 @@ def check_message(schema, channel, data, seen):
             if bpp is None or msg.step != bpp * msg.width or len(msg.data) != msg.step * msg.height:
                 fail(f"{channel.topic}: image {msg.width}x{msg.height} {msg.encoding} step {msg.step} has {len(msg.data)} bytes")
             seen["images"] += 1
+        elif cls is CompressedImage:
+            # The colour of a frame, lossless: a PNG of 8-bit RGB.
+            if msg.format != "png" or msg.data[:8] != b"\x89PNG\r\n\x1a\n":
+                fail(f"{channel.topic}: compressed image of format {msg.format!r} that is not a PNG")
+            seen["images"] += 1
+        elif cls is Grid:
+            if msg.column_count == 0 or len(msg.data) % msg.row_stride or msg.cell_stride != 4:
+                fail(f"{channel.topic}: grid of {msg.column_count} columns, {len(msg.data)} bytes")
         elif cls is SceneUpdate:
             if not msg.entities:
                 fail(f"{channel.topic}: a scene update without entities")

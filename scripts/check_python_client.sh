@@ -6,8 +6,9 @@ glint="$1"
 venv="${GLINT_PY_VENV:-$HOME/.cache/glint/pyenv}"
 # The outside clients' packages (pinned): Zenoh and CBOR for the clients and drivers,
 # numpy and Pillow for the camera driver's frames on disk, the official MCAP reader and
-# the Foxglove schemas for checking recordings.
-packages="eclipse-zenoh==1.10.2 cbor2==6.3.0 numpy pillow mcap==1.6.0 foxglove-schemas-protobuf==0.4.0"
+# the Foxglove schemas for checking recordings and the live view, and a WebSocket client
+# for the view's Foxglove protocol.
+packages="eclipse-zenoh==1.10.2 cbor2==6.3.0 numpy pillow mcap==1.6.0 foxglove-schemas-protobuf==0.4.0 websockets==15.0.1"
 if [ ! -x "$venv/bin/python" ]; then
   python3 -m venv "$venv"
 fi

@@ -15,18 +15,4 @@ for round in 1 2; do
     "$glint" experiment run "$file" --db "$out/$mode-$round.sqlite" "${extra[@]}" 2>/dev/null | tail -2
   done
 done
-python3 - "$out" <<'PY'
-import sqlite3, statistics, sys, os
-d = sys.argv[1]
-med = {}
-for name in sorted(os.listdir(d)):
-    if name.endswith(".sqlite"):
-        rows = [r[0] for r in sqlite3.connect(os.path.join(d, name)).execute("SELECT wall_ms FROM attempts")]
-        med[name] = statistics.median(rows)
-        print(f"{name:<22} {len(rows):>4} attempts, median attempt {med[name]:.1f} ms")
-plain = statistics.median([v for k, v in med.items() if k.startswith("plain")])
-rec = statistics.median([v for k, v in med.items() if k.startswith("recorded")])
-size = sum(os.path.getsize(os.path.join(r, f)) for r, _, fs in os.walk(d) for f in fs if f.endswith(".mcap"))
-print(f"summary: median attempt {plain:.1f} ms without the recorder, {rec:.1f} ms with it: ratio {rec / plain:.3f} "
-      f"({100 * (rec / plain - 1):+.1f}%); {size / 2**20:.0f} MiB recorded")
-PY
+python3 "$(dirname "$0")/attempt_medians.py" "$out" recorded "the recorder"

@@ -222,6 +222,7 @@ where
                 reply,
                 error,
                 handler_ms,
+                frame_ref: None,
             };
             if let Err(e) = t.put_trace(&rec).await {
                 tracing::warn!(key, error = %e, "could not publish the query trace");

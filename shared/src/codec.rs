@@ -52,6 +52,12 @@ pub fn decode<T: Message>(bytes: &[u8]) -> Result<T, CodecError> {
     ciborium::from_reader(bytes).map_err(|e| malformed(e.to_string()))
 }
 
+/// FNV-1a, 64 bits: a checksum of bytes (not a cryptographic hash), the same on every
+/// machine and every Rust release.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -64,6 +70,14 @@ mod tests {
             grasp: Grasp { x_m: 0.05, y_m: -0.1, angle_rad: 0.5, z_m: Some(0.02), quality: None, ray_from_m: None },
             start_rad: None,
         }
+    }
+
+    #[test]
+    fn fnv1a64_is_the_published_function() {
+        // The FNV-1a test vectors of its authors (the empty string, "a", "foobar").
+        assert_eq!(fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(fnv1a64(b"foobar"), 0x8594_4171_f739_67e8);
     }
 
     #[test]

@@ -545,8 +545,22 @@ pub struct QueryTrace {
     pub error: Option<ErrorReply>,
     /// Time the node spent on it, ms.
     pub handler_ms: f64,
+    /// Only in a recording (never on the bus): the request's frame is the one recorded on
+    /// `camera/frames` with this sequence number, its pixel buffers left out of
+    /// `request` here (each frame is stored once); reading the recording puts them back.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame_ref: Option<FrameRef>,
 }
 message!(QueryTrace, "QueryTrace");
+
+/// A recorded request's frame, by reference: the frame's sequence number, and a checksum
+/// (FNV-1a, 64 bits) of the request's bytes as they crossed the bus, which the reader
+/// checks after putting the frame back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FrameRef {
+    pub seq: u64,
+    pub request_fnv: u64,
+}
 
 /// `glint/<cell>/runner/attempt`: the experiment runner finished an attempt on this cell
 /// (a recorder flushes its file at each one; replay finds a trial's messages by them).

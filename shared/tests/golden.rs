@@ -251,6 +251,7 @@ fn every_message_type_has_pinned_bytes() {
                 message: "no IK".into(),
             }),
             handler_ms: 0.25,
+            frame_ref: None,
         },
     );
     check(

@@ -7,6 +7,8 @@ use std::time::Duration;
 
 use glint_shared::config::CellConfig;
 
+pub mod watched;
+
 /// Every await in these tests is bounded by this.
 pub const STEP: Duration = Duration::from_secs(30);
 

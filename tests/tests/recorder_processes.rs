@@ -6,16 +6,16 @@
 //! reads up to its last flush. With `GLINT_PYTHON` set (CI), the official Python MCAP
 //! reader and the Foxglove schemas check both files too.
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::{Arc, Mutex};
+use std::process::Command;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use glint_recorder::read::read;
 use glint_shared::codec::{decode, encode};
 use glint_shared::msg::{ArmPlan, PlanStep, QueryTrace};
 use glint_tests::runner::{Clutter, endpoint, glint, temp_dir, wait_ok};
+use glint_tests::watched::{Reaped, Watched, interrupt};
 
 const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
 
@@ -34,79 +34,12 @@ fn one_trial() -> String {
     .text()
 }
 
-/// A `glint` process whose stdout and stderr lines are collected as they come.
-struct Watched {
-    child: Child,
-    lines: Arc<Mutex<Vec<String>>>,
-}
-
-impl Watched {
-    fn spawn(args: &[&str], log: &str) -> Self {
-        let mut child = Command::new(BIN)
-            .arg("--config")
-            .arg(glint_tests::cell_toml())
-            .args(args)
-            .env("GLINT_LOG", log)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("spawn glint");
-        let lines = Arc::new(Mutex::new(Vec::new()));
-        let out: Box<dyn std::io::Read + Send> = Box::new(child.stdout.take().expect("stdout"));
-        let err: Box<dyn std::io::Read + Send> = Box::new(child.stderr.take().expect("stderr"));
-        for pipe in [out, err] {
-            let l = lines.clone();
-            std::thread::spawn(move || {
-                for line in BufReader::new(pipe).lines().map_while(Result::ok) {
-                    l.lock().expect("lines").push(line);
-                }
-            });
-        }
-        Self { child, lines }
-    }
-
-    fn lines(&self) -> Vec<String> {
-        self.lines.lock().expect("lines").clone()
-    }
-
-    fn wait_for(&self, what: &str, within: Duration) {
-        let t0 = Instant::now();
-        while !self.lines().iter().any(|l| l.contains(what)) {
-            assert!(t0.elapsed() < within, "no {what:?} in {within:?}: {:?}", self.lines());
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-
-    /// Raw messages the recorder last reported flushed.
-    fn flushed(&self) -> Option<u64> {
-        self.lines().iter().rev().find(|l| l.contains("flushed")).and_then(|l| {
-            let v = l.split("raw=").nth(1)?;
-            v.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok()
-        })
-    }
-}
-
-/// Kills the process when the test ends, however it ends (no cell left behind by a panic).
-struct Reaped(Child);
-
-impl Drop for Reaped {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-impl Drop for Watched {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn interrupt(c: &Child) {
-    let ok = Command::new("kill").args(["-INT", &c.id().to_string()]).status().expect("kill -INT");
-    assert!(ok.success(), "kill -INT failed");
+/// Raw messages the recorder last reported flushed.
+fn flushed(w: &Watched) -> Option<u64> {
+    w.lines().iter().rev().find(|l| l.contains("flushed")).and_then(|l| {
+        let v = l.split("raw=").nth(1)?;
+        v.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok()
+    })
 }
 
 fn python_check(file: &Path, extra: &[String]) {
@@ -131,7 +64,11 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
     let cell = Reaped(glint(BIN, &["--router", &router, "--cell", "rec", "up"]));
     let rec = |dir: &Path| {
         let dir = dir.to_str().expect("utf-8").to_string();
-        Watched::spawn(&["--router", &router, "--cell", "rec", "record", "--out", &dir], "warn,glint_recorder=debug")
+        Watched::spawn(
+            BIN,
+            &["--router", &router, "--cell", "rec", "record", "--out", &dir],
+            "warn,glint_recorder=debug",
+        )
     };
     let (mut clean, mut killed) = (rec(&clean_dir), rec(&killed_dir));
     clean.wait_for("recording", Duration::from_secs(60));
@@ -161,14 +98,14 @@ fn a_recorded_clutter_trial_holds_every_published_message_replays_bit_for_bit_an
         assert!(t0.elapsed() < Duration::from_secs(300), "no flush");
         let n = killed.lines().iter().filter(|l| l.contains("flushed")).count();
         if n != flushes {
-            (flushes, last) = (n, killed.flushed());
+            (flushes, last) = (n, flushed(&killed));
         }
         std::thread::sleep(Duration::from_millis(10));
     }
     killed.child.kill().expect("SIGKILL");
     let _ = killed.child.wait();
     // What it reported last before dying (a flush may have landed after we looked).
-    let flushed = killed.flushed().or(last).expect("a flush count");
+    let flushed = flushed(&killed).or(last).expect("a flush count");
     wait_ok(run, "the clutter trial");
 
     // The killed file: readable up to its last flush.

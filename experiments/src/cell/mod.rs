@@ -7,6 +7,7 @@
 pub mod client;
 pub mod record;
 pub mod replay;
+pub mod view;
 
 use std::time::Duration;
 

@@ -12,13 +12,13 @@
 //! the score map, every joint of every trajectory point) must be equal to the bit.
 
 use std::collections::{BTreeMap, HashMap};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Args;
 
-use glint_recorder::read::{Recorded, read};
+use glint_recorder::read::{Reader, Recorded};
 use glint_recorder::topics::{Kind, classify};
 use glint_shared::codec::{decode, encode};
 use glint_shared::config::CellConfig;
@@ -44,21 +44,38 @@ pub struct ReplayArgs {
     pub to_cell: Option<String>,
 }
 
+/// A message's cell and, for an attempt record, its trial.
+fn mark(m: &Recorded) -> (Option<String>, Option<u32>) {
+    let Some(t) = classify(&m.key) else { return (None, None) };
+    let trial = (t.kind == Kind::Attempt).then(|| decode::<AttemptRecord>(&m.data).ok().map(|a| a.trial)).flatten();
+    (Some(t.cell.to_string()), trial)
+}
+
+/// The trial of every message from the marks of all of them, last to first.
+fn trials_from(marks: &[(Option<String>, Option<u32>)]) -> Vec<Option<u32>> {
+    let mut out = vec![None; marks.len()];
+    let mut next: HashMap<&str, u32> = HashMap::new();
+    for (i, (cell, trial)) in marks.iter().enumerate().rev() {
+        let Some(cell) = cell else { continue };
+        if let Some(t) = trial {
+            next.insert(cell, *t);
+        }
+        out[i] = next.get(cell.as_str()).copied();
+    }
+    out
+}
+
 /// The trial of every message: that of the next attempt record of its cell (`None` after
 /// the last record, or for keys outside any cell).
 pub fn trials_of(msgs: &[Recorded]) -> Vec<Option<u32>> {
-    let mut out = vec![None; msgs.len()];
-    let mut next: HashMap<&str, u32> = HashMap::new();
-    for (i, m) in msgs.iter().enumerate().rev() {
-        let Some(t) = classify(&m.key) else { continue };
-        if t.kind == Kind::Attempt
-            && let Ok(a) = decode::<AttemptRecord>(&m.data)
-        {
-            next.insert(t.cell, a.trial);
-        }
-        out[i] = next.get(t.cell).copied();
-    }
-    out
+    trials_from(&msgs.iter().map(mark).collect::<Vec<_>>())
+}
+
+/// [`trials_of`] for a file, streamed (no frame's pixels decoded), and why it was cut.
+pub fn trials_in(file: &Path) -> anyhow::Result<(Vec<Option<u32>>, Option<String>)> {
+    let mut r = Reader::open(file)?.as_stored();
+    let marks = r.by_ref().map(|m| m.map(|m| mark(&m))).collect::<Result<Vec<_>, _>>()?;
+    Ok((trials_from(&marks), r.cut))
 }
 
 /// What a re-run is compared on: the reply without its wall-clock fields.
@@ -85,11 +102,21 @@ pub struct CheckReport {
 /// Re-runs every recorded `perception/propose` and `planner/plan` query (of `trial`, if
 /// given) and compares the replies.
 pub fn check(cfg: &CellConfig, msgs: &[Recorded], trial: Option<u32>) -> anyhow::Result<CheckReport> {
-    let trials = trials_of(msgs);
+    check_stream(cfg, msgs.iter().cloned().map(Ok), &trials_of(msgs), trial)
+}
+
+/// [`check`] on messages as they are read, with the trial of each (`trials`, in order).
+pub fn check_stream(
+    cfg: &CellConfig,
+    msgs: impl Iterator<Item = Result<Recorded, glint_recorder::RecorderError>>,
+    trials: &[Option<u32>],
+    trial: Option<u32>,
+) -> anyhow::Result<CheckReport> {
     let mut perception = None;
     let mut planners: HashMap<String, glint_planner::Planner> = HashMap::new();
     let mut r = CheckReport::default();
-    for (m, t) in msgs.iter().zip(&trials) {
+    for (m, t) in msgs.zip(trials) {
+        let m = m?;
         let Some(topic) = classify(&m.key) else { continue };
         if topic.kind != Kind::Trace || (trial.is_some() && *t != trial) {
             continue;
@@ -154,17 +181,18 @@ pub fn check(cfg: &CellConfig, msgs: &[Recorded], trial: Option<u32>) -> anyhow:
 /// fast as possible), onto their own keys or those of `to_cell`.
 pub async fn republish(
     cfg: &CellConfig,
-    msgs: &[Recorded],
+    msgs: impl Iterator<Item = Result<Recorded, glint_recorder::RecorderError>>,
+    trials: &[Option<u32>],
     trial: Option<u32>,
     fast: bool,
     to_cell: Option<&str>,
 ) -> anyhow::Result<BTreeMap<String, u64>> {
     let session = glint_shared::bus::open_client(&cfg.zenoh, crate::cell::CONNECT_WAIT).await.context("replay")?;
-    let trials = trials_of(msgs);
     let mut publishers: HashMap<String, zenoh::pubsub::Publisher<'static>> = HashMap::new();
     let mut sent = BTreeMap::new();
     let (t0, mut first) = (Instant::now(), None);
-    for (m, t) in msgs.iter().zip(&trials) {
+    for (m, t) in msgs.zip(trials) {
+        let m = m?;
         if trial.is_some() && *t != trial {
             continue;
         }
@@ -198,14 +226,18 @@ pub async fn republish(
 
 /// `glint replay`.
 pub async fn replay(cfg: &CellConfig, a: &ReplayArgs) -> anyhow::Result<bool> {
-    let (msgs, cut) = read(&a.file)?;
+    // Two passes over the file, each streamed: the trial of every message (it is that of
+    // a later record), then the messages themselves.
+    let (trials, cut) = trials_in(&a.file)?;
     if let Some(why) = &cut {
-        println!("{}: read up to its last flush ({} messages; then: {why})", a.file.display(), msgs.len());
+        println!("{}: read up to its last flush ({} messages; then: {why})", a.file.display(), trials.len());
     }
     if a.check {
-        let (c, msgs) = (cfg.clone(), msgs.clone());
-        let trial = a.trial;
-        let r = tokio::task::spawn_blocking(move || check(&c, &msgs, trial)).await??;
+        let (c, file, trial) = (cfg.clone(), a.file.clone(), a.trial);
+        let r = tokio::task::spawn_blocking(move || -> anyhow::Result<CheckReport> {
+            check_stream(&c, Reader::open(&file)?, &trials, trial)
+        })
+        .await??;
         for d in &r.differ {
             println!("DIFFERS {d}");
         }
@@ -223,7 +255,7 @@ pub async fn replay(cfg: &CellConfig, a: &ReplayArgs) -> anyhow::Result<bool> {
         );
         return Ok(r.differ.is_empty());
     }
-    let sent = republish(cfg, &msgs, a.trial, a.fast, a.to_cell.as_deref()).await?;
+    let sent = republish(cfg, Reader::open(&a.file)?, &trials, a.trial, a.fast, a.to_cell.as_deref()).await?;
     for (k, n) in &sent {
         println!("{n:>6}  {k}");
     }

@@ -87,6 +87,11 @@ pub enum Command {
     /// CBOR channels for replay plus Foxglove channels (images, scene, grasp, joints,
     /// logs). Flushed at every attempt; a clean stop adds the nodes' own counts.
     Record(crate::cell::record::RecordArgs),
+    /// Watch the cell (or every cell) live in Foxglove until Ctrl-C: a Foxglove WebSocket
+    /// server (loopback, port 8765 by default) with the channels a recording has (images,
+    /// calibration, scene, transforms, grasp, joints, logs, score map, attempts); a client
+    /// that connects late gets the latest of each at once.
+    View(crate::cell::view::ViewArgs),
     /// Republish a recording onto the cell's keys, or re-run perception and planning on
     /// its frames and compare (--check).
     Replay(ReplayArgs),
@@ -207,6 +212,10 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Record(a) => {
             let opts = crate::cell::record::options(&cfg, &a.out, a.all_cells, a.max_mb);
             crate::cell::record::report(&crate::cell::record::record(&cfg, opts, wait_for_stop()).await?)
+        }
+        Command::View(a) => {
+            crate::cell::view::view(&cfg, &a, wait_for_stop()).await?;
+            true
         }
         Command::Replay(a) => crate::cell::replay::replay(&cfg, &a).await?,
         Command::Figure(f) => figures::run(&cfg, f).await?,

@@ -1,8 +1,14 @@
 //! Channels Foxglove can display, derived from the cell's own messages: images, camera
 //! calibration, the scene (table, walls, objects, the Sawyer's links and gripper) as a
 //! `foxglove.SceneUpdate`, frame transforms, the planned grasp drawn as a gripper, joint
-//! states (JSON with a JSON Schema) and log lines (`foxglove.Log`). Frame ids are
-//! prefixed with the cell (`cell0/world`) so that several cells share one file.
+//! states (JSON with a JSON Schema), log lines (`foxglove.Log`), the chosen method's score
+//! map (an image and a `foxglove.Grid` on the table) and each attempt's outcome (JSON).
+//! Frame ids are prefixed with the cell (`cell0/world`) so that several cells share one
+//! file. The recorder writes these beside the raw messages; `glint view` serves the same
+//! ones live ([`Deriver::sample`] is the one entry of both).
+
+mod outcomes;
+mod prims;
 
 use std::borrow::Cow;
 
@@ -10,11 +16,15 @@ use foxglove::Encode;
 use foxglove::messages as fx;
 use nalgebra::{Isometry3, Vector3};
 
+use glint_shared::codec::decode;
 use glint_shared::config::CellConfig;
 use glint_shared::geometry::Pose;
-use glint_shared::msg::{ArmPlan, JointState, LogLevel, LogLine, RgbdFrame, SceneState};
-use glint_shared::robot::{ARM_LINKS, Collider, Primitive, Sawyer};
-use glint_shared::scene::{Category, SceneObject, Shape};
+use glint_shared::msg::{ArmPlan, AttemptRecord, JointState, LogLevel, LogLine, Proposal, RgbdFrame, SceneState};
+use glint_shared::robot::{ARM_LINKS, Collider, Sawyer};
+
+use crate::topics::{Kind, classify};
+pub use outcomes::inferno;
+use prims::{Prims, object_color};
 
 /// One derived message: its channel, schema and encoded bytes.
 #[derive(Debug, Clone)]
@@ -25,6 +35,10 @@ pub struct Derived {
     pub schema_data: Cow<'static, [u8]>,
     pub message_encoding: String,
     pub data: Vec<u8>,
+    /// Which latest message of the topic a viewer that subscribes late is sent at once:
+    /// one per latch of a topic (`tf` carries the camera's transform and the links' in
+    /// separate messages), empty for the only one.
+    pub latch: &'static str,
 }
 
 fn encoded<T: Encode>(topic: String, msg: &T) -> Option<Derived> {
@@ -38,147 +52,26 @@ fn encoded<T: Encode>(topic: String, msg: &T) -> Option<Derived> {
         schema_data: schema.data,
         message_encoding: T::get_message_encoding(),
         data,
+        latch: "",
     })
 }
 
-fn stamp(ns: u64) -> Option<fx::Timestamp> {
+pub(crate) fn stamp(ns: u64) -> Option<fx::Timestamp> {
     Some(fx::Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32))
 }
 
-fn v3(v: [f64; 3]) -> Option<fx::Vector3> {
+pub(crate) fn v3(v: [f64; 3]) -> Option<fx::Vector3> {
     Some(fx::Vector3 { x: v[0], y: v[1], z: v[2] })
 }
 
-fn fx_pose(iso: &Isometry3<f64>) -> Option<fx::Pose> {
+pub(crate) fn fx_pose(iso: &Isometry3<f64>) -> Option<fx::Pose> {
     let p = Pose::from_isometry(iso);
     let [x, y, z, w] = p.orientation_xyzw;
     Some(fx::Pose { position: v3(p.position_m), orientation: Some(fx::Quaternion { x, y, z, w }) })
 }
 
-fn rgba(r: f64, g: f64, b: f64, a: f64) -> Option<fx::Color> {
+pub(crate) fn rgba(r: f64, g: f64, b: f64, a: f64) -> Option<fx::Color> {
     Some(fx::Color { r, g, b, a })
-}
-
-/// Primitives of one entity, collected shape by shape.
-#[derive(Debug, Default)]
-struct Prims {
-    cubes: Vec<fx::CubePrimitive>,
-    cylinders: Vec<fx::CylinderPrimitive>,
-    spheres: Vec<fx::SpherePrimitive>,
-    triangles: Vec<fx::TriangleListPrimitive>,
-}
-
-impl Prims {
-    fn cube(&mut self, pose: &Isometry3<f64>, size: [f64; 3], color: Option<fx::Color>) {
-        self.cubes.push(fx::CubePrimitive { pose: fx_pose(pose), size: v3(size), color });
-    }
-
-    fn cylinder(&mut self, pose: &Isometry3<f64>, radius: f64, length: f64, color: Option<fx::Color>) {
-        self.cylinders.push(fx::CylinderPrimitive {
-            pose: fx_pose(pose),
-            size: v3([2.0 * radius, 2.0 * radius, length]),
-            bottom_scale: 1.0,
-            top_scale: 1.0,
-            color,
-        });
-    }
-
-    fn mesh(&mut self, pose: &Isometry3<f64>, points: &[[f64; 3]], indices: &[[u32; 3]], color: Option<fx::Color>) {
-        self.triangles.push(fx::TriangleListPrimitive {
-            pose: fx_pose(pose),
-            points: points.iter().map(|p| fx::Point3 { x: p[0], y: p[1], z: p[2] }).collect(),
-            color,
-            colors: Vec::new(),
-            indices: indices.iter().flatten().copied().collect(),
-        });
-    }
-
-    fn primitive(&mut self, pose: &Isometry3<f64>, p: &Primitive, color: Option<fx::Color>) {
-        match p {
-            Primitive::Sphere { radius } => {
-                self.spheres.push(fx::SpherePrimitive { pose: fx_pose(pose), size: v3([2.0 * radius; 3]), color })
-            }
-            Primitive::Cylinder { radius, length } => self.cylinder(pose, *radius, *length, color),
-            Primitive::Box { size } => self.cube(pose, *size, color),
-        }
-    }
-
-    /// An object's shape at `pose` (its frame in the entity's frame).
-    fn shape(&mut self, pose: &Isometry3<f64>, shape: &Shape, color: Option<fx::Color>) {
-        match shape {
-            Shape::Box { half_extents_m: h } => self.cube(pose, [2.0 * h[0], 2.0 * h[1], 2.0 * h[2]], color),
-            Shape::Cylinder { radius_m, half_height_m } => self.cylinder(pose, *radius_m, 2.0 * half_height_m, color),
-            Shape::Capsule { radius_m, half_height_m } => {
-                self.cylinder(pose, *radius_m, 2.0 * half_height_m, color);
-                for s in [-1.0, 1.0] {
-                    let end = pose * Isometry3::translation(0.0, 0.0, s * half_height_m);
-                    self.primitive(&end, &Primitive::Sphere { radius: *radius_m }, color);
-                }
-            }
-            Shape::ConvexHull { points_m } => {
-                let pts: Vec<_> = points_m
-                    .iter()
-                    .map(|p| parry3d::math::Vector::new(p[0] as f32, p[1] as f32, p[2] as f32))
-                    .collect();
-                let (v, idx) = parry3d::transformation::convex_hull(&pts);
-                let v: Vec<[f64; 3]> = v.iter().map(|p| [p.x as f64, p.y as f64, p.z as f64]).collect();
-                self.mesh(pose, &v, &idx, color);
-            }
-            Shape::Compound { parts } => {
-                for (p, s) in parts {
-                    self.shape(&(pose * p.to_isometry()), s, color);
-                }
-            }
-            Shape::Revolved { profile_m, .. } => {
-                let (v, idx) = revolve(profile_m, 32);
-                self.mesh(pose, &v, &idx, color);
-            }
-        }
-    }
-
-    fn entity(self, cell: &str, id: String, time_ns: u64) -> fx::SceneEntity {
-        fx::SceneEntity {
-            timestamp: stamp(time_ns),
-            frame_id: format!("{cell}/world"),
-            id,
-            cubes: self.cubes,
-            cylinders: self.cylinders,
-            spheres: self.spheres,
-            triangles: self.triangles,
-            ..Default::default()
-        }
-    }
-}
-
-/// The outer surface of a body of revolution about z, `segments` around.
-fn revolve(profile: &[[f64; 2]], segments: u32) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
-    let mut v = Vec::new();
-    for &[r, z] in profile {
-        for k in 0..segments {
-            let a = std::f64::consts::TAU * k as f64 / segments as f64;
-            v.push([r * a.cos(), r * a.sin(), z]);
-        }
-    }
-    let mut idx = Vec::new();
-    for i in 0..profile.len().saturating_sub(1) as u32 {
-        for k in 0..segments {
-            let (a, b) = (i * segments + k, i * segments + (k + 1) % segments);
-            let (c, d) = (a + segments, b + segments);
-            idx.push([a, b, d]);
-            idx.push([a, d, c]);
-        }
-    }
-    (v, idx)
-}
-
-fn object_color(o: &SceneObject) -> Option<fx::Color> {
-    let [r, g, b] = o.spec.material.color_rgb;
-    let a = match o.spec.material.category {
-        Category::Opaque => 1.0,
-        Category::Transparent => 0.35,
-        Category::Specular => 0.9,
-    };
-    rgba(r, g, b, a)
 }
 
 /// Derives the displayable channels of one cell's messages.
@@ -186,13 +79,39 @@ fn object_color(o: &SceneObject) -> Option<fx::Color> {
 pub struct Deriver {
     cfg: CellConfig,
     sawyer: Option<Sawyer>,
+    png_colour: bool,
 }
 
 impl Deriver {
     pub fn new(cfg: &CellConfig) -> Self {
         // Without the model the links are left out of the scene, nothing else.
         let sawyer = Sawyer::load().ok();
-        Self { cfg: cfg.clone(), sawyer }
+        Self { cfg: cfg.clone(), sawyer, png_colour: false }
+    }
+
+    /// Colour images as lossless PNG (`foxglove.CompressedImage`) instead of raw `rgb8`:
+    /// a recording's choice (its size), not a live view's (the encoding's time).
+    pub fn with_png_colour(self, png_colour: bool) -> Self {
+        Self { png_colour, ..self }
+    }
+
+    /// The displayable messages of one sample of `key` received at `time_ns`: none for a
+    /// key that is not a Glint topic, one that carries nothing to display, or a payload
+    /// that does not decode (the recorder still writes it raw).
+    pub fn sample(&self, key: &str, payload: &[u8], time_ns: u64) -> Vec<Derived> {
+        let Some(topic) = classify(key) else { return Vec::new() };
+        let (cell, t) = (topic.cell, time_ns);
+        match topic.kind {
+            Kind::Frame => decode::<RgbdFrame>(payload).map(|m| self.frame(cell, &m, t)),
+            Kind::Scene => decode::<SceneState>(payload).map(|m| self.scene(cell, &m, t)),
+            Kind::Plan => decode::<ArmPlan>(payload).map(|m| self.plan(cell, &m, t)),
+            Kind::JointState => decode::<JointState>(payload).map(|m| self.joints(cell, &m, t)),
+            Kind::Log => decode::<LogLine>(payload).map(|m| self.log(cell, topic.detail, &m, t)),
+            Kind::Proposal => decode::<Proposal>(payload).map(|m| self.score_map(cell, &m.score_map, t)),
+            Kind::Attempt => decode::<AttemptRecord>(payload).map(|m| self.attempt(cell, &m, t)),
+            Kind::Outcome | Kind::Trace => Ok(Vec::new()),
+        }
+        .unwrap_or_default()
     }
 
     /// Colour and depth images, the calibration and the camera's transform.
@@ -221,11 +140,24 @@ impl Deriver {
         };
         let tf =
             fx::FrameTransforms { transforms: vec![transform(cell, "camera", &f.camera_pose.to_isometry(), time_ns)] };
+        let colour = format!("/{cell}/camera/color");
+        let colour = match self.png_colour.then(|| png(i.width, i.height, &f.rgb)).flatten() {
+            Some(data) => encoded(
+                colour,
+                &fx::CompressedImage {
+                    timestamp: stamp(time_ns),
+                    frame_id: camera.clone(),
+                    data: data.into(),
+                    format: "png".into(),
+                },
+            ),
+            None => encoded(colour, &image("rgb8", 3 * i.width, &f.rgb)),
+        };
         [
-            encoded(format!("/{cell}/camera/color"), &image("rgb8", 3 * i.width, &f.rgb)),
+            colour,
             encoded(format!("/{cell}/camera/depth"), &image("32FC1", 4 * i.width, &f.depth_m)),
             encoded(format!("/{cell}/camera/calibration"), &calibration),
-            encoded(format!("/{cell}/tf"), &tf),
+            encoded(format!("/{cell}/tf"), &tf).map(|d| Derived { latch: "camera", ..d }),
         ]
         .into_iter()
         .flatten()
@@ -285,7 +217,8 @@ impl Deriver {
         let mut out: Vec<Derived> =
             encoded(format!("/{cell}/scene"), &fx::SceneUpdate { deletions: vec![], entities }).into_iter().collect();
         if !transforms.is_empty() {
-            out.extend(encoded(format!("/{cell}/tf"), &fx::FrameTransforms { transforms }));
+            let tf = encoded(format!("/{cell}/tf"), &fx::FrameTransforms { transforms });
+            out.extend(tf.map(|d| Derived { latch: "links", ..d }));
         }
         out
     }
@@ -340,6 +273,7 @@ impl Deriver {
             schema_data: Cow::Borrowed(JOINT_STATE_SCHEMA.as_bytes()),
             message_encoding: "json".into(),
             data,
+            latch: "",
         }]
     }
 
@@ -361,6 +295,19 @@ impl Deriver {
         };
         encoded(format!("/{cell}/log"), &msg).into_iter().collect()
     }
+}
+
+/// `rgb` (8-bit, `width` x `height`) as PNG; `None` when the buffer does not match.
+fn png(width: u32, height: u32, rgb: &[u8]) -> Option<Vec<u8>> {
+    use image::ImageEncoder;
+    let mut out = Vec::with_capacity(rgb.len() / 2);
+    let enc = image::codecs::png::PngEncoder::new_with_quality(
+        &mut out,
+        image::codecs::png::CompressionType::Fast,
+        image::codecs::png::FilterType::Adaptive,
+    );
+    enc.write_image(rgb, width, height, image::ExtendedColorType::Rgb8).ok()?;
+    Some(out)
 }
 
 fn transform(cell: &str, child: &str, iso: &Isometry3<f64>, time_ns: u64) -> fx::FrameTransform {

@@ -5,7 +5,8 @@
 //! - [`sink`]: the MCAP file (raw CBOR channels plus derived Foxglove channels, rolled by
 //!   size, flushed at every attempt);
 //! - [`derive`]: the Foxglove channels (images, calibration, scene, transforms, grasp,
-//!   joint states, logs);
+//!   joint states, logs, score maps, attempts);
+//! - [`view`]: the same channels served live over the Foxglove WebSocket protocol;
 //! - [`run`]: the node: subscribes, writes on its own thread, and at a clean stop writes
 //!   the nodes' own publication counts (`glint/<cell>/stats/<node>`) as metadata, then the
 //!   summary.
@@ -14,6 +15,7 @@ pub mod derive;
 pub mod read;
 pub mod sink;
 pub mod topics;
+pub mod view;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -78,7 +80,7 @@ impl Summary {
     }
 }
 
-fn now_ns() -> u64 {
+pub(crate) fn now_ns() -> u64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0)
 }
 

@@ -8,11 +8,13 @@ use serde::{Deserialize, Serialize};
 mod camera;
 mod cell;
 mod lighting;
+mod view;
 mod zenoh;
 
 pub use camera::*;
 pub use cell::*;
 pub use lighting::*;
+pub use view::*;
 use zenoh::generate_credentials;
 
 /// Problems with a cell configuration.
@@ -41,6 +43,7 @@ pub struct CellConfig {
     pub camera: CameraConfig,
     pub lighting: LightingConfig,
     pub perception: PerceptionConfig,
+    pub view: ViewConfig,
 }
 
 /// The perception node.
@@ -185,6 +188,7 @@ impl CellConfig {
                 "not supported with zenoh.peers yet (the routers would need identities of their own)",
             ));
         }
+        self.view.check()?;
         if self.zenoh.query_timeout_ms == 0 {
             return Err(invalid("zenoh.query_timeout_ms", "must be > 0"));
         }
