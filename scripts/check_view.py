@@ -69,22 +69,33 @@ class Client:
         self.counts = {}
         self.errors = []
         self.first = {}  # topic -> (arrival ns, log time ns, subscribed at ns)
+        self.resubscribed = 0
+
+    async def subscribe(self, channel):
+        sid = len(self.subs) + 1
+        self.subs[sid] = (self.advertised[channel], time.time_ns())
+        await self.ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": sid, "channelId": channel}]}))
 
     async def handle(self, msg):
         if isinstance(msg, str):
             m = json.loads(msg)
             if m.get("op") == "advertise":
-                fresh = []
                 for ch in m["channels"]:
                     self.advertised[ch["id"]] = ch["topic"]
                     if self.every or (ch["topic"] in self.wanted and ch["encoding"] == "protobuf"):
-                        sid = len(self.subs) + 1
-                        self.subs[sid] = (ch["topic"], time.time_ns())
-                        fresh.append({"id": sid, "channelId": ch["id"]})
-                if fresh:
-                    await self.ws.send(json.dumps({"op": "subscribe", "subscriptions": fresh}))
+                        await self.subscribe(ch["id"])
             elif m.get("op") == "status" and m.get("level", 0) >= 2:
-                self.errors.append(f"server status: {m.get('message')}")
+                text = m.get("message", "")
+                gone = text.startswith("Unknown channel ID: ") and text.split(": ")[1].isdigit()
+                if gone and int(text.split(": ")[1]) in self.advertised:
+                    # The server sends an advertisement before it files the channel under
+                    # this client, so a subscription that answers it at once can arrive
+                    # first (foxglove 0.30): subscribe again, a moment later.
+                    await asyncio.sleep(0.05)
+                    await self.subscribe(int(text.split(": ")[1]))
+                    self.resubscribed += 1
+                else:
+                    self.errors.append(f"server status: {text}")
             return None
         if not msg or msg[0] != MESSAGE_DATA:
             return None
@@ -129,7 +140,7 @@ async def main():
                         await cl.handle(await asyncio.wait_for(ws2.recv(), 1.0))
                     except asyncio.TimeoutError:
                         pass
-                res = {"errors": cl.errors, "advertised": len(cl.advertised)}
+                res = {"errors": cl.errors, "advertised": len(cl.advertised), "resubscribed": cl.resubscribed}
                 for topic in (scene, calib):
                     if topic in cl.first:
                         arrived, logged, subscribed = cl.first[topic]
@@ -152,6 +163,7 @@ async def main():
         out["advertised"] = sorted(main_client.advertised.values())
         out["counts"] = main_client.counts
         out["errors"] = main_client.errors
+        out["resubscribed"] = main_client.resubscribed
     print(json.dumps(out))
 
 
