@@ -12,7 +12,7 @@
 //! the score map, every joint of every trajectory point) must be equal to the bit.
 
 use std::collections::{BTreeMap, HashMap};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -26,8 +26,10 @@ use glint_shared::msg::{ArmPlan, AttemptRecord, Header, PlanRequest, Proposal, P
 
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
-    /// An MCAP file written by `glint record`.
-    pub file: PathBuf,
+    /// MCAP files written by `glint record`: one, or the files of one recording in order
+    /// (`glint-000.mcap glint-001.mcap ...`, rolled by size), read as one.
+    #[arg(required = true, num_args = 1..)]
+    pub files: Vec<PathBuf>,
     /// Only this trial (the runner's trial number; with several methods or sets in the
     /// file, every trial of that number).
     #[arg(long)]
@@ -71,11 +73,28 @@ pub fn trials_of(msgs: &[Recorded]) -> Vec<Option<u32>> {
     trials_from(&msgs.iter().map(mark).collect::<Vec<_>>())
 }
 
-/// [`trials_of`] for a file, streamed (no frame's pixels decoded), and why it was cut.
-pub fn trials_in(file: &Path) -> anyhow::Result<(Vec<Option<u32>>, Option<String>)> {
-    let mut r = Reader::open(file)?.as_stored();
-    let marks = r.by_ref().map(|m| m.map(|m| mark(&m))).collect::<Result<Vec<_>, _>>()?;
-    Ok((trials_from(&marks), r.cut))
+/// [`trials_of`] for the files of a recording, streamed (no frame's pixels decoded), and
+/// why the last was cut (a killed recorder's), if it was.
+pub fn trials_in(files: &[PathBuf]) -> anyhow::Result<(Vec<Option<u32>>, Option<String>)> {
+    let mut marks = Vec::new();
+    let mut cut = None;
+    for f in files {
+        anyhow::ensure!(cut.is_none(), "{} follows a file that ends early", f.display());
+        let mut r = Reader::open(f)?.as_stored();
+        for m in r.by_ref() {
+            marks.push(mark(&m?));
+        }
+        cut = r.cut.map(|why| format!("{}: {why}", f.display()));
+    }
+    Ok((trials_from(&marks), cut))
+}
+
+/// The raw messages of the files of a recording, one after another, streamed.
+pub fn messages(files: Vec<PathBuf>) -> impl Iterator<Item = Result<Recorded, glint_recorder::RecorderError>> {
+    files.into_iter().flat_map(|f| match Reader::open(&f) {
+        Ok(r) => Box::new(r) as Box<dyn Iterator<Item = _> + Send>,
+        Err(e) => Box::new(std::iter::once(Err(e))),
+    })
 }
 
 /// What a re-run is compared on: the reply without its wall-clock fields.
@@ -228,14 +247,15 @@ pub async fn republish(
 pub async fn replay(cfg: &CellConfig, a: &ReplayArgs) -> anyhow::Result<bool> {
     // Two passes over the file, each streamed: the trial of every message (it is that of
     // a later record), then the messages themselves.
-    let (trials, cut) = trials_in(&a.file)?;
+    let (trials, cut) = trials_in(&a.files)?;
+    let name = a.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(" ");
     if let Some(why) = &cut {
-        println!("{}: read up to its last flush ({} messages; then: {why})", a.file.display(), trials.len());
+        println!("{name}: read up to its last flush ({} messages; then: {why})", trials.len());
     }
     if a.check {
-        let (c, file, trial) = (cfg.clone(), a.file.clone(), a.trial);
+        let (c, files, trial) = (cfg.clone(), a.files.clone(), a.trial);
         let r = tokio::task::spawn_blocking(move || -> anyhow::Result<CheckReport> {
-            check_stream(&c, Reader::open(&file)?, &trials, trial)
+            check_stream(&c, messages(files), &trials, trial)
         })
         .await??;
         for d in &r.differ {
@@ -251,14 +271,61 @@ pub async fn replay(cfg: &CellConfig, a: &ReplayArgs) -> anyhow::Result<bool> {
         anyhow::ensure!(
             r.proposals_same + r.plans_same + r.differ.len() > 0,
             "no propose or plan query recorded in {}",
-            a.file.display()
+            name
         );
         return Ok(r.differ.is_empty());
     }
-    let sent = republish(cfg, Reader::open(&a.file)?, &trials, a.trial, a.fast, a.to_cell.as_deref()).await?;
+    let sent = republish(cfg, messages(a.files.clone()), &trials, a.trial, a.fast, a.to_cell.as_deref()).await?;
     for (k, n) in &sent {
         println!("{n:>6}  {k}");
     }
     println!("summary: {} messages republished on {} keys", sent.values().sum::<u64>(), sent.len());
     Ok(!sent.is_empty())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glint_recorder::sink::Sink;
+    use glint_shared::keys::Keys;
+    use glint_shared::msg::{Intrinsics, RgbdFrame, SCHEMA_VERSION};
+
+    #[test]
+    fn the_files_of_a_rolled_recording_read_as_one() {
+        let dir = std::env::temp_dir().join(format!("glint-replay-rolled-{}", std::process::id()));
+        // A file rolls past 1 MiB of payload: each 640 x 480 frame (2.1 MB) ends one.
+        let mut sink = Sink::new(&dir, "r", 1, &CellConfig::default()).expect("sink");
+        let key = Keys::new("c").frames();
+        let sent: Vec<Vec<u8>> = (0..3u64)
+            .map(|seq| {
+                let f = RgbdFrame {
+                    schema: SCHEMA_VERSION,
+                    header: Header { seq, stamp_ns: 1, frame_id: "camera_optical".into() },
+                    intrinsics: Intrinsics { width: 640, height: 480, fx: 570.0, fy: 570.0, cx: 320.0, cy: 240.0 },
+                    camera_pose: Default::default(),
+                    rgb: (0..640 * 480 * 3).map(|i| (i as u64 * 7 + seq) as u8).collect(),
+                    depth_m: (0..640 * 480).flat_map(|i| (0.6 + i as f32 * 1e-6).to_le_bytes()).collect(),
+                    scenario: "standard".into(),
+                    seed: seq,
+                    scene_seed: 1,
+                    lux: 500.0,
+                };
+                encode(&f).expect("frame")
+            })
+            .collect();
+        for (i, bytes) in sent.iter().enumerate() {
+            sink.write(&key, bytes, 10 + i as u64).expect("write");
+        }
+        sink.close(&Default::default()).expect("close");
+        let files = sink.files().to_vec();
+        assert_eq!(files.len(), 3, "{files:?}");
+        let (trials, cut) = trials_in(&files).expect("trials");
+        assert_eq!((trials.len(), cut), (3, None));
+        let back: Vec<Vec<u8>> = messages(files.clone()).map(|m| m.expect("message").data).collect();
+        assert_eq!(back, sent, "every frame back, bit for bit, in order");
+        // A missing file is named.
+        let e = messages(vec![dir.join("none.mcap")]).next().expect("one").expect_err("missing");
+        assert!(e.to_string().contains("none.mcap"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
