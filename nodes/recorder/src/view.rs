@@ -133,7 +133,10 @@ impl View {
                 last_ns = t.max(last_ns);
                 channels.summary.samples += 1;
                 for d in deriver.sample(&key, &payload, last_ns) {
-                    channels.log(d, last_ns)?;
+                    // A channel the server refuses is left out; the others go on.
+                    if let Err(e) = channels.log(d, last_ns) {
+                        tracing::warn!(error = %e, "view: a message left out");
+                    }
                 }
             }
             Ok(channels.summary)
