@@ -30,8 +30,19 @@ impl ViewConfig {
     /// The loopback rule of [`crate::endpoint`], on the server's address.
     pub fn check(&self) -> Result<(), ConfigError> {
         let host = if self.host.contains(':') { format!("[{}]", self.host) } else { self.host.clone() };
-        crate::endpoint::check_endpoint(&format!("tcp/{host}:{}", self.port.max(1)), self.allow_non_loopback)
-            .map_err(|e| ConfigError::Invalid { field: "view.host".into(), reason: e.to_string() })
+        crate::endpoint::check_endpoint(&format!("tcp/{host}:{}", self.port.max(1)), self.allow_non_loopback).map_err(
+            |e| {
+                let reason = match e {
+                    crate::endpoint::EndpointError::NotLoopback(_) => format!(
+                        "{} is not loopback: the view listens on 127.0.0.1, ::1 or localhost unless \
+                         view.allow_non_loopback (or --allow-non-loopback) is set",
+                        self.host
+                    ),
+                    other => format!("{}: {other}", self.host),
+                };
+                ConfigError::Invalid { field: "view.host".into(), reason }
+            },
+        )
     }
 }
 
@@ -51,7 +62,8 @@ mod tests {
         for host in ["0.0.0.0", "192.168.1.20", "::"] {
             let bad = ViewConfig { host: host.into(), ..v.clone() };
             let e = bad.check().expect_err(host).to_string();
-            assert!(e.contains("view.host") && e.contains("not loopback"), "{e}");
+            assert!(e.contains("view.host") && e.contains(&format!("{host} is not loopback")), "{e}");
+            assert!(e.contains("--allow-non-loopback"), "{e}");
             assert!(ViewConfig { allow_non_loopback: true, ..bad }.check().is_ok(), "{host}");
         }
     }
