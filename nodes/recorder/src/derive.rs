@@ -56,6 +56,20 @@ fn encoded<T: Encode>(topic: String, msg: &T) -> Option<Derived> {
     })
 }
 
+/// A JSON message with its JSON Schema (none when `value` does not serialise).
+fn json(topic: String, schema_name: &str, schema: &'static str, value: &serde_json::Value) -> Vec<Derived> {
+    let Ok(data) = serde_json::to_vec(value) else { return Vec::new() };
+    vec![Derived {
+        topic,
+        schema_name: schema_name.into(),
+        schema_encoding: "jsonschema".into(),
+        schema_data: Cow::Borrowed(schema.as_bytes()),
+        message_encoding: "json".into(),
+        data,
+        latch: "",
+    }]
+}
+
 pub(crate) fn stamp(ns: u64) -> Option<fx::Timestamp> {
     Some(fx::Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32))
 }
@@ -265,16 +279,7 @@ impl Deriver {
             "position": j.positions_rad,
             "finger_gap_m": j.finger_gap_m,
         });
-        let Ok(data) = serde_json::to_vec(&value) else { return Vec::new() };
-        vec![Derived {
-            topic: format!("/{cell}/joint_states"),
-            schema_name: "glint.JointState".into(),
-            schema_encoding: "jsonschema".into(),
-            schema_data: Cow::Borrowed(JOINT_STATE_SCHEMA.as_bytes()),
-            message_encoding: "json".into(),
-            data,
-            latch: "",
-        }]
+        json(format!("/{cell}/joint_states"), "glint.JointState", JOINT_STATE_SCHEMA, &value)
     }
 
     /// A node's log line as `foxglove.Log`.

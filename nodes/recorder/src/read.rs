@@ -11,7 +11,7 @@
 
 use std::collections::{HashMap, VecDeque};
 use std::fs::File;
-use std::io::Read;
+use std::io::{Read, Seek};
 use std::path::{Path, PathBuf};
 
 use foxglove::Decode;
@@ -78,13 +78,14 @@ impl std::fmt::Debug for Reader {
 
 impl Reader {
     pub fn open(path: &Path) -> Result<Self, RecorderError> {
-        let file = File::open(path).map_err(|e| RecorderError::Io(format!("reading {}: {e}", path.display())))?;
+        let io = |e: std::io::Error| RecorderError::Io(format!("reading {}: {e}", path.display()));
+        let mut file = File::open(path).map_err(io)?;
         let mut magic = [0u8; 8];
-        let n = (&file).take(8).read(&mut magic).unwrap_or(0);
+        let n = (&file).take(8).read(&mut magic).map_err(io)?;
         if n < 8 || magic[..] != *mcap::MAGIC {
             return Err(RecorderError::Mcap(format!("{}: not an MCAP file (no MCAP magic)", path.display())));
         }
-        let file = File::open(path).map_err(|e| RecorderError::Io(format!("reading {}: {e}", path.display())))?;
+        file.rewind().map_err(io)?;
         Ok(Self {
             path: path.to_path_buf(),
             file,

@@ -47,9 +47,8 @@ pub struct Sink {
     /// Raw messages written per key (derived channels not counted).
     pub written: Written,
     last_log_ns: u64,
-    /// Per cell, the open file's last frames: sequence number and the frame's bytes as
-    /// published.
-    recent: HashMap<String, VecDeque<(u64, Vec<u8>)>>,
+    /// Per cell, the open file's last frames (whole).
+    recent: HashMap<String, VecDeque<RgbdFrame>>,
 }
 
 struct Open {
@@ -104,16 +103,23 @@ impl Sink {
         let log_ns = now_ns.max(self.last_log_ns);
         self.last_log_ns = log_ns;
         let topic = classify(key);
-        let derived = self.deriver.sample(key, payload, log_ns);
         let message = topic.as_ref().map_or("unknown", |t| t.kind.message());
         let mut meta = BTreeMap::from([("glint.message".to_string(), message.to_string())]);
         self.open()?;
-        let stored = match &topic {
-            Some(t) if t.kind == Kind::Frame => {
+        // A frame is decoded once: for its Foxglove images and for storing it once.
+        let frame = topic.as_ref().filter(|t| t.kind == Kind::Frame).and_then(|_| decode::<RgbdFrame>(payload).ok());
+        let derived = match (&topic, &frame) {
+            (Some(t), Some(f)) => self.deriver.frame(t.cell, f, log_ns),
+            _ => self.deriver.sample(key, payload, log_ns),
+        };
+        let stored = match (&topic, frame) {
+            (Some(t), Some(f)) => {
                 meta.insert(PIXELS_META.0.into(), PIXELS_META.1.into());
-                self.frame_once(t.cell, payload, derived.len())
+                self.frame_once(t.cell, f, payload, derived.len())
             }
-            Some(t) if t.kind == Kind::Trace && t.detail == "perception/propose" => self.trace_by_ref(t.cell, payload),
+            (Some(t), None) if t.kind == Kind::Trace && t.detail == "perception/propose" => {
+                self.trace_by_ref(t.cell, payload)
+            }
             _ => Cow::Borrowed(payload),
         };
         let open = self.open()?;
@@ -141,33 +147,31 @@ impl Sink {
     }
 
     /// The raw message of a frame whose pixels go into its Foxglove images (`images`: the
-    /// derived messages, none when the frame did not decode): the frame with empty
-    /// buffers, and the frame kept for the traces that follow.
-    fn frame_once<'a>(&mut self, cell: &str, payload: &'a [u8], images: usize) -> Cow<'a, [u8]> {
-        let Ok(mut f) = decode::<RgbdFrame>(payload) else { return Cow::Borrowed(payload) };
+    /// derived messages): the frame with empty buffers, and the frame kept for the traces
+    /// that follow.
+    fn frame_once<'a>(&mut self, cell: &str, mut f: RgbdFrame, payload: &'a [u8], images: usize) -> Cow<'a, [u8]> {
         if images == 0 || f.rgb.is_empty() || f.depth_m.is_empty() {
             return Cow::Borrowed(payload);
         }
+        let (rgb, depth_m) = (std::mem::take(&mut f.rgb), std::mem::take(&mut f.depth_m));
+        let Ok(slim) = encode(&f) else { return Cow::Borrowed(payload) };
         let recent = self.recent.entry(cell.to_string()).or_default();
-        recent.push_back((f.header.seq, payload.to_vec()));
+        recent.push_back(RgbdFrame { rgb, depth_m, ..f });
         if recent.len() > FRAMES_KEPT {
             recent.pop_front();
         }
-        (f.rgb, f.depth_m) = (Vec::new(), Vec::new());
-        encode(&f).map_or(Cow::Borrowed(payload), Cow::Owned)
+        Cow::Owned(slim)
     }
 
-    /// A propose trace whose request's frame is one of the open file's, byte for byte:
-    /// the trace with that frame's buffers left out and a [`FrameRef`]; any other as it is.
+    /// A propose trace whose request's frame is one of the open file's (equal field for
+    /// field, so encoded byte for byte): the trace with that frame's buffers left out and
+    /// a [`FrameRef`]; any other as it is.
     fn trace_by_ref<'a>(&self, cell: &str, payload: &'a [u8]) -> Cow<'a, [u8]> {
         let slim = || -> Option<Vec<u8>> {
             let mut t = decode::<QueryTrace>(payload).ok()?;
             let mut req = decode::<ProposeRequest>(&t.request).ok()?;
             let seq = req.frame.header.seq;
-            let (_, bytes) = self.recent.get(cell)?.iter().rev().find(|(s, _)| *s == seq)?;
-            if encode(&req.frame).ok()? != *bytes {
-                return None;
-            }
+            self.recent.get(cell)?.iter().rev().find(|f| f.header.seq == seq).filter(|f| **f == req.frame)?;
             (req.frame.rgb, req.frame.depth_m) = (Vec::new(), Vec::new());
             t.frame_ref = Some(FrameRef { seq, request_fnv: fnv1a64(&t.request) });
             t.request = encode(&req).ok()?;

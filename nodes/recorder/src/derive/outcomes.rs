@@ -1,8 +1,6 @@
 //! What the method and the runner say: the chosen method's score map (an image and a grid
 //! on the table) and each attempt's outcome (JSON).
 
-use std::borrow::Cow;
-
 use foxglove::messages as fx;
 use nalgebra::Isometry3;
 
@@ -60,16 +58,7 @@ impl Deriver {
             "experiment": a.experiment, "method": a.method, "set": a.set, "lighting": a.lighting,
             "trial": a.trial, "attempt": a.attempt, "seed": a.seed, "success": a.success, "reason": a.reason,
         });
-        let Ok(data) = serde_json::to_vec(&value) else { return Vec::new() };
-        vec![Derived {
-            topic: format!("/{cell}/attempt"),
-            schema_name: "glint.Attempt".into(),
-            schema_encoding: "jsonschema".into(),
-            schema_data: Cow::Borrowed(ATTEMPT_SCHEMA.as_bytes()),
-            message_encoding: "json".into(),
-            data,
-            latch: "",
-        }]
+        super::json(format!("/{cell}/attempt"), "glint.Attempt", ATTEMPT_SCHEMA, &value)
     }
 }
 
