@@ -145,7 +145,12 @@ pub async fn reproduce(cfg: &CellConfig, out: &Path, reuse: bool, experiments_di
             "report" => {
                 let dbs: Vec<PathBuf> =
                     EXPERIMENTS.iter().map(|n| out.join("results").join(format!("{n}.sqlite"))).collect();
-                crate::runner::claims::write_all(&dbs, &out.join("report"))?;
+                let pics = crate::figures::gallery::Pictures {
+                    cfg: &rcfg,
+                    recordings: &[],
+                    max_failures: crate::figures::gallery::GALLERY_MAX,
+                };
+                crate::runner::claims::write_all(&dbs, &out.join("report"), &pics)?;
             }
             name => {
                 let mut c = rcfg.clone();

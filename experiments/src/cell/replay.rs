@@ -27,7 +27,8 @@ use glint_shared::msg::{ArmPlan, AttemptRecord, Header, PlanRequest, Proposal, P
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
     /// MCAP files written by `glint record`: one, or the files of one recording in order
-    /// (`glint-000.mcap glint-001.mcap ...`, rolled by size), read as one.
+    /// (`glint-000.mcap glint-001.mcap ...`, rolled by size), read as one; a folder stands
+    /// for its `.mcap` files in name order.
     #[arg(required = true, num_args = 1..)]
     pub files: Vec<PathBuf>,
     /// Only this trial (the runner's trial number; with several methods or sets in the
@@ -87,6 +88,28 @@ pub fn trials_in(files: &[PathBuf]) -> anyhow::Result<(Vec<Option<u32>>, Option<
         cut = r.cut.map(|why| format!("{}: {why}", f.display()));
     }
     Ok((trials_from(&marks), cut))
+}
+
+/// The files of a recording from paths given: a file as it is, a folder as its `.mcap`
+/// files in name order (the recorder numbers them in order: `glint-000.mcap`, ...).
+pub fn mcap_files(paths: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut in_dir: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("cannot read the folder {}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "mcap"))
+                .collect();
+            anyhow::ensure!(!in_dir.is_empty(), "the folder {} holds no .mcap file", p.display());
+            in_dir.sort();
+            out.extend(in_dir);
+        } else {
+            anyhow::ensure!(p.is_file(), "no recording at {}", p.display());
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
 }
 
 /// The raw messages of the files of a recording, one after another, streamed.
@@ -245,6 +268,7 @@ pub async fn republish(
 
 /// `glint replay`.
 pub async fn replay(cfg: &CellConfig, a: &ReplayArgs) -> anyhow::Result<bool> {
+    let a = &ReplayArgs { files: mcap_files(&a.files)?, to_cell: a.to_cell.clone(), ..*a };
     // Two passes over the file, each streamed: the trial of every message (it is that of
     // a later record), then the messages themselves.
     let (trials, cut) = trials_in(&a.files)?;

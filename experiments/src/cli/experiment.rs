@@ -47,6 +47,13 @@ pub struct ReportArgs {
     pub experiment: String,
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
+    /// The run's recording (its files in order, or a folder of them): the gallery's
+    /// pictures come from it; an attempt it lacks is rendered again from its seed.
+    #[arg(long, num_args = 1..)]
+    pub recording: Vec<PathBuf>,
+    /// Failed attempts shown in the page's gallery at most.
+    #[arg(long, default_value_t = crate::figures::gallery::GALLERY_MAX)]
+    pub gallery_max: usize,
 }
 
 #[derive(Debug, Subcommand)]
@@ -114,10 +121,19 @@ pub async fn run(cfg: &mut CellConfig, cmd: ExperimentCmd, router_given: bool) -
             crate::runner::run_file(cfg, &file, db.as_deref(), how, record.as_deref()).await?;
             true
         }
-        ExperimentCmd::Report(ReportArgs { experiment, out }) => {
+        ExperimentCmd::Report(ReportArgs { experiment, out, recording, gallery_max }) => {
             let db = crate::runner::report::resolve_db(&experiment);
-            print!("{}", crate::runner::report::write(&db, &out)?);
-            println!("(written to {})", out.display());
+            let recordings = crate::cell::replay::mcap_files(&recording)?;
+            let pics = crate::figures::gallery::Pictures { cfg, recordings: &recordings, max_failures: gallery_max };
+            let w = crate::runner::report::write(&db, &out, &pics)?;
+            print!("{}", w.markdown);
+            let from = w.gallery.shots.values().filter(|s| s.source == crate::figures::gallery::Source::Recording).count();
+            println!(
+                "(written to {}; the page shows {} attempts, {from} pictured from the recording, {} rendered again)",
+                out.display(),
+                w.gallery.shown.len(),
+                w.gallery.shots.len() - from
+            );
             true
         }
         ExperimentCmd::Eval(Eval::Isolated {

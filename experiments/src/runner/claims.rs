@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use super::report::{Cell, cells, write};
+use super::report::{Cell, cells, page, write};
 use super::spec::PaperTable;
-use super::store::Store;
+use crate::figures::gallery::Pictures;
 
 /// The paper's qualitative claims, each checked on the simulated figures: `(claim, holds,
 /// the figures)`. `isolated` holds Table I's cells, `lighting` the lighting experiment's.
@@ -58,27 +58,34 @@ pub fn claims(isolated: &[Cell], lighting: &[Cell]) -> Vec<(String, bool, String
     out
 }
 
-/// The whole report of `glint reproduce`: every experiment's tables, then the claims.
-pub fn write_all(dbs: &[PathBuf], out: &Path) -> anyhow::Result<String> {
-    let mut md = String::from("# Glint: the paper's experiments in simulation\n\n");
+/// The whole report of `glint reproduce`: every experiment's tables, then the claims, as
+/// `report.md` and `report.html` (with every experiment's gallery of attempts).
+pub fn write_all(dbs: &[PathBuf], out: &Path, pics: &Pictures) -> anyhow::Result<String> {
+    let title = "Glint: the paper's experiments in simulation";
+    let mut md = format!("# {title}\n\n");
     let (mut iso, mut light) = (Vec::new(), Vec::new());
+    let mut written = Vec::new();
     for db in dbs {
-        let part = write(db, out)?;
-        let (store, e) = Store::open_read(db)?;
-        let c = cells(&e, &store.attempts()?);
-        match e.paper_table {
+        let mut part = write(db, out, pics)?;
+        let c = cells(&part.experiment, &part.rows);
+        match part.experiment.paper_table {
             PaperTable::I => iso = c,
             PaperTable::Lighting => light = c,
             _ => {}
         }
-        md.push_str(&part.replacen("# ", "## ", 1));
+        part.markdown = part.markdown.replacen("# ", "## ", 1);
+        md.push_str(&part.markdown);
         md.push('\n');
+        written.push(part);
     }
-    md.push_str("## The paper's claims, checked\n\n");
+    let mut tail = String::from("## The paper's claims, checked\n\n");
     for (claim, holds, figures) in claims(&iso, &light) {
-        let _ = writeln!(md, "- {} {claim}: {figures}", if holds { "HOLDS:" } else { "DOES NOT HOLD:" });
+        let _ = writeln!(tail, "- {} {claim}: {figures}", if holds { "HOLDS:" } else { "DOES NOT HOLD:" });
     }
+    md.push_str(&tail);
     std::fs::write(out.join("report.md"), &md).context("writing report.md")?;
+    std::fs::write(out.join("report.html"), page(title, Some(&format!("# {title}\n")), &written, Some(&tail))?)
+        .context("writing report.html")?;
     Ok(md)
 }
 

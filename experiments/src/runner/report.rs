@@ -1,5 +1,5 @@
-//! `glint experiment report`: tables (Markdown, CSV) and a bar chart (PNG) from an experiment's
-//! database, the paper's figures beside.
+//! `glint experiment report`: tables (Markdown, CSV), a bar chart (PNG) and a page (HTML, with
+//! a gallery of attempts) from an experiment's database, the paper's figures beside.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -11,6 +11,8 @@ use super::paper;
 use super::spec::{Experiment, PaperTable, Protocol};
 use super::store::{AttemptRow, Store};
 use crate::figures::font::{ADVANCE, text};
+use crate::figures::gallery::{Gallery, Pictures, gallery};
+use crate::figures::html::{self, Card, Part};
 use crate::runner::eval::mean_sd;
 
 /// One method on one set under one lighting condition, over its trials.
@@ -329,8 +331,58 @@ pub fn resolve_db(arg: &str) -> PathBuf {
     }
 }
 
-/// Writes `<out>/<name>.md`, `.csv` and `.png`; returns the Markdown.
-pub fn write(db: &Path, out: &Path) -> anyhow::Result<String> {
+/// An experiment's report as written: its Markdown, plot, records and gallery (for a
+/// page of several experiments).
+#[derive(Debug)]
+pub struct Written {
+    pub markdown: String,
+    pub plot: RgbImage,
+    pub experiment: Experiment,
+    pub rows: Vec<AttemptRow>,
+    pub gallery: Gallery,
+}
+
+impl Written {
+    /// The gallery's cards, in record order.
+    pub fn cards(&self) -> Vec<Card<'_>> {
+        self.gallery
+            .shown
+            .iter()
+            .map(|&i| {
+                let r = &self.rows[i];
+                Card { experiment: &self.experiment.name, row: r, shot: self.gallery.shots.get(&(r.key.clone(), r.attempt)) }
+            })
+            .collect()
+    }
+
+    /// What the page says of the gallery beyond its cards.
+    pub fn notes(&self) -> Vec<String> {
+        let mut n = Vec::new();
+        if self.gallery.left_out > 0 {
+            n.push(format!(
+                "{}: {} more failed attempts are not shown (--gallery-max).",
+                self.experiment.name, self.gallery.left_out
+            ));
+        }
+        n
+    }
+}
+
+/// The page of reports `w`, titled `title`; `head` and `tail`: Markdown before and after
+/// them (a title, the claims).
+pub fn page(title: &str, head: Option<&str>, w: &[Written], tail: Option<&str>) -> anyhow::Result<String> {
+    let text = |t: &str| Part { markdown: t.to_string(), plot: None };
+    let mut parts: Vec<Part> = head.map(text).into_iter().collect();
+    parts.extend(w.iter().map(|x| Part { markdown: x.markdown.clone(), plot: Some(x.plot.clone()) }));
+    parts.extend(tail.map(text));
+    let cards: Vec<Card> = w.iter().flat_map(Written::cards).collect();
+    let notes: Vec<String> = w.iter().flat_map(Written::notes).collect();
+    html::page(title, &parts, &cards, &notes)
+}
+
+/// Writes `<out>/<name>.md`, `.csv`, `.png` and `.html` (the page, with the gallery of
+/// attempts `pics` gives); returns what it wrote.
+pub fn write(db: &Path, out: &Path, pics: &Pictures) -> anyhow::Result<Written> {
     let (store, e) = Store::open_read(db)?;
     let rows = store.attempts()?;
     let incidents = store.incidents()?.len();
@@ -341,8 +393,13 @@ pub fn write(db: &Path, out: &Path) -> anyhow::Result<String> {
     let base = out.join(&e.name);
     std::fs::write(base.with_extension("md"), &md).context("writing the Markdown report")?;
     std::fs::write(base.with_extension("csv"), csv(&cells)?).context("writing the CSV table")?;
-    plot(&cells).save(base.with_extension("png")).context("writing the plot")?;
-    Ok(md)
+    let plot = plot(&cells);
+    plot.save(base.with_extension("png")).context("writing the plot")?;
+    let gallery = gallery(pics, &e, &rows)?;
+    let w = Written { markdown: md, plot, experiment: e, rows, gallery };
+    let html = page(&w.experiment.name, None, std::slice::from_ref(&w), None)?;
+    std::fs::write(base.with_extension("html"), html).context("writing the HTML report")?;
+    Ok(w)
 }
 
 #[cfg(test)]

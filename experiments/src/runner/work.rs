@@ -59,10 +59,15 @@ pub async fn live_cells(session: &zenoh::Session) -> anyhow::Result<Vec<String>>
         .collect())
 }
 
-/// Rebuilds every trial's state from the database: the unfinished ones, in order.
-fn pending(e: &Experiment, store: &Store) -> anyhow::Result<(Vec<(TrialKey, TrialState)>, usize)> {
+/// Rebuilds every trial's state from its recorded attempts, as the protocol made them:
+/// `each` sees every row beside the plan it ran (its seed and objects). A row out of the
+/// protocol's order is an error.
+pub fn rebuild(
+    e: &Experiment,
+    rows: &[AttemptRow],
+    mut each: impl FnMut(&AttemptRow, &AttemptPlan),
+) -> anyhow::Result<Vec<(TrialKey, TrialState)>> {
     let cat = Catalogue::standard();
-    let rows = store.attempts()?;
     let mut out = Vec::new();
     for key in super::protocol::trials(e) {
         let set: Vec<String> = cat
@@ -73,15 +78,22 @@ fn pending(e: &Experiment, store: &Store) -> anyhow::Result<(Vec<(TrialKey, Tria
             .collect();
         let mut state = TrialState::new(e, &key, &set);
         for r in rows.iter().filter(|r| r.key == key) {
-            if r.attempt != state.attempts {
-                bail!("{key}: the database has attempt {} where {} comes next", r.attempt, state.attempts);
+            match state.next(key.trial) {
+                Some(plan) if plan.index == r.attempt => each(r, &plan),
+                _ => bail!("{key}: the database has attempt {} where {} comes next", r.attempt, state.attempts),
             }
             state.apply(&r.result());
         }
-        if state.stop().is_none() {
-            out.push((key, state));
-        }
+        out.push((key, state));
     }
+    Ok(out)
+}
+
+/// Every unfinished trial's state, rebuilt from the database, in order; and how many
+/// attempts it holds.
+fn pending(e: &Experiment, store: &Store) -> anyhow::Result<(Vec<(TrialKey, TrialState)>, usize)> {
+    let rows = store.attempts()?;
+    let out = rebuild(e, &rows, |_, _| {})?.into_iter().filter(|(_, s)| s.stop().is_none()).collect();
     Ok((out, rows.len()))
 }
 
