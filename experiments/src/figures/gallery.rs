@@ -35,7 +35,7 @@ pub const CROP_PX: u32 = 128;
 /// every failure.
 pub const SUCCESS_SAMPLE: usize = 24;
 /// Failed attempts shown per experiment by default (`--gallery-max`): a page of about
-/// 12 KB per attempt.
+/// 30 KB per attempt shown (measured: 13 cards and a plot, 383 KB).
 pub const GALLERY_MAX: usize = 300;
 /// Half the length of a jaw drawn at each end of the closing axis, metres.
 const JAW_HALF_M: f64 = 0.012;
@@ -132,8 +132,11 @@ pub fn shot(frame: &RgbdFrame, g: Option<&RowGrasp>, held: bool, jaw_m: f64, sou
         let (x, y) = (x0 + (i as f64 + 0.5) * scale, y0 + (j as f64 + 0.5) * scale);
         (x >= 0.0 && y >= 0.0 && x < w && y < h).then(|| y as usize * frame.intrinsics.width as usize + x as usize)
     };
-    let valid: Vec<f32> =
-        (0..CROP_PX * CROP_PX).filter_map(|k| at(k % CROP_PX, k / CROP_PX)).map(|p| depth[p]).filter(|d| *d > 0.0).collect();
+    let valid: Vec<f32> = (0..CROP_PX * CROP_PX)
+        .filter_map(|k| at(k % CROP_PX, k / CROP_PX))
+        .map(|p| depth[p])
+        .filter(|d| *d > 0.0)
+        .collect();
     let lo = valid.iter().copied().fold(f32::INFINITY, f32::min);
     let hi = valid.iter().copied().fold(f32::NEG_INFINITY, f32::max).max(lo + 0.01);
     let mut colour = RgbImage::new(CROP_PX, CROP_PX);
@@ -156,8 +159,10 @@ pub fn shot(frame: &RgbdFrame, g: Option<&RowGrasp>, held: bool, jaw_m: f64, sou
     }
     if let (Some(g), false) = (g, whole) {
         let z = g.z_m.unwrap_or(0.0);
-        let (axis, across) =
-            (Vector3::new(g.angle_rad.cos(), g.angle_rad.sin(), 0.0), Vector3::new(-g.angle_rad.sin(), g.angle_rad.cos(), 0.0));
+        let (axis, across) = (
+            Vector3::new(g.angle_rad.cos(), g.angle_rad.sin(), 0.0),
+            Vector3::new(-g.angle_rad.sin(), g.angle_rad.cos(), 0.0),
+        );
         let c = Point3::new(g.x_m, g.y_m, z);
         let pic = |p: Point3<f64>| project(frame, p).map(|(u, v, _)| ((u - x0) / scale, (v - y0) / scale));
         let ends = [c - axis * (jaw_m / 2.0), c + axis * (jaw_m / 2.0)];
@@ -354,7 +359,9 @@ mod tests {
         // A frame whose buffers do not match its size is refused by name.
         let mut bad = frame();
         bad.rgb.pop();
-        assert!(format!("{:#}", shot(&bad, Some(&g), false, 0.08, Source::Recording).expect_err("bad")).contains("rgb"));
+        assert!(
+            format!("{:#}", shot(&bad, Some(&g), false, 0.08, Source::Recording).expect_err("bad")).contains("rgb")
+        );
     }
 
     #[test]
@@ -385,7 +392,7 @@ mod tests {
         assert_eq!(left, 0);
         assert_eq!(all.iter().filter(|&&i| !rows[i].success).count(), 10);
         let held = all.iter().filter(|&&i| rows[i].success).count();
-        assert!(held <= SUCCESS_SAMPLE && held >= SUCCESS_SAMPLE - 4, "{held}");
+        assert!((SUCCESS_SAMPLE - 4..=SUCCESS_SAMPLE).contains(&held), "{held}");
         let (some, left) = chosen(&rows, 4);
         assert_eq!((some.iter().filter(|&&i| !rows[i].success).count(), left), (4, 6));
         assert_eq!(SUCCESS_SAMPLE, 24);

@@ -151,13 +151,9 @@ fn card(c: &Card) -> anyhow::Result<String> {
     let mut o = String::new();
     let _ = write!(
         o,
-        "<figure class=\"card {outcome}\" id=\"{}\" data-experiment=\"{}\" data-method=\"{}\" data-category=\"{}\" \
-         data-lighting=\"{}\" data-outcome=\"{outcome}\">\n<div class=\"pics\">",
+        "<figure class=\"card {outcome}\" id=\"{}\"{}>\n<div class=\"pics\">",
         card_id(c.experiment, r),
-        esc(c.experiment),
-        esc(&r.key.method),
-        esc(category(&r.key.set)),
-        esc(&r.key.lighting),
+        FACETS.iter().map(|f| format!(" data-{f}=\"{}\"", esc(&facet(c, f)))).collect::<String>()
     );
     match c.shot {
         Some(s) => {
@@ -170,13 +166,14 @@ fn card(c: &Card) -> anyhow::Result<String> {
         }
         None => o.push_str("<p class=\"nopic\">no picture: the attempt's frame is in no recording given</p>"),
     }
-    let object = r.held_object.as_deref().or(r.target.as_deref()).unwrap_or("");
+    let object = r.held_object.as_deref().or(r.target.as_deref()).map_or(String::new(), |o| format!(" · {}", esc(o)));
     let p = r.predicted.map_or("-".into(), |p| format!("{p:.2}"));
-    let why = if r.success { format!("held {object}") } else { r.reason.clone() };
+    let why =
+        if r.success { format!("held {}", r.held_object.as_deref().unwrap_or("an object")) } else { r.reason.clone() };
     let whole = if c.shot.is_some_and(|s| s.whole) { "; the whole frame (no grasp)" } else { "" };
     let _ = write!(
         o,
-        "</div>\n<figcaption><b>{}</b> · {} · {} · {}<br>trial {} attempt {} · p {} · {}<br><span class=\"reason\">{}</span>\
+        "</div>\n<figcaption><b>{}</b> · {} · {} · {}<br>trial {} attempt {} · p {}{}<br><span class=\"reason\">{}</span>\
          <br><small>{} · seed {}{}</small></figcaption>\n</figure>\n",
         esc(&r.key.method),
         esc(category(&r.key.set)),
@@ -185,7 +182,7 @@ fn card(c: &Card) -> anyhow::Result<String> {
         r.key.trial,
         r.attempt,
         p,
-        esc(object),
+        object,
         esc(&why),
         c.shot.map_or("", |s| s.source.as_str()),
         r.seed,
@@ -214,6 +211,20 @@ function apply(){let shown=0;for(const c of cards){const ok=selects.every(s=>s.v
 document.getElementById('shown').textContent=String(shown);}
 for(const s of selects)s.addEventListener('change',apply);
 apply();})();";
+
+/// What the gallery filters by, each a `data-` attribute of every card.
+const FACETS: [&str; 5] = ["experiment", "method", "category", "lighting", "outcome"];
+
+/// A card's value of one of the [`FACETS`].
+fn facet(c: &Card, attr: &str) -> String {
+    match attr {
+        "experiment" => c.experiment.to_string(),
+        "method" => c.row.key.method.clone(),
+        "category" => category(&c.row.key.set).to_string(),
+        "lighting" => c.row.key.lighting.clone(),
+        _ => if c.row.success { "held" } else { "failed" }.to_string(),
+    }
+}
 
 /// The whole page.
 pub fn page(title: &str, parts: &[Part], cards: &[Card], notes: &[String]) -> anyhow::Result<String> {
@@ -245,16 +256,12 @@ pub fn page(title: &str, parts: &[Part], cards: &[Card], notes: &[String]) -> an
         let _ = writeln!(o, "<p>{}</p>", esc(n));
     }
     o.push_str("<div id=\"filters\">\n");
-    let filters: [(&str, &str, Box<dyn Fn(&Card) -> String>); 5] = [
-        ("experiment", "experiment", Box::new(|c: &Card| c.experiment.to_string())),
-        ("method", "method", Box::new(|c: &Card| c.row.key.method.clone())),
-        ("category", "category", Box::new(|c: &Card| category(&c.row.key.set).to_string())),
-        ("lighting", "lighting", Box::new(|c: &Card| c.row.key.lighting.clone())),
-        ("outcome", "outcome", Box::new(|c: &Card| if c.row.success { "held" } else { "failed" }.to_string())),
-    ];
-    for (name, attr, value) in &filters {
-        let values: BTreeSet<String> = cards.iter().map(value).collect();
-        let _ = write!(o, "<label>{name} <select data-filter=\"{attr}\" id=\"filter-{attr}\"><option value=\"\">all</option>");
+    for attr in FACETS {
+        let values: BTreeSet<String> = cards.iter().map(|c| facet(c, attr)).collect();
+        let _ = write!(
+            o,
+            "<label>{attr} <select data-filter=\"{attr}\" id=\"filter-{attr}\"><option value=\"\">all</option>"
+        );
         for v in &values {
             let _ = write!(o, "<option value=\"{0}\">{0}</option>", esc(v));
         }
@@ -284,8 +291,11 @@ mod tests {
         assert!(h.contains("<tr><td>fc-gqcnn</td><td>0.75 ± 0.25</td><td>0.40 ± 0.08</td></tr>"), "{h}");
         assert!(!h.contains("---"), "the separator row is no figure");
         // The plot sits right under its table, before the text after it.
-        let (table, plot_at, after) =
-            (h.find("</table>").expect("t"), h.find("img class=\"plot\"").expect("p"), h.find("They differ").expect("a"));
+        let (table, plot_at, after) = (
+            h.find("</table>").expect("t"),
+            h.find("img class=\"plot\"").expect("p"),
+            h.find("They differ").expect("a"),
+        );
         assert!(table < plot_at && plot_at < after);
         assert!(h.contains("<ul>\n<li>a shadow grasp</li>\n</ul>"), "{h}");
     }
@@ -326,6 +336,8 @@ mod tests {
              data-category=\"transparent\" data-lighting=\"standard\" data-outcome=\"failed\""
         ));
         assert!(h.contains("p 0.61 · glass &quot;tall&quot;") && h.contains("not held"), "{h}");
-        assert!(h.contains("<option value=\"failed\">failed</option>") && h.contains("showing <b id=\"shown\">1</b> of 1"));
+        assert!(
+            h.contains("<option value=\"failed\">failed</option>") && h.contains("showing <b id=\"shown\">1</b> of 1")
+        );
     }
 }

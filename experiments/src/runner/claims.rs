@@ -139,4 +139,66 @@ mod tests {
         seeing.extend(paper("rgb-st", [0.89, 0.79, 0.71]));
         assert!(!claims(&seeing, &[])[0].1);
     }
+
+    #[test]
+    fn the_reproduction_report_is_one_page_of_every_experiment_its_gallery_and_the_claims() {
+        use crate::runner::protocol::{TrialKey, isolated_seed};
+        use crate::runner::store::{AttemptRow, RowGrasp, Store};
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/isolated.toml")).expect("file");
+        let cfg = glint_shared::config::CellConfig::default();
+        let e = crate::runner::spec::Experiment::parse(&text, &cfg).expect("parses");
+        let dir = std::env::temp_dir().join(format!("glint-claims-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let db = dir.join("isolated.sqlite");
+        {
+            let mut store = Store::open(&db, &e).expect("store");
+            // Three attempts of one trial, as the protocol plans them: two failures, one held.
+            for (attempt, success) in [(0, false), (1, false), (2, true)] {
+                store
+                    .record(&AttemptRow {
+                        key: TrialKey {
+                            method: "rgb-st".into(),
+                            set: "test-opaque".into(),
+                            lighting: "standard".into(),
+                            trial: 0,
+                        },
+                        attempt,
+                        seed: isolated_seed(e.seed, attempt, 0),
+                        objects_present: 1,
+                        target: None,
+                        grasp: Some(RowGrasp { x_m: 0.0, y_m: 0.0, angle_rad: 0.5, z_m: None }),
+                        predicted: Some(0.7),
+                        crops: 0,
+                        success,
+                        held_object: None,
+                        reason: if success { String::new() } else { "not held".into() },
+                        outside: vec![],
+                        stop: None,
+                        sim_time_s: 1.0,
+                        shadow_grasp: false,
+                        cell: "c".into(),
+                        steps: Default::default(),
+                        wall_ms: 1.0,
+                    })
+                    .expect("record");
+            }
+        }
+        let pics = Pictures { cfg: &cfg, recordings: &[], max_failures: 1 };
+        let md = write_all(&[db], &dir, &pics).expect("report");
+        assert!(md.starts_with("# Glint: the paper's experiments in simulation\n\n## isolated\n"), "{md}");
+        let html = std::fs::read_to_string(dir.join("report.html")).expect("page");
+        assert!(
+            html.contains("<h1>Glint: the paper&#39;s experiments in simulation</h1>\n<h2>isolated</h2>"),
+            "{html}"
+        );
+        assert!(html.contains("<h2>The paper&#39;s claims, checked</h2>"));
+        // One failure (the gallery's limit) and the success, both rendered again; the
+        // failure left out is said.
+        assert_eq!(html.matches("<figure class=\"card failed\"").count(), 1);
+        assert_eq!(html.matches("<figure class=\"card held\"").count(), 1);
+        assert_eq!(html.matches("rendered again from the seed").count(), 2);
+        assert!(html.contains("isolated: 1 more failed attempts are not shown (--gallery-max)."));
+        assert!(dir.join("isolated.html").is_file() && dir.join("report.md").is_file());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

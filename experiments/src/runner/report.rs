@@ -350,7 +350,11 @@ impl Written {
             .iter()
             .map(|&i| {
                 let r = &self.rows[i];
-                Card { experiment: &self.experiment.name, row: r, shot: self.gallery.shots.get(&(r.key.clone(), r.attempt)) }
+                Card {
+                    experiment: &self.experiment.name,
+                    row: r,
+                    shot: self.gallery.shots.get(&(r.key.clone(), r.attempt)),
+                }
             })
             .collect()
     }

@@ -1,0 +1,145 @@
+//! `report.html` as a reader gets it: a recorded clutter experiment (fc-gqcnn on
+//! transparent and on opaque objects, so that some attempts fail and some hold), its
+//! report written twice, once with its pictures from the recording and once rendered
+//! again from the seeds (no recording given): both pages must show the same pictures,
+//! byte for byte, and a card with both pictures for every failed attempt. Then, where
+//! `GLINT_PYTHON` is set and Chromium is installed (CI installs it), the page is opened in
+//! headless Chromium (`scripts/check_report.py`): no console error, no network request,
+//! every table row of the Markdown report in the page, every failed attempt's pictures
+//! decoded, and the outcome filter hiding the other cards; elsewhere that part says
+//! SKIPPED.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use glint_experiments::runner::store::Store;
+use glint_tests::runner::{glint, temp_dir, wait_ok};
+
+const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
+
+const EXPERIMENT: &str = "name = \"pictured\"
+protocol = \"clutter\"
+methods = [\"fc-gqcnn\"]
+sets = [\"test-transparent\", \"test-opaque\"]
+trials = 1
+seed = 2
+[policy]
+name = \"random-crop\"
+crop_side_m = 0.2
+threshold = 0.4
+max_crops = 50
+[clutter]
+objects = 3
+consecutive_failures = 3
+max_attempts = 6
+";
+
+/// Every card of a page: its id, its picture sources (data URIs) and its caption's
+/// frame source.
+fn cards(page: &str) -> BTreeMap<String, (Vec<String>, String)> {
+    let mut out = BTreeMap::new();
+    for chunk in page.split("<figure class=\"card ").skip(1) {
+        let body = chunk.split("</figure>").next().expect("a card ends");
+        let id = body.split("id=\"").nth(1).and_then(|s| s.split('"').next()).expect("an id").to_string();
+        let srcs: Vec<String> =
+            body.split("src=\"").skip(1).filter_map(|s| s.split('"').next()).map(str::to_string).collect();
+        let source = body.split("<small>").nth(1).and_then(|s| s.split(" · ").next()).unwrap_or("").to_string();
+        out.insert(id, (srcs, source));
+    }
+    out
+}
+
+fn report(db: &str, out: &Path, recording: Option<&Path>) {
+    let mut args = vec!["experiment", "report", db, "--out", out.to_str().expect("utf-8")];
+    if let Some(r) = recording {
+        args.extend(["--recording", r.to_str().expect("utf-8")]);
+    }
+    wait_ok(glint(BIN, &args), "glint experiment report");
+}
+
+/// Chromium: `GLINT_CHROMIUM`, else `chromium` or `chromium-browser` on the path.
+fn chromium() -> Option<PathBuf> {
+    if let Some(c) = std::env::var_os("GLINT_CHROMIUM") {
+        return Some(PathBuf::from(c));
+    }
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path).flat_map(|d| [d.join("chromium"), d.join("chromium-browser")]).find(|p| p.is_file())
+}
+
+#[test]
+fn the_page_shows_every_failure_pictured_alike_from_the_recording_and_from_the_seed() {
+    let d = temp_dir("report-page");
+    let file = d.join("pictured.toml");
+    std::fs::write(&file, EXPERIMENT).expect("experiment file");
+    let (db, rec) = (d.join("pictured.sqlite"), d.join("rec"));
+    let db_s = db.to_str().expect("utf-8");
+    wait_ok(
+        glint(
+            BIN,
+            &[
+                "experiment",
+                "run",
+                file.to_str().expect("utf-8"),
+                "--db",
+                db_s,
+                "--record",
+                rec.to_str().expect("utf-8"),
+            ],
+        ),
+        "the recorded clutter experiment",
+    );
+    let rows = Store::open_read(&db).expect("database").0.attempts().expect("rows");
+    let failed: Vec<String> =
+        rows.iter().filter(|r| !r.success).map(|r| glint_experiments::figures::html::card_id("pictured", r)).collect();
+    let held = rows.len() - failed.len();
+    assert!(!failed.is_empty() && held > 0, "{} attempts, {} failed: the page needs both", rows.len(), failed.len());
+
+    let (from_rec, from_seed) = (d.join("from-recording"), d.join("from-seed"));
+    report(db_s, &from_rec, Some(&rec));
+    report(db_s, &from_seed, None);
+    let page = |dir: &Path| std::fs::read_to_string(dir.join("pictured.html")).expect("the page");
+    let (a, b) = (cards(&page(&from_rec)), cards(&page(&from_seed)));
+    // Every failure has a card with its two pictures (colour, depth), from where it says.
+    for id in &failed {
+        let (srcs, source) = a.get(id).unwrap_or_else(|| panic!("no card for the failed attempt {id}"));
+        assert_eq!(srcs.len(), 2, "{id}: {srcs:?}");
+        assert!(srcs[0].starts_with("data:image/jpeg;base64,") && srcs[1].starts_with("data:image/png;base64,"));
+        assert_eq!(source, "recording", "{id}");
+        assert_eq!(b[id].1, "rendered again from the seed", "{id}");
+    }
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>(), "the same attempts shown");
+    let differ: Vec<&String> = a.keys().filter(|k| a[*k].0 != b[*k].0).collect();
+    assert!(differ.is_empty(), "pictures differ between the recording and the render from the seed: {differ:?}");
+    eprintln!(
+        "{} attempts ({} failed), {} cards, pictures from the recording and from the seed byte-identical",
+        rows.len(),
+        failed.len(),
+        a.len()
+    );
+
+    let (Some(python), Some(browser)) = (std::env::var_os("GLINT_PYTHON"), chromium()) else {
+        eprintln!("GLINT_PYTHON or Chromium absent: the headless-browser check of report.html SKIPPED (CI runs it)");
+        return;
+    };
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scripts/check_report.py");
+    let shot = d.join("report.png");
+    let out = Command::new(python)
+        .arg(&script)
+        .arg("--html")
+        .arg(from_rec.join("pictured.html"))
+        .arg("--markdown")
+        .arg(from_rec.join("pictured.md"))
+        .args(["--failed", &failed.len().to_string()])
+        .arg("--chromium")
+        .arg(&browser)
+        .arg("--screenshot")
+        .arg(&shot)
+        .output()
+        .expect("python");
+    let text = String::from_utf8_lossy(&out.stdout);
+    eprintln!("browser: {text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "report.html failed in headless Chromium: {text}");
+    assert!(std::fs::metadata(&shot).map(|m| m.len() > 10_000).unwrap_or(false), "a screenshot was taken");
+    let _ = std::fs::remove_dir_all(&d);
+}
