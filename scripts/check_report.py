@@ -1,9 +1,11 @@
 #!/usr/bin/env python3
 """Opens a Glint report page in headless Chromium and checks it as a reader would see it.
 
-Chromium is driven over its DevTools protocol (a WebSocket on loopback, the `websockets`
-package), with its own background networking off and every host name resolving to
-nothing, so that nothing it does leaves the machine. Checks:
+Chromium is driven over its DevTools protocol on a pipe (no port is opened), in a network
+namespace of its own where `unshare` may make one (root), with its background networking
+off and every host name resolving to nothing, so that nothing it does leaves the machine
+(outside a namespace it still opens a UDP socket towards a public DNS address to probe
+IPv6, sending nothing: seen with strace). Checks:
 
 - the page loads with no console error, no uncaught exception, no log entry of level
   error (a refused load under the page's security policy is one) and no network request
@@ -20,19 +22,18 @@ writes a picture of the page (the top, then the gallery filtered to failures).
 """
 
 import argparse
-import asyncio
 import base64
 import json
 import os
 import pathlib
+import queue
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
-import urllib.request
-
-import websockets
 
 FLAGS = [
     "--headless=new",
@@ -49,8 +50,7 @@ FLAGS = [
     "--disable-client-side-phishing-detection",
     "--metrics-recording-only",
     "--host-resolver-rules=MAP * ~NOTFOUND",
-    "--remote-debugging-address=127.0.0.1",
-    "--remote-debugging-port=0",
+    "--remote-debugging-pipe",
     "--window-size=1400,1000",
 ]
 
@@ -65,134 +65,170 @@ def markdown_rows(md):
     return rows
 
 
-class Page:
-    def __init__(self, ws):
-        self.ws = ws
-        self.next_id = 0
+class Browser:
+    """Chromium driven over its DevTools pipe (fd 3 in, fd 4 out, NUL-terminated JSON)."""
+
+    def __init__(self, binary, profile):
+        to_r, to_w = os.pipe()
+        from_r, from_w = os.pipe()
+        # Give the child fds 3 and 4 from copies above them, whatever numbers the pipes got.
+        hi_r, hi_w = os.dup(to_r), os.dup(from_w)
+        while min(hi_r, hi_w) <= 4:
+            hi_r, hi_w = os.dup(hi_r), os.dup(hi_w)
+
+        def fds():
+            os.dup2(hi_r, 3)
+            os.dup2(hi_w, 4)
+
+        cmd = [binary, *FLAGS, f"--user-data-dir={profile}", "about:blank"]
+        # A network namespace of its own (root, `unshare`): nothing the browser does can
+        # leave the machine, not even its IPv6 reachability probe.
+        self.isolated = bool(shutil.which("unshare")) and subprocess.run(
+            ["unshare", "--net", "true"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        ).returncode == 0
+        if self.isolated:
+            cmd = ["unshare", "--net", "--", *cmd]
+        self.proc = subprocess.Popen(
+            cmd, preexec_fn=fds, pass_fds=(3, 4), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
+        for fd in (to_r, from_w, hi_r, hi_w):
+            os.close(fd)
+        self.out = os.fdopen(to_w, "wb", buffering=0)
+        self.inbox = queue.Queue()
         self.events = []
-        self.replies = {}
+        self.next_id = 0
+        self.session = None
+        threading.Thread(target=self._read, args=(os.fdopen(from_r, "rb", buffering=0),), daemon=True).start()
 
-    async def pump(self):
-        async for raw in self.ws:
-            m = json.loads(raw)
-            if "id" in m:
-                self.replies[m["id"]] = m
-            else:
-                self.events.append(m)
+    def _read(self, f):
+        buf = b""
+        while True:
+            chunk = f.read(1 << 16)
+            if not chunk:
+                return
+            buf += chunk
+            while b"\0" in buf:
+                raw, buf = buf.split(b"\0", 1)
+                self.inbox.put(json.loads(raw))
 
-    async def call(self, method, **params):
+    def call(self, method, session=True, **params):
         self.next_id += 1
         i = self.next_id
-        await self.ws.send(json.dumps({"id": i, "method": method, "params": params}))
-        for _ in range(3000):
-            if i in self.replies:
-                r = self.replies.pop(i)
+        m = {"id": i, "method": method, "params": params}
+        if session and self.session:
+            m["sessionId"] = self.session
+        self.out.write(json.dumps(m).encode() + b"\0")
+        deadline = time.time() + 60
+        while time.time() < deadline:
+            try:
+                r = self.inbox.get(timeout=1)
+            except queue.Empty:
+                if self.proc.poll() is not None:
+                    raise RuntimeError(f"chromium exited with {self.proc.returncode}")
+                continue
+            if r.get("id") == i:
                 if "error" in r:
                     raise RuntimeError(f"{method}: {r['error']}")
                 return r["result"]
-            await asyncio.sleep(0.01)
+            if "method" in r:
+                self.events.append(r)
         raise TimeoutError(method)
 
-    async def js(self, expr):
-        r = await self.call("Runtime.evaluate", expression=expr, returnByValue=True, awaitPromise=True)
+    def js(self, expr):
+        r = self.call("Runtime.evaluate", expression=expr, returnByValue=True, awaitPromise=True)
         if "exceptionDetails" in r:
             raise RuntimeError(f"{expr}: {r['exceptionDetails']}")
         return r["result"].get("value")
 
-    async def wait_event(self, name, timeout_s=60):
-        t0 = time.time()
-        while time.time() - t0 < timeout_s:
+    def wait_event(self, name, timeout_s=60):
+        deadline = time.time() + timeout_s
+        while time.time() < deadline:
             if any(e["method"] == name for e in self.events):
                 return
-            await asyncio.sleep(0.05)
+            try:
+                r = self.inbox.get(timeout=0.2)
+                if "method" in r:
+                    self.events.append(r)
+            except queue.Empty:
+                pass
         raise TimeoutError(name)
 
-
-def start_chromium(binary, profile):
-    proc = subprocess.Popen(
-        [binary, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    port_file = pathlib.Path(profile) / "DevToolsActivePort"
-    for _ in range(600):
-        if port_file.exists() and port_file.read_text().strip():
-            return proc, int(port_file.read_text().split()[0])
-        if proc.poll() is not None:
-            raise RuntimeError(f"chromium exited with {proc.returncode}")
-        time.sleep(0.05)
-    raise TimeoutError("chromium did not open its DevTools port")
+    def close(self):
+        try:
+            self.call("Browser.close", session=False)
+        except Exception:
+            pass
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
 
 
-async def check(args, port):
-    with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as r:
-        targets = json.load(r)
-    target = next(t for t in targets if t.get("type") == "page")
+def check(args, b):
+    target = b.call("Target.createTarget", session=False, url="about:blank")["targetId"]
+    b.session = b.call("Target.attachToTarget", session=False, targetId=target, flatten=True)["sessionId"]
     url = pathlib.Path(args.html).resolve().as_uri()
-    async with websockets.connect(target["webSocketDebuggerUrl"], max_size=None) as ws:
-        p = Page(ws)
-        pump = asyncio.create_task(p.pump())
-        for domain in ["Runtime", "Log", "Network", "Page"]:
-            await p.call(f"{domain}.enable")
-        await p.call("Emulation.setDeviceMetricsOverride", width=1400, height=1000, deviceScaleFactor=1, mobile=False)
-        p.events.clear()
-        await p.call("Page.navigate", url=url)
-        await p.wait_event("Page.loadEventFired")
-        await asyncio.sleep(0.3)
-        errors = []
-        requests = []
-        for e in p.events:
-            m, prm = e["method"], e.get("params", {})
-            if m == "Runtime.consoleAPICalled" and prm.get("type") in ("error", "assert"):
-                errors.append("console: " + " ".join(str(a.get("value", a.get("description"))) for a in prm["args"]))
-            elif m == "Runtime.exceptionThrown":
-                errors.append("exception: " + json.dumps(prm.get("exceptionDetails", {}))[:300])
-            elif m == "Log.entryAdded" and prm["entry"].get("level") == "error":
-                errors.append("log: " + prm["entry"].get("text", ""))
-            elif m == "Network.requestWillBeSent":
-                requests.append(prm["request"]["url"])
-        outside = [u for u in requests if u != url and not u.startswith("data:")]
-        page_rows = await p.js(
-            "Array.from(document.querySelectorAll('table.results tr')).map(r => "
-            "Array.from(r.children).map(c => c.textContent.trim()))"
-        )
-        md_rows = markdown_rows(pathlib.Path(args.markdown).read_text())
-        missing = [r for r in md_rows if r not in page_rows]
-        cards = await p.js(
-            "Array.from(document.querySelectorAll('#gallery .card')).map(c => ({id: c.id, outcome: c.dataset.outcome, "
-            "images: Array.from(c.querySelectorAll('img')).map(i => i.complete && i.naturalWidth > 0)}))"
-        )
-        failed = [c for c in cards if c["outcome"] == "failed"]
-        unpictured = [c["id"] for c in failed if len(c["images"]) != 2 or not all(c["images"])]
-        shots = []
-        if args.screenshot:
-            shots.append(await p.call("Page.captureScreenshot", format="png"))
-        filters = {}
-        for outcome in ["held", "failed"]:
-            visible = await p.js(
-                f"(() => {{ const s = document.getElementById('filter-outcome'); s.value = '{outcome}'; "
-                "s.dispatchEvent(new Event('change')); "
-                "return Array.from(document.querySelectorAll('#gallery .card')).filter(c => !c.hidden && "
-                "c.offsetParent !== null).map(c => c.dataset.outcome); })()"
-            )
-            shown = int(await p.js("document.getElementById('shown').textContent"))
-            want = sum(1 for c in cards if c["outcome"] == outcome)
-            filters[outcome] = {
-                "visible": len(visible),
-                "want": want,
-                "others_visible": sum(1 for v in visible if v != outcome),
-                "counter": shown,
-            }
-            if outcome == "failed" and args.screenshot:
-                await p.js("document.getElementById('filters').scrollIntoView()")
-                await asyncio.sleep(0.2)
-                shots.append(await p.call("Page.captureScreenshot", format="png"))
-        pump.cancel()
+    for domain in ["Runtime", "Log", "Network", "Page"]:
+        b.call(f"{domain}.enable")
+    b.call("Emulation.setDeviceMetricsOverride", width=1400, height=1000, deviceScaleFactor=1, mobile=False)
+    b.events.clear()
+    b.call("Page.navigate", url=url)
+    b.wait_event("Page.loadEventFired")
+    time.sleep(0.3)
+    b.js("1")  # takes in the events sent meanwhile
+    errors = []
+    requests = []
+    for e in b.events:
+        m, prm = e["method"], e.get("params", {})
+        if m == "Runtime.consoleAPICalled" and prm.get("type") in ("error", "assert"):
+            errors.append("console: " + " ".join(str(a.get("value", a.get("description"))) for a in prm["args"]))
+        elif m == "Runtime.exceptionThrown":
+            errors.append("exception: " + json.dumps(prm.get("exceptionDetails", {}))[:300])
+        elif m == "Log.entryAdded" and prm["entry"].get("level") == "error":
+            errors.append("log: " + prm["entry"].get("text", ""))
+        elif m == "Network.requestWillBeSent":
+            requests.append(prm["request"]["url"])
+    outside = [u for u in requests if u != url and not u.startswith("data:")]
+    page_rows = b.js(
+        "Array.from(document.querySelectorAll('table.results tr')).map(r => "
+        "Array.from(r.children).map(c => c.textContent.trim()))"
+    )
+    md_rows = markdown_rows(pathlib.Path(args.markdown).read_text())
+    missing = [r for r in md_rows if r not in page_rows]
+    cards = b.js(
+        "Array.from(document.querySelectorAll('#gallery .card')).map(c => ({id: c.id, outcome: c.dataset.outcome, "
+        "images: Array.from(c.querySelectorAll('img')).map(i => i.complete && i.naturalWidth > 0)}))"
+    )
+    failed = [c for c in cards if c["outcome"] == "failed"]
+    unpictured = [c["id"] for c in failed if len(c["images"]) != 2 or not all(c["images"])]
+    shots = []
     if args.screenshot:
-        for k, s in enumerate(shots):
-            out = args.screenshot if k == 0 else re.sub(r"(\.png)?$", f"-{k}.png", args.screenshot, count=1)
-            pathlib.Path(out).write_bytes(base64.b64decode(s["data"]))
+        shots.append(b.call("Page.captureScreenshot", format="png"))
+    filters = {}
+    for outcome in ["held", "failed"]:
+        visible = b.js(
+            f"(() => {{ const s = document.getElementById('filter-outcome'); s.value = '{outcome}'; "
+            "s.dispatchEvent(new Event('change')); "
+            "return Array.from(document.querySelectorAll('#gallery .card')).filter(c => !c.hidden && "
+            "c.offsetParent !== null).map(c => c.dataset.outcome); })()"
+        )
+        shown = int(b.js("document.getElementById('shown').textContent"))
+        want = sum(1 for c in cards if c["outcome"] == outcome)
+        filters[outcome] = {
+            "visible": len(visible),
+            "want": want,
+            "others_visible": sum(1 for v in visible if v != outcome),
+            "counter": shown,
+        }
+        if outcome == "failed" and args.screenshot:
+            b.js("document.getElementById('filters').scrollIntoView()")
+            time.sleep(0.2)
+            shots.append(b.call("Page.captureScreenshot", format="png"))
+    for k, s in enumerate(shots):
+        out = args.screenshot if k == 0 else re.sub(r"(\.png)?$", f"-{k}.png", args.screenshot, count=1)
+        pathlib.Path(out).write_bytes(base64.b64decode(s["data"]))
     report = {
+        "own_network_namespace": b.isolated,
         "errors": errors,
         "requests": len(requests),
         "outside_requests": outside,
@@ -224,15 +260,11 @@ def main():
     ap.add_argument("--screenshot")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="glint-chromium-") as profile:
-        proc, port = start_chromium(args.chromium, profile)
+        b = Browser(args.chromium, profile)
         try:
-            ok, report = asyncio.run(check(args, port))
+            ok, report = check(args, b)
         finally:
-            proc.terminate()
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            b.close()
     print(json.dumps(report))
     sys.exit(0 if ok else 1)
 

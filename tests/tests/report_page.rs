@@ -3,8 +3,11 @@
 //! report written twice, once with its pictures from the recording and once rendered
 //! again from the seeds (no recording given): both pages must show the same pictures,
 //! byte for byte, and a card with both pictures for every failed attempt. Then, where
-//! `GLINT_PYTHON` is set and Chromium is installed (CI installs it), the page is opened in
-//! headless Chromium (`scripts/check_report.py`): no console error, no network request,
+//! Chromium and a Python 3 are installed (`GLINT_CHROMIUM`, `GLINT_PYTHON`, else
+//! `chromium` and `python3` on the path; CI installs Chromium), the page is opened in
+//! headless Chromium (`scripts/check_report.py`, the standard library only, Chromium on
+//! its DevTools pipe in a network namespace of its own where one can be made): no console
+//! error, no network request,
 //! every table row of the Markdown report in the page, every failed attempt's pictures
 //! decoded, and the outcome filter hiding the other cards; elsewhere that part says
 //! SKIPPED.
@@ -58,13 +61,13 @@ fn report(db: &str, out: &Path, recording: Option<&Path>) {
     wait_ok(glint(BIN, &args), "glint experiment report");
 }
 
-/// Chromium: `GLINT_CHROMIUM`, else `chromium` or `chromium-browser` on the path.
-fn chromium() -> Option<PathBuf> {
-    if let Some(c) = std::env::var_os("GLINT_CHROMIUM") {
+/// A program: the variable `var`, else the first of `names` on the path.
+fn program(var: &str, names: &[&str]) -> Option<PathBuf> {
+    if let Some(c) = std::env::var_os(var) {
         return Some(PathBuf::from(c));
     }
     let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path).flat_map(|d| [d.join("chromium"), d.join("chromium-browser")]).find(|p| p.is_file())
+    std::env::split_paths(&path).flat_map(|d| names.iter().map(move |n| d.join(n))).find(|p| p.is_file())
 }
 
 #[test]
@@ -118,8 +121,9 @@ fn the_page_shows_every_failure_pictured_alike_from_the_recording_and_from_the_s
         a.len()
     );
 
-    let (Some(python), Some(browser)) = (std::env::var_os("GLINT_PYTHON"), chromium()) else {
-        eprintln!("GLINT_PYTHON or Chromium absent: the headless-browser check of report.html SKIPPED (CI runs it)");
+    let python = program("GLINT_PYTHON", &["python3"]);
+    let (Some(python), Some(browser)) = (python, program("GLINT_CHROMIUM", &["chromium", "chromium-browser"])) else {
+        eprintln!("Chromium or Python 3 absent: the headless-browser check of report.html SKIPPED (CI runs it)");
         return;
     };
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scripts/check_report.py");
