@@ -176,19 +176,6 @@ def check(args, b):
     b.wait_event("Page.loadEventFired")
     time.sleep(0.3)
     b.js("1")  # takes in the events sent meanwhile
-    errors = []
-    requests = []
-    for e in b.events:
-        m, prm = e["method"], e.get("params", {})
-        if m == "Runtime.consoleAPICalled" and prm.get("type") in ("error", "assert"):
-            errors.append("console: " + " ".join(str(a.get("value", a.get("description"))) for a in prm["args"]))
-        elif m == "Runtime.exceptionThrown":
-            errors.append("exception: " + json.dumps(prm.get("exceptionDetails", {}))[:300])
-        elif m == "Log.entryAdded" and prm["entry"].get("level") == "error":
-            errors.append("log: " + prm["entry"].get("text", ""))
-        elif m == "Network.requestWillBeSent":
-            requests.append(prm["request"]["url"])
-    outside = [u for u in requests if u != url and not u.startswith("data:")]
     page_rows = b.js(
         "Array.from(document.querySelectorAll('table.results tr')).map(r => "
         "Array.from(r.children).map(c => c.textContent.trim()))"
@@ -224,6 +211,20 @@ def check(args, b):
             b.js("document.getElementById('filters').scrollIntoView()")
             time.sleep(0.2)
             shots.append(b.call("Page.captureScreenshot", format="png"))
+    b.js("1")  # takes in the events sent meanwhile
+    errors = []
+    requests = []
+    for e in b.events:
+        m, prm = e["method"], e.get("params", {})
+        if m == "Runtime.consoleAPICalled" and prm.get("type") in ("error", "assert"):
+            errors.append("console: " + " ".join(str(a.get("value", a.get("description"))) for a in prm["args"]))
+        elif m == "Runtime.exceptionThrown":
+            errors.append("exception: " + json.dumps(prm.get("exceptionDetails", {}))[:300])
+        elif m == "Log.entryAdded" and prm["entry"].get("level") == "error":
+            errors.append("log: " + prm["entry"].get("text", ""))
+        elif m == "Network.requestWillBeSent":
+            requests.append(prm["request"]["url"])
+    outside = [u for u in requests if u != url and not u.startswith("data:")]
     for k, s in enumerate(shots):
         out = args.screenshot if k == 0 else re.sub(r"(\.png)?$", f"-{k}.png", args.screenshot, count=1)
         pathlib.Path(out).write_bytes(base64.b64decode(s["data"]))
