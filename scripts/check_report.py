@@ -27,7 +27,6 @@ import json
 import os
 import pathlib
 import queue
-import re
 import shutil
 import subprocess
 import sys
@@ -189,8 +188,10 @@ def check(args, b):
     failed = [c for c in cards if c["outcome"] == "failed"]
     unpictured = [c["id"] for c in failed if len(c["images"]) != 2 or not all(c["images"])]
     shots = []
+    # A .jpg name gives JPEG pictures (smaller), any other PNG.
+    kind = {"format": "jpeg", "quality": 85} if (args.screenshot or "").endswith(".jpg") else {"format": "png"}
     if args.screenshot:
-        shots.append(b.call("Page.captureScreenshot", format="png"))
+        shots.append(b.call("Page.captureScreenshot", **kind))
     filters = {}
     for outcome in ["held", "failed"]:
         visible = b.js(
@@ -208,9 +209,15 @@ def check(args, b):
             "counter": shown,
         }
         if outcome == "failed" and args.screenshot:
+            for f in args.show:
+                facet, value = f.split("=", 1)
+                b.js(
+                    f"(() => {{ const s = document.getElementById({json.dumps('filter-' + facet)}); "
+                    f"s.value = {json.dumps(value)}; s.dispatchEvent(new Event('change')); }})()"
+                )
             b.js("document.getElementById('filters').scrollIntoView()")
             time.sleep(0.2)
-            shots.append(b.call("Page.captureScreenshot", format="png"))
+            shots.append(b.call("Page.captureScreenshot", **kind))
     b.js("1")  # takes in the events sent meanwhile
     errors = []
     requests = []
@@ -226,7 +233,8 @@ def check(args, b):
             requests.append(prm["request"]["url"])
     outside = [u for u in requests if u != url and not u.startswith("data:")]
     for k, s in enumerate(shots):
-        out = args.screenshot if k == 0 else re.sub(r"(\.png)?$", f"-{k}.png", args.screenshot, count=1)
+        stem, ext = os.path.splitext(args.screenshot)
+        out = args.screenshot if k == 0 else f"{stem}-{k}{ext}"
         pathlib.Path(out).write_bytes(base64.b64decode(s["data"]))
     report = {
         "own_network_namespace": b.isolated,
@@ -259,6 +267,9 @@ def main():
     ap.add_argument("--failed", type=int, help="failed attempts the database holds")
     ap.add_argument("--chromium", default=os.environ.get("GLINT_CHROMIUM", "chromium"))
     ap.add_argument("--screenshot")
+    ap.add_argument(
+        "--show", action="append", default=[], help="FACET=VALUE: also filtered so for the failures' screenshot"
+    )
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="glint-chromium-") as profile:
         b = Browser(args.chromium, profile)
