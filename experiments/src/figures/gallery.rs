@@ -13,6 +13,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use image::{Rgb, RgbImage};
 use nalgebra::{Point3, Vector3};
+use rayon::prelude::*;
 
 use glint_arm::ArmSim;
 use glint_camera::Renderer;
@@ -75,15 +76,20 @@ pub struct Shot {
     pub whole: bool,
 }
 
-/// The attempts a gallery shows (indices into `rows`): every failure, the first
-/// `max_failures` of them, and [`SUCCESS_SAMPLE`] successes evenly spaced; and how many
-/// failures were left out.
+/// `n` of `v` evenly spaced (all of it when it has no more).
+fn spread(v: &[usize], n: usize) -> Vec<usize> {
+    if v.len() <= n { v.to_vec() } else { (0..n).map(|k| v[k * v.len() / n]).collect() }
+}
+
+/// The attempts a gallery shows (indices into `rows`, in record order): every failure
+/// (`max_failures` of them evenly spaced where there are more) and [`SUCCESS_SAMPLE`]
+/// successes evenly spaced; and how many failures were left out.
 pub fn chosen(rows: &[AttemptRow], max_failures: usize) -> (Vec<usize>, usize) {
     let failed: Vec<usize> = (0..rows.len()).filter(|&i| !rows[i].success).collect();
     let held: Vec<usize> = (0..rows.len()).filter(|&i| rows[i].success).collect();
-    let step = held.len().div_ceil(SUCCESS_SAMPLE).max(1);
     let left_out = failed.len().saturating_sub(max_failures);
-    let mut out: Vec<usize> = failed.into_iter().take(max_failures).chain(held.into_iter().step_by(step)).collect();
+    let mut out = spread(&failed, max_failures);
+    out.extend(spread(&held, SUCCESS_SAMPLE));
     out.sort_unstable();
     (out, left_out)
 }
@@ -233,7 +239,10 @@ pub fn render_again(
     Ok(renderer.frame(&render, lighting, plan.seed, scene.seed, 0))
 }
 
-/// The pictures of every attempt in `want` that `have` lacks, rendered again.
+/// The pictures of every attempt in `want` that `have` lacks, rendered again (attempts
+/// side by side: each its own scene, so the same bytes whatever the thread count). An
+/// attempt that cannot be rendered (a catalogue without its objects, say) is left without
+/// a picture; the reasons are returned.
 pub fn rendered(
     cfg: &CellConfig,
     e: &Experiment,
@@ -241,7 +250,7 @@ pub fn rendered(
     want: &HashMap<AttemptId, &AttemptRow>,
     have: &mut HashMap<AttemptId, Shot>,
     jaw_m: f64,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Vec<String>> {
     let mut plans: Vec<(AttemptId, AttemptPlan)> = Vec::new();
     crate::runner::work::rebuild(e, rows, |r, plan| {
         let id = (r.key.clone(), r.attempt);
@@ -250,20 +259,34 @@ pub fn rendered(
         }
     })?;
     if plans.is_empty() {
-        return Ok(());
+        return Ok(Vec::new());
     }
     let home = Planner::new(cfg)?.home;
     let renderer = Renderer::new(cfg)?;
     let bar = crate::work::bar(plans.len() as u64, &format!("{}: frames rendered again", e.name));
-    for (id, plan) in plans {
-        let row = want[&id];
-        let frame = render_again(cfg, &home, &renderer, &plan, &id.0.lighting)
-            .with_context(|| format!("rendering {} attempt {} again", id.0, id.1))?;
-        have.insert(id, shot(&frame, row.grasp.as_ref(), row.success, jaw_m, Source::Rendered)?);
-        bar.inc(1);
-    }
+    let shots: Vec<(AttemptId, anyhow::Result<Shot>)> = plans
+        .into_par_iter()
+        .map(|(id, plan)| {
+            let row = want[&id];
+            let s = render_again(cfg, &home, &renderer, &plan, &id.0.lighting)
+                .and_then(|frame| shot(&frame, row.grasp.as_ref(), row.success, jaw_m, Source::Rendered));
+            bar.inc(1);
+            (id, s)
+        })
+        .collect();
     bar.finish_and_clear();
-    Ok(())
+    let mut failed = Vec::new();
+    for (id, s) in shots {
+        match s {
+            Ok(s) => {
+                have.insert(id, s);
+            }
+            Err(err) => {
+                failed.push(format!("{} attempt {}: no picture, rendering it again failed: {err:#}", id.0, id.1))
+            }
+        }
+    }
+    Ok(failed)
 }
 
 /// Where a report's pictures come from.
@@ -278,12 +301,13 @@ pub struct Pictures<'a> {
 }
 
 /// An experiment's gallery: the attempts shown (indices into its rows), their pictures,
-/// and how many failures were left out.
+/// how many failures were left out, and why an attempt shown has no picture.
 #[derive(Debug, Default)]
 pub struct Gallery {
     pub shown: Vec<usize>,
     pub shots: HashMap<AttemptId, Shot>,
     pub left_out: usize,
+    pub unpictured: Vec<String>,
 }
 
 /// The gallery of experiment `e`: pictures from the recording where it has the attempt,
@@ -294,8 +318,8 @@ pub fn gallery(p: &Pictures, e: &Experiment, rows: &[AttemptRow]) -> anyhow::Res
         shown.iter().map(|&i| ((rows[i].key.clone(), rows[i].attempt), &rows[i])).collect();
     let jaw_m = glint_shared::robot::Sawyer::load()?.max_grasp_width_m();
     let mut shots = recorded(p.recordings, &e.name, &want, jaw_m)?;
-    rendered(p.cfg, e, rows, &want, &mut shots, jaw_m)?;
-    Ok(Gallery { shown, shots, left_out })
+    let unpictured = rendered(p.cfg, e, rows, &want, &mut shots, jaw_m)?;
+    Ok(Gallery { shown, shots, left_out, unpictured })
 }
 
 #[cfg(test)]
@@ -391,10 +415,12 @@ mod tests {
         let (all, left) = chosen(&rows, usize::MAX);
         assert_eq!(left, 0);
         assert_eq!(all.iter().filter(|&&i| !rows[i].success).count(), 10);
-        let held = all.iter().filter(|&&i| rows[i].success).count();
-        assert!((SUCCESS_SAMPLE - 4..=SUCCESS_SAMPLE).contains(&held), "{held}");
+        assert_eq!(all.iter().filter(|&&i| rows[i].success).count(), SUCCESS_SAMPLE);
+        // Four failures of ten, spread over the records (0, 22, 55, 77: every method of
+        // a long experiment gets its share), six left out.
         let (some, left) = chosen(&rows, 4);
-        assert_eq!((some.iter().filter(|&&i| !rows[i].success).count(), left), (4, 6));
+        let failed: Vec<usize> = some.into_iter().filter(|&i| !rows[i].success).collect();
+        assert_eq!((failed, left), (vec![0, 22, 55, 77], 6));
         assert_eq!(SUCCESS_SAMPLE, 24);
     }
 }

@@ -164,7 +164,7 @@ fn card(c: &Card) -> anyhow::Result<String> {
                 data_uri(&s.depth, false)?
             );
         }
-        None => o.push_str("<p class=\"nopic\">no picture: the attempt's frame is in no recording given</p>"),
+        None => o.push_str("<p class=\"nopic\">no picture (the notes above say why)</p>"),
     }
     let object = r.held_object.as_deref().or(r.target.as_deref()).map_or(String::new(), |o| format!(" · {}", esc(o)));
     let p = r.predicted.map_or("-".into(), |p| format!("{p:.2}"));

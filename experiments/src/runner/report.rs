@@ -368,6 +368,7 @@ impl Written {
                 self.experiment.name, self.gallery.left_out
             ));
         }
+        n.extend(self.gallery.unpictured.iter().cloned());
         n
     }
 }
