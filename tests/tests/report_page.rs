@@ -1,7 +1,7 @@
 //! `report.html` as a reader gets it: a recorded clutter experiment (fc-gqcnn on
 //! transparent and on opaque objects, so that some attempts fail and some hold), its
 //! report written twice, once with its pictures from the recording and once rendered
-//! again from the seeds (no recording given): both pages must show the same pictures,
+//! again from the seeds (no recording given; on one thread): both pages must show the same pictures,
 //! byte for byte, and a card with both pictures for every failed attempt. Then, where
 //! Chromium and a Python 3 are installed (`GLINT_CHROMIUM`, `GLINT_PYTHON`, else
 //! `chromium` and `python3` on the path; CI installs Chromium), the page is opened in
@@ -53,12 +53,17 @@ fn cards(page: &str) -> BTreeMap<String, (Vec<String>, String)> {
     out
 }
 
+/// `glint experiment report`, with the pictures from `recording`, or rendered again on
+/// one thread (the cell rendered on every core: the same bytes whatever the count).
 fn report(db: &str, out: &Path, recording: Option<&Path>) {
-    let mut args = vec!["experiment", "report", db, "--out", out.to_str().expect("utf-8")];
-    if let Some(r) = recording {
-        args.extend(["--recording", r.to_str().expect("utf-8")]);
-    }
-    wait_ok(glint(BIN, &args), "glint experiment report");
+    let mut c = Command::new(BIN);
+    c.arg("--config").arg(glint_tests::cell_toml()).args(["experiment", "report", db, "--out"]).arg(out);
+    match recording {
+        Some(r) => c.arg("--recording").arg(r),
+        None => c.env("RAYON_NUM_THREADS", "1"),
+    };
+    let out = c.output().expect("glint experiment report");
+    assert!(out.status.success(), "glint experiment report: {}", String::from_utf8_lossy(&out.stderr));
 }
 
 /// A program: the variable `var`, else the first of `names` on the path.
