@@ -1,7 +1,7 @@
 //! `report.html` as a reader gets it: a recorded clutter experiment (fc-gqcnn on
 //! transparent and on opaque objects, so that some attempts fail and some hold), its
-//! report written twice, once with its pictures from the recording and once rendered
-//! again from the seeds (no recording given; on one thread): both pages must show the same pictures,
+//! report written twice, once with its pictures from the recording (which the database
+//! names) and once rendered again from the seeds (`--render-again`, on one thread): both pages must show the same pictures,
 //! byte for byte, and a card with both pictures for every failed attempt. Then, where
 //! Chromium and a Python 3 are installed (`GLINT_CHROMIUM`, `GLINT_PYTHON`, else
 //! `chromium` and `python3` on the path; CI installs Chromium), the page is opened in
@@ -53,17 +53,18 @@ fn cards(page: &str) -> BTreeMap<String, (Vec<String>, String)> {
     out
 }
 
-/// `glint experiment report`, with the pictures from `recording`, or rendered again on
-/// one thread (the cell rendered on every core: the same bytes whatever the count).
-fn report(db: &str, out: &Path, recording: Option<&Path>) {
+/// `glint experiment report`: the pictures from the recording the database names, or
+/// (`again`) rendered again on one thread (the cell rendered on every core: the same
+/// bytes whatever the count); what it printed.
+fn report(db: &str, out: &Path, again: bool) -> String {
     let mut c = Command::new(BIN);
     c.arg("--config").arg(glint_tests::cell_toml()).args(["experiment", "report", db, "--out"]).arg(out);
-    match recording {
-        Some(r) => c.arg("--recording").arg(r),
-        None => c.env("RAYON_NUM_THREADS", "1"),
-    };
+    if again {
+        c.arg("--render-again").env("RAYON_NUM_THREADS", "1");
+    }
     let out = c.output().expect("glint experiment report");
     assert!(out.status.success(), "glint experiment report: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).to_string()
 }
 
 /// A program: the variable `var`, else the first of `names` on the path.
@@ -104,8 +105,9 @@ fn the_page_shows_every_failure_pictured_alike_from_the_recording_and_from_the_s
     assert!(!failed.is_empty() && held > 0, "{} attempts, {} failed: the page needs both", rows.len(), failed.len());
 
     let (from_rec, from_seed) = (d.join("from-recording"), d.join("from-seed"));
-    report(db_s, &from_rec, Some(&rec));
-    report(db_s, &from_seed, None);
+    let said = report(db_s, &from_rec, false);
+    assert!(said.contains(&format!("pictures from the recording in {}", rec.display())), "{said}");
+    report(db_s, &from_seed, true);
     let page = |dir: &Path| std::fs::read_to_string(dir.join("pictured.html")).expect("the page");
     let (a, b) = (cards(&page(&from_rec)), cards(&page(&from_seed)));
     // Every failure has a card with its two pictures (colour, depth), from where it says.

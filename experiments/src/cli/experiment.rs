@@ -49,8 +49,13 @@ pub struct ReportArgs {
     pub out: PathBuf,
     /// The run's recording (its files in order, or a folder of them): the gallery's
     /// pictures come from it; an attempt it lacks is rendered again from its seed.
-    #[arg(long, num_args = 1..)]
+    /// Default: the folders the database's runs were recorded into (`--record`), where
+    /// they still are.
+    #[arg(long, num_args = 1.., conflicts_with = "render_again")]
     pub recording: Vec<PathBuf>,
+    /// Render every picture again from its attempt's seed, whatever was recorded.
+    #[arg(long)]
+    pub render_again: bool,
     /// Failed attempts shown in the page's gallery at most.
     #[arg(long, default_value_t = crate::figures::gallery::GALLERY_MAX)]
     pub gallery_max: usize,
@@ -121,8 +126,13 @@ pub async fn run(cfg: &mut CellConfig, cmd: ExperimentCmd, router_given: bool) -
             crate::runner::run_file(cfg, &file, db.as_deref(), how, record.as_deref()).await?;
             true
         }
-        ExperimentCmd::Report(ReportArgs { experiment, out, recording, gallery_max }) => {
+        ExperimentCmd::Report(ReportArgs { experiment, out, recording, render_again, gallery_max }) => {
             let db = crate::runner::report::resolve_db(&experiment);
+            let recording = match (render_again, recording.is_empty()) {
+                (true, _) => Vec::new(),
+                (false, false) => recording,
+                (false, true) => crate::runner::report::recorded_into(&db)?,
+            };
             let recordings = crate::cell::replay::mcap_files(&recording)?;
             let pics = crate::figures::gallery::Pictures { cfg, recordings: &recordings, max_failures: gallery_max };
             let w = crate::runner::report::write(&db, &out, &pics)?;

@@ -113,7 +113,10 @@ pub async fn execute(
         Cells::Attach => None,
     };
     let recorder = match record {
-        Some(dir) => Some(crate::cell::record::Background::start(cfg, dir, true).await?),
+        Some(dir) => {
+            store.lock().map_err(|_| anyhow::anyhow!("store poisoned"))?.note_recording(dir)?;
+            Some(crate::cell::record::Background::start(cfg, dir, true).await?)
+        }
         None => None,
     };
     let session = glint_shared::bus::open_client(&cfg.zenoh, Duration::from_secs(10)).await.context("the runner")?;

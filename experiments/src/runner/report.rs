@@ -385,6 +385,25 @@ pub fn page(title: &str, head: Option<&str>, w: &[Written], tail: Option<&str>) 
     html::page(title, &parts, &cards, &notes)
 }
 
+/// The folders database `db`'s runs were recorded into that still hold a recording (one
+/// that is gone is said, and its pictures are rendered again).
+pub fn recorded_into(db: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let (store, _) = Store::open_read(db)?;
+    let mut out = Vec::new();
+    for dir in store.recordings()? {
+        let has = std::fs::read_dir(&dir)
+            .map(|d| d.filter_map(Result::ok).any(|f| f.path().extension().is_some_and(|x| x == "mcap")))
+            .unwrap_or(false);
+        if has {
+            println!("pictures from the recording in {}", dir.display());
+            out.push(dir);
+        } else {
+            println!("the recording in {} is gone: its pictures are rendered again", dir.display());
+        }
+    }
+    Ok(out)
+}
+
 /// Writes `<out>/<name>.md`, `.csv`, `.png` and `.html` (the page, with the gallery of
 /// attempts `pics` gives); returns what it wrote.
 pub fn write(db: &Path, out: &Path, pics: &Pictures) -> anyhow::Result<Written> {

@@ -48,6 +48,9 @@ CREATE TABLE IF NOT EXISTS attempts (
     wall_ms REAL NOT NULL,
     PRIMARY KEY (method, object_set, lighting, trial, attempt)
 );
+CREATE TABLE IF NOT EXISTS recordings (
+    dir TEXT PRIMARY KEY
+);
 CREATE TABLE IF NOT EXISTS incidents (
     id INTEGER PRIMARY KEY AUTOINCREMENT,
     cell TEXT NOT NULL,
@@ -257,6 +260,30 @@ impl Store {
         Ok(rows.collect::<Result<_, _>>()?)
     }
 
+    /// Notes that the run's messages are recorded (MCAP) into folder `dir` (made absolute),
+    /// for the report's pictures.
+    pub fn note_recording(&self, dir: &Path) -> anyhow::Result<()> {
+        let dir = std::path::absolute(dir).with_context(|| format!("the recording folder {}", dir.display()))?;
+        self.conn.execute("INSERT OR IGNORE INTO recordings (dir) VALUES (?1)", params![dir.to_string_lossy()])?;
+        Ok(())
+    }
+
+    /// The folders the runs of this database were recorded into, in the order noted
+    /// (none for a database of before they were noted).
+    pub fn recordings(&self) -> anyhow::Result<Vec<std::path::PathBuf>> {
+        let has = self.conn.query_row(
+            "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name = 'recordings'",
+            [],
+            |r| r.get::<_, i64>(0),
+        )?;
+        if has == 0 {
+            return Ok(Vec::new());
+        }
+        let mut st = self.conn.prepare("SELECT dir FROM recordings ORDER BY rowid")?;
+        let rows = st.query_map([], |r| r.get::<_, String>(0))?;
+        Ok(rows.map(|r| r.map(std::path::PathBuf::from)).collect::<Result<_, _>>()?)
+    }
+
     /// How many attempts are recorded.
     pub fn count(&self) -> anyhow::Result<usize> {
         Ok(self.conn.query_row("SELECT count(*) FROM attempts", [], |r| r.get::<_, i64>(0))? as usize)
@@ -365,6 +392,12 @@ mod tests {
         assert!(Store::open(&path, &renamed).is_err());
         let (_, back) = Store::open_read(&path).expect("read");
         assert_eq!(back, e);
+        // The recording folders of the runs, absolute, each once.
+        s.note_recording(Path::new("rec")).expect("note");
+        s.note_recording(&dir.join("other")).expect("note");
+        s.note_recording(Path::new("rec")).expect("again");
+        let cwd = std::env::current_dir().expect("cwd");
+        assert_eq!(s.recordings().expect("recordings"), vec![cwd.join("rec"), dir.join("other")]);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
