@@ -1,6 +1,7 @@
 //! The inference pass (`glint_perception::infer`) against burn's forward pass on the
 //! shipped networks and rendered frames: the score maps agree to about 1e-6 and the
-//! proposals' grasps are the same (the policy's choice, not only the maps).
+//! proposals' grasps are the same (the policy's choice, not only the maps); each short
+//! cut of a proposal chooses as the whole dense path does.
 
 use glint_perception::Policy;
 use glint_perception::heightmap::HeightMap;
@@ -65,6 +66,15 @@ fn the_shipped_networks_score_rendered_frames_as_burn_does() {
             if a.grasp.is_some() {
                 assert_eq!((a.pixel, a.quality), (b.pixel, b.quality), "{set}: {policy:?}");
             }
+            // RGB-ST's proposal (its network beside the height map) chooses as its dense
+            // scores through the policy do.
+            let dense = p.dense_of(&frame, &hm, glint_perception::Method::RgbSt).expect("dense");
+            let projection = glint_perception::Perception::projection(&frame);
+            let mut a = p.choose_dense(&hm, &dense, None, policy, projection);
+            let mut b = p.propose(&frame, "rgb-st", policy).expect("rgb-st");
+            a.header.stamp_ns = 0;
+            b.header.stamp_ns = 0;
+            assert_eq!(a, b, "{set}: {policy:?}: RGB-ST");
         }
     }
 }

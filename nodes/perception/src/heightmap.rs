@@ -54,6 +54,10 @@ pub struct HeightMap {
     pub valid: Vec<bool>,
 }
 
+/// Image rows a task of the height map's projection takes at least (each task keeps a
+/// map of its own: 480 rows make at most 15 of them).
+const ROWS_PER_BAND: usize = 32;
+
 impl HeightMap {
     pub fn at(&self, r: usize, c: usize) -> f32 {
         self.h[r * self.grid.cols + c]
@@ -96,30 +100,39 @@ impl HeightMap {
         let (w, hgt) = (k.width as usize, k.height as usize);
         check_depth(depth, k)?;
         let n = grid.rows * grid.cols;
-        // Each pixel's return and its cell, image rows in parallel (in order); then the top
-        // surface: the highest return in a cell (a maximum: the same in any order).
-        let hits: Vec<(usize, f32)> = (0..hgt)
+        // The top surface: the highest return in each cell, each band of image rows into a
+        // map of its own, then the bands' maps merged (a maximum: the same in any order, so
+        // the same map whatever the thread count).
+        let mut h = (0..hgt)
             .into_par_iter()
-            .flat_map_iter(|v| {
-                (0..w).filter_map(move |u| {
-                    let d = depth[v * w + u] as f64;
-                    if d <= 0.0 {
-                        return None;
+            .with_min_len(ROWS_PER_BAND)
+            .fold(
+                || vec![f32::NEG_INFINITY; n],
+                |mut h, v| {
+                    for u in 0..w {
+                        let d = depth[v * w + u] as f64;
+                        if d <= 0.0 {
+                            continue;
+                        }
+                        let p = pose * Point3::new((u as f64 - k.cx) * d / k.fx, (v as f64 - k.cy) * d / k.fy, d);
+                        let c = ((p.x - grid.x0) / grid.res).floor();
+                        let r = ((p.y - grid.y0) / grid.res).floor();
+                        if c < 0.0 || r < 0.0 || c >= grid.cols as f64 || r >= grid.rows as f64 {
+                            continue;
+                        }
+                        let i = r as usize * grid.cols + c as usize;
+                        h[i] = h[i].max(p.z as f32);
                     }
-                    let p = pose * Point3::new((u as f64 - k.cx) * d / k.fx, (v as f64 - k.cy) * d / k.fy, d);
-                    let c = ((p.x - grid.x0) / grid.res).floor();
-                    let r = ((p.y - grid.y0) / grid.res).floor();
-                    if c < 0.0 || r < 0.0 || c >= grid.cols as f64 || r >= grid.rows as f64 {
-                        return None;
-                    }
-                    Some((r as usize * grid.cols + c as usize, p.z as f32))
-                })
-            })
-            .collect();
-        let mut h = vec![f32::NEG_INFINITY; n];
-        for (i, z) in hits {
-            h[i] = h[i].max(z);
-        }
+                    h
+                },
+            )
+            .reduce(
+                || vec![f32::NEG_INFINITY; n],
+                |mut a, b| {
+                    a.iter_mut().zip(b).for_each(|(x, y)| *x = x.max(y));
+                    a
+                },
+            );
         if !h.iter().any(|x| x.is_finite()) {
             return Err(PerceptionError::BadFrame(
                 "no valid depth over the workspace (every pixel reads 0 or lies outside the grid)".into(),

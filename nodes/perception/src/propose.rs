@@ -263,18 +263,16 @@ impl Perception {
     /// Chooses a grasp in `frame` with `method` and `policy`.
     pub fn propose(&self, frame: &RgbdFrame, method: &str, policy: Policy) -> Result<Choice, PerceptionError> {
         let m = parse_method(method)?;
+        if m == Method::RgbSt {
+            return self.propose_rgb(frame, policy);
+        }
         // The height map, and for the methods that read colour the colour map beside it.
         let (hm, colour) = rayon::join(
             || HeightMap::from_frame(frame, &self.grid, None),
             || (m != Method::FcGqcnn).then(|| ColourMap::from_frame(frame, &self.grid)).transpose(),
         );
         let (hm, colour) = (hm?, colour?);
-        let pose = frame.camera_pose.to_isometry();
-        let project = |x: f64, y: f64, z: f64| {
-            let p = pose.inverse() * Point3::new(x, y, z);
-            let k = &frame.intrinsics;
-            ([k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy], p.z)
-        };
+        let project = Self::projection(frame);
         if m == Method::FcGqcnn {
             return Ok(self.choose(&hm, policy, project));
         }
@@ -283,6 +281,38 @@ impl Perception {
             None => self.dense_of(frame, &hm, m)?,
         };
         Ok(self.choose_dense(&hm, &dense, None, policy, project))
+    }
+
+    /// RGB-ST, whose network reads colour alone: the colour map first, then the network
+    /// beside the height map and the output cells' rays (the height map only places the
+    /// grasp), so the height map is off the critical path. The same grasp and map as the
+    /// other methods' order would give (`tests/tests/inference.rs`).
+    fn propose_rgb(&self, frame: &RgbdFrame, policy: Policy) -> Result<Choice, PerceptionError> {
+        let colour = ColourMap::from_frame(frame, &self.grid)?;
+        let student = self.student(Method::RgbSt)?;
+        let pose = frame.camera_pose.to_isometry();
+        let (oh, ow) = (crate::net::out_len(self.grid.rows), crate::net::out_len(self.grid.cols));
+        let (sp, placed) = rayon::join(
+            || student.score(&colour, None),
+            || -> Result<_, PerceptionError> {
+                let hm = HeightMap::from_frame(frame, &self.grid, None)?;
+                let cells = Rays::new(&hm, &pose).output_cells(oh, ow);
+                Ok((hm, cells))
+            },
+        );
+        let (sp, (hm, cells)) = (sp?, placed?);
+        let dense = Dense { oh, ow, z: vec![None; sp.len()], p: sp, rays: Some(cells) };
+        Ok(self.choose_dense(&hm, &dense, None, policy, Self::projection(frame)))
+    }
+
+    /// A world point's pixel and depth in `frame`'s camera.
+    pub fn projection(frame: &RgbdFrame) -> impl Fn(f64, f64, f64) -> ([f64; 2], f64) + '_ {
+        let pose = frame.camera_pose.to_isometry();
+        move |x: f64, y: f64, z: f64| {
+            let p = pose.inverse() * Point3::new(x, y, z);
+            let k = &frame.intrinsics;
+            ([k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy], p.z)
+        }
     }
 
     /// Refines a chosen grasp below the dense map's 4-cell (12 mm) stride and its grasp-height
