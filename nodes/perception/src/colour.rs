@@ -54,8 +54,7 @@ impl ColourMap {
                 if !(u >= 0.0 && v >= 0.0 && u <= (w - 1) as f64 && v <= (h - 1) as f64) {
                     continue;
                 }
-                let (u0, v0) =
-                    ((u.floor() as usize).min(w.saturating_sub(2)), (v.floor() as usize).min(h.saturating_sub(2)));
+                let (u0, v0) = ((u as usize).min(w.saturating_sub(2)), (v as usize).min(h.saturating_sub(2)));
                 let (fu, fv) = ((u - u0 as f64) as f32, (v - v0 as f64) as f32);
                 let i = r * grid.cols + col;
                 for ch in 0..3 {

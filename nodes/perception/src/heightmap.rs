@@ -115,8 +115,9 @@ impl HeightMap {
                             continue;
                         }
                         let p = pose * Point3::new((u as f64 - k.cx) * d / k.fx, (v as f64 - k.cy) * d / k.fy, d);
-                        let c = ((p.x - grid.x0) / grid.res).floor();
-                        let r = ((p.y - grid.y0) / grid.res).floor();
+                        // Compared and cast as floor's would be (`Rays::height`).
+                        let c = (p.x - grid.x0) / grid.res;
+                        let r = (p.y - grid.y0) / grid.res;
                         if c < 0.0 || r < 0.0 || c >= grid.cols as f64 || r >= grid.rows as f64 {
                             continue;
                         }

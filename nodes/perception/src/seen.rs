@@ -52,7 +52,9 @@ impl<'a> Rays<'a> {
     /// Height of the map at a world point (nearest cell; 0, the table, outside the grid).
     fn height(&self, x: f64, y: f64) -> f64 {
         let g = &self.hm.grid;
-        let (c, r) = (((x - g.x0) / g.res).floor(), ((y - g.y0) / g.res).floor());
+        // floor(t) < 0 exactly when t < 0, floor(t) >= n when t >= n, and for t >= 0 the
+        // cast truncates as floor would (without a call to libm's floor per sample).
+        let (c, r) = ((x - g.x0) / g.res, (y - g.y0) / g.res);
         if c < 0.0 || r < 0.0 || c >= g.cols as f64 || r >= g.rows as f64 {
             return 0.0;
         }
@@ -145,15 +147,26 @@ impl<'a> Rays<'a> {
 /// The 3 x 3 median of a height map (edges: the cells that exist).
 fn median3(hm: &HeightMap) -> Vec<f32> {
     let g = hm.grid;
+    let at = |rr: usize, cc: usize| {
+        let v = hm.h[rr * g.cols + cc];
+        if v.is_finite() { v } else { 0.0 }
+    };
     let mut out = vec![0.0; g.rows * g.cols];
     out.par_chunks_mut(g.cols).enumerate().for_each(|(r, row)| {
         let mut w = Vec::with_capacity(9);
         for (c, o) in row.iter_mut().enumerate() {
+            if r > 0 && c > 0 && r + 1 < g.rows && c + 1 < g.cols {
+                let mut v = [0.0f32; 9];
+                for (k, x) in v.iter_mut().enumerate() {
+                    *x = at(r + k / 3 - 1, c + k % 3 - 1);
+                }
+                *o = median9(v);
+                continue;
+            }
             w.clear();
             for rr in r.saturating_sub(1)..(r + 2).min(g.rows) {
                 for cc in c.saturating_sub(1)..(c + 2).min(g.cols) {
-                    let v = hm.h[rr * g.cols + cc];
-                    w.push(if v.is_finite() { v } else { 0.0 });
+                    w.push(at(rr, cc));
                 }
             }
             w.sort_by(f32::total_cmp);
@@ -161,6 +174,31 @@ fn median3(hm: &HeightMap) -> Vec<f32> {
         }
     });
     out
+}
+
+/// The median of nine values in `f32::total_cmp`'s order (what sorting them and taking the
+/// fifth gives, bit for bit), by a network of 19 compare-exchanges.
+fn median9(mut p: [f32; 9]) -> f32 {
+    fn sort2(p: &mut [f32; 9], a: usize, b: usize) {
+        if p[a].total_cmp(&p[b]).is_gt() {
+            p.swap(a, b);
+        }
+    }
+    let max = |a: f32, b: f32| if a.total_cmp(&b).is_gt() { a } else { b };
+    let min = |a: f32, b: f32| if a.total_cmp(&b).is_gt() { b } else { a };
+    for (a, b) in [(1, 2), (4, 5), (7, 8), (0, 1), (3, 4), (6, 7), (1, 2), (4, 5), (7, 8)] {
+        sort2(&mut p, a, b);
+    }
+    p[3] = max(p[0], p[3]);
+    p[5] = min(p[5], p[8]);
+    sort2(&mut p, 4, 7);
+    p[6] = max(p[3], p[6]);
+    p[4] = max(p[1], p[4]);
+    p[2] = min(p[2], p[5]);
+    p[4] = min(p[4], p[7]);
+    sort2(&mut p, 4, 2);
+    p[4] = max(p[6], p[4]);
+    min(p[4], p[2])
 }
 
 /// The output cells of a network map as camera rays: what each cell's ray sees.
@@ -202,8 +240,9 @@ impl RayCells {
             let i = i.clamp(0.0, (self.oh - 1) as f64);
             let j = j.clamp(0.0, (self.ow - 1) as f64);
             let (i0, j0) = (
-                (i.floor() as usize).min(self.oh.saturating_sub(2)),
-                (j.floor() as usize).min(self.ow.saturating_sub(2)),
+                // A float's cast to usize is its floor's (negatives and NaN: 0).
+                (i as usize).min(self.oh.saturating_sub(2)),
+                (j as usize).min(self.ow.saturating_sub(2)),
             );
             let (i1, j1) = ((i0 + 1).min(self.oh - 1), (j0 + 1).min(self.ow - 1));
             let (fi, fj) = ((i - i0 as f64) as f32, (j - j0 as f64) as f32);
@@ -220,6 +259,21 @@ impl RayCells {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_median_of_nine_is_the_sorted_fifth_bit_for_bit() {
+        let mut r = glint_shared::rng::Rng::new(11);
+        let pool = [0.0f32, -0.0, 0.01, 0.01, 0.2, -0.3, 0.05];
+        for _ in 0..20_000 {
+            let v: [f32; 9] = std::array::from_fn(|_| {
+                if r.below(3) == 0 { pool[r.below(pool.len() as u64) as usize] } else { r.uniform(-0.1, 0.3) as f32 }
+            });
+            let mut s = v.to_vec();
+            s.sort_by(f32::total_cmp);
+            assert_eq!(median9(v).to_bits(), s[4].to_bits(), "{v:?}");
+        }
+    }
+
     use super::*;
     use crate::heightmap::Grid;
     use nalgebra::{Translation3, UnitQuaternion};
