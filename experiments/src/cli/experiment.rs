@@ -137,8 +137,7 @@ pub async fn run(cfg: &mut CellConfig, cmd: ExperimentCmd, router_given: bool) -
             let pics = crate::figures::gallery::Pictures { cfg, recordings: &recordings, max_failures: gallery_max };
             let w = crate::runner::report::write(&db, &out, &pics)?;
             print!("{}", w.markdown);
-            let from =
-                w.gallery.shots.values().filter(|s| s.source == crate::figures::gallery::Source::Recording).count();
+            let from = w.gallery.shots.values().filter(|s| s.source == crate::figures::shot::Source::Recording).count();
             println!(
                 "(written to {}; the page shows {} attempts, {from} pictured from the recording, {} rendered again)",
                 out.display(),

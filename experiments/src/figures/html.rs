@@ -12,7 +12,7 @@ use std::io::Cursor;
 use base64::Engine as _;
 use image::RgbImage;
 
-use super::gallery::{NO_READING, Shot};
+use super::shot::{CROP_M, NO_READING, Shot};
 use crate::runner::store::AttemptRow;
 
 /// JPEG quality of the colour pictures (depth pictures are PNG: flat greys compress well).
@@ -247,7 +247,7 @@ pub fn page(title: &str, parts: &[Part], cards: &[Card], notes: &[String]) -> an
          grasp drawn: the closing axis across the open jaws, green where an object was held, red where not. Depth: \
          near light, far dark, <span class=\"swatch\" style=\"background:rgb({},{},{})\"></span> no reading.</p>\n",
         cards.len() - failed,
-        super::gallery::CROP_M,
+        CROP_M,
         NO_READING[0],
         NO_READING[1],
         NO_READING[2]

@@ -8,12 +8,14 @@
 //! - [`store`]: the attempt records (SQLite, WAL, one transaction per attempt);
 //! - [`work`]: the runner, handing trials to live cells and driving attempts over Zenoh;
 //! - [`shadow`]: shadow grasps from the true scene and the capture's lamp;
-//! - [`report`]: tables (Markdown, CSV) and plots with the paper's numbers beside;
+//! - [`report`]: tables (Markdown, CSV), plots and the page with the paper's numbers beside;
+//! - [`page`]: a written report as the page shows it (its gallery's cards);
 //! - [`claims`]: the combined report, with the paper's qualitative claims checked.
 
 pub mod attempt;
 pub mod claims;
 pub mod eval;
+pub mod page;
 pub mod paper;
 pub mod protocol;
 pub mod report;

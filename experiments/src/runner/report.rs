@@ -5,14 +5,13 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use image::{Rgb, RgbImage};
 
+pub use super::page::{Written, page, recorded_into};
 use super::paper;
 use super::spec::{Experiment, PaperTable, Protocol};
 use super::store::{AttemptRow, Store};
-use crate::figures::font::{ADVANCE, text};
-use crate::figures::gallery::{Gallery, Pictures, gallery};
-use crate::figures::html::{self, Card, Part};
+pub use crate::figures::bars::plot;
+use crate::figures::gallery::{Pictures, gallery};
 use crate::runner::eval::mean_sd;
 
 /// One method on one set under one lighting condition, over its trials.
@@ -257,69 +256,6 @@ pub fn csv(cells: &[Cell]) -> anyhow::Result<String> {
     Ok(String::from_utf8(w.into_inner().map_err(|e| anyhow::anyhow!("csv: {e}"))?)?)
 }
 
-/// A bar chart: per method and lighting a group of three categories, simulation (solid)
-/// beside the paper (pale), error bars one std.
-pub fn plot(cells: &[Cell]) -> RgbImage {
-    const COLOURS: [[u8; 3]; 3] = [[90, 90, 90], [40, 140, 220], [220, 150, 30]];
-    let groups: Vec<(String, String)> = {
-        let mut g: Vec<(String, String)> = cells.iter().map(|c| (c.method.clone(), c.lighting.clone())).collect();
-        g.dedup();
-        g
-    };
-    let (bar, gap, h, top, base) = (14u32, 24u32, 360u32, 40u32, 300u32);
-    let group_w = 6 * bar + gap;
-    let w = 60 + groups.len() as u32 * group_w + 20;
-    let mut img = RgbImage::from_pixel(w.max(300), h, Rgb([255, 255, 255]));
-    let y_of = |v: f64| base - ((v.clamp(0.0, 1.0)) * (base - top) as f64).round() as u32;
-    for t in 0..=4 {
-        let v = t as f64 / 4.0;
-        let y = y_of(v);
-        for x in 50..img.width() - 10 {
-            img.put_pixel(x, y, Rgb([225, 225, 225]));
-        }
-        text(&mut img, 10, y.saturating_sub(3), &format!("{v:.2}"), 1, [0, 0, 0]);
-    }
-    let fill = |img: &mut RgbImage, x0: u32, x1: u32, y0: u32, y1: u32, c: [u8; 3]| {
-        for x in x0..x1.min(img.width()) {
-            for y in y0..y1.min(img.height()) {
-                img.put_pixel(x, y, Rgb(c));
-            }
-        }
-    };
-    for (gi, (method, lighting)) in groups.iter().enumerate() {
-        let gx = 60 + gi as u32 * group_w;
-        for c in cells.iter().filter(|c| &c.method == method && &c.lighting == lighting) {
-            let Some(k) = paper::category(&c.set) else { continue };
-            let x = gx + 2 * k as u32 * bar;
-            let pale = COLOURS[k].map(|v| 255 - (255 - v) / 3);
-            let draw = |img: &mut RgbImage, x: u32, (m, sd): (f64, f64), colour: [u8; 3]| {
-                fill(img, x, x + bar - 2, y_of(m), base, colour);
-                let (hi, lo) = (y_of(m + sd), y_of(m - sd));
-                fill(img, x + bar / 2 - 2, x + bar / 2, hi, lo + 1, [0, 0, 0]);
-                fill(img, x + 2, x + bar - 4, hi, hi + 1, [0, 0, 0]);
-                fill(img, x + 2, x + bar - 4, lo, lo + 1, [0, 0, 0]);
-            };
-            draw(&mut img, x, c.success, COLOURS[k]);
-            if let Some(p) = c.paper {
-                draw(&mut img, x + bar, p, pale);
-            }
-        }
-        text(&mut img, gx, base + 8, method, 1, [0, 0, 0]);
-        if groups.iter().any(|g| &g.1 != lighting) || lighting != "standard" {
-            text(&mut img, gx, base + 20, lighting, 1, [80, 80, 80]);
-        }
-    }
-    let legend = [("opaque", 0usize), ("transparent", 1), ("specular", 2)];
-    let mut x = 60;
-    for (name, k) in legend {
-        fill(&mut img, x, x + 10, 12, 22, COLOURS[k]);
-        text(&mut img, x + 14, 14, name, 1, [0, 0, 0]);
-        x += 14 + ADVANCE * name.len() as u32 + 16;
-    }
-    text(&mut img, x, 14, "solid: simulation, pale: paper, bars: 1 std", 1, [0, 0, 0]);
-    img
-}
-
 /// Where an experiment's database is: a path to a `.sqlite` file, or an experiment name
 /// (then `results/<name>.sqlite`).
 pub fn resolve_db(arg: &str) -> PathBuf {
@@ -329,79 +265,6 @@ pub fn resolve_db(arg: &str) -> PathBuf {
     } else {
         PathBuf::from("results").join(format!("{arg}.sqlite"))
     }
-}
-
-/// An experiment's report as written: its Markdown, plot, records and gallery (for a
-/// page of several experiments).
-#[derive(Debug)]
-pub struct Written {
-    pub markdown: String,
-    pub plot: RgbImage,
-    pub experiment: Experiment,
-    pub rows: Vec<AttemptRow>,
-    pub gallery: Gallery,
-}
-
-impl Written {
-    /// The gallery's cards, in record order.
-    pub fn cards(&self) -> Vec<Card<'_>> {
-        self.gallery
-            .shown
-            .iter()
-            .map(|&i| {
-                let r = &self.rows[i];
-                Card {
-                    experiment: &self.experiment.name,
-                    row: r,
-                    shot: self.gallery.shots.get(&(r.key.clone(), r.attempt)),
-                }
-            })
-            .collect()
-    }
-
-    /// What the page says of the gallery beyond its cards.
-    pub fn notes(&self) -> Vec<String> {
-        let mut n = Vec::new();
-        if self.gallery.left_out > 0 {
-            n.push(format!(
-                "{}: {} more failed attempts are not shown (--gallery-max).",
-                self.experiment.name, self.gallery.left_out
-            ));
-        }
-        n.extend(self.gallery.unpictured.iter().cloned());
-        n
-    }
-}
-
-/// The page of reports `w`, titled `title`; `head` and `tail`: Markdown before and after
-/// them (a title, the claims).
-pub fn page(title: &str, head: Option<&str>, w: &[Written], tail: Option<&str>) -> anyhow::Result<String> {
-    let text = |t: &str| Part { markdown: t.to_string(), plot: None };
-    let mut parts: Vec<Part> = head.map(text).into_iter().collect();
-    parts.extend(w.iter().map(|x| Part { markdown: x.markdown.clone(), plot: Some(x.plot.clone()) }));
-    parts.extend(tail.map(text));
-    let cards: Vec<Card> = w.iter().flat_map(Written::cards).collect();
-    let notes: Vec<String> = w.iter().flat_map(Written::notes).collect();
-    html::page(title, &parts, &cards, &notes)
-}
-
-/// The folders database `db`'s runs were recorded into that still hold a recording (one
-/// that is gone is said, and its pictures are rendered again).
-pub fn recorded_into(db: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    let (store, _) = Store::open_read(db)?;
-    let mut out = Vec::new();
-    for dir in store.recordings()? {
-        let has = std::fs::read_dir(&dir)
-            .map(|d| d.filter_map(Result::ok).any(|f| f.path().extension().is_some_and(|x| x == "mcap")))
-            .unwrap_or(false);
-        if has {
-            println!("pictures from the recording in {}", dir.display());
-            out.push(dir);
-        } else {
-            println!("the recording in {} is gone: its pictures are rendered again", dir.display());
-        }
-    }
-    Ok(out)
 }
 
 /// Writes `<out>/<name>.md`, `.csv`, `.png` and `.html` (the page, with the gallery of
