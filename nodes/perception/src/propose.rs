@@ -288,6 +288,9 @@ impl Perception {
     /// grasp), so the height map is off the critical path. The same grasp and map as the
     /// other methods' order would give (`tests/tests/inference.rs`).
     fn propose_rgb(&self, frame: &RgbdFrame, policy: Policy) -> Result<Choice, PerceptionError> {
+        // A frame refused as the other methods refuse it: its buffers first (the height
+        // map's first check), then the colour map's and the height map's own.
+        frame.validate().map_err(|e| PerceptionError::BadFrame(e.to_string()))?;
         let colour = ColourMap::from_frame(frame, &self.grid)?;
         let student = self.student(Method::RgbSt)?;
         let pose = frame.camera_pose.to_isometry();
