@@ -131,7 +131,7 @@ pub async fn run(cfg: &mut CellConfig, cmd: ExperimentCmd, router_given: bool) -
             let recording = match (render_again, recording.is_empty()) {
                 (true, _) => Vec::new(),
                 (false, false) => recording,
-                (false, true) => crate::runner::report::recorded_into(&db)?,
+                (false, true) => crate::runner::page::recorded_into(&db)?,
             };
             let recordings = crate::cell::replay::mcap_files(&recording)?;
             let pics = crate::figures::gallery::Pictures { cfg, recordings: &recordings, max_failures: gallery_max };

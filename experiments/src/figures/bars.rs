@@ -3,8 +3,8 @@
 use image::{Rgb, RgbImage};
 
 use super::font::{ADVANCE, text};
+use crate::runner::cells::Cell;
 use crate::runner::paper;
-use crate::runner::report::Cell;
 
 /// A bar chart: per method and lighting a group of three categories, simulation (solid)
 /// beside the paper (pale), error bars one std.

@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use super::report::{Cell, cells, page, write};
+use super::cells::{Cell, cells};
+use super::page::page;
+use super::report::write;
 use super::spec::PaperTable;
 use crate::figures::gallery::Pictures;
 

@@ -8,11 +8,13 @@
 //! - [`store`]: the attempt records (SQLite, WAL, one transaction per attempt);
 //! - [`work`]: the runner, handing trials to live cells and driving attempts over Zenoh;
 //! - [`shadow`]: shadow grasps from the true scene and the capture's lamp;
+//! - [`cells`]: an experiment's table, one cell per method, lighting and set;
 //! - [`report`]: tables (Markdown, CSV), plots and the page with the paper's numbers beside;
 //! - [`page`]: a written report as the page shows it (its gallery's cards);
 //! - [`claims`]: the combined report, with the paper's qualitative claims checked.
 
 pub mod attempt;
+pub mod cells;
 pub mod claims;
 pub mod eval;
 pub mod page;
