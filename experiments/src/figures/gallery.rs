@@ -63,7 +63,8 @@ pub fn recorded(
     want: &HashMap<AttemptId, &AttemptRow>,
     jaw_m: f64,
 ) -> anyhow::Result<HashMap<AttemptId, Shot>> {
-    let mut last: HashMap<String, RgbdFrame> = HashMap::new();
+    // Per cell, the last frame's message, decoded only for an attempt shown.
+    let mut last: HashMap<String, Vec<u8>> = HashMap::new();
     let mut out = HashMap::new();
     for f in files {
         let reader = Reader::open(f).with_context(|| format!("the recording {}", f.display()))?;
@@ -72,9 +73,7 @@ pub fn recorded(
             let Some(t) = classify(&m.key) else { continue };
             match t.kind {
                 Kind::Frame => {
-                    if let Ok(frame) = decode::<RgbdFrame>(&m.data) {
-                        last.insert(t.cell.to_string(), frame);
-                    }
+                    last.insert(t.cell.to_string(), m.data);
                 }
                 Kind::Attempt => {
                     let Ok(a) = decode::<AttemptRecord>(&m.data) else { continue };
@@ -84,7 +83,9 @@ pub fn recorded(
                     }
                     let key = TrialKey { method: a.method, set: a.set, lighting: a.lighting, trial: a.trial };
                     let id = (key, a.attempt);
-                    if let (Some(row), Some(frame)) = (want.get(&id), frame.filter(|f| f.seed == a.seed)) {
+                    let Some(row) = want.get(&id) else { continue };
+                    let frame = frame.and_then(|b| decode::<RgbdFrame>(&b).ok()).filter(|f| f.seed == a.seed);
+                    if let Some(frame) = frame {
                         out.insert(id, shot(&frame, row.grasp.as_ref(), row.success, jaw_m, Source::Recording)?);
                     }
                 }
@@ -198,26 +199,8 @@ mod tests {
 
     #[test]
     fn every_failure_and_an_even_sample_of_successes_are_chosen() {
-        let row = |i: u32, success: bool| AttemptRow {
-            key: TrialKey { method: "m".into(), set: "s".into(), lighting: "standard".into(), trial: 0 },
-            attempt: i,
-            seed: 0,
-            objects_present: 1,
-            target: None,
-            grasp: None,
-            predicted: None,
-            crops: 0,
-            success,
-            held_object: None,
-            reason: String::new(),
-            outside: vec![],
-            stop: None,
-            sim_time_s: 0.0,
-            shadow_grasp: false,
-            cell: String::new(),
-            steps: Default::default(),
-            wall_ms: 0.0,
-        };
+        let key = TrialKey { method: "m".into(), set: "s".into(), lighting: "standard".into(), trial: 0 };
+        let row = |i: u32, success: bool| AttemptRow::bare(key.clone(), i, success);
         // 10 failures, 100 successes.
         let rows: Vec<AttemptRow> = (0..110).map(|i| row(i, i % 11 != 0)).collect();
         let (all, left) = chosen(&rows, usize::MAX);

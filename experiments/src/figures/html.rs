@@ -302,30 +302,18 @@ mod tests {
 
     #[test]
     fn the_page_loads_nothing_from_outside_and_every_card_carries_its_filters() {
+        let key = crate::runner::protocol::TrialKey {
+            method: "rgb-st".into(),
+            set: "test-transparent".into(),
+            lighting: "standard".into(),
+            trial: 2,
+        };
         let row = AttemptRow {
-            key: crate::runner::protocol::TrialKey {
-                method: "rgb-st".into(),
-                set: "test-transparent".into(),
-                lighting: "standard".into(),
-                trial: 2,
-            },
-            attempt: 1,
             seed: 7,
-            objects_present: 1,
             target: Some("glass \"tall\"".into()),
-            grasp: None,
             predicted: Some(0.61),
-            crops: 0,
-            success: false,
-            held_object: None,
             reason: "not held".into(),
-            outside: vec![],
-            stop: None,
-            sim_time_s: 0.0,
-            shadow_grasp: false,
-            cell: String::new(),
-            steps: Default::default(),
-            wall_ms: 0.0,
+            ..AttemptRow::bare(key, 1, false)
         };
         let cards = [Card { experiment: "iso", row: &row, shot: None }];
         let h = page("t", &[], &cards, &[]).expect("page");

@@ -155,32 +155,19 @@ mod tests {
         {
             let mut store = Store::open(&db, &e).expect("store");
             // Three attempts of one trial, as the protocol plans them: two failures, one held.
+            let key =
+                TrialKey { method: "rgb-st".into(), set: "test-opaque".into(), lighting: "standard".into(), trial: 0 };
             for (attempt, success) in [(0, false), (1, false), (2, true)] {
                 store
                     .record(&AttemptRow {
-                        key: TrialKey {
-                            method: "rgb-st".into(),
-                            set: "test-opaque".into(),
-                            lighting: "standard".into(),
-                            trial: 0,
-                        },
-                        attempt,
                         seed: isolated_seed(e.seed, attempt, 0),
-                        objects_present: 1,
-                        target: None,
                         grasp: Some(RowGrasp { x_m: 0.0, y_m: 0.0, angle_rad: 0.5, z_m: None }),
                         predicted: Some(0.7),
-                        crops: 0,
-                        success,
-                        held_object: None,
                         reason: if success { String::new() } else { "not held".into() },
-                        outside: vec![],
-                        stop: None,
                         sim_time_s: 1.0,
-                        shadow_grasp: false,
                         cell: "c".into(),
-                        steps: Default::default(),
                         wall_ms: 1.0,
+                        ..AttemptRow::bare(key.clone(), attempt, success)
                     })
                     .expect("record");
             }

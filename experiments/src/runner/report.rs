@@ -196,26 +196,17 @@ mod tests {
     use crate::runner::store::RowGrasp;
 
     fn row(method: &str, set: &str, trial: u32, attempt: u32, success: bool) -> AttemptRow {
+        let key = TrialKey { method: method.into(), set: set.into(), lighting: "standard".into(), trial };
         AttemptRow {
-            key: TrialKey { method: method.into(), set: set.into(), lighting: "standard".into(), trial },
-            attempt,
-            seed: 0,
-            objects_present: 1,
-            target: None,
             // The first attempt of a trial found a grasp (predicted 0.6), the others none.
             grasp: (attempt == 0).then_some(RowGrasp { x_m: 0.0, y_m: 0.0, angle_rad: 0.0, z_m: None }),
             predicted: (attempt == 0).then_some(0.6),
-            crops: 0,
-            success,
-            held_object: None,
-            reason: String::new(),
-            outside: vec![],
-            stop: None,
             sim_time_s: 10.0,
             shadow_grasp: !success && attempt == 1,
             cell: "c".into(),
             steps: StepTimes { propose_ms: 100.0, plan_ms: 20.0, ..Default::default() },
             wall_ms: 2000.0,
+            ..AttemptRow::bare(key, attempt, success)
         }
     }
 

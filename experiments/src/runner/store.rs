@@ -110,6 +110,32 @@ impl From<&glint_shared::msg::Grasp> for RowGrasp {
 }
 
 impl AttemptRow {
+    /// A row of trial `key`'s attempt `attempt` with nothing else in it (no grasp, no
+    /// object, no time): the fixture tests fill in what they are about.
+    #[cfg(test)]
+    pub fn bare(key: TrialKey, attempt: u32, success: bool) -> Self {
+        Self {
+            key,
+            attempt,
+            seed: 0,
+            objects_present: 1,
+            target: None,
+            grasp: None,
+            predicted: None,
+            crops: 0,
+            success,
+            held_object: None,
+            reason: String::new(),
+            outside: vec![],
+            stop: None,
+            sim_time_s: 0.0,
+            shadow_grasp: false,
+            cell: String::new(),
+            steps: StepTimes::default(),
+            wall_ms: 0.0,
+        }
+    }
+
     /// The row without what depends on the machine rather than on the seeds: the cell that
     /// ran it and the wall times (to compare runs).
     pub fn outcome_only(&self) -> Self {
