@@ -4,8 +4,7 @@
 //! and for this network's layer shapes burn's CPU backend reached about 6 GMAC/s on the
 //! 2-core machine (the teacher's 8 heights, about 0.87 G multiply-adds, in 133 ms). Here every convolution is one matrix product per block
 //! of output pixels: the block's receptive fields laid out as rows (`im2col`, channels last)
-//! times the layer's weights, through nalgebra's GEMM (which hands `f32` products to the
-//! `matrixmultiply` crate's SIMD kernels, already in the build through nalgebra), with the
+//! times the layer's weights, through the `gemm` crate's SIMD kernels ([`product`]), with the
 //! bias and ReLU applied in place and 2 x 2 max-pooling on the channels-last maps.
 //!
 //! Blocks are [`BLOCK`] output pixels whatever the thread count, and each output value is
@@ -13,7 +12,7 @@
 //! not bit for bit burn's (sums in another order): the two agree to about 1e-5 on logits
 //! (tests), on the shipped networks too (`tests/tests/inference.rs`).
 
-use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut};
+use nalgebra::DMatrix;
 use rayon::prelude::*;
 
 use crate::PerceptionError;
@@ -100,9 +99,7 @@ impl Conv {
             let m = out.len() / cout;
             let mut col = Vec::with_capacity(m * kk);
             fill(blk * BLOCK, m, &mut col);
-            let a = DMatrixView::from_slice(&col, kk, m);
-            let mut c = DMatrixViewMut::from_slice(out, cout, m);
-            c.gemm(1.0, &self.w, &a, 0.0);
+            product(&self.w, &col, out);
             for px in out.chunks_exact_mut(cout) {
                 for (v, b) in px.iter_mut().zip(&bias) {
                     *v += b;
@@ -113,6 +110,51 @@ impl Conv {
             }
         });
         y
+    }
+}
+
+/// `out = w * cols`: `w` is `cout x kk`, `cols` holds `m` columns of `kk` (one receptive
+/// field each), `out` `m` columns of `cout` (channels last), all column-major. One thread:
+/// the caller spreads the blocks, so each output's sums run in the same order whatever the
+/// thread count.
+///
+/// Through the `gemm` crate (already built for burn's CPU backend): for these shapes (16 to
+/// 64 output channels, a few hundred inputs per output) it reads the receptive fields in
+/// place where `matrixmultiply` copied them into its panels first, which was 37% of RGB-ST's
+/// proposal (`perf`); the teacher's network ran in about half the time (bench in the note).
+fn product(w: &DMatrix<f32>, cols: &[f32], out: &mut [f32]) {
+    let (cout, kk) = w.shape();
+    let m = out.len() / cout;
+    assert!(cout > 0 && out.len() == cout * m && cols.len() == kk * m, "a product of mismatched shapes");
+    // SAFETY: `gemm` reads `cout x kk` values of `w` at row stride 1 and column stride
+    // `cout` (nalgebra's contiguous column-major storage: exactly `w`'s `cout * kk`), `kk x
+    // m` values of `cols` at strides 1 and `kk` (its length, asserted), and writes `cout x m`
+    // values of `out` at strides 1 and `cout` (its length, asserted); the three do not
+    // overlap (`out` is borrowed mutably), and `read_dst` is false so `out`'s old values
+    // are never read.
+    #[allow(unsafe_code)]
+    unsafe {
+        gemm::gemm(
+            cout,
+            m,
+            kk,
+            out.as_mut_ptr(),
+            cout as isize,
+            1,
+            false,
+            w.as_ptr(),
+            cout as isize,
+            1,
+            cols.as_ptr(),
+            kk as isize,
+            1,
+            0.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
     }
 }
 
