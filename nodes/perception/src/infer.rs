@@ -4,7 +4,7 @@
 //! and for this network's layer shapes burn's CPU backend reached about 6 GMAC/s on the
 //! 2-core machine (the teacher's 8 heights, about 0.87 G multiply-adds, in 133 ms). Here every convolution is one matrix product per block
 //! of output pixels: the block's receptive fields laid out as rows (`im2col`, channels last)
-//! times the layer's weights, through the `gemm` crate's SIMD kernels ([`product`]), with the
+//! times the layer's weights, through the `gemm` crate's SIMD kernels ([`crate::matmul`]), with the
 //! bias and ReLU applied in place and 2 x 2 max-pooling on the channels-last maps.
 //!
 //! Blocks are [`BLOCK`] output pixels whatever the thread count, and each output value is
@@ -16,6 +16,7 @@ use nalgebra::DMatrix;
 use rayon::prelude::*;
 
 use crate::PerceptionError;
+use crate::matmul::{View, product};
 use crate::net::{ANGLES, CROP, NamedTensor, Weights};
 
 /// Output pixels per work unit (fixed: results do not depend on the thread count).
@@ -24,12 +25,12 @@ pub const BLOCK: usize = 256;
 /// One convolution (valid, stride 1): weights as a `cout x (k k cin)` matrix whose columns
 /// run over (ky, kx, ci), and the bias.
 #[derive(Debug, Clone)]
-struct Conv {
-    cin: usize,
-    cout: usize,
-    k: usize,
-    w: DMatrix<f32>,
-    b: Vec<f32>,
+pub(crate) struct Conv {
+    pub(crate) cin: usize,
+    pub(crate) cout: usize,
+    pub(crate) k: usize,
+    pub(crate) w: DMatrix<f32>,
+    pub(crate) b: Vec<f32>,
 }
 
 fn values(t: &NamedTensor) -> Vec<f32> {
@@ -54,10 +55,29 @@ impl Conv {
         Ok(Self { cin, cout, k, w, b: values(bias) })
     }
 
+    /// The layer as the weights file holds it (the inverse of [`Conv::new`]): the weights
+    /// `[cout, cin, k, k]` and the bias.
+    pub(crate) fn tensors(&self) -> [NamedTensor; 2] {
+        let (k, cin) = (self.k, self.cin);
+        let mut v = vec![0.0f32; self.cout * cin * k * k];
+        for co in 0..self.cout {
+            for col in 0..k * k * cin {
+                let (ky, rest) = (col / (k * cin), col % (k * cin));
+                let (kx, ci) = (rest / cin, rest % cin);
+                v[((co * cin + ci) * k + ky) * k + kx] = self.w[(co, col)];
+            }
+        }
+        let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect();
+        [
+            NamedTensor { shape: vec![self.cout, cin, k, k], values: bytes(&v) },
+            NamedTensor { shape: vec![self.cout], values: bytes(&self.b) },
+        ]
+    }
+
     /// `x`: `h x w x cin`, channels last -> `(h - k + 1) x (w - k + 1) x cout`, plus `shift`
     /// times the weights' sum per output channel (the same input offset on every pixel, see
     /// [`FastNet::teacher_maps`]), then ReLU if asked.
-    fn forward(&self, x: &[f32], h: usize, w: usize, shift: f32, relu: bool) -> (Vec<f32>, usize, usize) {
+    pub(crate) fn forward(&self, x: &[f32], h: usize, w: usize, shift: f32, relu: bool) -> (Vec<f32>, usize, usize) {
         let k = self.k;
         let (oh, ow) = (h + 1 - k, w + 1 - k);
         let y = self.apply(oh * ow, shift, relu, |p0, n, col| {
@@ -70,7 +90,7 @@ impl Conv {
 
     /// Appends the receptive field of output pixel (oy, ox) of a `w`-wide channels-last map
     /// to `col`, in the weights' (ky, kx, ci) order.
-    fn lay_out(&self, x: &[f32], w: usize, oy: usize, ox: usize, col: &mut Vec<f32>) {
+    pub(crate) fn lay_out(&self, x: &[f32], w: usize, oy: usize, ox: usize, col: &mut Vec<f32>) {
         let (k, cin) = (self.k, self.cin);
         for ky in 0..k {
             let at = ((oy + ky) * w + ox) * cin;
@@ -99,7 +119,7 @@ impl Conv {
             let m = out.len() / cout;
             let mut col = Vec::with_capacity(m * kk);
             fill(blk * BLOCK, m, &mut col);
-            product(&self.w, &col, out);
+            product(out, View::cols(self.w.as_slice(), cout, kk), View::cols(&col, kk, m), false);
             for px in out.chunks_exact_mut(cout) {
                 for (v, b) in px.iter_mut().zip(&bias) {
                     *v += b;
@@ -113,53 +133,8 @@ impl Conv {
     }
 }
 
-/// `out = w * cols`: `w` is `cout x kk`, `cols` holds `m` columns of `kk` (one receptive
-/// field each), `out` `m` columns of `cout` (channels last), all column-major. One thread:
-/// the caller spreads the blocks, so each output's sums run in the same order whatever the
-/// thread count.
-///
-/// Through the `gemm` crate (already built for burn's CPU backend): for these shapes (16 to
-/// 64 output channels, a few hundred inputs per output) it reads the receptive fields in
-/// place where `matrixmultiply` copied them into its panels first, which was 37% of RGB-ST's
-/// proposal (`perf`); the teacher's network ran in about half the time (bench in the note).
-fn product(w: &DMatrix<f32>, cols: &[f32], out: &mut [f32]) {
-    let (cout, kk) = w.shape();
-    let m = out.len() / cout;
-    assert!(cout > 0 && out.len() == cout * m && cols.len() == kk * m, "a product of mismatched shapes");
-    // SAFETY: `gemm` reads `cout x kk` values of `w` at row stride 1 and column stride
-    // `cout` (nalgebra's contiguous column-major storage: exactly `w`'s `cout * kk`), `kk x
-    // m` values of `cols` at strides 1 and `kk` (its length, asserted), and writes `cout x m`
-    // values of `out` at strides 1 and `cout` (its length, asserted); the three do not
-    // overlap (`out` is borrowed mutably), and `read_dst` is false so `out`'s old values
-    // are never read.
-    #[allow(unsafe_code)]
-    unsafe {
-        gemm::gemm(
-            cout,
-            m,
-            kk,
-            out.as_mut_ptr(),
-            cout as isize,
-            1,
-            false,
-            w.as_ptr(),
-            cout as isize,
-            1,
-            cols.as_ptr(),
-            kk as isize,
-            1,
-            0.0,
-            1.0,
-            false,
-            false,
-            false,
-            gemm::Parallelism::None,
-        );
-    }
-}
-
 /// 2 x 2 max-pooling, stride 2 (odd edges dropped), channels last.
-fn pool(x: &[f32], h: usize, w: usize, c: usize) -> (Vec<f32>, usize, usize) {
+pub(crate) fn pool(x: &[f32], h: usize, w: usize, c: usize) -> (Vec<f32>, usize, usize) {
     let (oh, ow) = (h / 2, w / 2);
     let mut y = Vec::with_capacity(oh * ow * c);
     for oy in 0..oh {
@@ -175,7 +150,7 @@ fn pool(x: &[f32], h: usize, w: usize, c: usize) -> (Vec<f32>, usize, usize) {
 /// The network's layers for inference ([`crate::net::GraspNet`]'s, in its order).
 #[derive(Debug, Clone)]
 pub struct FastNet {
-    layers: [Conv; 6],
+    pub(crate) layers: [Conv; 6],
 }
 
 impl FastNet {

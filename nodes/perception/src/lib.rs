@@ -1,10 +1,12 @@
 //! Glint perception: the depth teacher (an FC-GQCNN-style network in burn), the metric
 //! height map every frame is resampled to, the grasp policies, and the `propose` node.
 
+pub mod backprop;
 pub mod colour;
 pub mod dataset;
 pub mod heightmap;
 pub mod infer;
+pub mod matmul;
 pub mod net;
 pub mod node;
 pub mod pairs;

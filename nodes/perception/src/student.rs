@@ -2,7 +2,6 @@
 //! the teacher's architecture with its first layer widened to 3 or 4 channels, randomly
 //! initialised, soft binary cross-entropy against the labels, Adam.
 
-use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::activation::sigmoid;
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
@@ -10,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use glint_shared::rng::Rng;
 
 use crate::PerceptionError;
+use crate::backprop::{Example, Trainer};
 use crate::net::{ANGLES, GraspNet, Weights, out_len, soft_bce_with_logits};
 use crate::pairs::{Augment, PairImage, PairSet, crop, object_cells};
 use crate::policy::HEIGHT_STD;
@@ -166,8 +166,8 @@ pub fn train_student(
     plain.seed(cfg.seed);
     let device = crate::device().autodiff();
     device.seed(cfg.seed);
-    let mut net = GraspNet::with_inputs(&device, cfg.channels);
-    let mut optim = AdamConfig::new().init();
+    // Burn's initialisation (the same first weights as before), then our own trainer.
+    let mut trainer = Trainer::new(&Weights::from_net(&GraspNet::with_inputs(&device, cfg.channels), 0.0, HEIGHT_STD))?;
     let mut rng = Rng::fork(cfg.seed, 13);
     let plan = validation_plan(set, cfg.val_crops_per_image, cfg.seed);
     let steps = cfg.crops_per_epoch.div_ceil(cfg.batch);
@@ -184,15 +184,13 @@ pub fn train_student(
                 })
                 .collect();
             let crops: Vec<_> = draws.iter().map(|(im, a)| crop(im, &set.grid, a, cfg.side, cfg.channels)).collect();
-            let (x, t, m) = tensors(&crops, cfg, &device);
-            let loss = soft_bce_with_logits(net.forward(x), t, m);
-            let l = loss.clone().into_scalar::<f32>() as f64;
+            let examples: Vec<Example> =
+                crops.iter().map(|c| Example { input: &c.input, target: &c.target, mask: &c.mask }).collect();
+            let l = trainer.step(&examples, cfg.side, cfg.learning_rate)?;
             running = if step == 0 { l } else { 0.95 * running + 0.05 * l };
-            let grads = GradientsParams::from_grads(loss.backward(), &net);
-            net = optim.step(cfg.learning_rate, net, grads);
             progress(&StudentProgress { epoch, step: step + 1, steps, loss: running, validation: None });
         }
-        let w = Weights::from_net(&net, 0.0, HEIGHT_STD);
+        let w = trainer.weights(0.0, HEIGHT_STD);
         let m = evaluate(&w.to_net(&plain)?, set, &plan, cfg, &plain);
         progress(&StudentProgress { epoch, step: steps, steps, loss: running, validation: Some(m.clone()) });
         history.push(m);
