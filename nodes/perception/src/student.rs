@@ -1,6 +1,7 @@
 //! Training of the students (RGB-ST, RGBD-ST) on the teacher's labels of paired images:
 //! the teacher's architecture with its first layer widened to 3 or 4 channels, randomly
-//! initialised, soft binary cross-entropy against the labels, Adam.
+//! initialised (burn's initialisation), soft binary cross-entropy against the labels, Adam
+//! (the steps by [`crate::backprop`]).
 
 use burn::tensor::activation::sigmoid;
 use burn::tensor::{Device, Tensor, TensorData};

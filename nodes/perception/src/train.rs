@@ -1,12 +1,13 @@
-//! Training of the teacher on its data set ([`crate::dataset`]).
+//! Training of the teacher on its data set ([`crate::dataset`]): burn's initialisation,
+//! the steps by [`crate::backprop`].
 
-use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use glint_shared::rng::Rng;
 
 use crate::PerceptionError;
+use crate::backprop::{Example, Trainer};
 use crate::dataset::{Dataset, is_robust};
 use crate::net::{ANGLES, CROP, GraspNet, Weights, soft_bce_with_logits};
 
@@ -73,13 +74,9 @@ fn input_stats(ds: &Dataset, idx: &[usize]) -> (f32, f32) {
     (mean as f32, sd as f32)
 }
 
-fn batch_tensors(
-    ds: &Dataset,
-    ids: &[usize],
-    mean: f32,
-    sd: f32,
-    device: &Device,
-) -> (Tensor<4>, Tensor<2>, Tensor<2>) {
+/// A batch's inputs (`[n, 1, CROP, CROP]`, normalised), targets and mask (`[n, ANGLES]`:
+/// each sample's own angle bin only).
+fn batch_values(ds: &Dataset, ids: &[usize], mean: f32, sd: f32) -> [Vec<f32>; 3] {
     let n = ids.len();
     let mut x = Vec::with_capacity(n * CROP * CROP);
     let mut t = vec![0.0f32; n * ANGLES];
@@ -91,6 +88,18 @@ fn batch_tensors(
         t[k] = if is_robust(s.quality) { 1.0 } else { 0.0 };
         m[k] = 1.0;
     }
+    [x, t, m]
+}
+
+fn batch_tensors(
+    ds: &Dataset,
+    ids: &[usize],
+    mean: f32,
+    sd: f32,
+    device: &Device,
+) -> (Tensor<4>, Tensor<2>, Tensor<2>) {
+    let n = ids.len();
+    let [x, t, m] = batch_values(ds, ids, mean, sd);
     (
         Tensor::from_data(TensorData::new(x, [n, 1, CROP, CROP]), device),
         Tensor::from_data(TensorData::new(t, [n, ANGLES]), device),
@@ -163,8 +172,8 @@ pub fn train(
     plain.seed(cfg.seed);
     let device = crate::device().autodiff();
     device.seed(cfg.seed);
-    let mut net = GraspNet::new(&device);
-    let mut optim = AdamConfig::new().init();
+    // Burn's initialisation (the same first weights as before), then our own trainer.
+    let mut trainer = Trainer::new(&Weights::from_net(&GraspNet::new(&device), mean, sd))?;
     let mut rng = Rng::fork(cfg.seed, 11);
     let mut history = Vec::new();
     for epoch in 0..cfg.epochs {
@@ -174,20 +183,22 @@ pub fn train(
         }
         let mut running = 0.0;
         for (step, ids) in order.chunks_exact(cfg.batch).enumerate() {
-            let (x, t, m) = batch_tensors(ds, ids, mean, sd, &device);
-            let logits = net.forward(x).reshape([ids.len(), ANGLES]);
-            let loss = soft_bce_with_logits(logits, t, m);
-            let l = loss.clone().into_scalar::<f32>() as f64;
+            let [x, t, m] = batch_values(ds, ids, mean, sd);
+            let examples: Vec<Example> = (0..ids.len())
+                .map(|j| Example {
+                    input: &x[j * CROP * CROP..(j + 1) * CROP * CROP],
+                    target: &t[j * ANGLES..(j + 1) * ANGLES],
+                    mask: &m[j * ANGLES..(j + 1) * ANGLES],
+                })
+                .collect();
+            let l = trainer.step(&examples, CROP, cfg.learning_rate)?;
             running = if step == 0 { l } else { 0.98 * running + 0.02 * l };
-            let grads = GradientsParams::from_grads(loss.backward(), &net);
-            net = optim.step(cfg.learning_rate, net, grads);
             progress(&Progress { epoch, step: step + 1, loss: running });
         }
-        let w = Weights::from_net(&net, mean, sd);
-        let eval_net = w.to_net(&plain)?;
+        let eval_net = trainer.weights(mean, sd).to_net(&plain)?;
         history.push(evaluate(&eval_net, ds, &val_idx, mean, sd, &plain));
     }
-    Ok((Weights::from_net(&net, mean, sd), history))
+    Ok((trainer.weights(mean, sd), history))
 }
 
 #[cfg(test)]
