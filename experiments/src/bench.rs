@@ -13,7 +13,10 @@
 //! inside it `propose.height_map` and `propose.colour_map` (the frame resampled to the grid)
 //! and each network alone (`net.*`: the teacher over its 8 grasp heights, the students);
 //! with `--attempts`, one isolated attempt over Zenoh per round (`attempt`, its wall time,
-//! and its steps `attempt.reset` ... `attempt.execute`, the engine's own step times).
+//! and its steps `attempt.reset` ... `attempt.execute`, the engine's own step times); with
+//! `--training`, one Adam step of a student (`train.student_step`: 64 crops of 96 cells, 3
+//! channels) and of the teacher (`train.teacher_step`: 64 crops of 32 cells) by this
+//! project's trainer, and the same step by burn's autodiff beside it (`..._burn`).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -44,6 +47,11 @@ pub struct BenchArgs {
     /// free loopback port (fc-gqcnn, one object of the opaque test set, the step times).
     #[arg(long)]
     pub attempts: bool,
+    /// Also time one training step per round, ours and burn's side by side from the same
+    /// weights on the same batch: a student's (64 crops of 96 cells, 3 channels) and the
+    /// teacher's (64 crops of 32 cells, depth).
+    #[arg(long)]
+    pub training: bool,
 }
 
 /// The methods whose proposals are timed.
@@ -79,6 +87,28 @@ impl Bench {
             }
         };
         Ok(Self { renderer, scene, perception, frame, seeded })
+    }
+
+    /// One training step each way on a fixed batch: ours, then burn's, from the same
+    /// seeded weights.
+    fn training_round(r: &mut Round) -> anyhow::Result<()> {
+        use glint_perception::backprop::{Trainer, burn_steps, examples, random_batch};
+        use glint_perception::net::{GraspNet, Weights};
+        let device = glint_perception::device();
+        device.seed(1);
+        for (name, channels, side) in [("student", 3, 96), ("teacher", 1, glint_perception::net::CROP)] {
+            let w = Weights::from_net(&GraspNet::with_inputs(&device, channels), 0.0, 1.0);
+            let data = random_batch(64, channels, side, 2);
+            let batch = examples(&data);
+            let mut trainer = Trainer::new(&w)?;
+            let t = Instant::now();
+            trainer.step(&batch, side, 1e-5)?;
+            r.insert(format!("train.{name}_step"), t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            burn_steps(&w, &[batch], side, 1e-5, |_, _| {})?;
+            r.insert(format!("train.{name}_step_burn"), t.elapsed().as_secs_f64() * 1e3);
+        }
+        Ok(())
     }
 
     fn round(&self) -> anyhow::Result<Round> {
@@ -141,7 +171,7 @@ pub fn medians(rounds: &[Round]) -> Round {
 }
 
 /// One round of the other binary, in a process of its own.
-fn other_round(bin: &PathBuf, config: Option<&PathBuf>, attempts: bool) -> anyhow::Result<Vec<Round>> {
+fn other_round(bin: &PathBuf, config: Option<&PathBuf>, attempts: bool, training: bool) -> anyhow::Result<Vec<Round>> {
     let mut cmd = std::process::Command::new(bin);
     if let Some(c) = config {
         cmd.arg("--config").arg(c);
@@ -149,6 +179,9 @@ fn other_round(bin: &PathBuf, config: Option<&PathBuf>, attempts: bool) -> anyho
     cmd.args(["bench", "--rounds", "1", "--json"]);
     if attempts {
         cmd.arg("--attempts");
+    }
+    if training {
+        cmd.arg("--training");
     }
     let out = cmd.output().with_context(|| format!("{}", bin.display()))?;
     if !out.status.success() {
@@ -221,9 +254,12 @@ pub async fn bench(cfg: &CellConfig, a: &BenchArgs, config: Option<&PathBuf>) ->
         if let Some(c) = cell.as_mut() {
             r.extend(attempt_round(c, i + 1).await?);
         }
+        if a.training {
+            Bench::training_round(&mut r)?;
+        }
         own.push(r);
         if let Some(bin) = &a.against {
-            other.extend(other_round(bin, config, a.attempts)?);
+            other.extend(other_round(bin, config, a.attempts, a.training)?);
             if !a.json {
                 eprintln!("  round {} of {}", i + 1, a.rounds);
             }

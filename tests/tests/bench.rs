@@ -7,11 +7,11 @@ use std::process::Command;
 const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
 
 #[test]
-fn the_bench_times_every_stage_of_a_frame_a_proposal_and_an_attempt() {
+fn the_bench_times_every_stage_of_a_frame_a_proposal_an_attempt_and_a_training_step() {
     let out = Command::new(BIN)
         .arg("--config")
         .arg(glint_tests::cell_toml())
-        .args(["bench", "--rounds", "1", "--json", "--attempts"])
+        .args(["bench", "--rounds", "1", "--json", "--attempts", "--training"])
         .output()
         .expect("glint bench");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -32,6 +32,10 @@ fn the_bench_times_every_stage_of_a_frame_a_proposal_and_an_attempt() {
         "attempt.capture",
         "attempt.propose",
         "attempt.execute",
+        "train.student_step",
+        "train.student_step_burn",
+        "train.teacher_step",
+        "train.teacher_step_burn",
     ] {
         let v = r.get(stage).unwrap_or_else(|| panic!("no {stage} in {r:?}"));
         assert!(v.is_finite() && *v > 0.0, "{stage}: {v}");

@@ -274,32 +274,66 @@ fn conv_grads(l: &Conv, x: &[f32], side: usize, dy: &[f32], input: bool) -> ((Ve
     ((dw, db), dx)
 }
 
+/// Burn's own training (autodiff, `AdamConfig::new()`) from weights `w`, one step per
+/// batch of square crops of `side` cells, `after(step, loss)` after each: the reference
+/// [`Trainer::step`] is checked against (tests) and timed beside (`glint bench --training`).
+pub fn burn_steps(
+    w: &Weights,
+    batches: &[Vec<Example>],
+    side: usize,
+    lr: f64,
+    mut after: impl FnMut(usize, f64),
+) -> Result<Weights, PerceptionError> {
+    use burn::optim::{AdamConfig, GradientsParams};
+    use burn::tensor::{Tensor, TensorData};
+    let device = crate::device().autodiff();
+    let mut net = w.to_net(&device)?;
+    let mut optim = AdamConfig::new().init();
+    let (c, o) = (net.inputs(), crate::net::out_len(side));
+    for (i, b) in batches.iter().enumerate() {
+        let n = b.len();
+        let cat = |f: for<'e> fn(&'e Example<'e>) -> &'e [f32]| -> Vec<f32> {
+            b.iter().flat_map(|e| f(e).iter().copied()).collect()
+        };
+        let tensor = |v: Vec<f32>, s: [usize; 4]| Tensor::<4>::from_data(TensorData::new(v, s), &device);
+        let loss = crate::net::soft_bce_with_logits(
+            net.forward(tensor(cat(|e| e.input), [n, c, side, side])),
+            tensor(cat(|e| e.target), [n, ANGLES, o, o]),
+            tensor(cat(|e| e.mask), [n, ANGLES, o, o]),
+        );
+        let l = loss.clone().into_scalar::<f32>() as f64;
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = optim.step(lr, net, grads);
+        after(i, l);
+    }
+    Ok(Weights::from_net(&net, w.input_mean, w.input_std))
+}
+
+/// A batch of `n` crops of `side` cells and `c` channels with values drawn from `seed`
+/// (inputs in [-1, 1], soft targets, a fifth of the mask zero): what the tests train on and
+/// `glint bench --training` times.
+pub fn random_batch(n: usize, c: usize, side: usize, seed: u64) -> Vec<[Vec<f32>; 3]> {
+    let mut r = glint_shared::rng::Rng::new(seed);
+    let o = crate::net::out_len(side);
+    (0..n)
+        .map(|_| {
+            let x = (0..c * side * side).map(|_| r.uniform(-1.0, 1.0) as f32).collect();
+            let t = (0..ANGLES * o * o).map(|_| r.uniform(0.0, 1.0) as f32).collect();
+            let m = (0..ANGLES * o * o).map(|_| if r.uniform(0.0, 1.0) < 0.2 { 0.0 } else { 1.0 }).collect();
+            [x, t, m]
+        })
+        .collect()
+}
+
+/// The examples of a batch of [`random_batch`]'s form.
+pub fn examples(b: &[[Vec<f32>; 3]]) -> Vec<Example<'_>> {
+    b.iter().map(|[x, t, m]| Example { input: x, target: t, mask: m }).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::net::{GraspNet, out_len, soft_bce_with_logits};
-    use burn::optim::{AdamConfig, GradientsParams};
-    use burn::tensor::{Tensor, TensorData};
-    use glint_shared::rng::Rng;
-
-    /// A batch of `n` random crops of `side` cells, `c` channels, soft targets and a mask
-    /// with zeros in it.
-    fn batch(n: usize, c: usize, side: usize, seed: u64) -> Vec<(Vec<f32>, Vec<f32>, Vec<f32>)> {
-        let mut r = Rng::new(seed);
-        let o = out_len(side);
-        (0..n)
-            .map(|_| {
-                let x = (0..c * side * side).map(|_| r.uniform(-1.0, 1.0) as f32).collect();
-                let t = (0..ANGLES * o * o).map(|_| r.uniform(0.0, 1.0) as f32).collect();
-                let m = (0..ANGLES * o * o).map(|_| if r.uniform(0.0, 1.0) < 0.2 { 0.0 } else { 1.0 }).collect();
-                (x, t, m)
-            })
-            .collect()
-    }
-
-    fn examples(b: &[(Vec<f32>, Vec<f32>, Vec<f32>)]) -> Vec<Example<'_>> {
-        b.iter().map(|(x, t, m)| Example { input: x, target: t, mask: m }).collect()
-    }
+    use crate::net::GraspNet;
 
     fn floats(w: &Weights) -> Vec<f32> {
         w.tensors
@@ -313,36 +347,24 @@ mod tests {
     /// float rounding: the gradients of every layer and the optimiser's update are burn's.
     #[test]
     fn training_steps_are_burns() {
-        let device = crate::device().autodiff();
+        let device = crate::device();
         device.seed(5);
-        let side = 40;
-        let (n, c, o) = (3, 3, out_len(40));
-        let mut net = GraspNet::with_inputs(&device, c);
-        let start = floats(&Weights::from_net(&net, 0.0, 1.0));
-        let mut trainer = Trainer::new(&Weights::from_net(&net, 0.0, 1.0)).expect("trainer");
-        let mut optim = AdamConfig::new().init();
-        for step in 0..3 {
-            let b = batch(n, c, side, 10 + step);
-            let x: Vec<f32> = b.iter().flat_map(|e| e.0.clone()).collect();
-            let t: Vec<f32> = b.iter().flat_map(|e| e.1.clone()).collect();
-            let m: Vec<f32> = b.iter().flat_map(|e| e.2.clone()).collect();
-            let tensor = |v: Vec<f32>, s: [usize; 4]| Tensor::<4>::from_data(TensorData::new(v, s), &device);
-            let loss = soft_bce_with_logits(
-                net.forward(tensor(x, [n, c, side, side])),
-                tensor(t, [n, ANGLES, o, o]),
-                tensor(m, [n, ANGLES, o, o]),
-            );
-            let burn_loss = loss.clone().into_scalar::<f32>() as f64;
-            let grads = GradientsParams::from_grads(loss.backward(), &net);
-            net = optim.step(1e-3, net, grads);
-            let ours = trainer.step(&examples(&b), side, 1e-3).expect("step");
-            assert!((ours - burn_loss).abs() < 1e-5 * burn_loss.abs().max(1.0), "step {step}: {ours} vs {burn_loss}");
+        let (side, c) = (40, 3);
+        let start = Weights::from_net(&GraspNet::with_inputs(&device, c), 0.0, 1.0);
+        let data: Vec<_> = (0..3).map(|step| random_batch(3, c, side, 10 + step)).collect();
+        let batches: Vec<Vec<Example>> = data.iter().map(|b| examples(b)).collect();
+        let mut burn_losses = Vec::new();
+        let burn = burn_steps(&start, &batches, side, 1e-3, |_, l| burn_losses.push(l)).expect("burn");
+        let mut trainer = Trainer::new(&start).expect("trainer");
+        for (b, want) in batches.iter().zip(&burn_losses) {
+            let ours = trainer.step(b, side, 1e-3).expect("step");
+            assert!((ours - want).abs() < 1e-5 * want.abs().max(1.0), "loss {ours} vs burn's {want}");
         }
-        let (a, b) = (floats(&trainer.weights(0.0, 1.0)), floats(&Weights::from_net(&net, 0.0, 1.0)));
+        let (a, b, w0) = (floats(&trainer.weights(0.0, 1.0)), floats(&burn), floats(&start));
         assert_eq!(a.len(), b.len());
         let err = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
         // The three steps moved the weights by up to about 3 x lr: far more than that.
-        let moved = a.iter().zip(&start).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
+        let moved = a.iter().zip(&w0).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
         assert!(err < 1e-6 && moved > 1e-3, "weights differ from burn's by up to {err}, moved {moved}");
     }
 
@@ -357,7 +379,7 @@ mod tests {
             pool.install(|| {
                 let mut t = Trainer::new(&w).expect("trainer");
                 for step in 0..2 {
-                    let b = batch(5, 4, 36, 20 + step);
+                    let b = random_batch(5, 4, 36, 20 + step);
                     t.step(&examples(&b), 36, 1e-3).expect("step");
                 }
                 floats(&t.weights(0.0, 1.0))
@@ -365,10 +387,8 @@ mod tests {
         };
         let one = run(1);
         assert!(one.iter().zip(&floats(&w)).any(|(a, b)| a != b), "the steps changed nothing");
-        assert_eq!(
-            one.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-            run(3).iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-        );
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&one), bits(&run(3)));
     }
 
     /// A batch of the wrong size is refused with the sizes named.
@@ -376,7 +396,7 @@ mod tests {
     fn examples_of_another_size_are_refused() {
         let device = crate::device();
         let mut t = Trainer::new(&Weights::from_net(&GraspNet::with_inputs(&device, 3), 0.0, 1.0)).expect("t");
-        let b = batch(2, 3, 36, 1);
+        let b = random_batch(2, 3, 36, 1);
         let e = t.step(&examples(&b), 40, 1e-3).expect_err("wrong side");
         assert!(e.to_string().contains("40 x 40 crops of 3 channels"), "{e}");
         assert!(t.step(&[], 36, 1e-3).is_err());

@@ -142,7 +142,9 @@ impl ModuleMapper for Assign {
         let v: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
         param.map(|t| {
             let dims: [usize; D] = t.dims();
-            Tensor::from_data(TensorData::new(v, dims), &t.device())
+            // A parameter of an autodiff network stays one gradients are taken of.
+            let tracked = t.is_require_grad();
+            Tensor::from_data(TensorData::new(v, dims), &t.device()).set_require_grad(tracked)
         })
     }
 }
