@@ -154,6 +154,7 @@ pub fn train_teacher(data: &Path, out: &Path, tc: &TrainConfig) -> anyhow::Resul
     let prov = serde_json::json!({
         "command": format!("glint train teacher --data {} --out {} --seed {} --epochs {}", data.display(), out.display(), tc.seed, tc.epochs),
         "train_config": tc,
+        "trainer": glint_perception::backprop::TRAINER,
         "architecture": glint_perception::net::ARCH,
         "input_mean": w.input_mean,
         "input_std": w.input_std,

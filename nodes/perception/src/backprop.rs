@@ -23,6 +23,11 @@ use crate::infer::{BLOCK, Conv, FastNet, channels_last, pool};
 use crate::matmul::{View, product};
 use crate::net::{ANGLES, Weights, arch_of};
 
+/// What trained a network, for its provenance file: this module's step from burn's
+/// initialisation (until issue 21: burn's autodiff and Adam).
+pub const TRAINER: &str =
+    "glint-perception backprop (own gradients over gemm, burn's Adam update), burn's initialisation";
+
 /// One training example as the data gives it (burn's layout): the input `[channels,
 /// side, side]`, the soft targets and their weights `[ANGLES, o, o]`.
 #[derive(Debug, Clone, Copy)]
