@@ -284,14 +284,14 @@ pub async fn bench(cfg: &CellConfig, a: &BenchArgs, config: Option<&PathBuf>) ->
     let theirs = (!other.is_empty()).then(|| medians(&other));
     match &a.against {
         Some(bin) => {
-            println!("{:<20} {:>10} {:>10} {:>7}   (against {})", "stage", "ms", "against", "ratio", bin.display())
+            println!("{:<24} {:>10} {:>10} {:>7}   (against {})", "stage", "ms", "against", "ratio", bin.display())
         }
-        None => println!("{:<20} {:>10}", "stage", "ms"),
+        None => println!("{:<24} {:>10}", "stage", "ms"),
     }
     for (k, v) in &mine {
         match theirs.as_ref().and_then(|t| t.get(k)) {
-            Some(o) => println!("{k:<20} {v:>10.1} {o:>10.1} {:>7.3}", v / o),
-            None => println!("{k:<20} {v:>10.1}"),
+            Some(o) => println!("{k:<24} {v:>10.1} {o:>10.1} {:>7.3}", v / o),
+            None => println!("{k:<24} {v:>10.1}"),
         }
     }
     Ok(true)
