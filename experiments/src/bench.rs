@@ -92,8 +92,9 @@ impl Bench {
     /// One training step each way on a fixed batch: ours, then burn's, from the same
     /// seeded weights.
     fn training_round(r: &mut Round) -> anyhow::Result<()> {
-        use glint_perception::backprop::{Trainer, burn_steps, examples, random_batch};
+        use glint_perception::backprop::Trainer;
         use glint_perception::net::{GraspNet, Weights};
+        use glint_perception::reference::{burn_steps, examples, random_batch};
         let device = glint_perception::device();
         device.seed(1);
         for (name, channels, side) in [("student", 3, 96), ("teacher", 1, glint_perception::net::CROP)] {

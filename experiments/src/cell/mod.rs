@@ -5,6 +5,7 @@
 //! - [`record`], [`replay`]: the recorder node on its own session, and replaying its files.
 
 pub mod client;
+pub mod differ;
 pub mod record;
 pub mod replay;
 pub mod view;

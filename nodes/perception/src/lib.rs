@@ -12,6 +12,7 @@ pub mod node;
 pub mod pairs;
 pub mod policy;
 pub mod propose;
+pub mod reference;
 pub mod seen;
 pub mod student;
 pub mod train;
