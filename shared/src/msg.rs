@@ -467,6 +467,13 @@ pub struct ScoreMapMsg {
     pub values: Vec<u8>,
 }
 
+impl ScoreMapMsg {
+    /// The cells' probabilities as f32, row-major.
+    pub fn cell_values(&self) -> Vec<f32> {
+        self.values.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+    }
+}
+
 /// The payload of every error reply (`reply_err`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ErrorReply {

@@ -14,10 +14,7 @@ pub fn same_grasp(now: &Proposal, then: &Proposal) -> bool {
 /// How two proposals for the same request differ: the same grasp or another, their
 /// probabilities, and the largest difference between their score maps' cells.
 pub fn how_proposals_differ(now: &Proposal, then: &Proposal) -> String {
-    let cells = |p: &Proposal| -> Vec<f32> {
-        p.score_map.values.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
-    };
-    let (a, b) = (cells(now), cells(then));
+    let (a, b) = (now.score_map.cell_values(), then.score_map.cell_values());
     let map = if a.len() == b.len() && now.score_map.rows == then.score_map.rows {
         let d = a.iter().zip(&b).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (x - y).abs());
         format!("score maps differ by at most {:.2e}", d.fold(0.0f32, f32::max))

@@ -33,7 +33,7 @@ pub(crate) struct Conv {
     pub(crate) b: Vec<f32>,
 }
 
-fn values(t: &NamedTensor) -> Vec<f32> {
+pub(crate) fn values(t: &NamedTensor) -> Vec<f32> {
     t.values.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
 }
 

@@ -69,10 +69,7 @@ mod tests {
     use crate::net::GraspNet;
 
     fn floats(w: &Weights) -> Vec<f32> {
-        w.tensors
-            .iter()
-            .flat_map(|t| t.values.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])))
-            .collect()
+        w.tensors.iter().flat_map(crate::infer::values).collect()
     }
 
     /// Three steps of this trainer and three of burn's (autodiff, `AdamConfig::new()`) from

@@ -18,7 +18,7 @@ impl Deriver {
         if rows == 0 || cols == 0 || m.values.len() != 4 * rows * cols || m.cell_m.is_nan() || m.cell_m <= 0.0 {
             return Vec::new();
         }
-        let p: Vec<f32> = m.values.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        let p = m.cell_values();
         let image = fx::RawImage {
             timestamp: stamp(time_ns),
             frame_id: format!("{cell}/world"),
