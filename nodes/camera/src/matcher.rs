@@ -131,8 +131,7 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
         reference.height == h && reference.width == (w as i32 - p.d_min + r + 2 - reference.u0) as usize,
         "the reference was made for another image size or search band"
     );
-    let (si, sii) = box_stats(ir, w, h, k);
-    let (ci, cii) = box_stats(ir, w, h, p.centre);
+    let ((si, sii), (ci, cii)) = rayon::join(|| box_stats(ir, w, h, k), || box_stats(ir, w, h, p.centre));
     let (ru0, rw) = (reference.u0, reference.width);
     let (refimg, nmu_r, inv_r) = (&reference.img, &reference.n_mean, &reference.inv_sd);
     let istat: Vec<(f32, f32)> = si.iter().zip(&sii).map(|(a, b)| mean_sd(*a, *b, n)).collect();

@@ -30,19 +30,66 @@ pub fn bayer(x: usize, y: usize) -> usize {
     }
 }
 
-/// A separable Gaussian blur of one channel plane (edges clamped).
+/// The normalised taps of a Gaussian of `sigma` px (radius ceil(3 sigma)).
+fn gaussian_taps(sigma: f32) -> Vec<f32> {
+    let r = (3.0 * sigma).ceil() as isize;
+    let k: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+    let sum: f32 = k.iter().sum();
+    k.iter().map(|v| v / sum).collect()
+}
+
+/// A separable Gaussian blur of one channel plane (edges clamped). Each output is the
+/// taps' products added in tap order from zero: the rows' interiors run without the
+/// clamps and the vertical pass a row at a time (SIMD lanes), the same sums as
+/// [`blur_reference`], bit for bit (a test holds them together).
 fn blur(plane: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
     if sigma <= 0.0 {
         return plane.to_vec();
     }
-    let r = (3.0 * sigma).ceil() as isize;
-    let k: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
-    let sum: f32 = k.iter().sum();
-    let k: Vec<f32> = k.iter().map(|v| v / sum).collect();
+    let k = gaussian_taps(sigma);
+    let r = k.len() / 2;
+    let clamp = |i: isize, n: usize| i.clamp(0, n as isize - 1) as usize;
+    let mut across = vec![0.0f32; w * h];
+    across.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let src = &plane[y * w..(y + 1) * w];
+        for (x, o) in row.iter_mut().enumerate() {
+            let mut acc = 0.0;
+            if x >= r && x + r < w {
+                for (kv, v) in k.iter().zip(&src[x - r..=x + r]) {
+                    acc += kv * v;
+                }
+            } else {
+                for (j, kv) in k.iter().enumerate() {
+                    acc += kv * src[clamp(x as isize + j as isize - r as isize, w)];
+                }
+            }
+            *o = acc;
+        }
+    });
+    let mut out = vec![0.0f32; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (j, kv) in k.iter().enumerate() {
+            let yy = clamp(y as isize + j as isize - r as isize, h);
+            for (o, v) in row.iter_mut().zip(&across[yy * w..(yy + 1) * w]) {
+                *o += kv * v;
+            }
+        }
+    });
+    out
+}
+
+/// [`blur`] pixel by pixel, every tap clamped: the definition the fast one is held to.
+#[cfg(test)]
+fn blur_reference(plane: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+    if sigma <= 0.0 {
+        return plane.to_vec();
+    }
+    let k = gaussian_taps(sigma);
+    let r = (k.len() / 2) as isize;
     let pass = |src: &[f32], along_x: bool| -> Vec<f32> {
         let mut out = vec![0.0f32; w * h];
-        out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-            for (x, o) in row.iter_mut().enumerate() {
+        for y in 0..h {
+            for x in 0..w {
                 let mut acc = 0.0;
                 for (j, kv) in k.iter().enumerate() {
                     let off = j as isize - r;
@@ -53,9 +100,9 @@ fn blur(plane: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
                     };
                     acc += kv * src[yy * w + xx];
                 }
-                *o = acc;
+                out[y * w + x] = acc;
             }
-        });
+        }
         out
     };
     pass(&pass(plane, true), false)
@@ -92,6 +139,7 @@ pub fn expose(
     let read = cam.read_noise_e as f32;
     // The mosaic: each pixel's own channel, blurred by the lens, with its noise.
     let planes: Vec<Vec<f32>> = (0..3)
+        .into_par_iter()
         .map(|k| blur(&linear.iter().map(|c| c[k].max(0.0)).collect::<Vec<_>>(), w, h, cam.lens_blur_px as f32))
         .collect();
     let mut raw = vec![0.0f32; n];
@@ -109,13 +157,36 @@ pub fn expose(
     out.par_chunks_mut(3 * w).enumerate().for_each(|(y, row)| {
         for x in 0..w {
             for k in 0..3 {
-                let v = demosaic(&raw, w, h, x, y, k);
+                let v = demosaic_fast(&raw, w, h, x, y, k);
                 let g = (v * white_balance[k] * gain).clamp(0.0, 1.0);
                 row[3 * x + k] = lut[(g * 4095.0).round() as usize];
             }
         }
     });
     out
+}
+
+/// [`demosaic`] with the interior's neighbours named: the same samples added in the
+/// same order (rows top to bottom, each left to right), so the same bits.
+fn demosaic_fast(raw: &[f32], w: usize, h: usize, x: usize, y: usize, k: usize) -> f32 {
+    let own = bayer(x, y);
+    if own == k {
+        return raw[y * w + x];
+    }
+    if x == 0 || y == 0 || x + 1 >= w || y + 1 >= h {
+        return demosaic(raw, w, h, x, y, k);
+    }
+    let i = y * w + x;
+    let (up, down, left, right) = (raw[i - w], raw[i + w], raw[i - 1], raw[i + 1]);
+    match (own, k) {
+        // Green at a red or blue site: its four edge neighbours.
+        (_, 1) => (((0.0 + up) + left) + right + down) / 4.0,
+        // Red at blue, blue at red: the four corners.
+        (2, 0) | (0, 2) => (((0.0 + raw[i - w - 1]) + raw[i - w + 1]) + raw[i + w - 1] + raw[i + w + 1]) / 4.0,
+        // Red or blue at a green site: the pair on its row or on its column.
+        _ if bayer(x + 1, y) == k => ((0.0 + left) + right) / 2.0,
+        _ => ((0.0 + up) + down) / 2.0,
+    }
 }
 
 /// Bilinear demosaicing: channel k at (x, y), from the mosaic's samples of k around it.
@@ -162,6 +233,28 @@ mod tests {
         // Poisson: the std grows as the square root of the signal (x 3.2 for x 10).
         let ratio = s_hi / s_lo;
         assert!((2.2..4.0).contains(&ratio), "std {s_lo} -> {s_hi}");
+    }
+
+    /// The fast blur and demosaicing give their definitions' bits, on a plane of random
+    /// values with odd and even sizes (every border and Bayer site) and two blurs.
+    #[test]
+    fn the_fast_blur_and_demosaicing_are_their_definitions_bit_for_bit() {
+        let mut r = Rng::new(9);
+        for (w, h) in [(17, 12), (32, 9), (2, 2)] {
+            let plane: Vec<f32> = (0..w * h).map(|_| r.unit() as f32).collect();
+            for sigma in [0.3, 1.4] {
+                let (a, b) = (blur(&plane, w, h, sigma), blur_reference(&plane, w, h, sigma));
+                assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "blur {w}x{h} sigma {sigma}");
+            }
+            for y in 0..h {
+                for x in 0..w {
+                    for k in 0..3 {
+                        let (a, b) = (demosaic_fast(&plane, w, h, x, y, k), demosaic(&plane, w, h, x, y, k));
+                        assert_eq!(a.to_bits(), b.to_bits(), "channel {k} at ({x}, {y}) of {w}x{h}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
