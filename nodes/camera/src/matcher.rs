@@ -153,13 +153,15 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
             // adds), so every inner loop runs on SIMD lanes.
             let mut vsum = vec![0f32; w];
             let mut hbox = vec![0f32; w];
-            let mut score = vec![f32::NEG_INFINITY; ne * w];
-            let mut wide = vec![f32::NEG_INFINITY; ne * w];
-            let mut srow = vec![0f32; w];
-            // Per pixel, as d sweeps the band: the last two scores, the best peak (value,
-            // index, its neighbours) and the second-best peak.
-            let mut prev2 = vec![f32::NEG_INFINITY; rows * w];
-            let mut prev1 = vec![f32::NEG_INFINITY; rows * w];
+            // The scores at d, d - 1 and d - 2 in turn (index d mod 3), and with
+            // shiftable windows the rows the peak search takes from them likewise: the
+            // search reads the last two where they were written.
+            let fresh = |n: usize| [0; 3].map(|_| vec![f32::NEG_INFINITY; n]);
+            let mut scores = fresh(ne * w);
+            let mut feds = fresh(if s > 0 { rows * w } else { 0 });
+            let mut wide = vec![f32::NEG_INFINITY; if s > 0 { ne * w } else { 0 }];
+            // Per pixel, as d sweeps the band: the best peak (value, index, its
+            // neighbours) and the second-best peak.
             let mut best_v = vec![f32::NEG_INFINITY; rows * w];
             let mut best_i = vec![0f32; rows * w];
             let mut best_a = vec![0f32; rows * w];
@@ -175,6 +177,8 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
                 })
             };
             for (di, d) in (p.d_min..=p.d_max + 1).enumerate() {
+                let (now, last, before) = (di % 3, (di + 2) % 3, (di + 1) % 3);
+                let score = &mut scores[now];
                 let beyond = d > p.d_max;
                 let off = (-d.min(p.d_max) - ru0) as usize;
                 if !beyond {
@@ -238,7 +242,7 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
                 }
                 // Shiftable windows: the best score within `shift` px along x, then y.
                 if s > 0 {
-                    wide.copy_from_slice(&score);
+                    wide.copy_from_slice(score);
                     for e in 0..ne {
                         let (src, dst) = (&score[e * w..(e + 1) * w], &mut wide[e * w..(e + 1) * w]);
                         for o in 1..=s {
@@ -251,31 +255,25 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
                         }
                     }
                 }
-                let line = if s > 0 { &wide } else { &score };
-                for y in y0..y1 {
-                    if (y as i32) < r || (y as i32) >= h as i32 - r {
-                        continue;
-                    }
-                    let j = y - y0;
+                let valid = |y: usize| (y as i32) >= r && (y as i32) < h as i32 - r;
+                if s > 0 {
                     // Band row j is score row j + s; its shifts are rows j .. j + 2s.
-                    let own = &line[(j + s) * w..(j + s + 1) * w];
-                    let row: &[f32] = if s == 0 {
-                        own
-                    } else {
-                        srow.copy_from_slice(own);
+                    for j in (0..rows).filter(|j| valid(y0 + j)) {
+                        let srow = &mut feds[now][j * w..(j + 1) * w];
+                        srow.copy_from_slice(&wide[(j + s) * w..(j + s + 1) * w]);
                         for e in (j..=j + 2 * s).filter(|e| *e != j + s) {
-                            for (d_, v) in srow.iter_mut().zip(&line[e * w..(e + 1) * w]) {
+                            for (d_, v) in srow.iter_mut().zip(&wide[e * w..(e + 1) * w]) {
                                 *d_ = d_.max(*v);
                             }
                         }
-                        &srow
-                    };
+                    }
+                }
+                let fed = if s > 0 { &feds } else { &scores };
+                for j in (0..rows).filter(|j| valid(y0 + j)) {
                     let at = j * w + xa..j * w + xb;
                     track_peaks(
-                        &row[xa..xb],
+                        [&fed[now][at.clone()], &fed[last][at.clone()], &fed[before][at.clone()]],
                         Tracks {
-                            prev1: &mut prev1[at.clone()],
-                            prev2: &mut prev2[at.clone()],
                             best_v: &mut best_v[at.clone()],
                             best_i: &mut best_i[at.clone()],
                             best_a: &mut best_a[at.clone()],

@@ -385,9 +385,13 @@ impl RenderScene {
         false
     }
 
-    /// Whether a wall stands on the segment p + t d, t in (0, len).
+    /// Whether a wall stands on the segment p + t d, t in (0, len). A wall the
+    /// segment's bounding box does not reach cannot (six comparisons before the slab
+    /// test's divisions; the shadow rays of a frame pass most walls this way).
     fn blocked_walls(&self, p: Vector, d: Vector, len: f32) -> bool {
-        self.walls.iter().any(|w| slab_hit(w, p, d, len).is_some())
+        let (q, margin) = (p + d * len, Vector::splat(1e-5));
+        let (lo, hi) = (p.min(q) - margin, p.max(q) + margin);
+        self.walls.iter().any(|w| lo.cmple(w.hi).all() && hi.cmpge(w.lo).all() && slab_hit(w, p, d, len).is_some())
     }
 
     /// Whether the straight segment p -> q meets any surface at all (glass included):

@@ -3,9 +3,6 @@
 
 /// One row of the per-pixel peak search as d sweeps the band (see [`track_peaks`]).
 pub(super) struct Tracks<'a> {
-    /// The scores at d - 1 and d - 2.
-    pub(super) prev1: &'a mut [f32],
-    pub(super) prev2: &'a mut [f32],
     /// The best peak: its score, its disparity index and its two neighbours' scores.
     pub(super) best_v: &'a mut [f32],
     pub(super) best_i: &'a mut [f32],
@@ -15,35 +12,41 @@ pub(super) struct Tracks<'a> {
     pub(super) second: &'a mut [f32],
 }
 
-/// Takes one disparity's scores `sc` into the peak search: the score at d - 1 (index
-/// `prev_index`, exact in f32) is a peak where it beats both neighbours; the best peak
-/// moves to it where it beats the best, and the second best keeps the larger of the
-/// two it leaves. Eight pixels at a time with lane selects (no branches), the rest one
-/// by one with the same rule.
-pub(super) fn track_peaks(sc: &[f32], t: Tracks, prev_index: f32) {
+/// Takes one disparity's scores into the peak search: `scores` are the row's scores at
+/// d, d - 1 and d - 2; the score at d - 1 (index `prev_index`, exact in f32) is a peak
+/// where it beats both neighbours; the best peak moves to it where it beats the best,
+/// and the second best keeps the larger of the two it leaves. Eight pixels at a time
+/// with lane selects (no branches but two that skip stores that would write back what
+/// was read: no lane a peak, no lane a new best), the rest one by one with the same rule.
+pub(super) fn track_peaks(scores: [&[f32]; 3], t: Tracks, prev_index: f32) {
     use wide::f32x8;
+    let [sc, prev1, prev2] = scores;
     let n = sc.len();
+    assert!(prev1.len() == n && prev2.len() == n && t.best_v.len() == n, "rows of one length");
     let lanes = n - n % 8;
     let load = |s: &[f32], i: usize| f32x8::from(&s[i..i + 8]);
     let store = |s: &mut [f32], i: usize, v: f32x8| s[i..i + 8].copy_from_slice(&v.to_array());
     let idx = f32x8::splat(prev_index);
     for i in (0..lanes).step_by(8) {
-        let (c, s1, s2, bv) = (load(sc, i), load(t.prev1, i), load(t.prev2, i), load(t.best_v, i));
+        let (c, s1, s2) = (load(sc, i), load(prev1, i), load(prev2, i));
         let peak = s1.simd_gt(s2) & s1.simd_ge(c);
+        if !peak.any() {
+            continue;
+        }
+        let bv = load(t.best_v, i);
         let top = peak & s1.simd_gt(bv);
         let beaten = top.select(bv, s1);
         let sd = load(t.second, i);
         store(t.second, i, peak.select(sd.max(beaten), sd));
-        store(t.best_i, i, top.select(idx, load(t.best_i, i)));
-        store(t.best_a, i, top.select(s2, load(t.best_a, i)));
-        store(t.best_c, i, top.select(c, load(t.best_c, i)));
-        store(t.best_v, i, top.select(s1, bv));
-        store(t.prev2, i, s1);
-        store(t.prev1, i, c);
+        if top.any() {
+            store(t.best_i, i, top.select(idx, load(t.best_i, i)));
+            store(t.best_a, i, top.select(s2, load(t.best_a, i)));
+            store(t.best_c, i, top.select(c, load(t.best_c, i)));
+            store(t.best_v, i, top.select(s1, bv));
+        }
     }
-    #[allow(clippy::needless_range_loop)] // seven parallel arrays, one index
     for i in lanes..n {
-        let (c, s1, s2) = (sc[i], t.prev1[i], t.prev2[i]);
+        let (c, s1, s2) = (sc[i], prev1[i], prev2[i]);
         if s1 > s2 && s1 >= c {
             if s1 > t.best_v[i] {
                 t.second[i] = t.second[i].max(t.best_v[i]);
@@ -52,7 +55,5 @@ pub(super) fn track_peaks(sc: &[f32], t: Tracks, prev_index: f32) {
                 t.second[i] = t.second[i].max(s1);
             }
         }
-        t.prev2[i] = s1;
-        t.prev1[i] = c;
     }
 }
