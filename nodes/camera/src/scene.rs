@@ -111,8 +111,9 @@ pub struct Blockers {
     /// Whether a wall may.
     pub walls: bool,
     /// The items that may (inline up to 16: no allocation per shading point in a
-    /// typical scene).
-    pub items: smallvec::SmallVec<[usize; 16]>,
+    /// typical scene; 32-bit indices keep it small, as it is returned by value for every
+    /// shading point and grid node).
+    pub items: smallvec::SmallVec<[u32; 16]>,
 }
 
 /// A ray hit.
@@ -345,10 +346,10 @@ impl RenderScene {
         // Objects; the robot's parts only where their link's sphere is in the cone.
         let skip = own.filter(|&i| self.items[i].convex);
         let near = |i: &usize| Some(*i) != skip && sphere(self.items[*i].center, self.items[*i].radius);
-        let mut items: smallvec::SmallVec<[usize; 16]> = (0..self.robot_from).filter(near).collect();
+        let mut items: smallvec::SmallVec<[u32; 16]> = (0..self.robot_from).filter(near).map(|i| i as u32).collect();
         for &(a, b, c, r) in &self.robot_groups {
             if sphere(c, r) {
-                items.extend((a..b).filter(near));
+                items.extend((a..b).filter(near).map(|i| i as u32));
             }
         }
         (wall || !items.is_empty()).then_some(Blockers { walls: wall, items })
@@ -358,10 +359,19 @@ impl RenderScene {
     /// ([`Self::area_blockers`]): the table, the walls if they may, and its items only.
     pub fn blocked_among(&self, b: &Blockers, p: Vector, q: Vector) -> bool {
         let Some((d, len)) = self.blocked_frame(p, q) else { return false };
+        self.blocked_among_along(b, p, d, len)
+    }
+
+    /// [`Self::blocked_among`] for the segment p + t d, t in (0, len], its direction
+    /// and length already known (len >= the frame's epsilon).
+    pub fn blocked_among_along(&self, b: &Blockers, p: Vector, d: Vector, len: f32) -> bool {
         self.blocked_table(p, d, len)
             || (b.walls && self.blocked_walls(p, d, len))
-            || b.items.iter().any(|&i| self.item_blocks(i, p, d, len))
+            || b.items.iter().any(|&i| self.item_blocks(i as usize, p, d, len))
     }
+
+    /// The least length [`Self::blocked_among_along`] takes.
+    pub const MIN_SEGMENT_M: f32 = EPS;
 
     /// Whether item `i` stands on the segment p + t d, t in (EPS, len].
     fn item_blocks(&self, i: usize, p: Vector, d: Vector, len: f32) -> bool {

@@ -129,6 +129,8 @@ pub struct Shader<'a> {
     pub caustics: Caustics,
     /// The table top first, then the walls' inner and top faces.
     shadows: Vec<PlaneShadow>,
+    /// The table surface's grain direction ([`crate::table::TableSurface::turn`]).
+    table_turn: (f32, f32),
 }
 
 fn add(a: [f32; 3], b: [f32; 3], s: f32) -> [f32; 3] {
@@ -148,6 +150,7 @@ impl<'a> Shader<'a> {
             room: Room::new(lights, ceiling_m, camera),
             caustics: Caustics::new(scene, lights),
             shadows: Vec::new(),
+            table_turn: lights.table.turn(),
         };
         me.shadows = me.plane_shadows();
         me
@@ -243,7 +246,7 @@ impl<'a> Shader<'a> {
     /// Albedo of a diffuse hit: the capture's table surface, or the scene's own.
     pub fn albedo(&self, h: &Hit) -> [f32; 3] {
         match h.surface {
-            Surface::Table => self.lights.table.albedo(h.point.x, h.point.y),
+            Surface::Table => self.lights.table.albedo_turned(self.table_turn, h.point.x, h.point.y),
             _ => self.scene.albedo(h),
         }
     }
@@ -294,9 +297,13 @@ impl<'a> Shader<'a> {
         for q in panel_points(centre, size, grid) {
             let to = q - origin;
             let d2 = to.length_squared();
-            let w = (n.dot(to) / d2.sqrt()).max(0.0) / d2;
+            let len = d2.sqrt();
+            let w = (n.dot(to) / len).max(0.0) / d2;
             all += w;
-            if w > 0.0 && !self.scene.blocked_among(b, origin, q) {
+            // The segment's direction and length as `blocked_among` would find them.
+            if w > 0.0
+                && (len < RenderScene::MIN_SEGMENT_M || !self.scene.blocked_among_along(b, origin, to / len, len))
+            {
                 seen += w;
             }
         }

@@ -98,7 +98,17 @@ impl TableSurface {
 
     /// Linear albedo at table point (x, y), m.
     pub fn albedo(&self, x: f32, y: f32) -> [f32; 3] {
-        let (c, s) = (self.angle.cos(), self.angle.sin());
+        self.albedo_turned(self.turn(), x, y)
+    }
+
+    /// The cosine and sine of the grain's direction (what [`Self::albedo_turned`] takes,
+    /// so that a renderer finds them once per frame instead of once per pixel).
+    pub fn turn(&self) -> (f32, f32) {
+        (self.angle.cos(), self.angle.sin())
+    }
+
+    /// [`Self::albedo`] given [`Self::turn`].
+    pub fn albedo_turned(&self, (c, s): (f32, f32), x: f32, y: f32) -> [f32; 3] {
         // Along-grain u, across-grain v, in mm.
         let u = ((x * c + y * s) + self.offset[0]) * 1000.0 / self.scale;
         let v = ((-x * s + y * c) + self.offset[1]) * 1000.0 / self.scale;
