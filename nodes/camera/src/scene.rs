@@ -270,6 +270,9 @@ impl RenderScene {
             }
         }
         for w in &self.walls {
+            if !self.may_meet(w, o, d, max_t) {
+                continue;
+            }
             if let Some((t, n)) = slab_hit(w, o, d, max_t) {
                 max_t = t;
                 best = Some(Hit { t, point: o + d * t, normal: n, surface: Surface::Wall, item: None });
@@ -399,9 +402,17 @@ impl RenderScene {
     /// segment's bounding box does not reach cannot (six comparisons before the slab
     /// test's divisions; the shadow rays of a frame pass most walls this way).
     fn blocked_walls(&self, p: Vector, d: Vector, len: f32) -> bool {
+        self.walls.iter().any(|w| self.may_meet(w, p, d, len) && slab_hit(w, p, d, len).is_some())
+    }
+
+    /// Whether the segment p + t d, t in [0, len], may meet box `w`: its bounding box
+    /// (widened by 10 um against rounding) reaches the box. Six comparisons in front of the
+    /// slab test's divisions; a camera ray that has met the table, or a shadow ray, passes
+    /// most walls this way.
+    fn may_meet(&self, w: &Slab, p: Vector, d: Vector, len: f32) -> bool {
         let (q, margin) = (p + d * len, Vector::splat(1e-5));
         let (lo, hi) = (p.min(q) - margin, p.max(q) + margin);
-        self.walls.iter().any(|w| lo.cmple(w.hi).all() && hi.cmpge(w.lo).all() && slab_hit(w, p, d, len).is_some())
+        lo.cmple(w.hi).all() && hi.cmpge(w.lo).all()
     }
 
     /// Whether the straight segment p -> q meets any surface at all (glass included):
