@@ -72,11 +72,13 @@ impl DotPattern {
                 let (ya, yb) =
                     (((y - reach) * SUB as f64).floor().max(0.0) as usize, ((y + reach) * SUB as f64).ceil());
                 let (xb, yb) = ((xb.max(0.0) as usize).min(fw), (yb.max(0.0) as usize).min(fh));
+                // The dot's profile across its columns, once (the same values the sum
+                // would find at every row).
+                let gxs: Vec<f64> = (xa..xb).map(|fx| box_gauss(fx as f64 / SUB as f64 - x, sigma_px)).collect();
                 for fy in ya..yb {
                     let gy = box_gauss(fy as f64 / SUB as f64 - y, sigma_px);
-                    for fx in xa..xb {
-                        let gx = box_gauss(fx as f64 / SUB as f64 - x, sigma_px);
-                        fine[fy * fw + fx] += (gx * gy / peak) as f32;
+                    for (v, gx) in fine[fy * fw + xa..fy * fw + xb].iter_mut().zip(&gxs) {
+                        *v += (gx * gy / peak) as f32;
                     }
                 }
             }
@@ -130,5 +132,35 @@ mod tests {
         // Bilinear reads agree with the grid at integer positions.
         assert!((a.at(5.0, 7.0) - a.reference(5, 7)).abs() < 1e-6);
         assert_eq!(a.at(-20.0, 5.0), 0.0, "dark outside the projector's field");
+    }
+
+    /// The pattern with each dot's column profile taken once is the pattern summed term
+    /// by term as first written, bit for bit (the dots' rng draws and sums in one order).
+    #[test]
+    fn the_column_profiles_once_give_the_term_by_term_pattern() {
+        let (width, height, cell_px, sigma_px) = (61, 37, 3.0, 0.9);
+        let a = DotPattern::new(-10, 0, width, height, cell_px, sigma_px);
+        let (fw, fh) = (width * SUB, height * SUB);
+        let mut fine = vec![0f32; fw * fh];
+        let peak = box_gauss(0.0, sigma_px).powi(2);
+        let reach = (3.0 * sigma_px + 1.0).ceil();
+        let mut rng = Rng::new(PATTERN_SEED);
+        for cy in 0..(height as f64 / cell_px).ceil() as usize {
+            for cx in 0..(width as f64 / cell_px).ceil() as usize {
+                let x = (cx as f64 + rng.unit()) * cell_px - 0.5;
+                let y = (cy as f64 + rng.unit()) * cell_px - 0.5;
+                let lo = |c: f64| ((c - reach) * SUB as f64).floor().max(0.0) as usize;
+                let hi = |c: f64, n: usize| ((((c + reach) * SUB as f64).ceil()).max(0.0) as usize).min(n);
+                for fy in lo(y)..hi(y, fh) {
+                    for fx in lo(x)..hi(x, fw) {
+                        let gy = box_gauss(fy as f64 / SUB as f64 - y, sigma_px);
+                        let gx = box_gauss(fx as f64 / SUB as f64 - x, sigma_px);
+                        fine[fy * fw + fx] += (gx * gy / peak) as f32;
+                    }
+                }
+            }
+        }
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert!(bits(&a.fine) == bits(&fine), "the patterns differ");
     }
 }
