@@ -46,13 +46,21 @@ pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()>
             *s
         };
         let seed = req.seed.unwrap_or(n);
+        let t0 = std::time::Instant::now();
         let render = renderer.render(&scene, &req.scenario, seed, None).map_err(|e| {
             let kind =
                 if matches!(e, crate::CameraError::Scenario(_)) { ErrorKind::BadInput } else { ErrorKind::Internal };
             ErrorReply::new(kind, e.to_string())
         })?;
+        let rendered = t0.elapsed();
         let frame = renderer.frame(&render, &req.scenario, seed, scene.seed, n);
         publisher.put(&frame);
+        tracing::debug!(
+            seq = n,
+            render_ms = rendered.as_secs_f64() * 1e3,
+            published_ms = t0.elapsed().as_secs_f64() * 1e3,
+            "captured"
+        );
         Ok(frame)
     })
     .await?;
