@@ -1,0 +1,57 @@
+//! Renders the bench scene (`glint_shared::bench::clutter_10`, or its first OBJECTS
+//! objects) FRAMES times under standard light, seeds 1 and 2 in turn, and prints the
+//! median of the whole render and of its stages, and a checksum of the first two frames'
+//! bits (colour, IR, depth and the linear image): a change meant to keep the frame's bits
+//! must keep the checksum.
+//!
+//! `cargo run -p glint-camera --example frame -- [FRAMES] [OBJECTS]` (defaults 5 and 10).
+//! The work of one frame, free of the machine's noise: the instructions `valgrind
+//! --tool=callgrind` counts for FRAMES = 2 less those for FRAMES = 1.
+
+use glint_camera::Renderer;
+use glint_shared::codec::fnv1a64;
+use glint_shared::config::CellConfig;
+use glint_shared::robot::Sawyer;
+
+fn main() -> anyhow::Result<()> {
+    let arg = |i: usize, default: usize| -> anyhow::Result<usize> {
+        std::env::args().nth(i).map_or(Ok(default), |s| s.parse().map_err(|e| anyhow::anyhow!("argument {i} ({s}): {e}")))
+    };
+    let (frames, objects) = (arg(1, 5)?.max(1), arg(2, 10)?);
+    let t = std::time::Instant::now();
+    let renderer = Renderer::new(&CellConfig::default())?;
+    let setup_ms = t.elapsed().as_secs_f64() * 1e3;
+    let mut scene = glint_shared::bench::clutter_10(&Sawyer::load()?);
+    scene.objects.truncate(objects);
+    let (mut total, mut stages, mut sum) = (Vec::new(), Vec::new(), 0u64);
+    for k in 0..frames {
+        let t = std::time::Instant::now();
+        let f = renderer.render(&scene, "standard", 1 + k as u64 % 2, None)?;
+        total.push(t.elapsed().as_secs_f64() * 1e3);
+        stages.push(f.timings.map(|s| s * 1e3));
+        if k < 2 {
+            let mut bytes = f.rgb.clone();
+            bytes.extend(f.ir.iter().flat_map(|v| v.to_le_bytes()));
+            bytes.extend(f.depth.iter().flat_map(|v| v.to_le_bytes()));
+            bytes.extend(f.linear.iter().flatten().flat_map(|v| v.to_le_bytes()));
+            sum ^= fnv1a64(&bytes).rotate_left(k as u32);
+        }
+    }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let stage = |i: usize| median(stages.iter().map(|s| s[i]).collect());
+    println!(
+        "{} objects, {frames} frames: median {:.1} ms (projector photons {:.1}, per-pixel pass {:.1}, \
+         IR noise and matching {:.1}, colour side {:.1}); renderer set up in {setup_ms:.0} ms; \
+         checksum {sum:016x}",
+        scene.objects.len(),
+        median(total),
+        stage(0),
+        stage(1),
+        stage(2),
+        stage(3),
+    );
+    Ok(())
+}
