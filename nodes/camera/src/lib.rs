@@ -9,6 +9,7 @@
 //! - [`caustics`]: the lights' light bent by glass and metal onto the table;
 //! - [`optics`]: reflection, refraction, Fresnel, the walk through a glass body;
 //! - [`photons`]: photon maps (IR and colour);
+//! - [`floors`]: `floor` and the fractional part without libm calls, the library's bits;
 //! - [`rgb`]: the colour camera (lens blur, Bayer noise, demosaicing, white balance);
 //! - [`sensor`]: the structured-light depth sensor and its constants;
 //! - [`pattern`]: the projector's dot pattern;
@@ -20,6 +21,7 @@
 
 pub mod caustics;
 pub mod convex;
+pub mod floors;
 pub mod ir;
 pub mod light;
 pub mod matcher;

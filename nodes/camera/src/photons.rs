@@ -114,7 +114,7 @@ impl<F: Flux> PhotonMap<F> {
         }
         // The cells whose corner is nearest to p: the kernel's reach (3 sigma, half a
         // cell) lies within them.
-        let corner = |v: f32| crate::scene::floor_i32(v / self.cell_m + 0.5) - 1;
+        let corner = |v: f32| crate::floors::floor_i32(v / self.cell_m + 0.5) - 1;
         let (kx, ky, kz) = (corner(p.x), corner(p.y), corner(p.z));
         let inv2s2 = 1.0 / (2.0 * self.sigma * self.sigma);
         let norm = inv2s2 / std::f32::consts::PI;

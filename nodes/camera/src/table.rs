@@ -120,7 +120,7 @@ impl TableSurface {
                 // Rings about 8 mm apart (flat-sawn oak seen at 1.2 mm per pixel), their
                 // phase wandering by up to two rings along the board.
                 let warp = 16.0 * fbm(u * 0.003, v * 0.008) + 4.0 * (u * 0.002).sin();
-                let ring = crate::scene::fract_euclid((v + warp) / 8.0);
+                let ring = crate::floors::fract_euclid((v + warp) / 8.0);
                 let late = smooth(0.55, 0.9, ring) * (1.0 - smooth(0.9, 1.0, ring));
                 let pores = (noise(u * 0.08, v * 1.2) - 0.5).max(0.0) * 0.8;
                 let drift = fbm(u * 0.002, v * 0.006) - 0.5;
