@@ -15,7 +15,9 @@ use glint_shared::robot::Sawyer;
 
 fn main() -> anyhow::Result<()> {
     let arg = |i: usize, default: usize| -> anyhow::Result<usize> {
-        std::env::args().nth(i).map_or(Ok(default), |s| s.parse().map_err(|e| anyhow::anyhow!("argument {i} ({s}): {e}")))
+        std::env::args()
+            .nth(i)
+            .map_or(Ok(default), |s| s.parse().map_err(|e| anyhow::anyhow!("argument {i} ({s}): {e}")))
     };
     let (frames, objects) = (arg(1, 5)?.max(1), arg(2, 10)?);
     let t = std::time::Instant::now();
