@@ -270,7 +270,8 @@ impl RenderScene {
             }
         }
         for w in &self.walls {
-            if !self.may_meet(w, o, d, max_t) {
+            // max_t shrinks as walls are met: the segment's box is taken at each.
+            if !reaches(w, segment_box(o, d, max_t)) {
                 continue;
             }
             if let Some((t, n)) = slab_hit(w, o, d, max_t) {
@@ -366,15 +367,14 @@ impl RenderScene {
     }
 
     /// [`Self::blocked_among`] for the segment p + t d, t in (0, len], its direction
-    /// and length already known (len >= the frame's epsilon).
+    /// and length already known (a segment shorter than the frame's epsilon is clear,
+    /// as there).
     pub fn blocked_among_along(&self, b: &Blockers, p: Vector, d: Vector, len: f32) -> bool {
-        self.blocked_table(p, d, len)
-            || (b.walls && self.blocked_walls(p, d, len))
-            || b.items.iter().any(|&i| self.item_blocks(i as usize, p, d, len))
+        len >= EPS
+            && (self.blocked_table(p, d, len)
+                || (b.walls && self.blocked_walls(p, d, len))
+                || b.items.iter().any(|&i| self.item_blocks(i as usize, p, d, len)))
     }
-
-    /// The least length [`Self::blocked_among_along`] takes.
-    pub const MIN_SEGMENT_M: f32 = EPS;
 
     /// Whether item `i` stands on the segment p + t d, t in (EPS, len].
     fn item_blocks(&self, i: usize, p: Vector, d: Vector, len: f32) -> bool {
@@ -402,17 +402,8 @@ impl RenderScene {
     /// segment's bounding box does not reach cannot (six comparisons before the slab
     /// test's divisions; the shadow rays of a frame pass most walls this way).
     fn blocked_walls(&self, p: Vector, d: Vector, len: f32) -> bool {
-        self.walls.iter().any(|w| self.may_meet(w, p, d, len) && slab_hit(w, p, d, len).is_some())
-    }
-
-    /// Whether the segment p + t d, t in [0, len], may meet box `w`: its bounding box
-    /// (widened by 10 um against rounding) reaches the box. Six comparisons in front of the
-    /// slab test's divisions; a camera ray that has met the table, or a shadow ray, passes
-    /// most walls this way.
-    fn may_meet(&self, w: &Slab, p: Vector, d: Vector, len: f32) -> bool {
-        let (q, margin) = (p + d * len, Vector::splat(1e-5));
-        let (lo, hi) = (p.min(q) - margin, p.max(q) + margin);
-        lo.cmple(w.hi).all() && hi.cmpge(w.lo).all()
+        let bounds = segment_box(p, d, len);
+        self.walls.iter().any(|w| reaches(w, bounds) && slab_hit(w, p, d, len).is_some())
     }
 
     /// Whether the straight segment p -> q meets any surface at all (glass included):
@@ -514,6 +505,19 @@ fn separated(s: &Slab, p: Vector, q: Vector, half: f32) -> bool {
 
 fn inside(s: &Slab, p: Vector) -> bool {
     (0..3).all(|k| p[k] >= s.lo[k] && p[k] <= s.hi[k])
+}
+
+/// The bounding box of the segment p + t d, t in [0, len], widened by 10 um against
+/// rounding: a box it does not reach, the segment cannot meet ([`reaches`]).
+fn segment_box(p: Vector, d: Vector, len: f32) -> (Vector, Vector) {
+    let (q, margin) = (p + d * len, Vector::splat(1e-5));
+    (p.min(q) - margin, p.max(q) + margin)
+}
+
+/// Whether box `s` overlaps the box (lo, hi): six comparisons in front of the slab test's
+/// divisions; a camera ray that has met the table, or a shadow ray, passes most walls so.
+fn reaches(s: &Slab, (lo, hi): (Vector, Vector)) -> bool {
+    lo.cmple(s.hi).all() && hi.cmpge(s.lo).all()
 }
 
 /// Ray vs axis-aligned box: entry distance and face normal.

@@ -301,9 +301,7 @@ impl<'a> Shader<'a> {
             let w = (n.dot(to) / len).max(0.0) / d2;
             all += w;
             // The segment's direction and length as `blocked_among` would find them.
-            if w > 0.0
-                && (len < RenderScene::MIN_SEGMENT_M || !self.scene.blocked_among_along(b, origin, to / len, len))
-            {
+            if w > 0.0 && !self.scene.blocked_among_along(b, origin, to / len, len) {
                 seen += w;
             }
         }
