@@ -4,7 +4,11 @@
 //! bits (colour, IR, depth and the linear image): a change meant to keep the frame's bits
 //! must keep the checksum.
 //!
-//! `cargo run -p glint-camera --example frame -- [FRAMES] [OBJECTS]` (defaults 5 and 10).
+//! `cargo run -p glint-camera --example frame -- [FRAMES] [OBJECTS] [SHIFT] [cold]`
+//! (defaults 5, 10, 0): frame k takes OBJECTS of the bench scene's objects from the
+//! (k SHIFT)-th on (wrapping), so SHIFT 1 gives each frame other objects under the same
+//! arm, as the attempts of an experiment do; `cold` drops what each frame carries to the
+//! next (`Renderer::forget_carried`), measuring first frames.
 //! The work of one frame, free of the machine's noise: the instructions `valgrind
 //! --tool=callgrind` counts for FRAMES = 2 less those for FRAMES = 1.
 
@@ -19,18 +23,25 @@ fn main() -> anyhow::Result<()> {
             .nth(i)
             .map_or(Ok(default), |s| s.parse().map_err(|e| anyhow::anyhow!("argument {i} ({s}): {e}")))
     };
-    let (frames, objects) = (arg(1, 5)?.max(1), arg(2, 10)?);
+    let (frames, objects, shift) = (arg(1, 5)?.max(1), arg(2, 10)?, arg(3, 0)?);
+    let cold = std::env::args().nth(4).is_some_and(|a| a == "cold");
     let t = std::time::Instant::now();
     let renderer = Renderer::new(&CellConfig::default())?;
     let setup_ms = t.elapsed().as_secs_f64() * 1e3;
-    let mut scene = glint_shared::bench::clutter_10(&Sawyer::load()?);
-    scene.objects.truncate(objects);
-    let (mut total, mut stages, mut sum) = (Vec::new(), Vec::new(), 0u64);
+    let bench = glint_shared::bench::clutter_10(&Sawyer::load()?);
+    let all = bench.objects.len();
+    let (mut total, mut stages, mut sum, mut carried) = (Vec::new(), Vec::new(), 0u64, 0);
     for k in 0..frames {
+        let mut scene = bench.clone();
+        scene.objects = (0..objects.min(all)).map(|i| bench.objects[(k * shift + i) % all].clone()).collect();
+        if cold {
+            renderer.forget_carried();
+        }
         let t = std::time::Instant::now();
         let f = renderer.render(&scene, "standard", 1 + k as u64 % 2, None)?;
         total.push(t.elapsed().as_secs_f64() * 1e3);
         stages.push(f.timings.map(|s| s * 1e3));
+        carried += f.carried_nodes;
         if k < 2 {
             let mut bytes = f.rgb.clone();
             bytes.extend(f.ir.iter().flat_map(|v| v.to_le_bytes()));
@@ -47,8 +58,8 @@ fn main() -> anyhow::Result<()> {
     println!(
         "{} objects, {frames} frames: median {:.1} ms (projector photons {:.1}, per-pixel pass {:.1}, \
          IR noise and matching {:.1}, colour side {:.1}); renderer set up in {setup_ms:.0} ms; \
-         checksum {sum:016x}",
-        scene.objects.len(),
+         {carried} grid nodes carried; checksum {sum:016x}",
+        objects.min(all),
         median(total),
         stage(0),
         stage(1),

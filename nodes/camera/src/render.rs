@@ -54,6 +54,17 @@ pub struct Render {
     pub objects: Vec<String>,
     /// Their material categories, in the same order.
     pub categories: Vec<glint_shared::scene::Category>,
+    /// Panel-visibility grid nodes taken from the previous frame of the same arm pose
+    /// and panels ([`crate::shade::Carried`]) instead of traced.
+    pub carried_nodes: usize,
+}
+
+/// What one frame leaves for the next ([`crate::shade::Carried`]), with the arm's parts
+/// and the panels' places it holds for.
+#[derive(Debug, Default)]
+struct Carry {
+    key: Vec<u32>,
+    grids: crate::shade::Carried,
 }
 
 /// One pixel's linear colour, IR radiance, true depth and mask code.
@@ -70,6 +81,9 @@ pub struct Renderer {
     pub table: Option<crate::table::TableSurface>,
     pub robot: Sawyer,
     cell: CellGeometry,
+    /// The last colour frame's carried grids (shared by clones; a render takes them out
+    /// while it runs, so renders on other threads meanwhile start from nothing).
+    carry: std::sync::Arc<std::sync::Mutex<Carry>>,
 }
 
 pub use crate::rgb::linear_of;
@@ -87,7 +101,14 @@ impl Renderer {
             table: None,
             robot,
             cell: CellGeometry::new(cfg),
+            carry: Default::default(),
         })
+    }
+
+    /// Drops what the last frame carried: the next frame traces every grid node it reads
+    /// (the same bits, more work; for measuring a first frame).
+    pub fn forget_carried(&self) {
+        *self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Carry::default();
     }
 
     /// Renders `state` under lighting `scenario` with noise seed `seed`; `skip` leaves
@@ -126,9 +147,24 @@ impl Renderer {
         let ir_scene = IrScene::new(&scene, &self.model, &self.sensor.pattern, self.sensor.params.optics, seed);
         let tc = std::time::Instant::now();
         let cam = self.model.pose.translation.vector;
+        // What the last frame carried holds for this one if the arm and the panels are
+        // where they were (the cell's walls and table are the renderer's own).
+        let key = colour.then(|| {
+            let mut key = scene.arm_key();
+            // The panels by their places in the list (a lamp, of no size, has no grid).
+            for (k, l) in lights.points.iter().enumerate().filter(|(_, l)| l.size > 0.0) {
+                key.push(k as u32);
+                key.extend([l.position.x, l.position.y, l.position.z, l.size].map(f32::to_bits));
+            }
+            key
+        });
+        let carried = key.as_ref().and_then(|key| {
+            let mut c = self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            (c.key == *key).then(|| std::mem::take(&mut c.grids))
+        });
         let shader = colour.then(|| {
             let camera = Vector::new(cam.x as f32, cam.y as f32, cam.z as f32);
-            Shader::new(&scene, &lights, self.lighting.ceiling_height_m as f32, camera)
+            Shader::new(&scene, &lights, self.lighting.ceiling_height_m as f32, camera, carried)
         });
         let t1 = std::time::Instant::now();
         let (w, h) = (self.model.intrinsics.width as usize, self.model.intrinsics.height as usize);
@@ -155,6 +191,11 @@ impl Renderer {
             mask.push(m);
         }
         let te = std::time::Instant::now();
+        let carried_nodes = shader.as_ref().map_or(0, Shader::reused);
+        if let (Some(s), Some(key)) = (&shader, key) {
+            let grids = s.carry();
+            *self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Carry { key, grids };
+        }
         let rgb = if colour {
             crate::rgb::expose(&self.camera, &linear, w, h, lights.white_balance, seed)
         } else {
@@ -182,6 +223,7 @@ impl Renderer {
             lux: lights.centre_lux,
             objects: scene.objects.iter().map(|o| o.1.clone()).collect(),
             categories: scene.objects.iter().map(|o| o.2).collect(),
+            carried_nodes,
         })
     }
 

@@ -415,6 +415,31 @@ impl RenderScene {
             || self.any_candidate(p, d, |i| self.item_blocks(i, p, d, len))
     }
 
+    /// Whether item `i` is a part of the arm (the cell's fixed parts, table and walls,
+    /// are no item): what a frame carries over to the next holds only where nothing else
+    /// could change it.
+    pub fn is_fixed(&self, i: usize) -> bool {
+        i >= self.robot_from
+    }
+
+    /// The bits that fix the arm's parts (each one's place, turn and bounds, in order, and
+    /// the links' groups): two scenes of equal keys have the same arm, whatever their
+    /// objects.
+    pub fn arm_key(&self) -> Vec<u32> {
+        let mut key = Vec::new();
+        for it in &self.items[self.robot_from..] {
+            let (t, q) = (it.pose.translation, it.pose.rotation);
+            key.extend(
+                [t.x, t.y, t.z, q.x, q.y, q.z, q.w, it.center.x, it.center.y, it.center.z, it.radius].map(f32::to_bits),
+            );
+        }
+        for &(a, b, c, r) in &self.robot_groups {
+            key.extend([(a - self.robot_from) as u32, (b - self.robot_from) as u32]);
+            key.extend([c.x, c.y, c.z, r].map(f32::to_bits));
+        }
+        key
+    }
+
     /// The walls as boxes: their low and high corners.
     pub fn wall_boxes(&self) -> impl Iterator<Item = (Vector, Vector)> + '_ {
         self.walls.iter().map(|w| (w.lo, w.hi))

@@ -46,6 +46,10 @@ pub const TABLE_SHADOW_M: f32 = 0.004;
 /// spacing (about three of the camera's pixels there) loses nothing a pixel shows.
 pub const WALL_SHADOW_M: f32 = 0.005;
 
+/// A grid node, traced when first read: a panel's visibility and whether nothing but the
+/// cell's fixed parts and the arm could shade it.
+type Node = OnceLock<(f32, bool)>;
+
 /// The visibility of each panel from one axis-aligned plane rectangle (the table top, a
 /// wall's inner or top face), on a grid whose nodes are traced when a shading point
 /// first needs them (of the table's 1.2 m square the camera sees about a third
@@ -69,9 +73,21 @@ struct PlaneShadow {
     step_v: f32,
     cols: usize,
     rows: usize,
-    /// Per panel (index into the lights), row-major visibility in [0, 1].
-    vis: Vec<Option<Vec<OnceLock<f32>>>>,
+    /// Per panel (index into the lights), row-major visibility in [0, 1], and whether
+    /// only the cell's fixed parts and the arm could shade the node ([`Carried`]).
+    vis: Vec<Option<Vec<Node>>>,
+    /// Per panel, the nodes' values a previous frame of the same fixed parts left
+    /// (NaN: none), if any.
+    prior: Vec<Option<Vec<f32>>>,
 }
+
+/// The panels' visibility from the plane grids' nodes that nothing but the cell's fixed
+/// parts (table, walls) and the arm could shade, carried from one frame to the next
+/// ([`crate::render::Renderer`] keeps it with the arm's pose and the panels' places it
+/// holds for): per grid, per panel, per node, NaN where a node has no such value. A node
+/// whose blockers are again the arm's parts alone takes the value without tracing: the
+/// same inputs, so the same bits (`a_carried_grid_changes_no_bit_of_the_next_frame`).
+pub type Carried = Vec<Vec<Option<Vec<f32>>>>;
 
 impl PlaneShadow {
     /// A grid over [lo, hi] on the in-plane axes (u, v) of the plane `axis` = `at`.
@@ -90,7 +106,29 @@ impl PlaneShadow {
             .iter()
             .map(|l| (l.size > 0.0).then(|| (0..cols * rows).map(|_| OnceLock::new()).collect()))
             .collect();
-        Self { axis, at, sign, u, v, u0: lo[0], v0: lo[1], step_u, step_v, cols, rows, vis }
+        Self { axis, at, sign, u, v, u0: lo[0], v0: lo[1], step_u, step_v, cols, rows, vis, prior: Vec::new() }
+    }
+
+    /// What this grid carries to the next frame: the values traced or taken this frame
+    /// that only fixed parts could shade, and the earlier ones of the nodes not read.
+    fn carry(&self) -> Vec<Option<Vec<f32>>> {
+        self.vis
+            .iter()
+            .enumerate()
+            .map(|(k, v)| {
+                let prior = self.prior.get(k).and_then(Option::as_ref);
+                v.as_ref().map(|v| {
+                    v.iter()
+                        .enumerate()
+                        .map(|(i, n)| match n.get() {
+                            Some(&(x, true)) => x,
+                            Some(_) => f32::NAN,
+                            None => prior.map_or(f32::NAN, |p| p[i]),
+                        })
+                        .collect()
+                })
+            })
+            .collect()
     }
 
     /// The outward normal.
@@ -131,6 +169,8 @@ pub struct Shader<'a> {
     shadows: Vec<PlaneShadow>,
     /// The table surface's grain direction ([`crate::table::TableSurface::turn`]).
     table_turn: (f32, f32),
+    /// Grid nodes whose value came from the previous frame.
+    reused: std::sync::atomic::AtomicUsize,
 }
 
 fn add(a: [f32; 3], b: [f32; 3], s: f32) -> [f32; 3] {
@@ -143,7 +183,15 @@ fn mul(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 
 impl<'a> Shader<'a> {
     /// Traces the lights through the scene's glass and metal and builds the room.
-    pub fn new(scene: &'a RenderScene, lights: &'a Lights, ceiling_m: f32, camera: Vector) -> Self {
+    /// `carried`: what a previous frame of the same fixed parts, arm pose and panels left
+    /// ([`Self::carry`]), if any.
+    pub fn new(
+        scene: &'a RenderScene,
+        lights: &'a Lights,
+        ceiling_m: f32,
+        camera: Vector,
+        carried: Option<Carried>,
+    ) -> Self {
         let mut me = Self {
             scene,
             lights,
@@ -151,9 +199,33 @@ impl<'a> Shader<'a> {
             caustics: Caustics::new(scene, lights),
             shadows: Vec::new(),
             table_turn: lights.table.turn(),
+            reused: Default::default(),
         };
         me.shadows = me.plane_shadows();
+        if let Some(c) = carried.filter(|c| c.len() == me.shadows.len()) {
+            for (g, mut prior) in me.shadows.iter_mut().zip(c) {
+                // A panel's nodes are taken where the grid is the same (a light of no
+                // size, the lamp, has none).
+                prior.resize(g.vis.len(), None);
+                for (v, p) in g.vis.iter().zip(prior.iter_mut()) {
+                    if v.as_ref().map(Vec::len) != p.as_ref().map(Vec::len) {
+                        *p = None;
+                    }
+                }
+                g.prior = prior;
+            }
+        }
         me
+    }
+
+    /// What this frame carries to the next one of the same fixed parts ([`Carried`]).
+    pub fn carry(&self) -> Carried {
+        self.shadows.iter().map(PlaneShadow::carry).collect()
+    }
+
+    /// How many grid nodes took their value from the previous frame.
+    pub fn reused(&self) -> usize {
+        self.reused.load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// The grids of each panel's visibility, nothing traced yet: over the table top
@@ -187,14 +259,22 @@ impl<'a> Shader<'a> {
         v
     }
 
-    /// Panel `k`'s visibility from node (r, c) of plane grid `g`.
-    fn plane_node(&self, g: &PlaneShadow, k: usize, r: usize, c: usize) -> f32 {
+    /// Panel `k`'s visibility from node (r, c) of plane grid `g`, and whether only the
+    /// cell's fixed parts and the arm could shade it (then a previous frame's value for
+    /// the node, where there is one, is taken: the same blockers, the same answer).
+    fn plane_node(&self, g: &PlaneShadow, k: usize, r: usize, c: usize) -> (f32, bool) {
         let l = &self.lights.points[k];
         let n = g.normal();
         let origin = g.node(r, c) + n * NUDGE;
-        match self.scene.area_blockers(origin, l.position, l.size / 2.0, None) {
-            Some(b) => self.panel_visibility(&b, origin, n, l.position, l.size, PANEL_GRID),
-            None => 1.0,
+        let Some(b) = self.scene.area_blockers(origin, l.position, l.size / 2.0, None) else { return (1.0, true) };
+        let fixed = b.items.iter().all(|&i| self.scene.is_fixed(i as usize));
+        let prior = g.prior.get(k).and_then(Option::as_ref).map(|p| p[r * g.cols + c]);
+        match prior.filter(|v| fixed && !v.is_nan()) {
+            Some(v) => {
+                self.reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                (v, true)
+            }
+            None => (self.panel_visibility(&b, origin, n, l.position, l.size, PANEL_GRID), fixed),
         }
     }
 
@@ -210,7 +290,7 @@ impl<'a> Shader<'a> {
         let (gx, gy) = ((p[g.u] - g.u0) / g.step_u, (p[g.v] - g.v0) / g.step_v);
         let (c, r) = ((gx as usize).min(g.cols - 2), (gy as usize).min(g.rows - 2));
         let (fx, fy) = (gx - c as f32, gy - r as f32);
-        let at = |r: usize, c: usize| *v[r * g.cols + c].get_or_init(|| self.plane_node(g, k, r, c));
+        let at = |r: usize, c: usize| v[r * g.cols + c].get_or_init(|| self.plane_node(g, k, r, c)).0;
         Some(
             (at(r, c) * (1.0 - fx) + at(r, c + 1) * fx) * (1.0 - fy)
                 + (at(r + 1, c) * (1.0 - fx) + at(r + 1, c + 1) * fx) * fy,
@@ -386,7 +466,8 @@ mod tests {
         let scene = RenderScene::new(&state, &CellGeometry::new(&cfg), &robot, None).expect("scene");
         let sc = cfg.lighting.scenario("standard").expect("standard");
         let lights = Lights::new(&cfg.lighting, sc, 1);
-        let shader = Shader::new(&scene, &lights, cfg.lighting.ceiling_height_m as f32, Vector::new(0.0, 0.0, 0.8));
+        let shader =
+            Shader::new(&scene, &lights, cfg.lighting.ceiling_height_m as f32, Vector::new(0.0, 0.0, 0.8), None);
         let mut r = glint_shared::rng::Rng::new(4);
         let (mut errs, mut shadowed) = (Vec::new(), 0);
         for g in &shader.shadows[1..] {

@@ -120,6 +120,48 @@ fn frames_are_byte_identical_whatever_the_thread_count() {
     );
 }
 
+/// What a frame carries to the next (the panels' visibility from grid nodes only the
+/// cell and the arm can shade) changes no bit of it: frames of other objects under the
+/// same arm, another scenario's panels of the same places, and then the arm moved, each
+/// rendered after the one before, are the frames a fresh renderer gives, bit for bit;
+/// the second and third took thousands of nodes from the frame before, the moved arm's
+/// frame none.
+#[test]
+fn a_carried_grid_changes_no_bit_of_the_next_frame() {
+    let cfg = CellConfig::default();
+    let robot = glint_shared::robot::Sawyer::load().expect("URDF");
+    let bench = glint_shared::bench::clutter_10(&robot);
+    let part = |from: usize, to: usize| {
+        let mut s = bench.clone();
+        s.objects = bench.objects[from..to].to_vec();
+        s
+    };
+    let mut moved = part(3, 10);
+    for l in moved.links.iter_mut().skip(3) {
+        l.pose.position_m[0] += 0.02;
+    }
+    let frames =
+        [(part(0, 4), "standard", 3), (part(3, 10), "standard", 4), (part(4, 8), "bright", 5), (moved, "standard", 6)];
+    let warm = Renderer::new(&cfg).expect("renderer");
+    let bits = |f: &glint_camera::Render| {
+        let mut b: Vec<u32> = f.rgb.iter().map(|v| *v as u32).collect();
+        b.extend(f.ir.iter().map(|v| *v as u32));
+        b.extend(f.depth.iter().chain(f.linear.iter().flatten()).map(|v| v.to_bits()));
+        b
+    };
+    let mut carried = Vec::new();
+    for (state, scenario, seed) in &frames {
+        let a = warm.render(state, scenario, *seed, None).expect("render");
+        let cold = Renderer::new(&cfg).expect("renderer").render(state, scenario, *seed, None).expect("render");
+        assert_eq!(cold.carried_nodes, 0);
+        assert!(bits(&a) == bits(&cold), "{scenario} frame of seed {seed} differs from a fresh renderer's");
+        carried.push(a.carried_nodes);
+    }
+    assert_eq!(carried[0], 0, "the first frame has nothing to take");
+    assert!(carried[1] > 5000 && carried[2] > 5000, "nodes carried: {carried:?}");
+    assert_eq!(carried[3], 0, "the moved arm's frame took nodes of the old pose: {carried:?}");
+}
+
 #[test]
 fn fixed_exposure_brightness_follows_illuminance() {
     let cfg = CellConfig::default();
