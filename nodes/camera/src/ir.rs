@@ -124,6 +124,31 @@ pub fn ir_albedo(visible: [f32; 3]) -> f32 {
     0.25 + 0.5 * lum.clamp(0.0, 1.0)
 }
 
+/// What a pixel whose camera ray first meets the cell's fixed parts (table, walls) or
+/// the arm keeps for the next frame of the same arm pose, projector and table surface:
+/// the hit ([`Fixed::key`]), the colour and IR albedos there, and whether those parts
+/// shade it from the projector. The next frame takes them where its hit has the same
+/// key, so it computes nothing twice and its bits are the same.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Fixed {
+    pub at: [u32; 8],
+    pub albedo: [f32; 3],
+    pub ir_albedo: f32,
+    pub shadowed: bool,
+}
+
+impl Fixed {
+    /// A hit's point and normal (bits) and what it lies on (the surface's code, and
+    /// the arm's part counted from the arm's first, which no object before it moves):
+    /// never all zero, as the normal is a unit vector.
+    pub fn key(scene: &RenderScene, h: &Hit) -> [u32; 8] {
+        let part = h.item.and_then(|i| scene.arm_part(i)).unwrap_or(u32::MAX);
+        let [a, b, c, d, e, f] =
+            [h.point.x, h.point.y, h.point.z, h.normal.x, h.normal.y, h.normal.z].map(f32::to_bits);
+        [a, b, c, d, e, f, part, h.surface.code() as u32]
+    }
+}
+
 /// The IR side of one render: the projector, the photon map, the optics.
 #[derive(Debug)]
 pub struct IrScene<'a> {
@@ -140,16 +165,20 @@ impl<'a> IrScene<'a> {
         Self { photons: PhotonMap::build(photons, optics.photon_sigma_m), projector, optics }
     }
 
-    /// Irradiance reaching a diffuse point from the projector, direct and bent.
-    fn irradiance(&self, scene: &RenderScene, p: Vector, n: Vector) -> f32 {
+    /// Irradiance reaching a diffuse point from the projector, direct and bent;
+    /// `fixed_shadow`: whether the cell's fixed parts or the arm shade it from the
+    /// projector, where that is known ([`Fixed`]).
+    fn irradiance(&self, scene: &RenderScene, p: Vector, n: Vector, fixed_shadow: Option<bool>) -> f32 {
         let to = self.projector.pos - p;
         let r2 = to.length_squared();
         let cos = n.dot(to) / r2.sqrt();
-        let direct = if cos > 0.0 && !scene.blocked(p + n * NUDGE, self.projector.pos) {
-            self.projector.pattern_at(p) * cos / r2
-        } else {
-            0.0
+        let o = p + n * NUDGE;
+        let shadowed = |q: Vector| match fixed_shadow {
+            Some(f) => f || scene.blocked_by_objects(o, q),
+            None => scene.blocked(o, q),
         };
+        let direct =
+            if cos > 0.0 && !shadowed(self.projector.pos) { self.projector.pattern_at(p) * cos / r2 } else { 0.0 };
         direct + self.photons.irradiance(p, n)
     }
 
@@ -165,12 +194,36 @@ impl<'a> IrScene<'a> {
         self.projector.pattern_at(h.point) * h.normal.dot(l) / r2 * lobe
     }
 
-    /// IR radiance (10-bit units before noise) seen along o + t d whose first hit is `hit`.
-    pub fn radiance(&self, scene: &RenderScene, d: Vector, hit: Option<&Hit>, rng: &mut Rng) -> f32 {
+    /// IR radiance (10-bit units before noise) seen along o + t d whose first hit is `hit`;
+    /// `fixed`: what is known of a first hit on the cell's fixed parts or the arm.
+    pub fn radiance(
+        &self,
+        scene: &RenderScene,
+        d: Vector,
+        hit: Option<&Hit>,
+        fixed: Option<&Fixed>,
+        rng: &mut Rng,
+    ) -> f32 {
         if self.optics.power <= 0.0 {
             return 0.0;
         }
+        if let (Some(h), Some(f)) = (hit, fixed) {
+            return self.optics.power
+                * (f.ir_albedo / std::f32::consts::PI * self.irradiance(scene, h.point, h.normal, Some(f.shadowed)));
+        }
         self.optics.power * self.along(scene, d, hit, 0, 1.0, rng)
+    }
+
+    /// What a first hit on the cell's fixed parts or the arm (a diffuse surface) keeps
+    /// from one frame to the next: its IR albedo and whether those parts shade it from the
+    /// projector (`colour`: its colour albedo, [`crate::shade::Shader::albedo`]).
+    pub fn fixed(&self, scene: &RenderScene, h: &Hit, colour: [f32; 3]) -> Fixed {
+        Fixed {
+            at: Fixed::key(scene, h),
+            albedo: colour,
+            ir_albedo: ir_albedo(scene.albedo(h)),
+            shadowed: scene.blocked_by_fixed(h.point + h.normal * NUDGE, self.projector.pos),
+        }
     }
 
     fn trace(&self, scene: &RenderScene, o: Vector, d: Vector, bounce: u32, w: f32, rng: &mut Rng) -> f32 {
@@ -223,7 +276,7 @@ impl<'a> IrScene<'a> {
             }
             _ => {
                 let rho = ir_albedo(scene.albedo(h));
-                rho / std::f32::consts::PI * self.irradiance(scene, h.point, n)
+                rho / std::f32::consts::PI * self.irradiance(scene, h.point, n, None)
             }
         }
     }

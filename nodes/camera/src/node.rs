@@ -59,6 +59,7 @@ pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()>
             seq = n,
             render_ms = rendered.as_secs_f64() * 1e3,
             carried_nodes = render.carried_nodes,
+            carried_pixels = render.carried_pixels,
             published_ms = t0.elapsed().as_secs_f64() * 1e3,
             "captured"
         );

@@ -15,7 +15,7 @@ use glint_shared::rng::Rng;
 use glint_shared::robot::Sawyer;
 
 use crate::CameraError;
-use crate::ir::{IrScene, noisy};
+use crate::ir::{Fixed, IrScene, noisy};
 use crate::light::Lights;
 use crate::matcher::match_ir;
 use crate::model::CameraModel;
@@ -57,18 +57,26 @@ pub struct Render {
     /// Panel-visibility grid nodes taken from the previous frame of the same arm pose
     /// and panels ([`crate::shade::Carried`]) instead of traced.
     pub carried_nodes: usize,
+    /// Pixels that took their first hit's albedos and fixed shadow from the previous
+    /// frame ([`Fixed`]).
+    pub carried_pixels: usize,
 }
 
-/// What one frame leaves for the next ([`crate::shade::Carried`]), with the arm's parts
-/// and the panels' places it holds for.
+/// What one frame leaves for the next: the grids' nodes ([`crate::shade::Carried`]) and
+/// each pixel's first hit on the cell's fixed parts or the arm ([`Fixed`], all zero where
+/// the pixel saw something else), with what they hold for: the arm's parts, the panels'
+/// places, the projector's and the table's surface.
 #[derive(Debug, Default)]
 struct Carry {
     key: Vec<u32>,
+    table: Option<crate::table::TableSurface>,
     grids: crate::shade::Carried,
+    pixels: Vec<Fixed>,
 }
 
-/// One pixel's linear colour, IR radiance, true depth and mask code.
-type Pixel = ([f32; 3], f32, f32, u16);
+/// One pixel's linear colour, IR radiance, true depth and mask code, and whether it took
+/// its first hit's terms from the previous frame ([`Fixed`]).
+type Pixel = ([f32; 3], f32, f32, u16, bool);
 
 /// The camera core.
 #[derive(Debug, Clone)]
@@ -147,10 +155,14 @@ impl Renderer {
         let ir_scene = IrScene::new(&scene, &self.model, &self.sensor.pattern, self.sensor.params.optics, seed);
         let tc = std::time::Instant::now();
         let cam = self.model.pose.translation.vector;
-        // What the last frame carried holds for this one if the arm and the panels are
-        // where they were (the cell's walls and table are the renderer's own).
+        // What the last frame carried holds for this one if the arm, the panels and the
+        // projector are where they were (the cell's walls and table are the renderer's
+        // own; the pixels' rays are checked hit by hit).
         let key = colour.then(|| {
             let mut key = scene.arm_key();
+            key.extend(
+                [ir_scene.projector.pos.x, ir_scene.projector.pos.y, ir_scene.projector.pos.z].map(f32::to_bits),
+            );
             // The panels by their places in the list (a lamp, of no size, has no grid).
             for (k, l) in lights.points.iter().enumerate().filter(|(_, l)| l.size > 0.0) {
                 key.push(k as u32);
@@ -158,33 +170,48 @@ impl Renderer {
             }
             key
         });
-        let carried = key.as_ref().and_then(|key| {
-            let mut c = self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-            (c.key == *key).then(|| std::mem::take(&mut c.grids))
-        });
+        let (w, h) = (self.model.intrinsics.width as usize, self.model.intrinsics.height as usize);
+        let (carried, mut pixels) = match &key {
+            Some(key) => {
+                let mut c = self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                let same = c.key == *key;
+                let pixels = std::mem::take(&mut c.pixels);
+                let pixels = if same && c.table == Some(lights.table) && pixels.len() == w * h {
+                    pixels
+                } else {
+                    vec![Fixed::default(); w * h]
+                };
+                (same.then(|| std::mem::take(&mut c.grids)), pixels)
+            }
+            None => (None, Vec::new()),
+        };
         let shader = colour.then(|| {
             let camera = Vector::new(cam.x as f32, cam.y as f32, cam.z as f32);
             Shader::new(&scene, &lights, self.lighting.ceiling_height_m as f32, camera, carried)
         });
         let t1 = std::time::Instant::now();
-        let (w, h) = (self.model.intrinsics.width as usize, self.model.intrinsics.height as usize);
-        let rows: Vec<Vec<Pixel>> = (0..h)
-            .into_par_iter()
-            .map(|y| {
-                (0..w)
-                    .map(|x| {
-                        let mut ir_rng = Rng::fork(seed ^ 0x1B_0B5E, (y * w + x) as u64);
-                        self.pixel(&scene, &ir_scene, shader.as_ref(), x as f64, y as f64, &mut ir_rng)
-                    })
-                    .collect()
-            })
-            .collect();
+        let row = |y: usize, mut slots: Option<&mut [Fixed]>| -> Vec<Pixel> {
+            (0..w)
+                .map(|x| {
+                    let mut ir_rng = Rng::fork(seed ^ 0x1B_0B5E, (y * w + x) as u64);
+                    let slot = slots.as_deref_mut().map(|s| &mut s[x]);
+                    self.pixel(&scene, &ir_scene, shader.as_ref(), x as f64, y as f64, slot, &mut ir_rng)
+                })
+                .collect()
+        };
+        let rows: Vec<Vec<Pixel>> = if colour {
+            pixels.par_chunks_mut(w).enumerate().map(|(y, slots)| row(y, Some(slots))).collect()
+        } else {
+            (0..h).into_par_iter().map(|y| row(y, None)).collect()
+        };
         let n = w * h;
         let mut linear = Vec::with_capacity(n);
         let mut radiance = Vec::with_capacity(n);
         let mut truth = Vec::with_capacity(n);
         let mut mask = Vec::with_capacity(n);
-        for (c, e, t, m) in rows.into_iter().flatten() {
+        let mut carried_pixels = 0;
+        for (c, e, t, m, kept) in rows.into_iter().flatten() {
+            carried_pixels += usize::from(kept);
             linear.push(c);
             radiance.push(e);
             truth.push(t);
@@ -194,7 +221,8 @@ impl Renderer {
         let carried_nodes = shader.as_ref().map_or(0, Shader::reused);
         if let (Some(s), Some(key)) = (&shader, key) {
             let grids = s.carry();
-            *self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Carry { key, grids };
+            *self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner) =
+                Carry { key, table: Some(lights.table), grids, pixels };
         }
         let rgb = if colour {
             crate::rgb::expose(&self.camera, &linear, w, h, lights.white_balance, seed)
@@ -224,6 +252,7 @@ impl Renderer {
             objects: scene.objects.iter().map(|o| o.1.clone()).collect(),
             categories: scene.objects.iter().map(|o| o.2).collect(),
             carried_nodes,
+            carried_pixels,
         })
     }
 
@@ -235,14 +264,28 @@ impl Renderer {
         shader: Option<&Shader>,
         u: f64,
         v: f64,
+        slot: Option<&mut Fixed>,
         ir_rng: &mut Rng,
     ) -> Pixel {
         let (o, d) = self.model.ray(u, v);
         let o = Vector::new(o.x as f32, o.y as f32, o.z as f32);
         let d = Vector::new(d.x as f32, d.y as f32, d.z as f32);
         let hit = scene.cast(o, d, 10.0, None);
-        let colour = shader.map_or([0.0; 3], |s| s.along(o, d, hit.as_ref()));
-        let radiance = ir.radiance(scene, d, hit.as_ref(), ir_rng);
+        // A first hit on the cell's fixed parts or the arm: what the last frame kept for
+        // the same hit, or kept now for the next.
+        let mut kept = false;
+        let fixed = match (slot, shader, &hit) {
+            (Some(slot), Some(s), Some(h)) if h.item.is_none_or(|i| scene.is_fixed(i)) => {
+                kept = slot.at == Fixed::key(scene, h);
+                if !kept {
+                    *slot = ir.fixed(scene, h, s.albedo(h));
+                }
+                Some(*slot)
+            }
+            _ => None,
+        };
+        let colour = shader.map_or([0.0; 3], |s| s.along(o, d, hit.as_ref(), fixed.map(|f| f.albedo)));
+        let radiance = ir.radiance(scene, d, hit.as_ref(), fixed.as_ref(), ir_rng);
         let (truth, code) = match &hit {
             Some(h) => {
                 let p = nalgebra::Point3::new(h.point.x as f64, h.point.y as f64, h.point.z as f64);
@@ -252,7 +295,7 @@ impl Renderer {
         };
         // Colour in linear units: lux-albedo over the reference illuminance.
         let k = 1.0 / self.camera.reference_lux as f32;
-        ([colour[0] * k, colour[1] * k, colour[2] * k], radiance, truth, code)
+        ([colour[0] * k, colour[1] * k, colour[2] * k], radiance, truth, code, kept)
     }
 
     /// IR sensor noise on every pixel, each from its own stream of the frame seed.

@@ -415,11 +415,34 @@ impl RenderScene {
             || self.any_candidate(p, d, |i| self.item_blocks(i, p, d, len))
     }
 
+    /// [`Self::blocked`] by the cell's fixed parts and the arm alone (what a frame can
+    /// carry to the next one of the same arm pose).
+    pub fn blocked_by_fixed(&self, p: Vector, q: Vector) -> bool {
+        let Some((d, len)) = self.blocked_frame(p, q) else { return false };
+        self.blocked_table(p, d, len)
+            || self.blocked_walls(p, d, len)
+            || self.robot_groups.iter().any(|&(a, b, c, r)| {
+                sphere_hit(c, r, p, d, f32::INFINITY) && (a..b).any(|i| self.item_blocks(i, p, d, len))
+            })
+    }
+
+    /// [`Self::blocked`] by the objects alone: `blocked` is this or
+    /// [`Self::blocked_by_fixed`].
+    pub fn blocked_by_objects(&self, p: Vector, q: Vector) -> bool {
+        let Some((d, len)) = self.blocked_frame(p, q) else { return false };
+        (0..self.robot_from).any(|i| self.item_blocks(i, p, d, len))
+    }
+
     /// Whether item `i` is a part of the arm (the cell's fixed parts, table and walls,
     /// are no item): what a frame carries over to the next holds only where nothing else
     /// could change it.
     pub fn is_fixed(&self, i: usize) -> bool {
         i >= self.robot_from
+    }
+
+    /// Item `i`'s place among the arm's parts, if it is one.
+    pub fn arm_part(&self, i: usize) -> Option<u32> {
+        i.checked_sub(self.robot_from).map(|k| k as u32)
     }
 
     /// The bits that fix the arm's parts (each one's place, turn and bounds, in order, and

@@ -297,11 +297,14 @@ impl<'a> Shader<'a> {
         )
     }
 
-    /// Colour seen along o + t d whose first hit is `hit`.
-    pub fn along(&self, o: Vector, d: Vector, hit: Option<&Hit>) -> [f32; 3] {
-        match hit {
-            Some(h) => self.shade(h, d, 1.0, 0),
-            None => self.room.radiance(o, d),
+    /// Colour seen along o + t d whose first hit is `hit`; `albedo`: the hit's albedo
+    /// where it is known (a diffuse first hit on the cell's fixed parts or the arm,
+    /// [`crate::ir::Fixed`]).
+    pub fn along(&self, o: Vector, d: Vector, hit: Option<&Hit>, albedo: Option<[f32; 3]>) -> [f32; 3] {
+        match (hit, albedo) {
+            (Some(h), Some(a)) => mul(a, self.irradiance_at(h.point, h.normal, 0, h.item)),
+            (Some(h), None) => self.shade(h, d, 1.0, 0),
+            (None, _) => self.room.radiance(o, d),
         }
     }
 

@@ -121,11 +121,12 @@ fn frames_are_byte_identical_whatever_the_thread_count() {
 }
 
 /// What a frame carries to the next (the panels' visibility from grid nodes only the
-/// cell and the arm can shade) changes no bit of it: frames of other objects under the
-/// same arm, another scenario's panels of the same places, and then the arm moved, each
-/// rendered after the one before, are the frames a fresh renderer gives, bit for bit;
-/// the second and third took thousands of nodes from the frame before, the moved arm's
-/// frame none.
+/// cell and the arm can shade, the albedos and fixed shadow of pixels that see the cell
+/// or the arm first) changes no bit of it: frames of other objects under the same arm,
+/// another scenario's panels of the same places, and then the arm moved, each rendered
+/// after the one before, are the frames a fresh renderer gives, bit for bit; the second
+/// and third took thousands of nodes and most pixels from the frame before, the moved
+/// arm's frame none.
 #[test]
 fn a_carried_grid_changes_no_bit_of_the_next_frame() {
     let cfg = CellConfig::default();
@@ -149,14 +150,17 @@ fn a_carried_grid_changes_no_bit_of_the_next_frame() {
         b.extend(f.depth.iter().chain(f.linear.iter().flatten()).map(|v| v.to_bits()));
         b
     };
-    let mut carried = Vec::new();
+    let (mut carried, mut pixels) = (Vec::new(), Vec::new());
     for (state, scenario, seed) in &frames {
         let a = warm.render(state, scenario, *seed, None).expect("render");
         let cold = Renderer::new(&cfg).expect("renderer").render(state, scenario, *seed, None).expect("render");
-        assert_eq!(cold.carried_nodes, 0);
+        assert_eq!((cold.carried_nodes, cold.carried_pixels), (0, 0));
         assert!(bits(&a) == bits(&cold), "{scenario} frame of seed {seed} differs from a fresh renderer's");
         carried.push(a.carried_nodes);
+        pixels.push(a.carried_pixels);
     }
+    assert!(pixels[0] == 0 && pixels[3] == 0, "pixels carried: {pixels:?}");
+    assert!(pixels[1] > 100_000 && pixels[2] > 100_000, "pixels carried: {pixels:?}");
     assert_eq!(carried[0], 0, "the first frame has nothing to take");
     assert!(carried[1] > 5000 && carried[2] > 5000, "nodes carried: {carried:?}");
     assert_eq!(carried[3], 0, "the moved arm's frame took nodes of the old pose: {carried:?}");
