@@ -6,7 +6,10 @@
 //!
 //! Each process first runs one untimed round (thread pools, caches, page faults), then its
 //! timed rounds. A stage's figure is wall time in milliseconds on all the cores the process
-//! has: `frame` the whole RGB-D frame; `frame.ir` the depth side's photon trace and
+//! has: `frame` the whole RGB-D frame, a first one (nothing carried from a frame before);
+//! `frame.next` the same frame right after one of other objects (the bench scene mirrored)
+//! under the same arm, as a cell's next capture is (what the cell and the arm alone decide
+//! is carried over: `glint_camera::Render::carried_nodes`); `frame.ir` the depth side's photon trace and
 //! per-pixel pass (a depth-only render less its matching); `frame.match` IR noise,
 //! matching and depth; `frame.colour` the frame less the depth-only render;
 //! `propose.<method>` one argmax proposal on the frame (height map, network, policy), and
@@ -63,6 +66,9 @@ pub type Round = BTreeMap<String, f64>;
 struct Bench {
     renderer: Renderer,
     scene: SceneState,
+    /// The bench scene's objects mirrored across the workspace's long axis: other
+    /// objects under the same arm, rendered before `frame.next`.
+    other: SceneState,
     perception: Perception,
     frame: RgbdFrame,
     seeded: bool,
@@ -86,7 +92,11 @@ impl Bench {
                 (p, true)
             }
         };
-        Ok(Self { renderer, scene, perception, frame, seeded })
+        let mut other = scene.clone();
+        for o in &mut other.objects {
+            o.pose.position_m[1] = -o.pose.position_m[1];
+        }
+        Ok(Self { renderer, scene, other, perception, frame, seeded })
     }
 
     /// One training step each way on a fixed batch: ours, then burn's, from the same
@@ -115,9 +125,14 @@ impl Bench {
     fn round(&self) -> anyhow::Result<Round> {
         let mut r = Round::new();
         let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+        self.renderer.forget_carried();
         let t = Instant::now();
         self.renderer.render(&self.scene, "standard", 1, None)?;
         let frame = ms(t);
+        self.renderer.render(&self.other, "standard", 2, None)?;
+        let t = Instant::now();
+        self.renderer.render(&self.scene, "standard", 1, None)?;
+        r.insert("frame.next".into(), ms(t));
         let t = Instant::now();
         let depth = self.renderer.render_depth(&self.scene, 1)?;
         let depth_only = ms(t);

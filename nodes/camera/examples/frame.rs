@@ -60,14 +60,14 @@ fn main() -> anyhow::Result<()> {
         "{} objects, {frames} frames: median {:.1} ms (projector photons {:.1}, per-pixel pass {:.1}, \
          IR noise and matching {:.1}, colour side {:.1}); renderer set up in {setup_ms:.0} ms; \
          carried {} grid nodes and {} pixels; checksum {sum:016x}",
-        carried[0],
-        carried[1],
         objects.min(all),
         median(total),
         stage(0),
         stage(1),
         stage(2),
         stage(3),
+        carried[0],
+        carried[1],
     );
     Ok(())
 }

@@ -325,22 +325,8 @@ impl RenderScene {
     /// on, left out when it is convex (p is nudged off its surface, and only light from
     /// in front of it counts).
     pub fn area_blockers(&self, p: Vector, q: Vector, half: f32, own: Option<usize>) -> Option<Blockers> {
-        let axis = q - p;
-        let len = axis.length();
-        if len < EPS {
-            return None;
-        }
-        let d = axis / len;
-        let spread = half * std::f32::consts::SQRT_2 / len;
-        let sphere = |c: Vector, r: f32| {
-            let oc = c - p;
-            let tc = oc.dot(d);
-            if tc < -r || tc - r > len {
-                return false;
-            }
-            let reach = r + spread * (tc + r).clamp(0.0, len);
-            oc.length_squared() - tc * tc <= reach * reach
-        };
+        let (d, len, spread) = cone(p, q, half)?;
+        let sphere = |c: Vector, r: f32| in_cone(p, d, len, spread, c, r);
         let wall = self.walls.iter().filter(|w| !separated(w, p, q, half)).any(|w| {
             let top = if d.z > 1e-6 { ((w.hi.z - p.z) / d.z).clamp(0.0, len) } else { len };
             let grow = Vector::new(spread * top, spread * top, 0.0);
@@ -357,6 +343,14 @@ impl RenderScene {
             }
         }
         (wall || !items.is_empty()).then_some(Blockers { walls: wall, items })
+    }
+
+    /// Whether an object's bounding sphere meets the cone [`Self::area_blockers`] takes
+    /// from p to the square light of half side `half` at q: where none does, the cone's
+    /// blockers are the cell's and the arm's alone.
+    pub fn objects_in_cone(&self, p: Vector, q: Vector, half: f32) -> bool {
+        let Some((d, len, spread)) = cone(p, q, half) else { return false };
+        self.items[..self.robot_from].iter().any(|it| in_cone(p, d, len, spread, it.center, it.radius))
     }
 
     /// [`Self::blocked`] for a segment inside the cone `b` came from
@@ -505,6 +499,27 @@ impl RenderScene {
             },
         }
     }
+}
+
+/// The cone from p toward the square light of half side `half` at q: its axis, length
+/// and the spread of its half width per metre (the square's half diagonal over the
+/// distance); None when p is at the light.
+fn cone(p: Vector, q: Vector, half: f32) -> Option<(Vector, f32, f32)> {
+    let axis = q - p;
+    let len = axis.length();
+    (len >= EPS).then(|| (axis / len, len, half * std::f32::consts::SQRT_2 / len))
+}
+
+/// Whether the sphere (c, r) meets the cone from p along d of length `len` and `spread`
+/// ([`cone`]).
+fn in_cone(p: Vector, d: Vector, len: f32, spread: f32, c: Vector, r: f32) -> bool {
+    let oc = c - p;
+    let tc = oc.dot(d);
+    if tc < -r || tc - r > len {
+        return false;
+    }
+    let reach = r + spread * (tc + r).clamp(0.0, len);
+    oc.length_squared() - tc * tc <= reach * reach
 }
 
 /// A sphere around every item of a group.

@@ -266,16 +266,17 @@ impl<'a> Shader<'a> {
         let l = &self.lights.points[k];
         let n = g.normal();
         let origin = g.node(r, c) + n * NUDGE;
-        let Some(b) = self.scene.area_blockers(origin, l.position, l.size / 2.0, None) else { return (1.0, true) };
-        let fixed = b.items.iter().all(|&i| self.scene.is_fixed(i as usize));
+        let half = l.size / 2.0;
+        // A node the last frame found shaded by nothing but fixed parts, with no object in
+        // its cone now, has those same blockers again.
         let prior = g.prior.get(k).and_then(Option::as_ref).map(|p| p[r * g.cols + c]);
-        match prior.filter(|v| fixed && !v.is_nan()) {
-            Some(v) => {
-                self.reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                (v, true)
-            }
-            None => (self.panel_visibility(&b, origin, n, l.position, l.size, PANEL_GRID), fixed),
+        if let Some(v) = prior.filter(|v| !v.is_nan() && !self.scene.objects_in_cone(origin, l.position, half)) {
+            self.reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            return (v, true);
         }
+        let Some(b) = self.scene.area_blockers(origin, l.position, half, None) else { return (1.0, true) };
+        let fixed = b.items.iter().all(|&i| self.scene.is_fixed(i as usize));
+        (self.panel_visibility(&b, origin, n, l.position, l.size, PANEL_GRID), fixed)
     }
 
     /// The plane grid that holds point p (normal n), if any: `own` is the item p lies
