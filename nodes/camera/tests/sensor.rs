@@ -124,11 +124,14 @@ fn frames_are_byte_identical_whatever_the_thread_count() {
 /// cell and the arm can shade, the albedos and fixed shadow of pixels that see the cell
 /// or the arm first) changes no bit of it: frames of other objects under the same arm,
 /// another scenario's panels of the same places, and then the arm moved, each rendered
-/// after the one before, are the frames a fresh renderer gives, bit for bit; the second
-/// and third took thousands of nodes and most pixels from the frame before, the moved
-/// arm's frame none.
+/// after the one before, and then objects moved a centimetre and more at a time under the
+/// moved arm (their shadows' edges sweeping over carried nodes), and last the camera's
+/// principal point moved in place (the same arm and projector: every pixel's ray is
+/// another, so no pixel may take the hit it kept), are the frames a fresh renderer gives,
+/// bit for bit; the second and third took thousands of nodes and most pixels from the
+/// frame before, the moved arm's frame none.
 #[test]
-fn a_carried_grid_changes_no_bit_of_the_next_frame() {
+fn what_a_frame_carries_changes_no_bit_of_the_next_frame() {
     let cfg = CellConfig::default();
     let robot = glint_shared::robot::Sawyer::load().expect("URDF");
     let bench = glint_shared::bench::clutter_10(&robot);
@@ -141,28 +144,48 @@ fn a_carried_grid_changes_no_bit_of_the_next_frame() {
     for l in moved.links.iter_mut().skip(3) {
         l.pose.position_m[0] += 0.02;
     }
-    let frames =
-        [(part(0, 4), "standard", 3), (part(3, 10), "standard", 4), (part(4, 8), "bright", 5), (moved, "standard", 6)];
-    let warm = Renderer::new(&cfg).expect("renderer");
+    let sweep = |k: usize| {
+        let mut s = moved.clone();
+        s.objects = bench.objects[..4].to_vec();
+        for (i, o) in s.objects.iter_mut().enumerate() {
+            o.pose.position_m[0] += 0.011 * k as f64 * (1.0 + i as f64 / 4.0);
+        }
+        (s, "standard", 7 + k as u64)
+    };
+    let mut frames = vec![
+        (part(0, 4), "standard", 3),
+        (part(3, 10), "standard", 4),
+        (part(4, 8), "bright", 5),
+        (moved.clone(), "standard", 6),
+    ];
+    frames.extend((0..3).map(sweep));
+    frames.push(sweep(2));
+    let mut warm = Renderer::new(&cfg).expect("renderer");
     let bits = |f: &glint_camera::Render| {
         let mut b: Vec<u32> = f.rgb.iter().map(|v| *v as u32).collect();
         b.extend(f.ir.iter().map(|v| *v as u32));
         b.extend(f.depth.iter().chain(f.linear.iter().flatten()).map(|v| v.to_bits()));
         b
     };
+    let mut shifted = cfg.clone();
+    shifted.camera.cx_px += 3.0;
     let (mut carried, mut pixels) = (Vec::new(), Vec::new());
-    for (state, scenario, seed) in &frames {
+    for (k, (state, scenario, seed)) in frames.iter().enumerate() {
+        let fresh = Renderer::new(if k + 1 < frames.len() { &cfg } else { &shifted }).expect("renderer");
+        if k + 1 == frames.len() {
+            (warm.model, warm.sensor) = (fresh.model.clone(), fresh.sensor.clone());
+        }
         let a = warm.render(state, scenario, *seed, None).expect("render");
-        let cold = Renderer::new(&cfg).expect("renderer").render(state, scenario, *seed, None).expect("render");
+        let cold = fresh.render(state, scenario, *seed, None).expect("render");
         assert_eq!((cold.carried_nodes, cold.carried_pixels), (0, 0));
         assert!(bits(&a) == bits(&cold), "{scenario} frame of seed {seed} differs from a fresh renderer's");
         carried.push(a.carried_nodes);
         pixels.push(a.carried_pixels);
     }
-    assert!(pixels[0] == 0 && pixels[3] == 0, "pixels carried: {pixels:?}");
+    assert!(pixels[0] == 0 && pixels[3] == 0 && pixels[7] == 0, "pixels carried: {pixels:?}");
     assert!(pixels[1] > 100_000 && pixels[2] > 100_000, "pixels carried: {pixels:?}");
     assert_eq!(carried[0], 0, "the first frame has nothing to take");
-    assert!(carried[1] > 5000 && carried[2] > 5000, "nodes carried: {carried:?}");
+    assert!(carried[1] > 5000 && carried[2] > 5000 && carried[5] > 5000, "nodes carried: {carried:?}");
     assert_eq!(carried[3], 0, "the moved arm's frame took nodes of the old pose: {carried:?}");
 }
 
