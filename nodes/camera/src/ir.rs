@@ -135,6 +135,9 @@ pub struct Fixed {
     pub albedo: [f32; 3],
     pub ir_albedo: f32,
     pub shadowed: bool,
+    /// The ambient and direct colour light there, where nothing but the cell's fixed
+    /// parts and the arm could shade it ([`crate::shade::Shader::fixed_colour`]).
+    pub light: Option<crate::shade::Lit>,
 }
 
 impl Fixed {
@@ -223,6 +226,7 @@ impl<'a> IrScene<'a> {
             albedo: colour,
             ir_albedo: ir_albedo(scene.albedo(h)),
             shadowed: scene.blocked_by_fixed(h.point + h.normal * NUDGE, self.projector.pos),
+            light: None,
         }
     }
 

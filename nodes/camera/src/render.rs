@@ -60,6 +60,9 @@ pub struct Render {
     /// Pixels that took their first hit's albedos and fixed shadow from the previous
     /// frame ([`Fixed`]).
     pub carried_pixels: usize,
+    /// Of those, the pixels that also took their light (ambient and direct, where no
+    /// object could shade them: [`crate::shade::Shader::fixed_colour`]).
+    pub carried_light: usize,
 }
 
 /// What one frame leaves for the next: the grids' nodes ([`crate::shade::Carried`]) and
@@ -70,13 +73,26 @@ pub struct Render {
 struct Carry {
     key: Vec<u32>,
     table: Option<crate::table::TableSurface>,
+    /// The lights' strengths, colours and places and the ambient light ([`shading`]).
+    shading: Vec<u32>,
     grids: crate::shade::Carried,
     pixels: Vec<Fixed>,
 }
 
 /// One pixel's linear colour, IR radiance, true depth and mask code, and whether it took
-/// its first hit's terms from the previous frame ([`Fixed`]).
-type Pixel = ([f32; 3], f32, f32, u16, bool);
+/// its first hit's terms and its light from the previous frame ([`Fixed`]).
+type Pixel = ([f32; 3], f32, f32, u16, [bool; 2]);
+
+/// The bits of everything of the lights that the light at a point depends on.
+fn shading(lights: &Lights) -> Vec<u32> {
+    let mut key = vec![lights.ambient_lux.to_bits()];
+    key.extend(lights.ambient_rgb.map(f32::to_bits));
+    for l in &lights.points {
+        key.extend([l.position.x, l.position.y, l.position.z, l.size, l.intensity].map(f32::to_bits));
+        key.extend(l.rgb.map(f32::to_bits));
+    }
+    key
+}
 
 /// The camera core.
 #[derive(Debug, Clone)]
@@ -176,11 +192,16 @@ impl Renderer {
                 let mut c = self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
                 let same = c.key == *key;
                 let pixels = std::mem::take(&mut c.pixels);
-                let pixels = if same && c.table == Some(lights.table) && pixels.len() == w * h {
+                let mut pixels = if same && c.table == Some(lights.table) && pixels.len() == w * h {
                     pixels
                 } else {
                     vec![Fixed::default(); w * h]
                 };
+                // The pixels' light holds for the same lights only (their strengths and
+                // colours too, not just the panels' places).
+                if c.shading != shading(&lights) {
+                    pixels.iter_mut().for_each(|p| p.light = None);
+                }
                 (same.then(|| std::mem::take(&mut c.grids)), pixels)
             }
             None => (None, Vec::new()),
@@ -209,9 +230,10 @@ impl Renderer {
         let mut radiance = Vec::with_capacity(n);
         let mut truth = Vec::with_capacity(n);
         let mut mask = Vec::with_capacity(n);
-        let mut carried_pixels = 0;
+        let (mut carried_pixels, mut carried_light) = (0, 0);
         for (c, e, t, m, kept) in rows.into_iter().flatten() {
-            carried_pixels += usize::from(kept);
+            carried_pixels += usize::from(kept[0]);
+            carried_light += usize::from(kept[1]);
             linear.push(c);
             radiance.push(e);
             truth.push(t);
@@ -222,7 +244,7 @@ impl Renderer {
         if let (Some(s), Some(key)) = (&shader, key) {
             let grids = s.carry();
             *self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner) =
-                Carry { key, table: Some(lights.table), grids, pixels };
+                Carry { key, table: Some(lights.table), shading: shading(&lights), grids, pixels };
         }
         let rgb = if colour {
             crate::rgb::expose(&self.camera, &linear, w, h, lights.white_balance, seed)
@@ -253,6 +275,7 @@ impl Renderer {
             categories: scene.objects.iter().map(|o| o.2).collect(),
             carried_nodes,
             carried_pixels,
+            carried_light,
         })
     }
 
@@ -273,19 +296,22 @@ impl Renderer {
         let hit = scene.cast(o, d, 10.0, None);
         // A first hit on the cell's fixed parts or the arm: what the last frame kept for
         // the same hit, or kept now for the next.
-        let mut kept = false;
-        let fixed = match (slot, shader, &hit) {
+        let mut kept = [false; 2];
+        let (colour, radiance) = match (slot, shader, &hit) {
             (Some(slot), Some(s), Some(h)) if h.item.is_none_or(|i| scene.is_fixed(i)) => {
-                kept = slot.at == Fixed::key(scene, h);
-                if !kept {
+                kept[0] = slot.at == Fixed::key(scene, h);
+                if !kept[0] {
                     *slot = ir.fixed(scene, h, s.albedo(h));
                 }
-                Some(*slot)
+                let colour;
+                (colour, kept[1]) = s.fixed_colour(h, slot.albedo, &mut slot.light);
+                (colour, ir.radiance(scene, d, hit.as_ref(), Some(slot), ir_rng))
             }
-            _ => None,
+            _ => (
+                shader.map_or([0.0; 3], |s| s.along(o, d, hit.as_ref())),
+                ir.radiance(scene, d, hit.as_ref(), None, ir_rng),
+            ),
         };
-        let colour = shader.map_or([0.0; 3], |s| s.along(o, d, hit.as_ref(), fixed.map(|f| f.albedo)));
-        let radiance = ir.radiance(scene, d, hit.as_ref(), fixed.as_ref(), ir_rng);
         let (truth, code) = match &hit {
             Some(h) => {
                 let p = nalgebra::Point3::new(h.point.x as f64, h.point.y as f64, h.point.z as f64);

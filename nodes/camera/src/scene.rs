@@ -353,6 +353,14 @@ impl RenderScene {
         self.items[..self.robot_from].iter().any(|it| in_cone(p, d, len, spread, it.center, it.radius))
     }
 
+    /// Whether an object's bounding sphere meets the segment p q, as [`Self::blocked`]
+    /// tests it before the object itself: where none does, only the cell's fixed parts
+    /// and the arm can block it.
+    pub fn objects_near(&self, p: Vector, q: Vector) -> bool {
+        let Some((d, len)) = self.blocked_frame(p, q) else { return false };
+        self.items[..self.robot_from].iter().any(|it| sphere_hit(it.center, it.radius, p, d, len))
+    }
+
     /// [`Self::blocked`] for a segment inside the cone `b` came from
     /// ([`Self::area_blockers`]): the table, the walls if they may, and its items only.
     pub fn blocked_among(&self, b: &Blockers, p: Vector, q: Vector) -> bool {

@@ -79,6 +79,27 @@ struct PlaneShadow {
     /// Per panel, the nodes' values a previous frame of the same fixed parts left
     /// (NaN: none), if any.
     prior: Vec<Option<Vec<f32>>>,
+    /// Per panel, per tile of [`TILE`] x [`TILE`] cells (row-major, `tile_cols` a row):
+    /// whether no object stands in the cone of any of the tile's nodes this frame
+    /// ([`Shader::tile_clear`]).
+    clear: Vec<Option<Vec<OnceLock<bool>>>>,
+    tile_cols: usize,
+    /// Its place in [`Shader`]'s list of grids.
+    id: u16,
+}
+
+/// Cells a side of the tiles that say whether objects stand in any of their nodes' cones
+/// (a tile's nodes are tested once a frame, for all the pixels that read them).
+const TILE: usize = 8;
+
+/// A fixed pixel's light ([`Shader::fixed_colour`]): ambient and direct, no caustics,
+/// where nothing but the cell's fixed parts and the arm could shade it; the grid and tile
+/// its visibility is read from (`grid` u16::MAX: none).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lit {
+    pub e: [f32; 3],
+    grid: u16,
+    tile: u32,
 }
 
 /// The panels' visibility from the plane grids' nodes that nothing but the cell's fixed
@@ -101,12 +122,40 @@ impl PlaneShadow {
         let count = |a: f32, b: f32| ((b - a) / step).ceil().max(1.0) as usize + 1;
         let (cols, rows) = (count(lo[0], hi[0]), count(lo[1], hi[1]));
         let (step_u, step_v) = ((hi[0] - lo[0]) / (cols - 1) as f32, (hi[1] - lo[1]) / (rows - 1) as f32);
-        let vis = lights
-            .points
-            .iter()
-            .map(|l| (l.size > 0.0).then(|| (0..cols * rows).map(|_| OnceLock::new()).collect()))
-            .collect();
-        Self { axis, at, sign, u, v, u0: lo[0], v0: lo[1], step_u, step_v, cols, rows, vis, prior: Vec::new() }
+        fn lazy<T>(lights: &Lights, n: usize) -> Vec<Option<Vec<OnceLock<T>>>> {
+            lights.points.iter().map(|l| (l.size > 0.0).then(|| (0..n).map(|_| OnceLock::new()).collect())).collect()
+        }
+        let (tile_cols, tile_rows) = ((cols - 1).div_ceil(TILE), (rows - 1).div_ceil(TILE));
+        let (vis, clear) = (lazy(lights, cols * rows), lazy(lights, tile_cols * tile_rows));
+        Self {
+            axis,
+            at,
+            sign,
+            u,
+            v,
+            u0: lo[0],
+            v0: lo[1],
+            step_u,
+            step_v,
+            cols,
+            rows,
+            vis,
+            prior: Vec::new(),
+            clear,
+            tile_cols,
+            id: 0,
+        }
+    }
+
+    /// The cell (row, column) holding point p, as its visibility is read.
+    fn cell(&self, p: Vector) -> (usize, usize) {
+        let (gx, gy) = ((p[self.u] - self.u0) / self.step_u, (p[self.v] - self.v0) / self.step_v);
+        ((gy as usize).min(self.rows - 2), (gx as usize).min(self.cols - 2))
+    }
+
+    /// The tile holding cell (r, c).
+    fn tile(&self, (r, c): (usize, usize)) -> usize {
+        (r / TILE) * self.tile_cols + c / TILE
     }
 
     /// What this grid carries to the next frame: the values traced or taken this frame
@@ -202,6 +251,9 @@ impl<'a> Shader<'a> {
             reused: Default::default(),
         };
         me.shadows = me.plane_shadows();
+        for (i, g) in me.shadows.iter_mut().enumerate() {
+            g.id = i as u16;
+        }
         if let Some(c) = carried.filter(|c| c.len() == me.shadows.len()) {
             for (g, mut prior) in me.shadows.iter_mut().zip(c) {
                 // A panel's nodes are taken where the grid is the same (a light of no
@@ -285,27 +337,86 @@ impl<'a> Shader<'a> {
         own.is_none().then(|| self.shadows.iter().find(|g| g.holds(p, n))).flatten()
     }
 
-    /// Panel `k`'s visibility from point p of plane grid `g`.
-    fn plane_visibility(&self, g: &PlaneShadow, k: usize, p: Vector) -> Option<f32> {
+    /// Panel `k`'s visibility from point p of plane grid `g`, and whether no object
+    /// stood in the cone of any of the four nodes it is read from.
+    fn plane_visibility(&self, g: &PlaneShadow, k: usize, p: Vector) -> Option<(f32, bool)> {
         let v = g.vis.get(k)?.as_ref()?;
         let (gx, gy) = ((p[g.u] - g.u0) / g.step_u, (p[g.v] - g.v0) / g.step_v);
         let (c, r) = ((gx as usize).min(g.cols - 2), (gy as usize).min(g.rows - 2));
         let (fx, fy) = (gx - c as f32, gy - r as f32);
-        let at = |r: usize, c: usize| v[r * g.cols + c].get_or_init(|| self.plane_node(g, k, r, c)).0;
-        Some(
-            (at(r, c) * (1.0 - fx) + at(r, c + 1) * fx) * (1.0 - fy)
-                + (at(r + 1, c) * (1.0 - fx) + at(r + 1, c + 1) * fx) * fy,
-        )
+        let at = |r: usize, c: usize| *v[r * g.cols + c].get_or_init(|| self.plane_node(g, k, r, c));
+        let [a, b, e, f] = [at(r, c), at(r, c + 1), at(r + 1, c), at(r + 1, c + 1)];
+        Some((
+            (a.0 * (1.0 - fx) + b.0 * fx) * (1.0 - fy) + (e.0 * (1.0 - fx) + f.0 * fx) * fy,
+            a.1 && b.1 && e.1 && f.1,
+        ))
     }
 
-    /// Colour seen along o + t d whose first hit is `hit`; `albedo`: the hit's albedo
-    /// where it is known (a diffuse first hit on the cell's fixed parts or the arm,
-    /// [`crate::ir::Fixed`]).
-    pub fn along(&self, o: Vector, d: Vector, hit: Option<&Hit>, albedo: Option<[f32; 3]>) -> [f32; 3] {
-        match (hit, albedo) {
-            (Some(h), Some(a)) => mul(a, self.irradiance_at(h.point, h.normal, 0, h.item)),
-            (Some(h), None) => self.shade(h, d, 1.0, 0),
-            (None, _) => self.room.radiance(o, d),
+    /// Whether no object stands in the cone of any node of tile `t` of grid `g` toward
+    /// panel `k` this frame (tested once, for every pixel that asks): then every node's
+    /// blockers there are the cell's and the arm's alone, as `plane_node` would find them.
+    fn tile_clear(&self, g: &PlaneShadow, k: usize, t: usize) -> bool {
+        let Some(tiles) = g.clear.get(k).and_then(Option::as_ref) else { return false };
+        *tiles[t].get_or_init(|| {
+            let l = &self.lights.points[k];
+            let (r0, c0) = ((t / g.tile_cols) * TILE, (t % g.tile_cols) * TILE);
+            let n = g.normal();
+            (r0..=(r0 + TILE).min(g.rows - 1)).all(|r| {
+                (c0..=(c0 + TILE).min(g.cols - 1))
+                    .all(|c| !self.scene.objects_in_cone(g.node(r, c) + n * NUDGE, l.position, l.size / 2.0))
+            })
+        })
+    }
+
+    /// Colour of a diffuse first hit `h` on the cell's fixed parts or the arm, of albedo
+    /// `albedo` ([`crate::ir::Fixed`]); `light`: its ambient and direct light (no
+    /// caustics) an earlier frame of the same lights left where nothing but the cell's
+    /// fixed parts and the arm could shade it, taken where that holds again ([`Self::
+    /// still_lit`]), and kept for the next frame where it holds now. Returns the colour
+    /// and whether `light` was taken.
+    pub fn fixed_colour(&self, h: &Hit, albedo: [f32; 3], light: &mut Option<Lit>) -> ([f32; 3], bool) {
+        let (p, n) = (h.point, h.normal);
+        let kept = light.filter(|lit| self.still_lit(p, n, lit));
+        let e = match kept {
+            Some(lit) => lit.e,
+            None => {
+                let (e, fixed, plane) = self.lit(p, n, 0, h.item);
+                *light = fixed.then(|| match plane {
+                    Some(g) => Lit { e, grid: g.id, tile: g.tile(g.cell(p)) as u32 },
+                    None => Lit { e, grid: u16::MAX, tile: 0 },
+                });
+                e
+            }
+        };
+        (mul(albedo, add(e, self.caustics.irradiance(p, n), 1.0)), kept.is_some())
+    }
+
+    /// Whether nothing but the cell's fixed parts and the arm can shade p (normal n) from
+    /// any light in front of it this frame, as when `lit` was measured: on a plane grid
+    /// its tile is clear of objects for each panel ([`Self::tile_clear`]); elsewhere, and
+    /// for a point light, no object's bounding sphere meets its cone to the light (the
+    /// cone its blockers come from) or its segment to it.
+    fn still_lit(&self, p: Vector, n: Vector, lit: &Lit) -> bool {
+        let origin = p + n * NUDGE;
+        let grid = self.shadows.get(lit.grid as usize);
+        self.lights.points.iter().enumerate().all(|(k, l)| {
+            let to = l.position - p;
+            if n.dot(to) / to.length_squared().sqrt() <= 0.0 {
+                return true;
+            }
+            match grid {
+                _ if l.size == 0.0 => !self.scene.objects_near(origin, l.position),
+                Some(g) => self.tile_clear(g, k, lit.tile as usize),
+                None => !self.scene.objects_in_cone(origin, l.position, l.size / 2.0),
+            }
+        })
+    }
+
+    /// Colour seen along o + t d whose first hit is `hit`.
+    pub fn along(&self, o: Vector, d: Vector, hit: Option<&Hit>) -> [f32; 3] {
+        match hit {
+            Some(h) => self.shade(h, d, 1.0, 0),
+            None => self.room.radiance(o, d),
         }
     }
 
@@ -346,6 +457,16 @@ impl<'a> Shader<'a> {
     /// one (their image is bent and blurred anyway; a glass pixel reaches ten or more).
     /// `own`: the item p lies on (None: the table or a wall).
     fn irradiance_at(&self, p: Vector, n: Vector, depth: u32, own: Option<usize>) -> [f32; 3] {
+        let (e, _, _) = self.lit(p, n, depth, own);
+        let c = self.caustics.irradiance(p, n);
+        add(e, c, 1.0)
+    }
+
+    /// [`Self::irradiance_at`] less the caustics: ambient and every light with its
+    /// shadow, and whether no object stood among any light's blockers (then the same
+    /// light falls there in any frame of the same lights and arm pose where that holds).
+    fn lit(&self, p: Vector, n: Vector, depth: u32, own: Option<usize>) -> ([f32; 3], bool, Option<&PlaneShadow>) {
+        let mut fixed = true;
         let amb = self.lights.ambient_lux * (0.75 + 0.25 * n.z.max(-1.0));
         let mut e = self.lights.ambient_rgb.map(|c| c * amb);
         let origin = p + n * NUDGE;
@@ -359,10 +480,13 @@ impl<'a> Shader<'a> {
             }
             let direct = l.intensity * cos / d2;
             let seen = if l.size == 0.0 {
+                fixed &= !self.scene.objects_near(origin, l.position);
                 if self.scene.blocked(origin, l.position) { 0.0 } else { 1.0 }
-            } else if let Some(v) = plane.and_then(|g| self.plane_visibility(g, k, p)) {
+            } else if let Some((v, f)) = plane.and_then(|g| self.plane_visibility(g, k, p)) {
+                fixed &= f;
                 v
             } else if let Some(b) = self.scene.area_blockers(origin, l.position, l.size / 2.0, own) {
+                fixed &= b.items.iter().all(|&i| self.scene.is_fixed(i as usize));
                 let grid = if depth == 0 { PANEL_GRID } else { 2 };
                 self.panel_visibility(&b, origin, n, l.position, l.size, grid)
             } else {
@@ -370,8 +494,7 @@ impl<'a> Shader<'a> {
             };
             e = add(e, l.rgb, direct * seen);
         }
-        let c = self.caustics.irradiance(p, n);
-        add(e, c, 1.0)
+        (e, fixed, plane)
     }
 
     /// The share of a panel's light that reaches `origin`, each grid point weighted by
@@ -484,7 +607,7 @@ mod tests {
                 let lit = |l: &&crate::light::PointLight| l.size > 0.0 && n.dot(l.position - p) > 0.0;
                 for (k, l) in lights.points.iter().enumerate().filter(|(_, l)| lit(l)) {
                     let holds = shader.plane_of(p, n, None).expect("a grid holds its own points");
-                    let grid = shader.plane_visibility(holds, k, p).expect("the panel has a grid");
+                    let (grid, _) = shader.plane_visibility(holds, k, p).expect("the panel has a grid");
                     let origin = p + n * NUDGE;
                     let exact = match scene.area_blockers(origin, l.position, l.size / 2.0, None) {
                         Some(b) => shader.panel_visibility(&b, origin, n, l.position, l.size, PANEL_GRID),

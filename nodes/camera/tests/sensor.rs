@@ -169,7 +169,7 @@ fn what_a_frame_carries_changes_no_bit_of_the_next_frame() {
     };
     let mut shifted = cfg.clone();
     shifted.camera.cx_px += 3.0;
-    let (mut carried, mut pixels) = (Vec::new(), Vec::new());
+    let (mut carried, mut pixels, mut light) = (Vec::new(), Vec::new(), Vec::new());
     for (k, (state, scenario, seed)) in frames.iter().enumerate() {
         let fresh = Renderer::new(if k + 1 < frames.len() { &cfg } else { &shifted }).expect("renderer");
         if k + 1 == frames.len() {
@@ -177,11 +177,15 @@ fn what_a_frame_carries_changes_no_bit_of_the_next_frame() {
         }
         let a = warm.render(state, scenario, *seed, None).expect("render");
         let cold = fresh.render(state, scenario, *seed, None).expect("render");
-        assert_eq!((cold.carried_nodes, cold.carried_pixels), (0, 0));
+        assert_eq!((cold.carried_nodes, cold.carried_pixels, cold.carried_light), (0, 0, 0));
         assert!(bits(&a) == bits(&cold), "{scenario} frame of seed {seed} differs from a fresh renderer's");
         carried.push(a.carried_nodes);
         pixels.push(a.carried_pixels);
+        light.push(a.carried_light);
     }
+    // The bright scenario's panels are stronger: their light is not taken.
+    assert!(light[0] == 0 && light[2] == 0 && light[3] == 0 && light[7] == 0, "light carried: {light:?}");
+    assert!(light[1] > 50_000 && light[5] > 50_000 && light[6] > 50_000, "light carried: {light:?}");
     assert!(pixels[0] == 0 && pixels[3] == 0 && pixels[7] == 0, "pixels carried: {pixels:?}");
     assert!(pixels[1] > 100_000 && pixels[2] > 100_000, "pixels carried: {pixels:?}");
     assert_eq!(carried[0], 0, "the first frame has nothing to take");
