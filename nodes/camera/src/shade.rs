@@ -23,6 +23,11 @@ use crate::optics::{NUDGE, dielectric_f0, reflect, schlick, through_glass};
 use crate::room::Room;
 use crate::scene::{Blockers, Hit, Optics, RenderScene, Surface};
 
+mod carry;
+
+use carry::TILE;
+pub use carry::{Carried, Lit};
+
 /// A path whose weight (the product of its Fresnel and transmission factors) falls below
 /// this ends: a panel seen at this weight adds at most a few 8-bit steps.
 pub const MIN_WEIGHT: f32 = 0.003;
@@ -88,28 +93,6 @@ struct PlaneShadow {
     id: u16,
 }
 
-/// Cells a side of the tiles that say whether objects stand in any of their nodes' cones
-/// (a tile's nodes are tested once a frame, for all the pixels that read them).
-const TILE: usize = 8;
-
-/// A fixed pixel's light ([`Shader::fixed_colour`]): ambient and direct, no caustics,
-/// where nothing but the cell's fixed parts and the arm could shade it; the grid and tile
-/// its visibility is read from (`grid` u16::MAX: none).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Lit {
-    pub e: [f32; 3],
-    grid: u16,
-    tile: u32,
-}
-
-/// The panels' visibility from the plane grids' nodes that nothing but the cell's fixed
-/// parts (table, walls) and the arm could shade, carried from one frame to the next
-/// ([`crate::render::Renderer`] keeps it with the arm's pose and the panels' places it
-/// holds for): per grid, per panel, per node, NaN where a node has no such value. A node
-/// whose blockers are again the arm's parts alone takes the value without tracing: the
-/// same inputs, so the same bits (`a_carried_grid_changes_no_bit_of_the_next_frame`).
-pub type Carried = Vec<Vec<Option<Vec<f32>>>>;
-
 impl PlaneShadow {
     /// A grid over [lo, hi] on the in-plane axes (u, v) of the plane `axis` = `at`.
     #[allow(clippy::too_many_arguments)]
@@ -145,39 +128,6 @@ impl PlaneShadow {
             tile_cols,
             id: 0,
         }
-    }
-
-    /// The cell (row, column) holding point p, as its visibility is read.
-    fn cell(&self, p: Vector) -> (usize, usize) {
-        let (gx, gy) = ((p[self.u] - self.u0) / self.step_u, (p[self.v] - self.v0) / self.step_v);
-        ((gy as usize).min(self.rows - 2), (gx as usize).min(self.cols - 2))
-    }
-
-    /// The tile holding cell (r, c).
-    fn tile(&self, (r, c): (usize, usize)) -> usize {
-        (r / TILE) * self.tile_cols + c / TILE
-    }
-
-    /// What this grid carries to the next frame: the values traced or taken this frame
-    /// that only fixed parts could shade, and the earlier ones of the nodes not read.
-    fn carry(&self) -> Vec<Option<Vec<f32>>> {
-        self.vis
-            .iter()
-            .enumerate()
-            .map(|(k, v)| {
-                let prior = self.prior.get(k).and_then(Option::as_ref);
-                v.as_ref().map(|v| {
-                    v.iter()
-                        .enumerate()
-                        .map(|(i, n)| match n.get() {
-                            Some(&(x, true)) => x,
-                            Some(_) => f32::NAN,
-                            None => prior.map_or(f32::NAN, |p| p[i]),
-                        })
-                        .collect()
-                })
-            })
-            .collect()
     }
 
     /// The outward normal.
@@ -270,16 +220,6 @@ impl<'a> Shader<'a> {
         me
     }
 
-    /// What this frame carries to the next one of the same fixed parts ([`Carried`]).
-    pub fn carry(&self) -> Carried {
-        self.shadows.iter().map(PlaneShadow::carry).collect()
-    }
-
-    /// How many grid nodes took their value from the previous frame.
-    pub fn reused(&self) -> usize {
-        self.reused.load(std::sync::atomic::Ordering::Relaxed)
-    }
-
     /// The grids of each panel's visibility, nothing traced yet: over the table top
     /// (the part the camera can see through the workspace and its surroundings: 1.2 x
     /// 1.2 m around the centre) and over each wall's inner face (the one toward the
@@ -350,66 +290,6 @@ impl<'a> Shader<'a> {
             (a.0 * (1.0 - fx) + b.0 * fx) * (1.0 - fy) + (e.0 * (1.0 - fx) + f.0 * fx) * fy,
             a.1 && b.1 && e.1 && f.1,
         ))
-    }
-
-    /// Whether no object stands in the cone of any node of tile `t` of grid `g` toward
-    /// panel `k` this frame (tested once, for every pixel that asks): then every node's
-    /// blockers there are the cell's and the arm's alone, as `plane_node` would find them.
-    fn tile_clear(&self, g: &PlaneShadow, k: usize, t: usize) -> bool {
-        let Some(tiles) = g.clear.get(k).and_then(Option::as_ref) else { return false };
-        *tiles[t].get_or_init(|| {
-            let l = &self.lights.points[k];
-            let (r0, c0) = ((t / g.tile_cols) * TILE, (t % g.tile_cols) * TILE);
-            let n = g.normal();
-            (r0..=(r0 + TILE).min(g.rows - 1)).all(|r| {
-                (c0..=(c0 + TILE).min(g.cols - 1))
-                    .all(|c| !self.scene.objects_in_cone(g.node(r, c) + n * NUDGE, l.position, l.size / 2.0))
-            })
-        })
-    }
-
-    /// Colour of a diffuse first hit `h` on the cell's fixed parts or the arm, of albedo
-    /// `albedo` ([`crate::ir::Fixed`]); `light`: its ambient and direct light (no
-    /// caustics) an earlier frame of the same lights left where nothing but the cell's
-    /// fixed parts and the arm could shade it, taken where that holds again ([`Self::
-    /// still_lit`]), and kept for the next frame where it holds now. Returns the colour
-    /// and whether `light` was taken.
-    pub fn fixed_colour(&self, h: &Hit, albedo: [f32; 3], light: &mut Option<Lit>) -> ([f32; 3], bool) {
-        let (p, n) = (h.point, h.normal);
-        let kept = light.filter(|lit| self.still_lit(p, n, lit));
-        let e = match kept {
-            Some(lit) => lit.e,
-            None => {
-                let (e, fixed, plane) = self.lit(p, n, 0, h.item);
-                *light = fixed.then(|| match plane {
-                    Some(g) => Lit { e, grid: g.id, tile: g.tile(g.cell(p)) as u32 },
-                    None => Lit { e, grid: u16::MAX, tile: 0 },
-                });
-                e
-            }
-        };
-        (mul(albedo, add(e, self.caustics.irradiance(p, n), 1.0)), kept.is_some())
-    }
-
-    /// Whether nothing but the cell's fixed parts and the arm can shade p (normal n) from
-    /// any light in front of it this frame, as when `lit` was measured: on a plane grid
-    /// its tile is clear of objects for each panel ([`Self::tile_clear`]); elsewhere, and
-    /// for a point light, no object's bounding sphere meets its cone to the light (the
-    /// cone its blockers come from) or its segment to it.
-    fn still_lit(&self, p: Vector, n: Vector, lit: &Lit) -> bool {
-        let origin = p + n * NUDGE;
-        let grid = self.shadows.get(lit.grid as usize);
-        self.lights.points.iter().enumerate().all(|(k, l)| {
-            let to = l.position - p;
-            if n.dot(to) / to.length_squared().sqrt() <= 0.0 {
-                return true;
-            }
-            match grid {
-                _ if l.size == 0.0 => !self.scene.objects_near(origin, l.position),
-                Some(g) => self.tile_clear(g, k, lit.tile as usize),
-                None => !self.scene.objects_in_cone(origin, l.position, l.size / 2.0),
-            }
-        })
     }
 
     /// Colour seen along o + t d whose first hit is `hit`.
