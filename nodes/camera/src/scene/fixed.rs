@@ -1,0 +1,74 @@
+//! The scene split into what stays from one frame to the next of a cell, the cell's fixed
+//! parts (table, walls) and the arm at one pose, and what changes, the objects: the
+//! queries that say what of a shadow or a light the objects could change
+//! ([`crate::shade`]'s carry, [`crate::ir::Fixed`]).
+
+use parry3d::math::Vector;
+
+use super::{RenderScene, cone, in_cone, sphere_hit};
+
+impl RenderScene {
+    /// Whether an object's bounding sphere meets the cone [`Self::area_blockers`] takes
+    /// from p to the square light of half side `half` at q: where none does, the cone's
+    /// blockers are the cell's and the arm's alone.
+    pub fn objects_in_cone(&self, p: Vector, q: Vector, half: f32) -> bool {
+        let Some((d, len, spread)) = cone(p, q, half) else { return false };
+        self.items[..self.robot_from].iter().any(|it| in_cone(p, d, len, spread, it.center, it.radius))
+    }
+
+    /// Whether an object's bounding sphere meets the segment p q, as [`Self::blocked`]
+    /// tests it before the object itself: where none does, only the cell's fixed parts
+    /// and the arm can block it.
+    pub fn objects_near(&self, p: Vector, q: Vector) -> bool {
+        let Some((d, len)) = self.blocked_frame(p, q) else { return false };
+        self.items[..self.robot_from].iter().any(|it| sphere_hit(it.center, it.radius, p, d, len))
+    }
+
+    /// [`Self::blocked`] by the cell's fixed parts and the arm alone (what a frame can
+    /// carry to the next one of the same arm pose).
+    pub fn blocked_by_fixed(&self, p: Vector, q: Vector) -> bool {
+        let Some((d, len)) = self.blocked_frame(p, q) else { return false };
+        self.blocked_table(p, d, len)
+            || self.blocked_walls(p, d, len)
+            || self.robot_groups.iter().any(|&(a, b, c, r)| {
+                sphere_hit(c, r, p, d, f32::INFINITY) && (a..b).any(|i| self.item_blocks(i, p, d, len))
+            })
+    }
+
+    /// [`Self::blocked`] by the objects alone: `blocked` is this or
+    /// [`Self::blocked_by_fixed`].
+    pub fn blocked_by_objects(&self, p: Vector, q: Vector) -> bool {
+        let Some((d, len)) = self.blocked_frame(p, q) else { return false };
+        (0..self.robot_from).any(|i| self.item_blocks(i, p, d, len))
+    }
+
+    /// Whether item `i` is a part of the arm (the cell's fixed parts, table and walls,
+    /// are no item): what a frame carries over to the next holds only where nothing else
+    /// could change it.
+    pub fn is_fixed(&self, i: usize) -> bool {
+        i >= self.robot_from
+    }
+
+    /// Item `i`'s place among the arm's parts, if it is one.
+    pub fn arm_part(&self, i: usize) -> Option<u32> {
+        i.checked_sub(self.robot_from).map(|k| k as u32)
+    }
+
+    /// The bits that fix the arm's parts (each one's place, turn and bounds, in order, and
+    /// the links' groups): two scenes of equal keys have the same arm, whatever their
+    /// objects.
+    pub fn arm_key(&self) -> Vec<u32> {
+        let mut key = Vec::new();
+        for it in &self.items[self.robot_from..] {
+            let (t, q) = (it.pose.translation, it.pose.rotation);
+            key.extend(
+                [t.x, t.y, t.z, q.x, q.y, q.z, q.w, it.center.x, it.center.y, it.center.z, it.radius].map(f32::to_bits),
+            );
+        }
+        for &(a, b, c, r) in &self.robot_groups {
+            key.extend([(a - self.robot_from) as u32, (b - self.robot_from) as u32]);
+            key.extend([c.x, c.y, c.z, r].map(f32::to_bits));
+        }
+        key
+    }
+}
