@@ -66,9 +66,10 @@ pub struct Render {
 }
 
 /// What one frame leaves for the next: the grids' nodes ([`crate::shade::Carried`]) and
-/// each pixel's first hit on the cell's fixed parts or the arm ([`Fixed`], all zero where
-/// the pixel saw something else), with what they hold for: the arm's parts, the panels'
-/// places, the projector's and the table's surface.
+/// each pixel's last first hit on the cell's fixed parts or the arm ([`Fixed`]; all zero
+/// where it has seen none yet), with what they hold for: the arm's parts, the panels'
+/// places and the projector (`key`), the table's surface, and for the pixels' light the
+/// lights themselves (`shading`).
 #[derive(Debug, Default)]
 struct Carry {
     key: Vec<u32>,
@@ -105,8 +106,8 @@ pub struct Renderer {
     pub table: Option<crate::table::TableSurface>,
     pub robot: Sawyer,
     cell: CellGeometry,
-    /// The last colour frame's carried grids (shared by clones; a render takes them out
-    /// while it runs, so renders on other threads meanwhile start from nothing).
+    /// What the last colour frame carried (shared by clones; a render takes it out while
+    /// it runs, so renders on other threads meanwhile start from nothing).
     carry: std::sync::Arc<std::sync::Mutex<Carry>>,
 }
 
@@ -129,8 +130,8 @@ impl Renderer {
         })
     }
 
-    /// Drops what the last frame carried: the next frame traces every grid node it reads
-    /// (the same bits, more work; for measuring a first frame).
+    /// Drops what the last frame carried: the next frame computes everything afresh (the
+    /// same bits, more work; for measuring a first frame).
     pub fn forget_carried(&self) {
         *self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Carry::default();
     }
