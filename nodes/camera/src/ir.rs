@@ -219,10 +219,11 @@ impl<'a> IrScene<'a> {
 
     /// What a first hit on the cell's fixed parts or the arm (a diffuse surface) keeps
     /// from one frame to the next: its IR albedo and whether those parts shade it from the
-    /// projector (`colour`: its colour albedo, [`crate::shade::Shader::albedo`]).
-    pub fn fixed(&self, scene: &RenderScene, h: &Hit, colour: [f32; 3]) -> Fixed {
+    /// projector (`at`: its [`Fixed::key`]; `colour`: its colour albedo,
+    /// [`crate::shade::Shader::albedo`]).
+    pub fn fixed(&self, scene: &RenderScene, h: &Hit, at: [u32; 8], colour: [f32; 3]) -> Fixed {
         Fixed {
-            at: Fixed::key(scene, h),
+            at,
             albedo: colour,
             ir_albedo: ir_albedo(scene.albedo(h)),
             shadowed: scene.blocked_by_fixed(h.point + h.normal * NUDGE, self.projector.pos),

@@ -300,9 +300,10 @@ impl Renderer {
         let mut kept = [false; 2];
         let (colour, radiance) = match (slot, shader, &hit) {
             (Some(slot), Some(s), Some(h)) if h.item.is_none_or(|i| scene.is_fixed(i)) => {
-                kept[0] = slot.at == Fixed::key(scene, h);
+                let at = Fixed::key(scene, h);
+                kept[0] = slot.at == at;
                 if !kept[0] {
-                    *slot = ir.fixed(scene, h, s.albedo(h));
+                    *slot = ir.fixed(scene, h, at, s.albedo(h));
                 }
                 let colour;
                 (colour, kept[1]) = s.fixed_colour(h, slot.albedo, &mut slot.light);

@@ -300,15 +300,12 @@ impl RenderScene {
     /// true (then true): every object, and the robot links whose group sphere the ray's
     /// line passes through. Plain loops: this runs for every ray of the frame.
     fn any_candidate(&self, o: Vector, d: Vector, mut f: impl FnMut(usize) -> bool) -> bool {
-        if (0..self.robot_from).any(&mut f) {
-            return true;
-        }
-        for &(a, b, c, r) in &self.robot_groups {
-            if sphere_hit(c, r, o, d, f32::INFINITY) && (a..b).any(&mut f) {
-                return true;
-            }
-        }
-        false
+        (0..self.robot_from).any(&mut f) || self.any_arm_candidate(o, d, f)
+    }
+
+    /// [`Self::any_candidate`] over the arm's parts alone.
+    fn any_arm_candidate(&self, o: Vector, d: Vector, mut f: impl FnMut(usize) -> bool) -> bool {
+        self.robot_groups.iter().any(|&(a, b, c, r)| sphere_hit(c, r, o, d, f32::INFINITY) && (a..b).any(&mut f))
     }
 
     /// Where a ray that starts inside item `i` leaves it: distance and outward normal.
@@ -398,9 +395,7 @@ impl RenderScene {
     /// light that crosses glass is bent, so it does not arrive along the straight line.
     pub fn blocked(&self, p: Vector, q: Vector) -> bool {
         let Some((d, len)) = self.blocked_frame(p, q) else { return false };
-        self.blocked_table(p, d, len)
-            || self.blocked_walls(p, d, len)
-            || self.any_candidate(p, d, |i| self.item_blocks(i, p, d, len))
+        self.fixed_blocks(p, d, len) || self.objects_block(p, d, len)
     }
 
     /// The walls as boxes: their low and high corners.

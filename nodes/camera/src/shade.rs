@@ -130,6 +130,14 @@ impl PlaneShadow {
         }
     }
 
+    /// The cell (row, column) holding point p, and p's place in it along each (row and
+    /// column fractions), as its visibility is read.
+    fn cell(&self, p: Vector) -> ((usize, usize), (f32, f32)) {
+        let (gx, gy) = ((p[self.u] - self.u0) / self.step_u, (p[self.v] - self.v0) / self.step_v);
+        let (c, r) = ((gx as usize).min(self.cols - 2), (gy as usize).min(self.rows - 2));
+        ((r, c), (gy - r as f32, gx - c as f32))
+    }
+
     /// The outward normal.
     fn normal(&self) -> Vector {
         let mut n = Vector::ZERO;
@@ -281,9 +289,7 @@ impl<'a> Shader<'a> {
     /// stood in the cone of any of the four nodes it is read from.
     fn plane_visibility(&self, g: &PlaneShadow, k: usize, p: Vector) -> Option<(f32, bool)> {
         let v = g.vis.get(k)?.as_ref()?;
-        let (gx, gy) = ((p[g.u] - g.u0) / g.step_u, (p[g.v] - g.v0) / g.step_v);
-        let (c, r) = ((gx as usize).min(g.cols - 2), (gy as usize).min(g.rows - 2));
-        let (fx, fy) = (gx - c as f32, gy - r as f32);
+        let ((r, c), (fy, fx)) = g.cell(p);
         let at = |r: usize, c: usize| *v[r * g.cols + c].get_or_init(|| self.plane_node(g, k, r, c));
         let [a, b, e, f] = [at(r, c), at(r, c + 1), at(r + 1, c), at(r + 1, c + 1)];
         Some((

@@ -27,18 +27,25 @@ impl RenderScene {
     /// [`Self::blocked`] by the cell's fixed parts and the arm alone (what a frame can
     /// carry to the next one of the same arm pose).
     pub fn blocked_by_fixed(&self, p: Vector, q: Vector) -> bool {
-        let Some((d, len)) = self.blocked_frame(p, q) else { return false };
-        self.blocked_table(p, d, len)
-            || self.blocked_walls(p, d, len)
-            || self.robot_groups.iter().any(|&(a, b, c, r)| {
-                sphere_hit(c, r, p, d, f32::INFINITY) && (a..b).any(|i| self.item_blocks(i, p, d, len))
-            })
+        self.blocked_frame(p, q).is_some_and(|(d, len)| self.fixed_blocks(p, d, len))
     }
 
     /// [`Self::blocked`] by the objects alone: `blocked` is this or
     /// [`Self::blocked_by_fixed`].
     pub fn blocked_by_objects(&self, p: Vector, q: Vector) -> bool {
-        let Some((d, len)) = self.blocked_frame(p, q) else { return false };
+        self.blocked_frame(p, q).is_some_and(|(d, len)| self.objects_block(p, d, len))
+    }
+
+    /// Whether the table, a wall or an arm part stands on the segment p + t d, t in
+    /// (0, len].
+    pub(super) fn fixed_blocks(&self, p: Vector, d: Vector, len: f32) -> bool {
+        self.blocked_table(p, d, len)
+            || self.blocked_walls(p, d, len)
+            || self.any_arm_candidate(p, d, |i| self.item_blocks(i, p, d, len))
+    }
+
+    /// Whether an object stands on the segment p + t d, t in (0, len].
+    pub(super) fn objects_block(&self, p: Vector, d: Vector, len: f32) -> bool {
         (0..self.robot_from).any(|i| self.item_blocks(i, p, d, len))
     }
 
@@ -46,7 +53,7 @@ impl RenderScene {
     /// are no item): what a frame carries over to the next holds only where nothing else
     /// could change it.
     pub fn is_fixed(&self, i: usize) -> bool {
-        i >= self.robot_from
+        self.arm_part(i).is_some()
     }
 
     /// Item `i`'s place among the arm's parts, if it is one.

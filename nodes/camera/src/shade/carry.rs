@@ -19,9 +19,9 @@ pub(super) const TILE: usize = 8;
 /// its visibility is read from (`grid` u16::MAX: none).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Lit {
-    pub e: [f32; 3],
-    pub(super) grid: u16,
-    pub(super) tile: u32,
+    e: [f32; 3],
+    grid: u16,
+    tile: u32,
 }
 
 /// The panels' visibility from the plane grids' nodes that nothing but the cell's fixed
@@ -33,12 +33,6 @@ pub struct Lit {
 pub type Carried = Vec<Vec<Option<Vec<f32>>>>;
 
 impl PlaneShadow {
-    /// The cell (row, column) holding point p, as its visibility is read.
-    fn cell(&self, p: Vector) -> (usize, usize) {
-        let (gx, gy) = ((p[self.u] - self.u0) / self.step_u, (p[self.v] - self.v0) / self.step_v);
-        ((gy as usize).min(self.rows - 2), (gx as usize).min(self.cols - 2))
-    }
-
     /// The tile holding cell (r, c).
     fn tile(&self, (r, c): (usize, usize)) -> usize {
         (r / TILE) * self.tile_cols + c / TILE
@@ -108,7 +102,7 @@ impl Shader<'_> {
             None => {
                 let (e, fixed, plane) = self.lit(p, n, 0, h.item);
                 *light = fixed.then(|| match plane {
-                    Some(g) => Lit { e, grid: g.id, tile: g.tile(g.cell(p)) as u32 },
+                    Some(g) => Lit { e, grid: g.id, tile: g.tile(g.cell(p).0) as u32 },
                     None => Lit { e, grid: u16::MAX, tile: 0 },
                 });
                 e
