@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 
+use glint_perception::device::TrainDevice;
 use glint_shared::config::CellConfig;
 
 /// The experiment files the report covers, in the order they run.
@@ -62,7 +63,7 @@ fn fresh_port(cfg: &mut CellConfig) -> anyhow::Result<()> {
 
 /// The students as shipped (`models/*/*.json` say so): lr 1e-3, stopped by the
 /// validation loss (two epochs without improvement), both trained side by side.
-fn train_students(out: &Path) -> anyhow::Result<()> {
+fn train_students(out: &Path, device: TrainDevice) -> anyhow::Result<()> {
     let data = out.join("data/pairs");
     let run = |name: &'static str, channels: usize| {
         let data = data.clone();
@@ -71,6 +72,7 @@ fn train_students(out: &Path) -> anyhow::Result<()> {
             let sc = glint_perception::student::StudentConfig {
                 epochs: 40,
                 learning_rate: 1e-3,
+                device,
                 ..glint_perception::student::StudentConfig::new(channels)
             };
             crate::data::pairs::train(&data, &dir, name, &sc)
@@ -83,7 +85,13 @@ fn train_students(out: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub async fn reproduce(cfg: &CellConfig, out: &Path, reuse: bool, experiments_dir: &Path) -> anyhow::Result<bool> {
+pub async fn reproduce(
+    cfg: &CellConfig,
+    out: &Path,
+    reuse: bool,
+    device: TrainDevice,
+    experiments_dir: &Path,
+) -> anyhow::Result<bool> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let steps = steps();
     let total: f64 = steps.iter().map(|s| s.expected_s).sum();
@@ -125,6 +133,7 @@ pub async fn reproduce(cfg: &CellConfig, out: &Path, reuse: bool, experiments_di
                     epochs: 6,
                     batch: 64,
                     learning_rate: 1e-3,
+                    device,
                     ..Default::default()
                 };
                 crate::data::teacher::train_teacher(&out.join("data/teacher"), &out.join("models/teacher"), &tc)?;
@@ -141,7 +150,7 @@ pub async fn reproduce(cfg: &CellConfig, out: &Path, reuse: bool, experiments_di
                 };
                 crate::data::pairs::capture_pairs(&c, &a).await?;
             }
-            "train students" => train_students(out)?,
+            "train students" => train_students(out, device)?,
             "report" => {
                 let dbs: Vec<PathBuf> =
                     EXPERIMENTS.iter().map(|n| out.join("results").join(format!("{n}.sqlite"))).collect();

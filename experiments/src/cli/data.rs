@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 
+use glint_perception::device::TrainDevice;
 use glint_shared::config::CellConfig;
 
 #[derive(Debug, Subcommand)]
@@ -61,6 +62,10 @@ pub enum Train {
         batch: usize,
         #[arg(long, default_value_t = 1e-3)]
         lr: f64,
+        /// Where the steps run: cpu (Glint's own step, bit for bit the same whatever the
+        /// thread count) or wgpu (burn's step on a GPU; a build with `--features wgpu`).
+        #[arg(long, default_value = "cpu")]
+        device: TrainDevice,
     },
     /// RGB-ST: the colour student, from `glint data pairs`'s folder.
     RgbSt(StudentArgs),
@@ -77,8 +82,8 @@ pub struct StudentArgs {
     pub out: Option<PathBuf>,
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
-    /// At most this many epochs (training stops earlier when the validation loss has not
-    /// improved for two).
+    /// At most this many epochs (training stops earlier when the validation AP has not
+    /// improved for three).
     #[arg(long, default_value_t = 30)]
     pub epochs: usize,
     /// Augmented crops per epoch.
@@ -89,6 +94,10 @@ pub struct StudentArgs {
     /// Adam's learning rate (the paper: 1e-5).
     #[arg(long, default_value_t = 1e-5)]
     pub lr: f64,
+    /// Where the steps run: cpu (Glint's own step, bit for bit the same whatever the
+    /// thread count) or wgpu (burn's step on a GPU; a build with `--features wgpu`).
+    #[arg(long, default_value = "cpu")]
+    pub device: TrainDevice,
 }
 
 pub async fn run(cfg: &CellConfig, cmd: DataCmd) -> anyhow::Result<bool> {
@@ -107,9 +116,15 @@ pub async fn run(cfg: &CellConfig, cmd: DataCmd) -> anyhow::Result<bool> {
 
 pub fn train(cmd: Train) -> anyhow::Result<bool> {
     match cmd {
-        Train::Teacher { data, out, seed, epochs, batch, lr } => {
-            let tc =
-                glint_perception::train::TrainConfig { seed, epochs, batch, learning_rate: lr, ..Default::default() };
+        Train::Teacher { data, out, seed, epochs, batch, lr, device } => {
+            let tc = glint_perception::train::TrainConfig {
+                seed,
+                epochs,
+                batch,
+                learning_rate: lr,
+                device,
+                ..Default::default()
+            };
             crate::data::teacher::train_teacher(&data, &out, &tc)
         }
         Train::RgbSt(a) => student(&a, "rgb-st", 3),
@@ -124,6 +139,7 @@ fn student(a: &StudentArgs, name: &str, channels: usize) -> anyhow::Result<bool>
         crops_per_epoch: a.crops,
         batch: a.batch,
         learning_rate: a.lr,
+        device: a.device,
         ..glint_perception::student::StudentConfig::new(channels)
     };
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("models").join(name));

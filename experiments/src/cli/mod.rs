@@ -79,6 +79,10 @@ pub enum Command {
         /// Keep the steps whose output is already in the folder.
         #[arg(long)]
         reuse: bool,
+        /// Where the teacher and the students train: cpu (the shipped models' steps, bit
+        /// for bit) or wgpu (burn's steps on a GPU; a build with `--features wgpu`).
+        #[arg(long, default_value = "cpu")]
+        device: glint_perception::device::TrainDevice,
     },
     /// Print figures and check them against what the issues require.
     #[command(subcommand)]
@@ -205,8 +209,8 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Data(d) => data::run(&cfg, d).await?,
         Command::Train(t) => data::train(t)?,
         Command::Experiment(e) => experiment::run(&mut cfg, e, router_given).await?,
-        Command::Reproduce { out, reuse } => {
-            crate::reproduce::reproduce(&cfg, &out, reuse, &crate::reproduce::experiments_dir()?).await?
+        Command::Reproduce { out, reuse, device } => {
+            crate::reproduce::reproduce(&cfg, &out, reuse, device, &crate::reproduce::experiments_dir()?).await?
         }
         Command::Check(c) => check::run(&cfg, c)?,
         Command::Record(a) => {

@@ -203,9 +203,9 @@ pub fn train(data: &Path, out: &Path, name: &str, sc: &StudentConfig) -> anyhow:
     std::fs::create_dir_all(out)?;
     w.save(&out.join("weights.cbor"))?;
     let prov = serde_json::json!({
-        "command": format!("glint train {name} --data {} --out {} --seed {} --epochs {} --lr {}", data.display(), out.display(), sc.seed, sc.epochs, sc.learning_rate),
+        "command": format!("glint train {name} --data {} --out {} --seed {} --epochs {} --lr {} --device {}", data.display(), out.display(), sc.seed, sc.epochs, sc.learning_rate, sc.device),
         "train_config": sc,
-        "trainer": glint_perception::backprop::TRAINER,
+        "trainer": sc.device.trainer(),
         "architecture": arch_of(sc.channels),
         "data": std::fs::read_to_string(data.join("manifest.json")).ok().and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok()),
         "validation_metrics_per_epoch": history,

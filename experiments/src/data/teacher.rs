@@ -152,9 +152,9 @@ pub fn train_teacher(data: &Path, out: &Path, tc: &TrainConfig) -> anyhow::Resul
     w.save(&out.join("weights.cbor"))?;
     let last = history.last().cloned().unwrap_or_default();
     let prov = serde_json::json!({
-        "command": format!("glint train teacher --data {} --out {} --seed {} --epochs {}", data.display(), out.display(), tc.seed, tc.epochs),
+        "command": format!("glint train teacher --data {} --out {} --seed {} --epochs {} --device {}", data.display(), out.display(), tc.seed, tc.epochs, tc.device),
         "train_config": tc,
-        "trainer": glint_perception::backprop::TRAINER,
+        "trainer": tc.device.trainer(),
         "architecture": glint_perception::net::ARCH,
         "input_mean": w.input_mean,
         "input_std": w.input_std,

@@ -37,6 +37,25 @@ pub struct Example<'a> {
     pub mask: &'a [f32],
 }
 
+/// That every example of `batch` is a `side x side` crop of `c` channels with its targets
+/// and mask, or an error naming the first that is not.
+pub fn check_batch(batch: &[Example], c: usize, side: usize) -> Result<(), PerceptionError> {
+    let o = crate::net::out_len(side);
+    match batch.iter().find(|e| {
+        e.input.len() != c * side * side || e.target.len() != ANGLES * o * o || e.mask.len() != e.target.len()
+    }) {
+        Some(e) => Err(PerceptionError::Data(format!(
+            "an example of {} inputs and {} targets where {side} x {side} crops of {c} channels have {} and {}",
+            e.input.len(),
+            e.target.len(),
+            c * side * side,
+            ANGLES * o * o
+        ))),
+        None if batch.is_empty() => Err(PerceptionError::Data("an empty batch".into())),
+        None => Ok(()),
+    }
+}
+
 /// A parameter tensor's gradient per layer: the weights (`cout x kk`, column-major as
 /// [`Conv`] holds them) and the bias.
 type Grads = Vec<(Vec<f32>, Vec<f32>)>;
@@ -113,17 +132,7 @@ impl Trainer {
     /// the batch's loss before the step (burn's `soft_bce_with_logits`: the masked mean).
     pub fn step(&mut self, batch: &[Example], side: usize, lr: f64) -> Result<f64, PerceptionError> {
         let (c, o) = (self.net.inputs(), crate::net::out_len(side));
-        if let Some(e) = batch.iter().find(|e| {
-            e.input.len() != c * side * side || e.target.len() != ANGLES * o * o || e.mask.len() != e.target.len()
-        }) {
-            return Err(PerceptionError::Data(format!(
-                "an example of {} inputs and {} targets where {side} x {side} crops of {c} channels have {} and {}",
-                e.input.len(),
-                e.target.len(),
-                c * side * side,
-                ANGLES * o * o
-            )));
-        }
+        check_batch(batch, c, side)?;
         let denom = batch.iter().map(|e| e.mask.iter().sum::<f32>()).sum::<f32>().max(1e-6);
         let per: Vec<(f64, Grads)> = batch
             .par_iter()

@@ -4,6 +4,7 @@
 pub mod backprop;
 pub mod colour;
 pub mod dataset;
+pub mod device;
 pub mod heightmap;
 pub mod infer;
 pub mod matmul;
@@ -35,6 +36,8 @@ pub enum PerceptionError {
     Weights(String),
     #[error("data: {0}")]
     Data(String),
+    #[error("training device: {0}")]
+    Device(String),
 }
 
 /// The burn device perception runs on: the pure-Rust `flex` CPU backend (`docs/sources.md` (burn on this machine):

@@ -16,29 +16,11 @@ pub fn burn_steps(
     lr: f64,
     mut after: impl FnMut(usize, f64),
 ) -> Result<Weights, PerceptionError> {
-    use burn::optim::{AdamConfig, GradientsParams};
-    use burn::tensor::{Tensor, TensorData};
-    let device = crate::device().autodiff();
-    let mut net = w.to_net(&device)?;
-    let mut optim = AdamConfig::new().init();
-    let (c, o) = (net.inputs(), crate::net::out_len(side));
+    let mut t = crate::device::BurnTrainer::cpu(w)?;
     for (i, b) in batches.iter().enumerate() {
-        let n = b.len();
-        let cat = |f: for<'e> fn(&'e Example<'e>) -> &'e [f32]| -> Vec<f32> {
-            b.iter().flat_map(|e| f(e).iter().copied()).collect()
-        };
-        let tensor = |v: Vec<f32>, s: [usize; 4]| Tensor::<4>::from_data(TensorData::new(v, s), &device);
-        let loss = crate::net::soft_bce_with_logits(
-            net.forward(tensor(cat(|e| e.input), [n, c, side, side])),
-            tensor(cat(|e| e.target), [n, ANGLES, o, o]),
-            tensor(cat(|e| e.mask), [n, ANGLES, o, o]),
-        );
-        let l = loss.clone().into_scalar::<f32>() as f64;
-        let grads = GradientsParams::from_grads(loss.backward(), &net);
-        net = optim.step(lr, net, grads);
-        after(i, l);
+        after(i, t.step(b, side, lr)?);
     }
-    Ok(Weights::from_net(&net, w.input_mean, w.input_std))
+    Ok(t.weights(w.input_mean, w.input_std))
 }
 
 /// A batch of `n` crops of `side` cells and `c` channels with values drawn from `seed`

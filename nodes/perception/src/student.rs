@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 use glint_shared::rng::Rng;
 
 use crate::PerceptionError;
-use crate::backprop::{Example, Trainer};
+use crate::backprop::Example;
+use crate::device::{Stepper, TrainDevice};
 use crate::net::{ANGLES, GraspNet, Weights, out_len, soft_bce_with_logits};
 use crate::pairs::{Augment, PairImage, PairSet, crop, object_cells};
 use crate::policy::HEIGHT_STD;
@@ -39,6 +40,9 @@ pub struct StudentConfig {
     /// `epochs`); the best epoch's weights are kept. The validation loss is dominated by
     /// the 99.7% of near-zero labels and stopped training while the AP still rose.
     pub patience: usize,
+    /// Where the steps run (`--device`; absent in a provenance file of before: the CPU).
+    #[serde(default)]
+    pub device: TrainDevice,
 }
 
 impl StudentConfig {
@@ -53,6 +57,7 @@ impl StudentConfig {
             side: 96,
             val_crops_per_image: 8,
             patience: 3,
+            device: TrainDevice::Cpu,
         }
     }
 }
@@ -167,8 +172,10 @@ pub fn train_student(
     plain.seed(cfg.seed);
     let device = crate::device().autodiff();
     device.seed(cfg.seed);
-    // Burn's initialisation (the same first weights as before), then our own trainer.
-    let mut trainer = Trainer::new(&Weights::from_net(&GraspNet::with_inputs(&device, cfg.channels), 0.0, HEIGHT_STD))?;
+    // Burn's initialisation (the same first weights as before), then the device's step.
+    let mut trainer =
+        Stepper::new(cfg.device, &Weights::from_net(&GraspNet::with_inputs(&device, cfg.channels), 0.0, HEIGHT_STD))?;
+    tracing::info!(device = %cfg.device, on = %trainer.runs_on(), channels = cfg.channels, "training a student");
     let mut rng = Rng::fork(cfg.seed, 13);
     let plan = validation_plan(set, cfg.val_crops_per_image, cfg.seed);
     let steps = cfg.crops_per_epoch.div_ceil(cfg.batch);

@@ -7,8 +7,9 @@ use serde::{Deserialize, Serialize};
 use glint_shared::rng::Rng;
 
 use crate::PerceptionError;
-use crate::backprop::{Example, Trainer};
+use crate::backprop::Example;
 use crate::dataset::{Dataset, is_robust};
+use crate::device::{Stepper, TrainDevice};
 use crate::net::{ANGLES, CROP, GraspNet, Weights, soft_bce_with_logits};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -19,11 +20,14 @@ pub struct TrainConfig {
     pub learning_rate: f64,
     /// Positives are drawn this many times as often as negatives (class balance).
     pub positive_weight: f32,
+    /// Where the steps run (`--device`; absent in a provenance file of before: the CPU).
+    #[serde(default)]
+    pub device: TrainDevice,
 }
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        Self { seed: 7, epochs: 6, batch: 64, learning_rate: 1e-3, positive_weight: 1.0 }
+        Self { seed: 7, epochs: 6, batch: 64, learning_rate: 1e-3, positive_weight: 1.0, device: TrainDevice::Cpu }
     }
 }
 
@@ -172,8 +176,9 @@ pub fn train(
     plain.seed(cfg.seed);
     let device = crate::device().autodiff();
     device.seed(cfg.seed);
-    // Burn's initialisation (the same first weights as before), then our own trainer.
-    let mut trainer = Trainer::new(&Weights::from_net(&GraspNet::new(&device), mean, sd))?;
+    // Burn's initialisation (the same first weights as before), then the device's step.
+    let mut trainer = Stepper::new(cfg.device, &Weights::from_net(&GraspNet::new(&device), mean, sd))?;
+    tracing::info!(device = %cfg.device, on = %trainer.runs_on(), "training the teacher");
     let mut rng = Rng::fork(cfg.seed, 11);
     let mut history = Vec::new();
     for epoch in 0..cfg.epochs {
