@@ -55,6 +55,11 @@ pub struct BenchArgs {
     /// teacher's (64 crops of 32 cells, depth).
     #[arg(long)]
     pub training: bool,
+    /// With --training, also time burn's step on this training device (`wgpu`: a build
+    /// with `--features wgpu`; a step first, untimed, compiles the kernels). This binary's
+    /// rows only: an --against binary is not asked for them.
+    #[arg(long, default_value = "cpu")]
+    pub device: glint_perception::device::TrainDevice,
 }
 
 /// The methods whose proposals are timed.
@@ -101,7 +106,7 @@ impl Bench {
 
     /// One training step each way on a fixed batch: ours, then burn's, from the same
     /// seeded weights.
-    fn training_round(r: &mut Round) -> anyhow::Result<()> {
+    fn training_round(r: &mut Round, on: glint_perception::device::TrainDevice) -> anyhow::Result<()> {
         use glint_perception::backprop::Trainer;
         use glint_perception::net::{GraspNet, Weights};
         use glint_perception::reference::{burn_steps, examples, random_batch};
@@ -116,8 +121,15 @@ impl Bench {
             trainer.step(&batch, side, 1e-5)?;
             r.insert(format!("train.{name}_step"), t.elapsed().as_secs_f64() * 1e3);
             let t = Instant::now();
-            burn_steps(&w, &[batch], side, 1e-5, |_, _| {})?;
+            burn_steps(&w, std::slice::from_ref(&batch), side, 1e-5, |_, _| {})?;
             r.insert(format!("train.{name}_step_burn"), t.elapsed().as_secs_f64() * 1e3);
+            if on != glint_perception::device::TrainDevice::Cpu {
+                let mut s = glint_perception::device::Stepper::new(on, &w)?;
+                s.step(&batch, side, 1e-5)?;
+                let t = Instant::now();
+                s.step(&batch, side, 1e-5)?;
+                r.insert(format!("train.{name}_step_{on}"), t.elapsed().as_secs_f64() * 1e3);
+            }
         }
         Ok(())
     }
@@ -271,7 +283,7 @@ pub async fn bench(cfg: &CellConfig, a: &BenchArgs, config: Option<&PathBuf>) ->
             r.extend(attempt_round(c, i + 1).await?);
         }
         if a.training {
-            Bench::training_round(&mut r)?;
+            Bench::training_round(&mut r, a.device)?;
         }
         own.push(r);
         if let Some(bin) = &a.against {

@@ -4,8 +4,8 @@
 //! `wgpu` feature.
 //!
 //! Both start from the same weights and take the same batches in the same order; they
-//! differ by float rounding only (sums in another order: a step agrees to about 1e-6, test
-//! in [`crate::reference`]). A GPU's step is the same from run to run only as far as its
+//! differ by float rounding only (sums in another order: after three steps the weights
+//! agree to about 3e-8, tests here and in [`crate::reference`]). A GPU's step is the same from run to run only as far as its
 //! backend's reductions are; the CPU's is the one to reproduce a shipped model with.
 
 use std::str::FromStr;
@@ -73,8 +73,9 @@ fn wgpu_device() -> Result<(burn::tensor::Device, String), PerceptionError> {
     ))
 }
 
-/// The wgpu backend's device and what it names itself, opened here so that a machine without an adapter is an
-/// error naming it rather than a panic inside the backend at the first tensor.
+/// The wgpu backend's device and what it names itself, opened here so that a machine
+/// without an adapter is an error saying so rather than the backend's panic at the first
+/// tensor.
 #[cfg(feature = "wgpu")]
 fn wgpu_device() -> Result<(burn::tensor::Device, String), PerceptionError> {
     use burn::tensor::{DeviceKind, Tensor};
@@ -113,8 +114,8 @@ impl Stepper {
         })
     }
 
-    /// What runs the steps, for the log and the provenance file: the CPU's threads, or the
-    /// adapter as it names itself.
+    /// What runs the steps, for the log: the CPU's threads, or the adapter as it names
+    /// itself.
     pub fn runs_on(&self) -> String {
         match self {
             Self::Own(_) => format!("cpu, {} threads", rayon::current_num_threads()),
