@@ -52,10 +52,7 @@ impl FromStr for TrainDevice {
         match s {
             "cpu" => Ok(Self::Cpu),
             "wgpu" => Ok(Self::Wgpu),
-            _ => Err(PerceptionError::Device(format!(
-                "unknown training device {s:?} (known: {})",
-                Self::NAMES.join(", ")
-            ))),
+            _ => Err(PerceptionError::Device(format!("{s:?} is not one of {}", Self::NAMES.join(", ")))),
         }
     }
 }
