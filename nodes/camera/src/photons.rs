@@ -3,6 +3,7 @@
 //! (one channel), the colour path the lamps' light (three channels).
 
 use parry3d::math::Vector;
+use rayon::prelude::*;
 
 /// What a photon carries: one channel or three.
 pub trait Flux: Copy + Default + Send + Sync {
@@ -64,14 +65,9 @@ impl<F: Flux> PhotonMap<F> {
         self.photons.is_empty()
     }
 
-    pub fn build(mut photons: Vec<Photon<F>>, sigma: f32) -> Self {
+    pub fn build(photons: Vec<Photon<F>>, sigma: f32) -> Self {
         let cell_m = 6.0 * sigma;
-        let key =
-            |p: Vector| ((p.x / cell_m).floor() as i32, (p.y / cell_m).floor() as i32, (p.z / cell_m).floor() as i32);
-        // A stable sort keeps each cell's photons in emission order: sums are the same
-        // on every run.
-        photons.sort_by_key(|ph| key(ph.p));
-        let keys: Vec<(i32, i32, i32)> = photons.iter().map(|ph| key(ph.p)).collect();
+        let (photons, keys) = by_cell(photons, cell_m);
         let (mut origin, mut top) = ([i32::MAX; 2], [i32::MIN; 2]);
         for k in &keys {
             origin = [origin[0].min(k.0), origin[1].min(k.1)];
@@ -133,9 +129,59 @@ impl<F: Flux> PhotonMap<F> {
     }
 }
 
+/// A photon map's grid cell (x, y, z).
+type Cell = (i32, i32, i32);
+
+/// A photon's grid cell for cells of side `cell_m`.
+fn cell_of(p: Vector, cell_m: f32) -> Cell {
+    ((p.x / cell_m).floor() as i32, (p.y / cell_m).floor() as i32, (p.z / cell_m).floor() as i32)
+}
+
+/// The photons ordered by cell, each cell's in emission order (so sums are the same on
+/// every run), with their cells: a stable sort by cell. Each cell is computed once and
+/// the (cell, emission index) pairs, all distinct, sorted on the threads, which gives
+/// that one order whatever their count (a comparison sort computing the cells on every
+/// comparison took 4% of a frame's instructions, on one thread, between parallel stages).
+fn by_cell<F: Flux>(photons: Vec<Photon<F>>, cell_m: f32) -> (Vec<Photon<F>>, Vec<Cell>) {
+    let mut order: Vec<(Cell, u32)> =
+        photons.iter().enumerate().map(|(i, ph)| (cell_of(ph.p, cell_m), i as u32)).collect();
+    order.par_sort_unstable();
+    let sorted = order.iter().map(|&(_, i)| photons[i as usize]).collect();
+    (sorted, order.into_iter().map(|(k, _)| k).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The order is the stable sort by cell that computed each comparison's cells (the
+    /// code it replaced), with many photons sharing cells, whatever the thread count.
+    #[test]
+    fn photons_are_ordered_by_cell_as_the_stable_sort_orders_them() {
+        let mut r = glint_shared::rng::Rng::new(11);
+        let photons: Vec<Photon<f32>> = (0..20000)
+            .map(|i| {
+                let p = Vector::new(
+                    r.uniform(-0.05, 0.05) as f32,
+                    r.uniform(-0.03, 0.03) as f32,
+                    r.uniform(0.0, 0.01) as f32,
+                );
+                Photon { p, n: Vector::Z, flux: i as f32 }
+            })
+            .collect();
+        let cell_m = 6.0 * 5e-4;
+        let mut want = photons.clone();
+        want.sort_by_key(|ph| cell_of(ph.p, cell_m));
+        let flux = |v: &[Photon<f32>]| v.iter().map(|ph| ph.flux).collect::<Vec<_>>();
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+            let (got, cells) = pool.install(|| by_cell(photons.clone(), cell_m));
+            assert_eq!(flux(&got), flux(&want), "{threads} threads");
+            assert!(got.iter().zip(&cells).all(|(ph, c)| cell_of(ph.p, cell_m) == *c));
+        }
+        let shared = want.windows(2).filter(|w| cell_of(w[0].p, cell_m) == cell_of(w[1].p, cell_m)).count();
+        assert!(shared > 10000, "only {shared} neighbours share a cell: the order within cells is barely tested");
+    }
 
     /// The grid gathers exactly the photons a sum over all of them finds within the
     /// kernel's reach: at points among the photons, at their edges and far outside.

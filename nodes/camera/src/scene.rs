@@ -17,6 +17,9 @@ use crate::convex::Convex;
 use crate::revolved::Revolved;
 
 mod fixed;
+mod lanes;
+
+use lanes::SphereLanes;
 
 /// Optical behaviour of a surface.
 #[derive(Debug, Clone)]
@@ -151,6 +154,9 @@ pub struct RenderScene {
     /// group's sphere skips the whole link.
     robot_from: usize,
     robot_groups: Vec<(usize, usize, Vector, f32)>,
+    /// The objects' bounding spheres and the arm's link groups', on SIMD lanes.
+    object_lanes: SphereLanes,
+    group_lanes: SphereLanes,
 }
 
 const EPS: f32 = 1e-4;
@@ -246,7 +252,11 @@ impl RenderScene {
                 }
             })
             .collect();
+        let spheres: Vec<(Vector, f32)> = items[..robot_from].iter().map(|it| (it.center, it.radius)).collect();
+        let groups: Vec<(Vector, f32)> = robot_groups.iter().map(|&(_, _, c, r)| (c, r)).collect();
         Ok(Self {
+            object_lanes: SphereLanes::new(&spheres),
+            group_lanes: SphereLanes::new(&groups),
             items,
             objects,
             walls,
@@ -281,7 +291,7 @@ impl RenderScene {
                 best = Some(Hit { t, point: o + d * t, normal: n, surface: Surface::Wall, item: None });
             }
         }
-        self.any_candidate(o, d, |i| {
+        self.any_candidate(o, d, max_t, |i| {
             let it = &self.items[i];
             if Some(i) == skip || !sphere_hit(it.center, it.radius, o, d, max_t) {
                 return false;
@@ -296,16 +306,20 @@ impl RenderScene {
         best
     }
 
-    /// Calls `f` on the indices of the items a ray may hit, in order, until it returns
-    /// true (then true): every object, and the robot links whose group sphere the ray's
-    /// line passes through. Plain loops: this runs for every ray of the frame.
-    fn any_candidate(&self, o: Vector, d: Vector, mut f: impl FnMut(usize) -> bool) -> bool {
-        (0..self.robot_from).any(&mut f) || self.any_arm_candidate(o, d, f)
+    /// Calls `f` on the indices of the items a ray (up to `max_t`) may hit, in order,
+    /// until it returns true (then true): the objects whose bounding sphere it meets,
+    /// and the parts of the robot links whose group sphere its line passes through
+    /// (spheres on SIMD lanes, [`SphereLanes`]: this runs for every ray of the frame).
+    fn any_candidate(&self, o: Vector, d: Vector, max_t: f32, mut f: impl FnMut(usize) -> bool) -> bool {
+        self.object_lanes.any(o, d, max_t, &mut f) || self.any_arm_candidate(o, d, f)
     }
 
     /// [`Self::any_candidate`] over the arm's parts alone.
     fn any_arm_candidate(&self, o: Vector, d: Vector, mut f: impl FnMut(usize) -> bool) -> bool {
-        self.robot_groups.iter().any(|&(a, b, c, r)| sphere_hit(c, r, o, d, f32::INFINITY) && (a..b).any(&mut f))
+        self.group_lanes.any(o, d, f32::INFINITY, |g| {
+            let (a, b, ..) = self.robot_groups[g];
+            (a..b).any(&mut f)
+        })
     }
 
     /// Where a ray that starts inside item `i` leaves it: distance and outward normal.

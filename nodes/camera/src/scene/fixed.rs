@@ -5,7 +5,7 @@
 
 use parry3d::math::Vector;
 
-use super::{RenderScene, cone, in_cone, sphere_hit};
+use super::{RenderScene, cone, in_cone};
 
 impl RenderScene {
     /// Whether an object's bounding sphere meets the cone [`Self::area_blockers`] takes
@@ -21,7 +21,7 @@ impl RenderScene {
     /// and the arm can block it.
     pub fn objects_near(&self, p: Vector, q: Vector) -> bool {
         let Some((d, len)) = self.blocked_frame(p, q) else { return false };
-        self.items[..self.robot_from].iter().any(|it| sphere_hit(it.center, it.radius, p, d, len))
+        self.object_lanes.any(p, d, len, |_| true)
     }
 
     /// [`Self::blocked`] by the cell's fixed parts and the arm alone (what a frame can
@@ -46,7 +46,8 @@ impl RenderScene {
 
     /// Whether an object stands on the segment p + t d, t in (0, len].
     pub(super) fn objects_block(&self, p: Vector, d: Vector, len: f32) -> bool {
-        (0..self.robot_from).any(|i| self.item_blocks(i, p, d, len))
+        // The lanes passed only the objects whose sphere the segment meets.
+        self.object_lanes.any(p, d, len, |i| self.items[i].geom.hits(&self.items[i].pose, p, d, len))
     }
 
     /// Whether item `i` is a part of the arm (the cell's fixed parts, table and walls,
