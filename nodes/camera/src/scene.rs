@@ -348,13 +348,19 @@ impl RenderScene {
         });
         // Objects; the robot's parts only where their link's sphere is in the cone.
         let skip = own.filter(|&i| self.items[i].convex);
-        let near = |i: &usize| Some(*i) != skip && sphere(self.items[*i].center, self.items[*i].radius);
-        let mut items: smallvec::SmallVec<[u32; 16]> = (0..self.robot_from).filter(near).map(|i| i as u32).collect();
-        for &(a, b, c, r) in &self.robot_groups {
-            if sphere(c, r) {
-                items.extend((a..b).filter(near).map(|i| i as u32));
+        let mut items: smallvec::SmallVec<[u32; 16]> = smallvec::SmallVec::new();
+        self.object_lanes.any_in_cone(p, d, len, spread, |i| {
+            if Some(i) != skip {
+                items.push(i as u32);
             }
-        }
+            false
+        });
+        self.group_lanes.any_in_cone(p, d, len, spread, |g| {
+            let (a, b, ..) = self.robot_groups[g];
+            let near = |i: &usize| Some(*i) != skip && sphere(self.items[*i].center, self.items[*i].radius);
+            items.extend((a..b).filter(near).map(|i| i as u32));
+            false
+        });
         (wall || !items.is_empty()).then_some(Blockers { walls: wall, items })
     }
 

@@ -5,7 +5,7 @@
 
 use parry3d::math::Vector;
 
-use super::{RenderScene, cone, in_cone};
+use super::{RenderScene, cone};
 
 impl RenderScene {
     /// Whether an object's bounding sphere meets the cone [`Self::area_blockers`] takes
@@ -13,7 +13,7 @@ impl RenderScene {
     /// blockers are the cell's and the arm's alone.
     pub fn objects_in_cone(&self, p: Vector, q: Vector, half: f32) -> bool {
         let Some((d, len, spread)) = cone(p, q, half) else { return false };
-        self.items[..self.robot_from].iter().any(|it| in_cone(p, d, len, spread, it.center, it.radius))
+        self.object_lanes.any_in_cone(p, d, len, spread, |_| true)
     }
 
     /// Whether an object's bounding sphere meets the segment p q, as [`Self::blocked`]

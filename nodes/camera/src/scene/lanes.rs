@@ -40,20 +40,51 @@ impl SphereLanes {
     /// Calls `f` on the index (counted from the run's first) of each sphere the line
     /// o + t d, t up to `max_t`, may meet ([`super::sphere_hit`]), in order, until it
     /// returns true (then true).
-    pub(super) fn any(&self, o: Vector, d: Vector, max_t: f32, mut f: impl FnMut(usize) -> bool) -> bool {
+    pub(super) fn any(&self, o: Vector, d: Vector, max_t: f32, f: impl FnMut(usize) -> bool) -> bool {
         let (ox, oy, oz) = (f32x8::splat(o.x), f32x8::splat(o.y), f32x8::splat(o.z));
         let (dx, dy, dz) = (f32x8::splat(d.x), f32x8::splat(d.y), f32x8::splat(d.z));
         let (zero, reach) = (f32x8::splat(0.0), f32x8::splat(max_t));
-        for g in 0..self.x.len() {
+        self.each(f, |g| {
             let (cx, cy, cz) = (self.x[g] - ox, self.y[g] - oy, self.z[g] - oz);
             let r = self.r[g];
             let tc = cx * dx + cy * dy + cz * dz;
             let d2 = (cx * cx + cy * cy + cz * cz) - tc * tc;
-            let pass = d2.simd_le(r * r) & (tc + r).simd_ge(zero) & (tc - r).simd_le(reach);
-            let mut bits = pass.to_bitmask();
+            d2.simd_le(r * r) & (tc + r).simd_ge(zero) & (tc - r).simd_le(reach)
+        })
+    }
+
+    /// As [`Self::any`] for the spheres that meet the cone from p along d of length
+    /// `len` and `spread` ([`super::in_cone`], whose early exits are written here as the
+    /// conditions to pass: false on NaN as its last comparison is then; past them
+    /// tc + r >= 0, so its clamp is the minimum with `len`).
+    pub(super) fn any_in_cone(
+        &self,
+        p: Vector,
+        d: Vector,
+        len: f32,
+        spread: f32,
+        f: impl FnMut(usize) -> bool,
+    ) -> bool {
+        let (px, py, pz) = (f32x8::splat(p.x), f32x8::splat(p.y), f32x8::splat(p.z));
+        let (dx, dy, dz) = (f32x8::splat(d.x), f32x8::splat(d.y), f32x8::splat(d.z));
+        let (len, spread) = (f32x8::splat(len), f32x8::splat(spread));
+        self.each(f, |g| {
+            let (cx, cy, cz) = (self.x[g] - px, self.y[g] - py, self.z[g] - pz);
+            let r = self.r[g];
+            let tc = cx * dx + cy * dy + cz * dz;
+            let reach = r + spread * (tc + r).min(len);
+            let d2 = (cx * cx + cy * cy + cz * cz) - tc * tc;
+            tc.simd_ge(-r) & (tc - r).simd_le(len) & d2.simd_le(reach * reach)
+        })
+    }
+
+    /// Calls `f` on the index of each set lane of `pass` (a lane group's mask) over the
+    /// groups in order, until it returns true.
+    fn each(&self, mut f: impl FnMut(usize) -> bool, pass: impl Fn(usize) -> f32x8) -> bool {
+        for g in 0..self.x.len() {
+            let mut bits = pass(g).to_bitmask();
             while bits != 0 {
-                let lane = bits.trailing_zeros() as usize;
-                if f(8 * g + lane) {
+                if f(8 * g + bits.trailing_zeros() as usize) {
                     return true;
                 }
                 bits &= bits - 1;
@@ -112,5 +143,38 @@ mod tests {
             true
         }));
         assert_eq!(seen, 1);
+    }
+
+    /// The same for the cone test, with cones from points toward panels of every size
+    /// and distance, grazing spheres included.
+    #[test]
+    fn the_lanes_pass_exactly_the_spheres_the_scalar_cone_test_passes() {
+        let mut rng = Rng::new(22);
+        let mut u = |a: f64, b: f64| rng.uniform(a, b) as f32;
+        let (mut passed, mut checked) = (0usize, 0usize);
+        for n in [1usize, 8, 13, 24] {
+            let spheres: Vec<(Vector, f32)> =
+                (0..n).map(|_| (Vector::new(u(-0.5, 0.5), u(-0.5, 0.5), u(0.0, 0.6)), u(0.005, 0.3))).collect();
+            let lanes = SphereLanes::new(&spheres);
+            for _ in 0..4000 {
+                let p = Vector::new(u(-0.6, 0.6), u(-0.6, 0.6), u(0.0, 0.3));
+                let q = Vector::new(u(-1.0, 1.0), u(-1.0, 1.0), u(0.4, 2.5));
+                let Some((d, len, spread)) = super::super::cone(p, q, u(0.0, 0.4)) else { continue };
+                let want: Vec<usize> =
+                    (0..n).filter(|&i| super::super::in_cone(p, d, len, spread, spheres[i].0, spheres[i].1)).collect();
+                let mut got = Vec::new();
+                lanes.any_in_cone(p, d, len, spread, |i| {
+                    got.push(i);
+                    false
+                });
+                assert_eq!(got, want, "{n} spheres, cone from {p:?} to {q:?}");
+                passed += got.len();
+                checked += n;
+            }
+        }
+        assert!(
+            passed > checked / 10 && passed < checked * 9 / 10,
+            "{passed} of {checked} passed: too few of both kinds"
+        );
     }
 }
