@@ -265,6 +265,10 @@ fn aim(
                 let d = to / r2.sqrt();
                 // Each ray stands for the light through one grid cell: I x solid angle.
                 let flux = intensity * spacing * spacing / r2;
+                // A ray that cannot meet item i cannot have it as its first hit.
+                if !scene.may_meet(i, src, d, 10.0) {
+                    continue;
+                }
                 let Some(h) = scene.cast(src, d, 10.0, None) else { continue };
                 if h.item != Some(i) {
                     continue;

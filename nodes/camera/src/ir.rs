@@ -369,6 +369,7 @@ fn trace_photons(scene: &RenderScene, proj: &Projector, optics: &IrOptics, seed:
             }
         }
     }
+    let optical: Vec<usize> = scene.optical_items().collect();
     let sub = optics.photon_sub.max(1);
     // The cut-off relative to one sub-ray's flux on the optical axis.
     let min_flux = optics.min_weight / (proj.fx * proj.fy * (sub * sub) as f32);
@@ -391,6 +392,11 @@ fn trace_photons(scene: &RenderScene, proj: &Projector, optics: &IrOptics, seed:
                             continue;
                         }
                         let (d, omega) = proj.ray(uu, vv);
+                        // A ray whose first hit cannot be glass or metal leaves no photon
+                        // (and draws no random number).
+                        if !optical.iter().any(|&i| scene.may_meet(i, proj.pos, d, FAR)) {
+                            continue;
+                        }
                         let flux = value * omega / (sub * sub) as f32;
                         follow(scene, proj.pos, d, flux, 0, min_flux, &mut rng, &mut out);
                     }

@@ -424,6 +424,21 @@ impl RenderScene {
     }
 
     /// Items that are glass or metal (they bend or mirror the projector's light).
+    /// Whether the ray o + t d, t up to `max_t`, can have item `i` as its first hit:
+    /// false only where [`Self::cast`] with that reach or less cannot return it (the
+    /// item's sphere is out of reach, or its own cast finds nothing; revolved bodies and
+    /// closed-form convex bodies are cast exactly so, and a shorter reach finds no more;
+    /// any other shape is not ruled out). One body's cast in place of the scene's, for
+    /// rays aimed at one item's bounding disc, most of which miss it.
+    pub fn may_meet(&self, i: usize, o: Vector, d: Vector, max_t: f32) -> bool {
+        let it = &self.items[i];
+        sphere_hit(it.center, it.radius, o, d, max_t)
+            && match it.geom {
+                Geom::Shape(_) => true,
+                _ => it.geom.cast(&it.pose, o, d, max_t, true).is_some(),
+            }
+    }
+
     pub fn optical_items(&self) -> impl Iterator<Item = usize> + '_ {
         self.items.iter().enumerate().filter(|(_, it)| !matches!(it.optics, Optics::Diffuse { .. })).map(|(i, _)| i)
     }
@@ -600,4 +615,47 @@ pub(crate) fn value_noise(x: f32, y: f32) -> f32 {
     let (a, b, c, d) = (hash(ix, iy), hash(ix + 1, iy), hash(ix, iy + 1), hash(ix + 1, iy + 1));
     let (u, v) = (s(fx), s(fy));
     a + (b - a) * u + (c - a) * v + (a - b - c + d) * u * v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glint_shared::config::CellConfig;
+
+    /// On the bench scene, rays from above through each glass and metal item's bounding
+    /// sphere (as the lights' and the projector's photon rays are aimed): wherever
+    /// `may_meet` rules an item out, the scene's cast does not return it first, at full
+    /// reach or shorter; and it rules most of those rays out, or it saves nothing.
+    #[test]
+    fn an_item_ruled_out_is_never_the_first_hit() {
+        let robot = Sawyer::load().expect("URDF");
+        let state = glint_shared::bench::clutter_10(&robot);
+        let scene = RenderScene::new(&state, &CellGeometry::new(&CellConfig::default()), &robot, None).expect("scene");
+        let mut r = glint_shared::rng::Rng::new(5);
+        let (mut out, mut hit, mut rays) = (0, 0, 0);
+        for i in scene.optical_items().collect::<Vec<_>>() {
+            let it = &scene.items[i];
+            assert!(!matches!(it.geom, Geom::Shape(_)), "item {i}: a parry shape is never ruled out");
+            for _ in 0..3000 {
+                let o = Vector::new(r.uniform(-0.8, 0.8) as f32, r.uniform(-0.8, 0.8) as f32, 2.3);
+                let at = it.center
+                    + Vector::new(
+                        r.uniform(-1.0, 1.0) as f32,
+                        r.uniform(-1.0, 1.0) as f32,
+                        r.uniform(-1.0, 1.0) as f32,
+                    ) * it.radius;
+                let d = (at - o).normalize();
+                let max_t = if r.unit() < 0.5 { 10.0 } else { r.uniform(1.5, 3.0) as f32 };
+                rays += 1;
+                let first = scene.cast(o, d, max_t, None).and_then(|h| h.item);
+                hit += usize::from(first == Some(i));
+                if !scene.may_meet(i, o, d, max_t) {
+                    out += 1;
+                    assert_ne!(first, Some(i), "item {i} ruled out but hit first by {o:?} {d:?} to {max_t}");
+                }
+            }
+        }
+        assert!(hit > rays / 20, "only {hit} of {rays} rays met their item first");
+        assert!(out > rays / 3, "only {out} of {rays} rays ruled out");
+    }
 }
