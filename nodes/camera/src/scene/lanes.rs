@@ -8,10 +8,17 @@
 use parry3d::math::Vector;
 use wide::f32x8;
 
+/// Runs of at most this many spheres are tested one by one.
+const FEW: usize = 2;
+
 /// The spheres (centre, radius) of a run of items, eight to a group of lanes; the lanes
 /// past the last sphere hold NaN, which passes no comparison.
 #[derive(Debug, Clone, Default)]
 pub(super) struct SphereLanes {
+    /// The spheres themselves: a run this short is tested one by one (the scalar test
+    /// costs less than a group of lanes for one or two spheres: an isolated attempt's
+    /// one object).
+    few: Option<Vec<(Vector, f32)>>,
     x: Vec<f32x8>,
     y: Vec<f32x8>,
     z: Vec<f32x8>,
@@ -21,6 +28,10 @@ pub(super) struct SphereLanes {
 impl SphereLanes {
     pub(super) fn new(spheres: &[(Vector, f32)]) -> Self {
         let mut me = Self::default();
+        if spheres.len() <= FEW {
+            me.few = Some(spheres.to_vec());
+            return me;
+        }
         for chunk in spheres.chunks(8) {
             let lane = |f: &dyn Fn(&(Vector, f32)) -> f32| {
                 let mut a = [f32::NAN; 8];
@@ -40,7 +51,10 @@ impl SphereLanes {
     /// Calls `f` on the index (counted from the run's first) of each sphere the line
     /// o + t d, t up to `max_t`, may meet ([`super::sphere_hit`]), in order, until it
     /// returns true (then true).
-    pub(super) fn any(&self, o: Vector, d: Vector, max_t: f32, f: impl FnMut(usize) -> bool) -> bool {
+    pub(super) fn any(&self, o: Vector, d: Vector, max_t: f32, mut f: impl FnMut(usize) -> bool) -> bool {
+        if let Some(few) = &self.few {
+            return (0..few.len()).any(|i| super::sphere_hit(few[i].0, few[i].1, o, d, max_t) && f(i));
+        }
         let (ox, oy, oz) = (f32x8::splat(o.x), f32x8::splat(o.y), f32x8::splat(o.z));
         let (dx, dy, dz) = (f32x8::splat(d.x), f32x8::splat(d.y), f32x8::splat(d.z));
         let (zero, reach) = (f32x8::splat(0.0), f32x8::splat(max_t));
@@ -63,8 +77,11 @@ impl SphereLanes {
         d: Vector,
         len: f32,
         spread: f32,
-        f: impl FnMut(usize) -> bool,
+        mut f: impl FnMut(usize) -> bool,
     ) -> bool {
+        if let Some(few) = &self.few {
+            return (0..few.len()).any(|i| super::in_cone(p, d, len, spread, few[i].0, few[i].1) && f(i));
+        }
         let (px, py, pz) = (f32x8::splat(p.x), f32x8::splat(p.y), f32x8::splat(p.z));
         let (dx, dy, dz) = (f32x8::splat(d.x), f32x8::splat(d.y), f32x8::splat(d.z));
         let (len, spread) = (f32x8::splat(len), f32x8::splat(spread));
@@ -107,7 +124,7 @@ mod tests {
         let mut rng = Rng::new(21);
         let mut u = |a: f64, b: f64| rng.uniform(a, b) as f32;
         let (mut passed, mut checked) = (0usize, 0usize);
-        for n in [1usize, 7, 8, 9, 16, 23] {
+        for n in [1usize, 2, 3, 7, 8, 9, 16, 23] {
             let spheres: Vec<(Vector, f32)> =
                 (0..n).map(|_| (Vector::new(u(-0.5, 0.5), u(-0.5, 0.5), u(0.0, 0.6)), u(0.005, 0.3))).collect();
             let lanes = SphereLanes::new(&spheres);
@@ -152,7 +169,7 @@ mod tests {
         let mut rng = Rng::new(22);
         let mut u = |a: f64, b: f64| rng.uniform(a, b) as f32;
         let (mut passed, mut checked) = (0usize, 0usize);
-        for n in [1usize, 8, 13, 24] {
+        for n in [1usize, 2, 3, 8, 13, 24] {
             let spheres: Vec<(Vector, f32)> =
                 (0..n).map(|_| (Vector::new(u(-0.5, 0.5), u(-0.5, 0.5), u(0.0, 0.6)), u(0.005, 0.3))).collect();
             let lanes = SphereLanes::new(&spheres);
