@@ -197,24 +197,28 @@ impl<'a> IrScene<'a> {
         self.projector.pattern_at(h.point) * h.normal.dot(l) / r2 * lobe
     }
 
-    /// IR radiance (10-bit units before noise) seen along o + t d whose first hit is `hit`;
-    /// `fixed`: what is known of a first hit on the cell's fixed parts or the arm.
-    pub fn radiance(
-        &self,
-        scene: &RenderScene,
-        d: Vector,
-        hit: Option<&Hit>,
-        fixed: Option<&Fixed>,
-        rng: &mut Rng,
-    ) -> f32 {
+    /// IR radiance (10-bit units before noise) seen along o + t d whose first hit is `hit`
+    /// (for a first hit on the cell's fixed parts or the arm whose [`Fixed`] is known,
+    /// [`Self::fixed_radiance`]).
+    pub fn radiance(&self, scene: &RenderScene, d: Vector, hit: Option<&Hit>, rng: &mut Rng) -> f32 {
         if self.optics.power <= 0.0 {
             return 0.0;
         }
-        if let (Some(h), Some(f)) = (hit, fixed) {
-            return self.optics.power
-                * (f.ir_albedo / std::f32::consts::PI * self.irradiance(scene, h.point, h.normal, Some(f.shadowed)));
-        }
         self.optics.power * self.along(scene, d, hit, 0, 1.0, rng)
+    }
+
+    /// [`Self::radiance`] of a first hit on the cell's fixed parts or the arm, whose
+    /// [`Fixed`] is known: no random number is drawn there.
+    pub fn fixed_radiance(&self, scene: &RenderScene, hit: Option<&Hit>, fixed: &Fixed) -> f32 {
+        match hit {
+            Some(h) if self.optics.power > 0.0 => self.lit_fixed(scene, h, fixed),
+            _ => 0.0,
+        }
+    }
+
+    fn lit_fixed(&self, scene: &RenderScene, h: &Hit, f: &Fixed) -> f32 {
+        self.optics.power
+            * (f.ir_albedo / std::f32::consts::PI * self.irradiance(scene, h.point, h.normal, Some(f.shadowed)))
     }
 
     /// What a first hit on the cell's fixed parts or the arm (a diffuse surface) keeps

@@ -215,9 +215,8 @@ impl Renderer {
         let row = |y: usize, mut slots: Option<&mut [Fixed]>| -> Vec<Pixel> {
             (0..w)
                 .map(|x| {
-                    let mut ir_rng = Rng::fork(seed ^ 0x1B_0B5E, (y * w + x) as u64);
                     let slot = slots.as_deref_mut().map(|s| &mut s[x]);
-                    self.pixel(&scene, &ir_scene, shader.as_ref(), x as f64, y as f64, slot, &mut ir_rng)
+                    self.pixel(&scene, &ir_scene, shader.as_ref(), x as f64, y as f64, slot, (seed, y * w + x))
                 })
                 .collect()
         };
@@ -289,7 +288,7 @@ impl Renderer {
         u: f64,
         v: f64,
         slot: Option<&mut Fixed>,
-        ir_rng: &mut Rng,
+        (seed, index): (u64, usize),
     ) -> Pixel {
         let (o, d) = self.model.ray(u, v);
         let o = Vector::new(o.x as f32, o.y as f32, o.z as f32);
@@ -307,12 +306,17 @@ impl Renderer {
                 }
                 let colour;
                 (colour, kept[1]) = s.fixed_colour(h, slot.albedo, &mut slot.light);
-                (colour, ir.radiance(scene, d, hit.as_ref(), Some(slot), ir_rng))
+                // A first hit on the fixed parts draws no random number: the pixel's
+                // stream is forked only where the IR path may follow rough metal.
+                (colour, ir.fixed_radiance(scene, hit.as_ref(), slot))
             }
-            _ => (
-                shader.map_or([0.0; 3], |s| s.along(o, d, hit.as_ref())),
-                ir.radiance(scene, d, hit.as_ref(), None, ir_rng),
-            ),
+            _ => {
+                let mut ir_rng = Rng::fork(seed ^ 0x1B_0B5E, index as u64);
+                (
+                    shader.map_or([0.0; 3], |s| s.along(o, d, hit.as_ref())),
+                    ir.radiance(scene, d, hit.as_ref(), &mut ir_rng),
+                )
+            }
         };
         let (truth, code) = match &hit {
             Some(h) => {
