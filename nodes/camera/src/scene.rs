@@ -18,8 +18,14 @@ use crate::revolved::Revolved;
 
 mod fixed;
 mod lanes;
+mod slab;
+mod texture;
 
 use lanes::SphereLanes;
+pub(crate) use slab::{Slab, slab_hit};
+use slab::{inside, reaches, segment_box, separated};
+pub use texture::table_texture;
+pub(crate) use texture::value_noise;
 
 /// Optical behaviour of a surface.
 #[derive(Debug, Clone)]
@@ -131,13 +137,6 @@ pub struct Hit {
     pub surface: Surface,
     /// Index into `items` (None for the table and walls).
     pub item: Option<usize>,
-}
-
-/// Axis-aligned box (walls).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Slab {
-    pub lo: Vector,
-    pub hi: Vector,
 }
 
 #[derive(Debug, Clone)]
@@ -529,92 +528,6 @@ fn item(geom: Geom, pose: Pose, frame: Pose, optics: Optics, surface: Surface) -
         Geom::Convex(_) => true,
     };
     Item { geom, pose, frame, center, radius: radius + 1e-4, optics, surface, convex }
-}
-
-/// Whether one of the box's face planes has p and the whole horizontal square of half
-/// side `half` centred at q strictly on its outer side: then no segment between them
-/// enters the box (a wall a shading point lies on cannot shadow the lights in front of
-/// it).
-fn separated(s: &Slab, p: Vector, q: Vector, half: f32) -> bool {
-    (0..3).any(|k| {
-        let ext = if k < 2 { half } else { 0.0 };
-        (p[k] < s.lo[k] && q[k] + ext < s.lo[k]) || (p[k] > s.hi[k] && q[k] - ext > s.hi[k])
-    })
-}
-
-fn inside(s: &Slab, p: Vector) -> bool {
-    (0..3).all(|k| p[k] >= s.lo[k] && p[k] <= s.hi[k])
-}
-
-/// The bounding box of the segment p + t d, t in [0, len], widened by 10 um against
-/// rounding: a box it does not reach, the segment cannot meet ([`reaches`]).
-fn segment_box(p: Vector, d: Vector, len: f32) -> (Vector, Vector) {
-    let (q, margin) = (p + d * len, Vector::splat(1e-5));
-    (p.min(q) - margin, p.max(q) + margin)
-}
-
-/// Whether box `s` overlaps the box (lo, hi): six comparisons in front of the slab test's
-/// divisions; a camera ray that has met the table, or a shadow ray, passes most walls so.
-fn reaches(s: &Slab, (lo, hi): (Vector, Vector)) -> bool {
-    lo.cmple(s.hi).all() && hi.cmpge(s.lo).all()
-}
-
-/// Ray vs axis-aligned box: entry distance and face normal.
-pub(crate) fn slab_hit(s: &Slab, o: Vector, d: Vector, max_t: f32) -> Option<(f32, Vector)> {
-    let (mut t0, mut t1) = (0.0f32, max_t);
-    let mut axis = 0;
-    for k in 0..3 {
-        let (ok, dk, lo, hi) = (o[k], d[k], s.lo[k], s.hi[k]);
-        if dk.abs() < 1e-9 {
-            if ok < lo || ok > hi {
-                return None;
-            }
-            continue;
-        }
-        let (mut a, mut b) = ((lo - ok) / dk, (hi - ok) / dk);
-        if a > b {
-            std::mem::swap(&mut a, &mut b);
-        }
-        if a > t0 {
-            t0 = a;
-            axis = k;
-        }
-        t1 = t1.min(b);
-        if t0 > t1 {
-            return None;
-        }
-    }
-    if t0 <= EPS {
-        return None;
-    }
-    let mut n = Vector::ZERO;
-    n[axis] = -d[axis].signum();
-    Some((t0, n))
-}
-
-/// Low-contrast wood-like texture of the table, around 1.
-pub fn table_texture(x: f32, y: f32) -> f32 {
-    let grain = (x * 180.0 + (y * 23.0).sin() * 2.5).sin() * 0.04;
-    let blotch = value_noise(x * 40.0, y * 40.0) * 0.10 + value_noise(x * 160.0, y * 160.0) * 0.06;
-    0.92 + grain + blotch
-}
-
-fn hash(ix: i32, iy: i32) -> f32 {
-    let mut h = (ix as u32).wrapping_mul(0x27d4_eb2d) ^ (iy as u32).wrapping_mul(0x1656_67b1);
-    h ^= h >> 15;
-    h = h.wrapping_mul(0x2c1b_3c6d);
-    h ^= h >> 12;
-    (h & 0xFFFF) as f32 / 65535.0
-}
-
-/// Smooth value noise in [0, 1] on a unit lattice.
-pub(crate) fn value_noise(x: f32, y: f32) -> f32 {
-    let (ix, iy) = (crate::floors::floor_i32(x), crate::floors::floor_i32(y));
-    let (fx, fy) = (x - ix as f32, y - iy as f32);
-    let s = |t: f32| t * t * (3.0 - 2.0 * t);
-    let (a, b, c, d) = (hash(ix, iy), hash(ix + 1, iy), hash(ix, iy + 1), hash(ix + 1, iy + 1));
-    let (u, v) = (s(fx), s(fy));
-    a + (b - a) * u + (c - a) * v + (a - b - c + d) * u * v
 }
 
 #[cfg(test)]

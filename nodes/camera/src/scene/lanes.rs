@@ -116,6 +116,22 @@ mod tests {
     use super::*;
     use glint_shared::rng::Rng;
 
+    /// `n` spheres over the workspace, of radii from 5 mm to 30 cm.
+    fn random_spheres(u: &mut impl FnMut(f64, f64) -> f32, n: usize) -> Vec<(Vector, f32)> {
+        (0..n).map(|_| (Vector::new(u(-0.5, 0.5), u(-0.5, 0.5), u(0.0, 0.6)), u(0.005, 0.3))).collect()
+    }
+
+    /// The indices a lane test hands its callback, in order (a callback that never
+    /// returns true cannot end the test with true).
+    fn handed(test: impl FnOnce(&mut dyn FnMut(usize) -> bool) -> bool) -> Vec<usize> {
+        let mut got = Vec::new();
+        assert!(!test(&mut |i| {
+            got.push(i);
+            false
+        }));
+        got
+    }
+
     /// On random rays and spheres (many grazing, reaches of every size), the lanes pass
     /// exactly the spheres the scalar test passes, in index order, for runs that fill
     /// their last group and runs that do not.
@@ -125,8 +141,7 @@ mod tests {
         let mut u = |a: f64, b: f64| rng.uniform(a, b) as f32;
         let (mut passed, mut checked) = (0usize, 0usize);
         for n in [1usize, 2, 3, 7, 8, 9, 16, 23] {
-            let spheres: Vec<(Vector, f32)> =
-                (0..n).map(|_| (Vector::new(u(-0.5, 0.5), u(-0.5, 0.5), u(0.0, 0.6)), u(0.005, 0.3))).collect();
+            let spheres = random_spheres(&mut u, n);
             let lanes = SphereLanes::new(&spheres);
             for _ in 0..4000 {
                 let o = Vector::new(u(-1.0, 1.0), u(-1.0, 1.0), u(0.0, 1.5));
@@ -138,11 +153,7 @@ mod tests {
                 let max_t = if u(0.0, 1.0) < 0.5 { f32::INFINITY } else { u(0.0, 2.0) };
                 let want: Vec<usize> =
                     (0..n).filter(|&i| super::super::sphere_hit(spheres[i].0, spheres[i].1, o, d, max_t)).collect();
-                let mut got = Vec::new();
-                assert!(!lanes.any(o, d, max_t, |i| {
-                    got.push(i);
-                    false
-                }));
+                let got = handed(|f| lanes.any(o, d, max_t, f));
                 assert_eq!(got, want, "{n} spheres, ray {o:?} {d:?} to {max_t}");
                 passed += got.len();
                 checked += n;
@@ -170,8 +181,7 @@ mod tests {
         let mut u = |a: f64, b: f64| rng.uniform(a, b) as f32;
         let (mut passed, mut checked) = (0usize, 0usize);
         for n in [1usize, 2, 3, 8, 13, 24] {
-            let spheres: Vec<(Vector, f32)> =
-                (0..n).map(|_| (Vector::new(u(-0.5, 0.5), u(-0.5, 0.5), u(0.0, 0.6)), u(0.005, 0.3))).collect();
+            let spheres = random_spheres(&mut u, n);
             let lanes = SphereLanes::new(&spheres);
             for _ in 0..4000 {
                 let p = Vector::new(u(-0.6, 0.6), u(-0.6, 0.6), u(0.0, 0.3));
@@ -179,11 +189,7 @@ mod tests {
                 let Some((d, len, spread)) = super::super::cone(p, q, u(0.0, 0.4)) else { continue };
                 let want: Vec<usize> =
                     (0..n).filter(|&i| super::super::in_cone(p, d, len, spread, spheres[i].0, spheres[i].1)).collect();
-                let mut got = Vec::new();
-                lanes.any_in_cone(p, d, len, spread, |i| {
-                    got.push(i);
-                    false
-                });
+                let got = handed(|f| lanes.any_in_cone(p, d, len, spread, f));
                 assert_eq!(got, want, "{n} spheres, cone from {p:?} to {q:?}");
                 passed += got.len();
                 checked += n;
