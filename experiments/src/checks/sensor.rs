@@ -231,12 +231,15 @@ impl Tally {
 }
 
 /// Renders `scenes` seeded single-object scenes of a test category (each object of the
-/// set in turn, dropped by the arm's physics) and measures its object pixels.
+/// set in turn, dropped by the arm's physics from scene seeds `seed + i`, rendered with
+/// noise seeds `seed - 4900 + i`: 100 + i at the default 5000) and measures its object
+/// pixels.
 pub fn object_figures(
     cfg: &CellConfig,
     category: &str,
     scenes: usize,
     scenario: &str,
+    seed: u64,
 ) -> anyhow::Result<ObjectFigures> {
     let planner = Planner::new(cfg)?;
     let renderer = Renderer::new(cfg)?;
@@ -251,10 +254,11 @@ pub fn object_figures(
         let spec = &set[s % set.len()];
         let mut arm = glint_arm::ArmSim::new(cfg, planner.home);
         let scene: SceneState =
-            arm.reset(5000 + s as u64, &ObjectSelection::Named { names: vec![spec.name.clone()] })?;
+            arm.reset(seed + s as u64, &ObjectSelection::Named { names: vec![spec.name.clone()] })?;
         let Some(obj) = scene.objects.iter().find(|o| o.in_workspace) else { continue };
-        let with = renderer.render(&scene, scenario, 100 + s as u64, None)?;
-        let without = renderer.render(&scene, scenario, 100 + s as u64, Some(obj.id))?;
+        let noise = noise_seed(seed, s);
+        let with = renderer.render(&scene, scenario, noise, None)?;
+        let without = renderer.render(&scene, scenario, noise, Some(obj.id))?;
         used += 1;
         let polished = spec.material.roughness <= POLISHED;
         tally.add(&with, &without, 10, polished);
@@ -371,17 +375,26 @@ pub fn print_checks<'a>(checks: &[(&'a str, bool)]) -> Vec<&'a str> {
     checks.iter().filter(|c| !c.1).map(|c| c.0).collect()
 }
 
-/// `glint check sensor`.
-pub fn sensor(cfg: &CellConfig, scenes: usize) -> anyhow::Result<bool> {
+/// The noise seed of scene `i` of [`object_figures`] from scene seed `seed`: the scene
+/// seed less 4900, so the default 5000 renders with 100 + i, as before the option.
+fn noise_seed(seed: u64, i: usize) -> u64 {
+    (seed + i as u64).wrapping_sub(4900)
+}
+
+/// `glint check sensor`, its scenes from scene seed `seed` on.
+pub fn sensor(cfg: &CellConfig, scenes: usize, seed: u64) -> anyhow::Result<bool> {
     let t0 = std::time::Instant::now();
-    println!("object pixels over {scenes} seeded single-object scenes per category, standard lighting:");
+    println!(
+        "object pixels over {scenes} seeded single-object scenes per category (scene seeds {seed}-{}), standard lighting:",
+        seed + scenes.saturating_sub(1) as u64
+    );
     println!(
         "  {:<12} {:>6}  {:>8} {:>8} {:>8} {:>8}  {:>6} {:>6}  {:>7}",
         "category", "pixels", "no depth", "<= 1 cm", "behind", "in front", "corr1", "corr4", "colour"
     );
     let mut figs = Vec::new();
     for cat in ["opaque", "transparent", "specular"] {
-        let f = object_figures(cfg, cat, scenes, "standard")?;
+        let f = object_figures(cfg, cat, scenes, "standard", seed)?;
         println!(
             "  {cat:<12} {:>6}  {:>8.3} {:>8.3} {:>8.3} {:>8.3}  {:>6.3} {:>6.3}  {:>7.1}",
             f.pixels, f.no_depth, f.within_1cm, f.behind, f.in_front, f.corr_1px, f.corr_4px, f.colour_change
@@ -504,6 +517,12 @@ mod tests {
         }
         assert!((same.corr() - 1.0).abs() < 1e-9);
         assert!(indep.corr().abs() < 0.03, "{}", indep.corr());
+    }
+
+    #[test]
+    fn the_default_scenes_render_with_the_noise_seeds_they_always_had() {
+        assert_eq!((noise_seed(5000, 0), noise_seed(5000, 19)), (100, 119));
+        assert_eq!(noise_seed(7000, 3), 2103);
     }
 
     #[test]

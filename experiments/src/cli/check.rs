@@ -42,6 +42,10 @@ pub enum Check {
     Sensor {
         #[arg(long, default_value_t = 20)]
         scenes: usize,
+        /// First scene seed (scene i is dropped from seed + i and rendered with noise
+        /// seed seed - 4900 + i: 100 + i at the default).
+        #[arg(long, default_value_t = 5000)]
+        seed: u64,
     },
     /// How visible each category is in colour; the colour camera against the real frames.
     Colour {
@@ -78,7 +82,7 @@ pub fn run(cfg: &CellConfig, cmd: Check) -> anyhow::Result<bool> {
             crate::checks::teacher::check_teacher(cfg, &glint_shared::paths::resolve(&weights), scenes, threads)
         }
         Check::Students => crate::checks::students::check_students(cfg, &crate::checks::real::real_frames_dir()),
-        Check::Sensor { scenes } => crate::checks::sensor::sensor(cfg, scenes),
+        Check::Sensor { scenes, seed } => crate::checks::sensor::sensor(cfg, scenes, seed),
         Check::Colour { scenes, seed } => crate::checks::colour::colour(cfg, scenes, seed),
         Check::Parallax { seed } => crate::checks::parallax::parallax(cfg, seed),
         Check::Grasps { attempts, threads, seed, verbose } => {
