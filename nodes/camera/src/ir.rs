@@ -45,8 +45,21 @@ pub struct IrOptics {
     pub photon_sigma_m: f32,
     /// Paths whose weight falls below this are dropped.
     pub min_weight: f32,
-    /// Camera sub-rays for a rough mirror (metal) reflection.
+    /// Camera sub-rays for a rough mirror (metal) reflection seen directly; one at each
+    /// later bounce ([`IrOptics::rays_at`]).
     pub metal_rays: usize,
+}
+
+impl IrOptics {
+    /// Sub-rays of a rough metal reflection `bounce` interactions after the camera: the
+    /// lobe is split into `metal_rays` where the camera sees the metal, and followed by
+    /// one ray after that, an estimate of the same light (each ray is the lobe's sample)
+    /// whose noise lies in the paths' small later terms. Splitting at every bounce
+    /// grew the rays four-fold per bounce: 197,576 of a bench frame's 217,126 IR casts
+    /// below the first hit.
+    pub fn rays_at(&self, bounce: u32) -> usize {
+        if bounce == 0 { self.metal_rays.max(1) } else { 1 }
+    }
 }
 
 /// The projector: where it is, how it maps world points to pattern pixels.
@@ -271,7 +284,7 @@ impl<'a> IrScene<'a> {
                 if bounce >= MAX_BOUNCES {
                     return l;
                 }
-                let k = self.optics.metal_rays.max(1);
+                let k = self.optics.rays_at(bounce);
                 let f = schlick(-d.dot(n), f0);
                 if w * f > self.optics.min_weight {
                     let mut acc = 0.0;
@@ -440,6 +453,13 @@ fn gamma(shape: f64, rng: &mut Rng) -> f64 {
 mod tests {
     use super::*;
     use crate::optics::refract;
+
+    #[test]
+    fn rough_metal_splits_only_where_the_camera_sees_it() {
+        let o = IrOptics { power: 1.0, photon_sub: 2, photon_sigma_m: 5e-4, min_weight: 0.01, metal_rays: 4 };
+        assert_eq!((0..MAX_BOUNCES).map(|b| o.rays_at(b)).collect::<Vec<_>>(), [4, 1, 1, 1, 1, 1]);
+        assert_eq!(IrOptics { metal_rays: 0, ..o }.rays_at(0), 1);
+    }
 
     #[test]
     fn gamma_speckle_has_the_published_mean_and_spread() {
