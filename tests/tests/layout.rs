@@ -1,6 +1,7 @@
-//! The layout's one rule a compiler does not check: no import circle. In every crate of the
-//! workspace, no module uses (through `crate::` or `super::` paths, outside comments and
-//! tests) a module that uses it back, directly or through others (`docs/architecture.md`).
+//! The layout's rules a compiler does not check: no import circle (in every crate of the
+//! workspace, no module uses, through `crate::` or `super::` paths, outside comments and
+//! tests, a module that uses it back, directly or through others: `docs/architecture.md`),
+//! and the dev profile's shape in the workspace's Cargo.toml.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -128,4 +129,35 @@ fn a_circle_is_found_where_there_is_one() {
     let found = circles(&d);
     let _ = std::fs::remove_dir_all(&d);
     assert_eq!(found, vec![vec!["a".to_string(), "b::x".to_string()]]);
+}
+
+/// The dev profile's shape (Cargo.toml): what runs while building at opt-level 0, the
+/// crates that run in the program at 3, each of ours at 2 with line tables. A glob
+/// `[profile.dev.package."*"]` would win over `build-override` (Cargo's precedence) and
+/// build every proc macro optimised; a member without its own entry would build as a
+/// dependency, at 3 without line tables.
+#[test]
+fn every_member_names_its_own_dev_settings_and_build_time_code_is_not_optimised() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("the workspace");
+    let read = |p: &Path| -> toml::Table {
+        toml::from_str(&std::fs::read_to_string(p).expect("a manifest")).expect("valid TOML")
+    };
+    let ws = read(&root.join("Cargo.toml"));
+    let dev = &ws["profile"]["dev"];
+    assert_eq!((dev["opt-level"].as_integer(), dev["debug"].as_bool()), (Some(3), Some(false)));
+    assert_eq!(dev["build-override"]["opt-level"].as_integer(), Some(0));
+    let packages = dev["package"].as_table().expect("per-package settings");
+    assert!(!packages.contains_key("*"), "a glob package entry overrides build-override");
+    let members = ws["workspace"]["members"].as_array().expect("members");
+    assert_eq!(members.len(), CRATES.len());
+    for m in members {
+        let manifest = read(&root.join(m.as_str().expect("a path")).join("Cargo.toml"));
+        let name = manifest["package"]["name"].as_str().expect("a name");
+        let own = packages.get(name).unwrap_or_else(|| panic!("{name} has no [profile.dev.package.{name}]"));
+        assert_eq!(
+            (own["opt-level"].as_integer(), own["debug"].as_str()),
+            (Some(2), Some("line-tables-only")),
+            "{name}"
+        );
+    }
 }
