@@ -334,11 +334,12 @@ pub fn colour(cfg: &CellConfig, scenes: usize, seed: u64) -> anyhow::Result<bool
         for s in 0..scenes {
             let spec = &set[s % set.len()];
             let mut arm = glint_arm::ArmSim::new(cfg, planner.home);
-            let scene = arm.reset(seed + s as u64, &ObjectSelection::Named { names: vec![spec.name.clone()] })?;
+            let scene =
+                arm.reset(seed.wrapping_add(s as u64), &ObjectSelection::Named { names: vec![spec.name.clone()] })?;
             if !scene.objects.iter().any(|o| o.in_workspace) {
                 continue;
             }
-            let f = renderer.render(&scene, "standard", seed + 100 + s as u64, None)?;
+            let f = renderer.render(&scene, "standard", seed.wrapping_add(100 + s as u64), None)?;
             let (w, h) = (f.width as usize, f.height as usize);
             let object: Vec<bool> = f.mask.iter().map(|m| *m == 10).collect();
             let table: Vec<bool> = f.mask.iter().map(|m| *m == 0).collect();

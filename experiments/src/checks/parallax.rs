@@ -114,7 +114,7 @@ pub fn parallax(cfg: &CellConfig, seed: u64) -> anyhow::Result<bool> {
     let mut top_shares = Vec::new();
     for (hi, &height) in HEIGHTS_M.iter().enumerate() {
         for (si, at) in spots.iter().enumerate() {
-            let Some(f) = measure(cfg, &renderer, *at, height, seed + (hi * 10 + si) as u64)? else {
+            let Some(f) = measure(cfg, &renderer, *at, height, seed.wrapping_add((hi * 10 + si) as u64))? else {
                 println!("  {:>5.0}cm ({:>6.3}, {:>6.3}) not seen", height * 100.0, at[0], at[1]);
                 continue;
             };

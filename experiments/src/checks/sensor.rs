@@ -254,7 +254,7 @@ pub fn object_figures(
         let spec = &set[s % set.len()];
         let mut arm = glint_arm::ArmSim::new(cfg, planner.home);
         let scene: SceneState =
-            arm.reset(seed + s as u64, &ObjectSelection::Named { names: vec![spec.name.clone()] })?;
+            arm.reset(seed.wrapping_add(s as u64), &ObjectSelection::Named { names: vec![spec.name.clone()] })?;
         let Some(obj) = scene.objects.iter().find(|o| o.in_workspace) else { continue };
         let noise = noise_seed(seed, s);
         let with = renderer.render(&scene, scenario, noise, None)?;
@@ -378,7 +378,7 @@ pub fn print_checks<'a>(checks: &[(&'a str, bool)]) -> Vec<&'a str> {
 /// The noise seed of scene `i` of [`object_figures`] from scene seed `seed`: the scene
 /// seed less 4900, so the default 5000 renders with 100 + i, as before the option.
 fn noise_seed(seed: u64, i: usize) -> u64 {
-    (seed + i as u64).wrapping_sub(4900)
+    seed.wrapping_add(i as u64).wrapping_sub(4900)
 }
 
 /// `glint check sensor`, its scenes from scene seed `seed` on.
@@ -386,7 +386,7 @@ pub fn sensor(cfg: &CellConfig, scenes: usize, seed: u64) -> anyhow::Result<bool
     let t0 = std::time::Instant::now();
     println!(
         "object pixels over {scenes} seeded single-object scenes per category (scene seeds {seed}-{}), standard lighting:",
-        seed + scenes.saturating_sub(1) as u64
+        seed.wrapping_add(scenes.saturating_sub(1) as u64)
     );
     println!(
         "  {:<12} {:>6}  {:>8} {:>8} {:>8} {:>8}  {:>6} {:>6}  {:>7}",
@@ -523,6 +523,8 @@ mod tests {
     fn the_default_scenes_render_with_the_noise_seeds_they_always_had() {
         assert_eq!((noise_seed(5000, 0), noise_seed(5000, 19)), (100, 119));
         assert_eq!(noise_seed(7000, 3), 2103);
+        // Any seed from the command line, the largest too, gives a seed and no overflow.
+        assert_eq!(noise_seed(u64::MAX, 1), u64::MAX - 4900 + 1);
     }
 
     #[test]
