@@ -13,8 +13,8 @@ use glint_shared::shapes::revolved_outline;
 /// One revolved outline segment, ready for casting.
 #[derive(Debug, Clone, Copy)]
 enum Piece {
-    /// z in [z0, z1] (z0 < z1), r(z) = r0 + k (z - z0).
-    Cone { z0: f64, z1: f64, r0: f64, k: f64 },
+    /// z in [z0, z1] (z0 < z1), r(z) = r0 + k (z - z0); `kk` is k * k.
+    Cone { z0: f64, z1: f64, r0: f64, k: f64, kk: f64 },
     /// The plane z, radii in [r_in, r_out].
     Annulus { z: f64, r_in2: f64, r_out2: f64 },
 }
@@ -31,7 +31,7 @@ struct Reach {
 impl Piece {
     fn reach(&self) -> Reach {
         match *self {
-            Piece::Cone { z0, z1, r0, k } => {
+            Piece::Cone { z0, z1, r0, k, .. } => {
                 let r = r0.max(r0 + k * (z1 - z0));
                 Reach { z0, z1, r2: r * r }
             }
@@ -40,6 +40,10 @@ impl Piece {
     }
 }
 
+/// A crossing in a body's frame: the distance along the ray and the normal, not
+/// normalised.
+type Crossing = Option<(f64, [f64; 3])>;
+
 /// A surface of revolution about its local z axis.
 #[derive(Debug, Clone)]
 pub struct Revolved {
@@ -47,9 +51,16 @@ pub struct Revolved {
     /// Each piece's [`Reach`], in the same order.
     reach: Vec<Reach>,
     r_max: f64,
+    /// The square of the bounding cylinder's radius with its margin (r_max^2 (1 + 1e-9)
+    /// + 1e-12), and the height margin (1e-9 + 1e-9 (z_hi - z_lo)): each cast's bounds.
+    r_lim2: f64,
+    margin: f64,
     /// Closed with a convex section: a ray leaving its outer surface outward cannot meet
     /// it again.
     convex: bool,
+    /// No point of the outline on the axis: every hit's normal has a length (a cone's
+    /// points lie at a radius above zero), so a hit found is a hit [`Self::cast`] returns.
+    off_axis: bool,
     z_lo: f64,
     z_hi: f64,
 }
@@ -58,6 +69,7 @@ impl Revolved {
     pub fn new(profile: &[[f64; 2]], wall: f64, open_top: bool) -> Result<Self, ShapeError> {
         let outline = revolved_outline(profile, wall, open_top)?;
         let mut pieces = Vec::with_capacity(outline.len());
+        let mut off_axis = true;
         for [a, b] in outline {
             if (a[1] - b[1]).abs() < 1e-12 {
                 let (lo, hi) = (a[0].min(b[0]), a[0].max(b[0]));
@@ -66,7 +78,9 @@ impl Revolved {
                 }
             } else {
                 let (p, q) = if a[1] < b[1] { (a, b) } else { (b, a) };
-                pieces.push(Piece::Cone { z0: p[1], z1: q[1], r0: p[0], k: (q[0] - p[0]) / (q[1] - p[1]) });
+                off_axis &= p[0] > 0.0 && q[0] > 0.0;
+                let k = (q[0] - p[0]) / (q[1] - p[1]);
+                pieces.push(Piece::Cone { z0: p[1], z1: q[1], r0: p[0], k, kk: k * k });
             }
         }
         let r_max = profile.iter().map(|p| p[0]).fold(0.0, f64::max);
@@ -82,7 +96,8 @@ impl Revolved {
         let n = ring.len();
         let convex = !open_top && (0..n).all(|i| turn(ring[i], ring[(i + 1) % n], ring[(i + 2) % n]) >= -1e-12);
         let reach = pieces.iter().map(Piece::reach).collect();
-        Ok(Self { pieces, reach, r_max, convex, z_lo: lo, z_hi: hi })
+        let (r_lim2, margin) = (r_max * r_max * (1.0 + 1e-9) + 1e-12, 1e-9 + 1e-9 * (hi - lo));
+        Ok(Self { pieces, reach, r_max, r_lim2, margin, convex, off_axis, z_lo: lo, z_hi: hi })
     }
 
     /// Whether a ray leaving the outer surface outward cannot meet the body again.
@@ -103,6 +118,17 @@ impl Revolved {
         self.cast_culled(pose, o, d, t_min, max_t, true)
     }
 
+    /// Whether [`Self::cast`] finds a crossing: for a body off the axis, the first one
+    /// the pieces give is enough (every crossing found there is one `cast` would return
+    /// a normal for); the same answer either way.
+    pub fn hits(&self, pose: &Pose, o: Vector, d: Vector, t_min: f32, max_t: f32) -> bool {
+        if self.off_axis {
+            self.crossing::<true>(pose, o, d, (t_min, max_t), true).is_some()
+        } else {
+            self.cast(pose, o, d, t_min, max_t).is_some()
+        }
+    }
+
     /// [`Self::cast`], passing over the pieces out of the ray's reach or not (`cull`):
     /// the same answer either way, bit for bit.
     fn cast_culled(
@@ -114,6 +140,19 @@ impl Revolved {
         max_t: f32,
         cull: bool,
     ) -> Option<(f32, Vector)> {
+        let (t, n) = self.crossing::<false>(pose, o, d, (t_min, max_t), cull)?;
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        if len <= 0.0 {
+            return None;
+        }
+        let ln = Vector::new((n[0] / len) as f32, (n[1] / len) as f32, (n[2] / len) as f32);
+        Some((t as f32, pose.rotation * ln))
+    }
+
+    /// The nearest crossing (`ANY`: the first the pieces give) with t in `reach`, (t_min,
+    /// max_t].
+    fn crossing<const ANY: bool>(&self, pose: &Pose, o: Vector, d: Vector, reach: (f32, f32), cull: bool) -> Crossing {
+        let (t_min, max_t) = reach;
         let lo = pose.inverse_transform_point(o);
         let ld = pose.rotation.inverse() * d;
         let (o, d) = ([lo.x as f64, lo.y as f64, lo.z as f64], [ld.x as f64, ld.y as f64, ld.z as f64]);
@@ -123,24 +162,20 @@ impl Revolved {
         let s = if a_xy > 1e-12 { -(o[0] * d[0] + o[1] * d[1]) / a_xy } else { 0.0 };
         let p = [o[0] + s * d[0], o[1] + s * d[1], o[2] + s * d[2]];
         // Bounding cylinder: the ray must pass within r_max of the axis.
-        if p[0] * p[0] + p[1] * p[1] > self.r_max * self.r_max * (1.0 + 1e-9) + 1e-12 {
+        let c2 = p[0] * p[0] + p[1] * p[1];
+        if c2 > self.r_lim2 {
             return None;
         }
         let (t_lo, t_hi) = (t_min as f64 - s, max_t as f64 - s);
         // Bounding slab: the part of (t_lo, t_hi] inside the cylinder must reach the
         // body's height range (a ray over the top or under the floor is out at once).
-        let c2 = p[0] * p[0] + p[1] * p[1];
-        let half = if a_xy > 1e-12 {
-            ((self.r_max * self.r_max * (1.0 + 1e-9) + 1e-12 - c2).max(0.0) / a_xy).sqrt()
-        } else {
-            f64::INFINITY
-        };
+        let half = if a_xy > 1e-12 { ((self.r_lim2 - c2).max(0.0) / a_xy).sqrt() } else { f64::INFINITY };
         let (a, b) = (t_lo.max(-half), t_hi.min(half));
         if a > b {
             return None;
         }
         let (za, zb) = (p[2] + a * d[2], p[2] + b * d[2]);
-        let margin = 1e-9 + 1e-9 * (self.z_hi - self.z_lo);
+        let margin = self.margin;
         if za.max(zb) < self.z_lo - margin || za.min(zb) > self.z_hi + margin {
             return None;
         }
@@ -167,15 +202,18 @@ impl Revolved {
                         if r2 >= r_in2 && r2 <= r_out2 {
                             best = t;
                             normal = Some([0.0, 0.0, 1.0]);
+                            if ANY {
+                                break;
+                            }
                         }
                     }
                 }
-                Piece::Cone { z0, z1, r0, k } => {
+                Piece::Cone { z0, z1, r0, k, kk } => {
                     // x^2 + y^2 = (q + k dz t)^2 with q = r0 + k (pz - z0).
                     let q = r0 + k * (p[2] - z0);
-                    let a = a_xy - k * k * d[2] * d[2];
+                    let a = a_xy - kk * d[2] * d[2];
                     let b = 2.0 * (p[0] * d[0] + p[1] * d[1] - k * d[2] * q);
-                    let c = p[0] * p[0] + p[1] * p[1] - q * q;
+                    let c = c2 - q * q;
                     for t in roots(a, b, c) {
                         if !(t > t_lo && t < best) {
                             continue;
@@ -188,16 +226,13 @@ impl Revolved {
                         let (x, y) = (p[0] + t * d[0], p[1] + t * d[1]);
                         normal = Some([x, y, -(r0 + k * (z - z0)) * k]);
                     }
+                    if ANY && normal.is_some() {
+                        break;
+                    }
                 }
             }
         }
-        let n = normal?;
-        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-        if len <= 0.0 {
-            return None;
-        }
-        let ln = Vector::new((n[0] / len) as f32, (n[1] / len) as f32, (n[2] / len) as f32);
-        Some(((best + s) as f32, pose.rotation * ln))
+        normal.map(|n| (best + s, n))
     }
 }
 
@@ -227,6 +262,24 @@ mod tests {
         Revolved::new(&[[0.03, -0.05], [0.035, 0.05]], 0.002, true).expect("glass")
     }
 
+    fn jar() -> Revolved {
+        Revolved::new(&[[0.019, -0.03], [0.022, -0.027], [0.022, 0.018], [0.018, 0.03]], 0.004, false).expect("jar")
+    }
+
+    /// 20000 rays (origin, unit direction) from all around a body posed at `pose`, aimed
+    /// at points in and beside it.
+    fn rays_at(pose: &Pose, seed: u64) -> Vec<(Vector, Vector)> {
+        let mut r = glint_shared::rng::Rng::new(seed);
+        let mut u = |a: f64| r.uniform(-a, a) as f32;
+        (0..20000)
+            .map(|_| {
+                let o = Vector::new(u(0.4), u(0.4), u(0.4));
+                let aim = pose.transform_point(Vector::new(u(0.05), u(0.05), u(0.06)));
+                (o, (aim - o).normalize())
+            })
+            .collect()
+    }
+
     /// The convex flag: closed bodies of convex section are, an open glass and a waisted
     /// body are not; and it means what shading relies on: from points of the outer surface
     /// of a convex body no outward ray meets it again, while the waisted one re-meets some.
@@ -234,8 +287,7 @@ mod tests {
     fn convex_bodies_are_never_met_again_by_an_outward_ray() {
         let can =
             Revolved::new(&[[0.018, -0.04], [0.02, -0.038], [0.02, 0.038], [0.018, 0.04]], 0.0, false).expect("can");
-        let jar = Revolved::new(&[[0.019, -0.03], [0.022, -0.027], [0.022, 0.018], [0.018, 0.03]], 0.004, false)
-            .expect("jar");
+        let jar = jar();
         let waist = Revolved::new(&[[0.03, -0.04], [0.015, 0.0], [0.03, 0.04]], 0.0, false).expect("waist");
         assert!(can.is_convex() && jar.is_convex());
         assert!(!glass().is_convex() && !waist.is_convex());
@@ -271,18 +323,12 @@ mod tests {
     /// the body and some miss.
     #[test]
     fn culling_the_pieces_out_of_reach_never_changes_a_cast() {
-        let jar = Revolved::new(&[[0.019, -0.03], [0.022, -0.027], [0.022, 0.018], [0.018, 0.03]], 0.004, false)
-            .expect("jar");
+        let jar = jar();
         let waist = Revolved::new(&[[0.03, -0.04], [0.015, 0.0], [0.03, 0.04]], 0.0, false).expect("waist");
         let pose = Pose::from_parts(Vector::new(0.1, -0.05, 0.04), parry3d::math::Rotation::from_rotation_x(0.3));
-        let mut r = glint_shared::rng::Rng::new(8);
-        let mut u = |a: f64| r.uniform(-a, a) as f32;
         for body in [&glass(), &jar, &waist] {
             let (mut hits, mut misses) = (0, 0);
-            for _ in 0..20000 {
-                let o = Vector::new(u(0.4), u(0.4), u(0.4));
-                let aim = pose.transform_point(Vector::new(u(0.05), u(0.05), u(0.06)));
-                let d = (aim - o).normalize();
+            for (o, d) in rays_at(&pose, 8) {
                 let (a, b) =
                     (body.cast_culled(&pose, o, d, 1e-4, 1.0, true), body.cast_culled(&pose, o, d, 1e-4, 1.0, false));
                 assert_eq!(
@@ -292,6 +338,32 @@ mod tests {
                 if a.is_some() { hits += 1 } else { misses += 1 }
             }
             assert!(hits > 1000 && misses > 1000, "{hits} hits, {misses} misses");
+        }
+    }
+
+    /// `hits` (a shadow ray's question) answers as `cast` does on rays from all around,
+    /// aimed at and beside the bodies: those off the axis stop at the first crossing
+    /// found, a spindle (its tips on the axis) takes the nearest; some rays of each meet
+    /// the body, some rays of each body cross it more than once.
+    #[test]
+    fn a_hit_test_answers_as_the_nearest_crossing_does() {
+        let jar = jar();
+        let spindle = Revolved::new(&[[0.0, -0.04], [0.03, 0.0], [0.0, 0.04]], 0.0, false).expect("spindle");
+        assert!(glass().off_axis && jar.off_axis && !spindle.off_axis);
+        let pose = Pose::from_parts(Vector::new(-0.05, 0.1, 0.03), parry3d::math::Rotation::from_rotation_y(0.7));
+        let mut r = glint_shared::rng::Rng::new(14);
+        for body in [&glass(), &jar, &spindle] {
+            let (mut hits, mut twice) = (0, 0);
+            for (o, d) in rays_at(&pose, 13) {
+                let reach = r.uniform(0.05, 0.55) as f32;
+                let near = body.cast(&pose, o, d, 1e-4, reach);
+                assert_eq!(body.hits(&pose, o, d, 1e-4, reach), near.is_some());
+                if let Some((t, _)) = near {
+                    hits += 1;
+                    twice += usize::from(body.hits(&pose, o + d * (t + 1e-4), d, 1e-5, reach));
+                }
+            }
+            assert!(hits > 1000 && twice > 100, "{hits} hits, {twice} crossed again");
         }
     }
 

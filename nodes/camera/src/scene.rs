@@ -94,7 +94,7 @@ impl Geom {
     fn hits(&self, pose: &Pose, o: Vector, d: Vector, max_t: f32) -> bool {
         match self {
             Geom::Shape(s) => s.cast_ray(pose, &Ray::new(o, d), max_t, true).is_some_and(|toi| toi > EPS),
-            Geom::Revolved(r) => r.cast(pose, o, d, EPS, max_t).is_some(),
+            Geom::Revolved(r) => r.hits(pose, o, d, EPS, max_t),
             Geom::Convex(c) => c.cast(pose, o, d, max_t, true, EPS).is_some(),
         }
     }
@@ -434,7 +434,7 @@ impl RenderScene {
         sphere_hit(it.center, it.radius, o, d, max_t)
             && match it.geom {
                 Geom::Shape(_) => true,
-                _ => it.geom.cast(&it.pose, o, d, max_t, true).is_some(),
+                _ => it.geom.hits(&it.pose, o, d, max_t),
             }
     }
 
