@@ -2,7 +2,9 @@
 //! transparent and on opaque objects, so that some attempts fail and some hold), its
 //! report written twice, once with its pictures from the recording (which the database
 //! names) and once rendered again from the seeds (`--render-again`, on one thread): both pages must show the same pictures,
-//! byte for byte, and a card with both pictures for every failed attempt. Then, where
+//! byte for byte, and a card with both pictures for every failed attempt; and in the
+//! recording, one capture per attempt, after the attempt before it and of its own reset's
+//! scene (no camera work runs ahead across a reset, issue 21). Then, where
 //! Chromium and a Python 3 are installed (`GLINT_CHROMIUM`, `GLINT_PYTHON`, else
 //! `chromium` and `python3` on the path; CI installs Chromium), the page is opened in
 //! headless Chromium (`scripts/check_report.py`, the standard library only, Chromium on
@@ -67,6 +69,52 @@ fn report(db: &str, out: &Path, again: bool) -> String {
     String::from_utf8_lossy(&out.stdout).to_string()
 }
 
+/// No camera work ahead of an attempt (issue 21, `docs/experiments.md`): in a recorded
+/// run, each cell's attempts, ordered by their records' time stamps, took one capture
+/// each, made after the record of the attempt before it (no capture ran across the next
+/// reset) and showing the scene its own reset dropped (the frame's scene seed is the
+/// attempt's). The stamps are each message's own, made in causal order on one clock, so
+/// the check does not hang on the order the recorder received them in. Returns how many
+/// attempts it checked.
+fn each_capture_follows_the_attempt_before(rec: &Path) -> usize {
+    use glint_recorder::topics::{Kind, classify};
+    use glint_shared::codec::decode;
+    use glint_shared::msg::{AttemptRecord, RgbdFrame};
+    let files = glint_experiments::cell::replay::mcap_files(&[rec.to_path_buf()]).expect("the recording's files");
+    let (mut frames, mut records) = (BTreeMap::<String, Vec<(u64, u64)>>::new(), BTreeMap::<String, Vec<_>>::new());
+    for f in files {
+        let (msgs, cut) = glint_recorder::read::read(&f).expect("a recording file");
+        assert!(cut.is_none(), "{}: {cut:?}", f.display());
+        for m in msgs {
+            let Some(t) = classify(&m.key) else { continue };
+            if t.kind == Kind::Frame {
+                let fr: RgbdFrame = decode(&m.data).expect("a frame");
+                frames.entry(t.cell.to_string()).or_default().push((fr.header.stamp_ns, fr.scene_seed));
+            } else if t.kind == Kind::Attempt {
+                let a: AttemptRecord = decode(&m.data).expect("an attempt record");
+                records.entry(t.cell.to_string()).or_default().push((a.header.stamp_ns, a.seed, a.trial, a.attempt));
+            }
+        }
+    }
+    let mut checked = 0;
+    for (cell, mut recs) in records {
+        recs.sort_unstable();
+        let caps = frames.remove(&cell).unwrap_or_default();
+        let mut after = 0;
+        for (stamp, seed, trial, attempt) in recs {
+            let mine: Vec<_> = caps.iter().filter(|(s, _)| *s > after && *s < stamp).collect();
+            assert_eq!(mine.len(), 1, "{cell}, trial {trial} attempt {attempt}: {} captures", mine.len());
+            assert_eq!(mine[0].1, seed, "{cell}, trial {trial} attempt {attempt}: the frame shows another scene");
+            after = stamp;
+            checked += 1;
+        }
+        let late = caps.iter().filter(|(s, _)| *s > after).count();
+        assert_eq!(late, 0, "{cell}: {late} captures after its last attempt's record");
+    }
+    assert!(frames.is_empty(), "captures of cells with no attempt: {:?}", frames.keys());
+    checked
+}
+
 /// A program: the variable `var`, else the first of `names` on the path.
 fn program(var: &str, names: &[&str]) -> Option<PathBuf> {
     if let Some(c) = std::env::var_os(var) {
@@ -99,6 +147,7 @@ fn the_page_shows_every_failure_pictured_alike_from_the_recording_and_from_the_s
         "the recorded clutter experiment",
     );
     let rows = Store::open_read(&db).expect("database").0.attempts().expect("rows");
+    assert_eq!(each_capture_follows_the_attempt_before(&rec), rows.len(), "every recorded attempt checked");
     let failed: Vec<String> =
         rows.iter().filter(|r| !r.success).map(|r| glint_experiments::figures::html::card_id("pictured", r)).collect();
     let held = rows.len() - failed.len();
