@@ -3,7 +3,7 @@
 //! report written twice, once with its pictures from the recording (which the database
 //! names) and once rendered again from the seeds (`--render-again`, on one thread): both pages must show the same pictures,
 //! byte for byte, and a card with both pictures for every failed attempt; and in the
-//! recording, one capture per attempt, after the attempt before it and of its own reset's
+//! recording, each attempt's captures after the attempt before it and of its own reset's
 //! scene (no camera work runs ahead across a reset, issue 21). Then, where
 //! Chromium and a Python 3 are installed (`GLINT_CHROMIUM`, `GLINT_PYTHON`, else
 //! `chromium` and `python3` on the path; CI installs Chromium), the page is opened in
@@ -70,12 +70,12 @@ fn report(db: &str, out: &Path, again: bool) -> String {
 }
 
 /// No camera work ahead of an attempt (issue 21, `docs/experiments.md`): in a recorded
-/// run, each cell's attempts, ordered by their records' time stamps, took one capture
-/// each, made after the record of the attempt before it (no capture ran across the next
-/// reset) and showing the scene its own reset dropped (the frame's scene seed is the
-/// attempt's). The stamps are each message's own, made in causal order on one clock, so
-/// the check does not hang on the order the recorder received them in. Returns how many
-/// attempts it checked.
+/// run, each cell's attempts, ordered by their records' time stamps, had their captures
+/// after the record of the attempt before it (none ran ahead across the next reset), and
+/// every capture between two records shows the scene the later attempt's reset dropped
+/// (the frame's scene seed is that attempt's). The stamps are each message's own, made in
+/// causal order on one clock, so the check does not hang on the order the recorder
+/// received them in. Returns how many attempts it checked.
 fn each_capture_follows_the_attempt_before(rec: &Path) -> usize {
     use glint_recorder::topics::{Kind, classify};
     use glint_shared::codec::decode;
@@ -102,9 +102,14 @@ fn each_capture_follows_the_attempt_before(rec: &Path) -> usize {
         let caps = frames.remove(&cell).unwrap_or_default();
         let mut after = 0;
         for (stamp, seed, trial, attempt) in recs {
+            // One capture, or more where a step timed out and the attempt ran again (from
+            // the same seed, so the same scene).
             let mine: Vec<_> = caps.iter().filter(|(s, _)| *s > after && *s < stamp).collect();
-            assert_eq!(mine.len(), 1, "{cell}, trial {trial} attempt {attempt}: {} captures", mine.len());
-            assert_eq!(mine[0].1, seed, "{cell}, trial {trial} attempt {attempt}: the frame shows another scene");
+            assert!(!mine.is_empty(), "{cell}, trial {trial} attempt {attempt}: no capture");
+            assert!(
+                mine.iter().all(|(_, scene)| *scene == seed),
+                "{cell}, trial {trial} attempt {attempt}: a capture of another scene before its record: {mine:?}"
+            );
             after = stamp;
             checked += 1;
         }
