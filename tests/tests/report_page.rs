@@ -82,18 +82,16 @@ fn each_capture_follows_the_attempt_before(rec: &Path) -> usize {
     use glint_shared::msg::{AttemptRecord, RgbdFrame};
     let files = glint_experiments::cell::replay::mcap_files(&[rec.to_path_buf()]).expect("the recording's files");
     let (mut frames, mut records) = (BTreeMap::<String, Vec<(u64, u64)>>::new(), BTreeMap::<String, Vec<_>>::new());
-    for f in files {
-        let (msgs, cut) = glint_recorder::read::read(&f).expect("a recording file");
-        assert!(cut.is_none(), "{}: {cut:?}", f.display());
-        for m in msgs {
-            let Some(t) = classify(&m.key) else { continue };
-            if t.kind == Kind::Frame {
-                let fr: RgbdFrame = decode(&m.data).expect("a frame");
-                frames.entry(t.cell.to_string()).or_default().push((fr.header.stamp_ns, fr.scene_seed));
-            } else if t.kind == Kind::Attempt {
-                let a: AttemptRecord = decode(&m.data).expect("an attempt record");
-                records.entry(t.cell.to_string()).or_default().push((a.header.stamp_ns, a.seed, a.trial, a.attempt));
-            }
+    // A recording cut short would lose records: the caller counts them against the rows.
+    for m in glint_experiments::cell::replay::messages(files) {
+        let m = m.expect("a recorded message");
+        let Some(t) = classify(&m.key) else { continue };
+        if t.kind == Kind::Frame {
+            let fr: RgbdFrame = decode(&m.data).expect("a frame");
+            frames.entry(t.cell.to_string()).or_default().push((fr.header.stamp_ns, fr.scene_seed));
+        } else if t.kind == Kind::Attempt {
+            let a: AttemptRecord = decode(&m.data).expect("an attempt record");
+            records.entry(t.cell.to_string()).or_default().push((a.header.stamp_ns, a.seed, a.trial, a.attempt));
         }
     }
     let mut checked = 0;
