@@ -30,7 +30,7 @@ fn main() -> anyhow::Result<()> {
     let setup_ms = t.elapsed().as_secs_f64() * 1e3;
     let bench = glint_shared::bench::clutter_10(&Sawyer::load()?);
     let all = bench.objects.len();
-    let (mut total, mut stages, mut sum, mut carried) = (Vec::new(), Vec::new(), 0u64, [0; 3]);
+    let (mut total, mut stages, mut sum, mut carried) = (Vec::new(), Vec::new(), 0u64, [0; 4]);
     for k in 0..frames {
         let mut scene = bench.clone();
         scene.objects = (0..objects.min(all)).map(|i| bench.objects[(k * shift + i) % all].clone()).collect();
@@ -44,6 +44,7 @@ fn main() -> anyhow::Result<()> {
         carried[0] += f.carried_nodes;
         carried[1] += f.carried_pixels;
         carried[2] += f.carried_light;
+        carried[3] += f.carried_hits;
         if k < 2 {
             let mut bytes = f.rgb.clone();
             bytes.extend(f.ir.iter().flat_map(|v| v.to_le_bytes()));
@@ -60,7 +61,7 @@ fn main() -> anyhow::Result<()> {
     println!(
         "{} objects, {frames} frames: median {:.1} ms (projector photons {:.1}, per-pixel pass {:.1}, \
          IR noise and matching {:.1}, colour side {:.1}); renderer set up in {setup_ms:.0} ms; \
-         carried {} grid nodes, {} pixels, {} pixels' light; checksum {sum:016x}",
+         carried {} grid nodes, {} pixels, {} pixels' light, {} hits; checksum {sum:016x}",
         objects.min(all),
         median(total),
         stage(0),
@@ -70,6 +71,7 @@ fn main() -> anyhow::Result<()> {
         carried[0],
         carried[1],
         carried[2],
+        carried[3],
     );
     Ok(())
 }

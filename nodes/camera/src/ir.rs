@@ -25,7 +25,7 @@ use crate::model::CameraModel;
 use crate::optics::{NUDGE, reflect, rough_reflect, schlick, specular_lobe, through_glass};
 use crate::pattern::DotPattern;
 use crate::photons::{Photon, PhotonMap};
-use crate::scene::{Hit, Optics, RenderScene};
+use crate::scene::{Hit, Optics, RenderScene, Surface};
 
 const FAR: f32 = 10.0;
 /// Optical interactions after which a path is dropped.
@@ -145,6 +145,8 @@ pub fn ir_albedo(visible: [f32; 3]) -> f32 {
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Fixed {
     pub at: [u32; 8],
+    /// The hit's distance along the camera ray.
+    pub t: f32,
     pub albedo: [f32; 3],
     pub ir_albedo: f32,
     pub shadowed: bool,
@@ -162,6 +164,24 @@ impl Fixed {
         let [a, b, c, d, e, f] =
             [h.point.x, h.point.y, h.point.z, h.normal.x, h.normal.y, h.normal.z].map(f32::to_bits);
         [a, b, c, d, e, f, part, h.surface.code() as u32]
+    }
+
+    /// The first hit this keeps, if it keeps one: the hit [`RenderScene::cast`] gave for
+    /// the pixel's ray, rebuilt from its key (the arm's part counted from the arm's first
+    /// item of `scene`).
+    pub fn hit(&self, scene: &RenderScene) -> Option<Hit> {
+        if self.at == [0; 8] {
+            return None;
+        }
+        let v = |i: usize| {
+            Vector::new(f32::from_bits(self.at[i]), f32::from_bits(self.at[i + 1]), f32::from_bits(self.at[i + 2]))
+        };
+        let (surface, item) = match self.at[7] {
+            0 => (Surface::Table, None),
+            1 => (Surface::Wall, None),
+            _ => (Surface::Robot, Some(scene.arm_item(self.at[6]))),
+        };
+        Some(Hit { t: self.t, point: v(0), normal: v(3), surface, item })
     }
 }
 
@@ -241,6 +261,7 @@ impl<'a> IrScene<'a> {
     pub fn fixed(&self, scene: &RenderScene, h: &Hit, at: [u32; 8], colour: [f32; 3]) -> Fixed {
         Fixed {
             at,
+            t: h.t,
             albedo: colour,
             ir_albedo: ir_albedo(scene.albedo(h)),
             shadowed: scene.blocked_by_fixed(h.point + h.normal * NUDGE, self.projector.pos),
@@ -429,11 +450,20 @@ fn trace_photons(scene: &RenderScene, proj: &Projector, optics: &IrOptics, seed:
 pub fn noisy(value: f32, gamma_shape: f64, gamma_scale: f64, add_mean: f64, add_sigma: f64, rng: &mut Rng) -> u16 {
     let g = gamma(gamma_shape, rng) * gamma_scale;
     let x = value as f64 * g + add_mean + add_sigma * rng.normal();
-    x.round().clamp(0.0, 1023.0) as u16
+    // x.round().clamp(0.0, 1023.0) as u16, without the library call (NaN gives 0).
+    crate::floors::round_u32_f64(x).min(1023) as u16
 }
 
-/// Gamma(shape >= 1, scale 1) by Marsaglia and Tsang.
+/// Gamma(shape >= 1, scale 1) by Marsaglia and Tsang, with their squeeze: a u below
+/// 1 - 0.0331 x^4 (a lower bound of the acceptance ratio, so such a u passes the test
+/// with the logs too) is taken without the two logs, as nine in ten are; the same draws and the
+/// same value (tested against the test alone).
 fn gamma(shape: f64, rng: &mut Rng) -> f64 {
+    gamma_by::<true>(shape, rng)
+}
+
+/// [`gamma`], with the squeeze or (for the test that it changes nothing) without.
+fn gamma_by<const SQUEEZED: bool>(shape: f64, rng: &mut Rng) -> f64 {
     let d = shape - 1.0 / 3.0;
     let c = 1.0 / (9.0 * d).sqrt();
     loop {
@@ -443,11 +473,15 @@ fn gamma(shape: f64, rng: &mut Rng) -> f64 {
             continue;
         }
         let u = rng.unit();
-        if u.ln() < 0.5 * x * x + d - d * v + d * v.ln() {
+        if (SQUEEZED && u < 1.0 - SQUEEZE * (x * x) * (x * x)) || u.ln() < 0.5 * x * x + d - d * v + d * v.ln() {
             return d * v;
         }
     }
 }
+
+/// Marsaglia and Tsang's squeeze constant (2000, "A simple method for generating gamma
+/// variables").
+const SQUEEZE: f64 = 0.0331;
 
 #[cfg(test)]
 mod tests {
@@ -459,6 +493,29 @@ mod tests {
         let o = IrOptics { power: 1.0, photon_sub: 2, photon_sigma_m: 5e-4, min_weight: 0.01, metal_rays: 4 };
         assert_eq!((0..MAX_BOUNCES).map(|b| o.rays_at(b)).collect::<Vec<_>>(), [4, 1, 1, 1, 1, 1]);
         assert_eq!(IrOptics { metal_rays: 0, ..o }.rays_at(0), 1);
+    }
+
+    /// The squeeze takes no draw another value than the test with the logs alone: the
+    /// same values, bit for bit, over a million draws at each of shapes from 1 (the
+    /// smallest `gamma` takes) to 100 and the speckle's 4.54; and it takes 91.6% of the
+    /// draws of a seed (1 - 0.0331 E[x^4] clipped at zero).
+    #[test]
+    fn the_gamma_squeeze_changes_no_draw() {
+        assert_eq!(SQUEEZE, 0.0331);
+        for (k, shape) in [1.0, 1.3, 2.0, 4.54, 10.0, 100.0].into_iter().enumerate() {
+            let (mut a, mut b) = (Rng::new(k as u64), Rng::new(k as u64));
+            for _ in 0..1_000_000 {
+                assert_eq!(gamma(shape, &mut a).to_bits(), gamma_by::<false>(shape, &mut b).to_bits(), "shape {shape}");
+            }
+        }
+        let mut rng = Rng::new(9);
+        let squeezed = (0..100_000)
+            .filter(|_| {
+                let x = rng.normal();
+                rng.unit() < 1.0 - SQUEEZE * x.powi(4)
+            })
+            .count();
+        assert_eq!(squeezed, 91_572);
     }
 
     #[test]

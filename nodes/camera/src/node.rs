@@ -61,6 +61,7 @@ pub async fn run(session: zenoh::Session, cfg: CellConfig) -> anyhow::Result<()>
             carried_nodes = render.carried_nodes,
             carried_pixels = render.carried_pixels,
             carried_light = render.carried_light,
+            carried_hits = render.carried_hits,
             published_ms = t0.elapsed().as_secs_f64() * 1e3,
             "captured"
         );

@@ -63,6 +63,9 @@ pub struct Render {
     /// Of those, the pixels that also took their light (ambient and direct, where no
     /// object could shade them: [`crate::shade::Shader::fixed_colour`]).
     pub carried_light: usize,
+    /// Of those, the pixels that took their first hit itself: their ray passes no
+    /// object's bounding sphere before the hit they kept ([`Fixed::hit`]).
+    pub carried_hits: usize,
 }
 
 /// What one frame leaves for the next: the grids' nodes ([`crate::shade::Carried`]) and
@@ -73,6 +76,8 @@ pub struct Render {
 #[derive(Debug, Default)]
 struct Carry {
     key: Vec<u32>,
+    /// The camera's rays ([`camera_key`]): the pixels' hits hold for the same rays only.
+    camera: Vec<u32>,
     table: Option<crate::table::TableSurface>,
     /// The lights' strengths, colours and places and the ambient light ([`shading`]).
     shading: Vec<u32>,
@@ -81,8 +86,22 @@ struct Carry {
 }
 
 /// One pixel's linear colour, IR radiance, true depth and mask code, and whether it took
-/// its first hit's terms and its light from the previous frame ([`Fixed`]).
-type Pixel = ([f32; 3], f32, f32, u16, [bool; 2]);
+/// its first hit's terms, its light and its first hit itself from the previous frame
+/// ([`Fixed`]).
+type Pixel = ([f32; 3], f32, f32, u16, [bool; 3]);
+
+/// The bits of everything the pixels' rays depend on ([`CameraModel::ray`]): the
+/// camera's pose and its focal lengths and principal point.
+fn camera_key(model: &CameraModel) -> Vec<u32> {
+    let (t, q, i) = (model.pose.translation.vector, model.pose.rotation, &model.intrinsics);
+    [t.x, t.y, t.z, q.i, q.j, q.k, q.w, i.fx, i.fy, i.cx, i.cy]
+        .iter()
+        .flat_map(|v| {
+            let b = v.to_bits();
+            [b as u32, (b >> 32) as u32]
+        })
+        .collect()
+}
 
 /// The bits of everything of the lights that the light at a point depends on.
 fn shading(lights: &Lights) -> Vec<u32> {
@@ -193,7 +212,8 @@ impl Renderer {
                 let mut c = self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
                 let same = c.key == *key;
                 let pixels = std::mem::take(&mut c.pixels);
-                let mut pixels = if same && c.table == Some(lights.table) && pixels.len() == w * h {
+                let rays = c.camera == camera_key(&self.model);
+                let mut pixels = if same && rays && c.table == Some(lights.table) && pixels.len() == w * h {
                     pixels
                 } else {
                     vec![Fixed::default(); w * h]
@@ -230,10 +250,11 @@ impl Renderer {
         let mut radiance = Vec::with_capacity(n);
         let mut truth = Vec::with_capacity(n);
         let mut mask = Vec::with_capacity(n);
-        let (mut carried_pixels, mut carried_light) = (0, 0);
+        let (mut carried_pixels, mut carried_light, mut carried_hits) = (0, 0, 0);
         for (c, e, t, m, kept) in rows.into_iter().flatten() {
             carried_pixels += usize::from(kept[0]);
             carried_light += usize::from(kept[1]);
+            carried_hits += usize::from(kept[2]);
             linear.push(c);
             radiance.push(e);
             truth.push(t);
@@ -243,8 +264,14 @@ impl Renderer {
         let carried_nodes = shader.as_ref().map_or(0, Shader::reused);
         if let (Some(s), Some(key)) = (&shader, key) {
             let grids = s.carry();
-            *self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner) =
-                Carry { key, table: Some(lights.table), shading: shading(&lights), grids, pixels };
+            *self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Carry {
+                key,
+                camera: camera_key(&self.model),
+                table: Some(lights.table),
+                shading: shading(&lights),
+                grids,
+                pixels,
+            };
         }
         let rgb = if colour {
             crate::rgb::expose(&self.camera, &linear, w, h, lights.white_balance, seed)
@@ -276,6 +303,7 @@ impl Renderer {
             carried_nodes,
             carried_pixels,
             carried_light,
+            carried_hits,
         })
     }
 
@@ -293,10 +321,18 @@ impl Renderer {
         let (o, d) = self.model.ray(u, v);
         let o = Vector::new(o.x as f32, o.y as f32, o.z as f32);
         let d = Vector::new(d.x as f32, d.y as f32, d.z as f32);
-        let hit = scene.cast(o, d, 10.0, None);
+        // The hit this pixel's ray last met on the cell's fixed parts or the arm (the same
+        // ray, the same arm) is its first hit again where no object may stand before it.
+        let mut kept = [false; 3];
+        let hit = match slot.as_deref().and_then(|f| f.hit(scene)) {
+            Some(h) if !scene.objects_on_ray(o, d, h.t) => {
+                kept[2] = true;
+                Some(h)
+            }
+            _ => scene.cast(o, d, 10.0, None),
+        };
         // A first hit on the cell's fixed parts or the arm: what the last frame kept for
         // the same hit, or kept now for the next.
-        let mut kept = [false; 2];
         let (colour, radiance) = match (slot, shader, &hit) {
             (Some(slot), Some(s), Some(h)) if h.item.is_none_or(|i| scene.is_fixed(i)) => {
                 let at = Fixed::key(scene, h);

@@ -159,7 +159,7 @@ pub fn expose(
             for k in 0..3 {
                 let v = demosaic_fast(&raw, w, h, x, y, k);
                 let g = (v * white_balance[k] * gain).clamp(0.0, 1.0);
-                row[3 * x + k] = lut[(g * 4095.0).round() as usize];
+                row[3 * x + k] = lut[crate::floors::round_u32(g * 4095.0) as usize];
             }
         }
     });

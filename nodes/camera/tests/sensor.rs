@@ -129,7 +129,8 @@ fn frames_are_byte_identical_whatever_the_thread_count() {
 /// principal point moved in place (the same arm and projector: every pixel's ray is
 /// another, so no pixel may take the hit it kept), are the frames a fresh renderer gives,
 /// bit for bit; the second and third took thousands of nodes and most pixels from the
-/// frame before, the moved arm's frame none.
+/// frame before, the moved arm's frame none; most of the pixels that took their terms took
+/// their first hit itself, uncast (their rays pass no object's sphere before it).
 #[test]
 fn what_a_frame_carries_changes_no_bit_of_the_next_frame() {
     let cfg = CellConfig::default();
@@ -169,7 +170,7 @@ fn what_a_frame_carries_changes_no_bit_of_the_next_frame() {
     };
     let mut shifted = cfg.clone();
     shifted.camera.cx_px += 3.0;
-    let (mut carried, mut pixels, mut light) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut carried, mut pixels, mut light, mut hits) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (k, (state, scenario, seed)) in frames.iter().enumerate() {
         let fresh = Renderer::new(if k + 1 < frames.len() { &cfg } else { &shifted }).expect("renderer");
         if k + 1 == frames.len() {
@@ -177,17 +178,21 @@ fn what_a_frame_carries_changes_no_bit_of_the_next_frame() {
         }
         let a = warm.render(state, scenario, *seed, None).expect("render");
         let cold = fresh.render(state, scenario, *seed, None).expect("render");
-        assert_eq!((cold.carried_nodes, cold.carried_pixels, cold.carried_light), (0, 0, 0));
+        assert_eq!((cold.carried_nodes, cold.carried_pixels, cold.carried_light, cold.carried_hits), (0, 0, 0, 0));
+        assert!(a.carried_hits <= a.carried_pixels, "a hit taken without its terms");
         assert!(bits(&a) == bits(&cold), "{scenario} frame of seed {seed} differs from a fresh renderer's");
         carried.push(a.carried_nodes);
         pixels.push(a.carried_pixels);
         light.push(a.carried_light);
+        hits.push(a.carried_hits);
     }
     // The bright scenario's panels are stronger: their light is not taken.
     assert!(light[0] == 0 && light[2] == 0 && light[3] == 0 && light[7] == 0, "light carried: {light:?}");
     assert!(light[1] > 50_000 && light[5] > 50_000 && light[6] > 50_000, "light carried: {light:?}");
     assert!(pixels[0] == 0 && pixels[3] == 0 && pixels[7] == 0, "pixels carried: {pixels:?}");
     assert!(pixels[1] > 100_000 && pixels[2] > 100_000, "pixels carried: {pixels:?}");
+    assert!(hits[0] == 0 && hits[3] == 0 && hits[7] == 0, "hits carried: {hits:?}");
+    assert!(hits[1] > 100_000 && hits[2] > 100_000 && hits[5] > 100_000, "hits carried: {hits:?}");
     assert_eq!(carried[0], 0, "the first frame has nothing to take");
     assert!(carried[1] > 5000 && carried[2] > 5000 && carried[5] > 5000, "nodes carried: {carried:?}");
     assert_eq!(carried[3], 0, "the moved arm's frame took nodes of the old pose: {carried:?}");

@@ -57,6 +57,19 @@ impl RenderScene {
         self.arm_part(i).is_some()
     }
 
+    /// Whether an object's bounding sphere meets the ray o + t d, t up to `max_t`, as
+    /// [`Self::cast`] tests it before casting the object: where none does, the ray's
+    /// first hit up to `max_t` is on the cell's fixed parts or the arm, the same for every
+    /// scene of the same arm.
+    pub fn objects_on_ray(&self, o: Vector, d: Vector, max_t: f32) -> bool {
+        self.object_lanes.any(o, d, max_t, |_| true)
+    }
+
+    /// The item of the arm's part `part` ([`Self::arm_part`]'s inverse).
+    pub fn arm_item(&self, part: u32) -> usize {
+        self.robot_from + part as usize
+    }
+
     /// Item `i`'s place among the arm's parts, if it is one.
     pub fn arm_part(&self, i: usize) -> Option<u32> {
         i.checked_sub(self.robot_from).map(|k| k as u32)
