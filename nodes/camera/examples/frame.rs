@@ -4,9 +4,10 @@
 //! bits (colour, IR, depth and the linear image): a change meant to keep the frame's bits
 //! must keep the checksum.
 //!
-//! `cargo run -p glint-camera --example frame -- [FRAMES] [OBJECTS] [SHIFT] [cold]`
+//! `cargo run -p glint-camera --example frame -- [FRAMES] [OBJECTS[@FIRST]] [SHIFT] [cold]`
 //! (defaults 5, 10, 0): frame k takes OBJECTS of the bench scene's objects from the
-//! (k SHIFT)-th on (wrapping), so SHIFT 1 gives each frame other objects under the same
+//! (FIRST + k SHIFT)-th on (wrapping; FIRST 0 unless given: the bench's objects are 4
+//! opaque, 3 glass and 3 metal, so `1@4` is one glass), so SHIFT 1 gives each frame other objects under the same
 //! arm, as the attempts of an experiment do; `cold` drops what each frame carries to the
 //! next (`Renderer::forget_carried`), measuring first frames.
 //! The work of one frame, free of the machine's noise: the instructions `valgrind
@@ -23,7 +24,11 @@ fn main() -> anyhow::Result<()> {
             .nth(i)
             .map_or(Ok(default), |s| s.parse().map_err(|e| anyhow::anyhow!("argument {i} ({s}): {e}")))
     };
-    let (frames, objects, shift) = (arg(1, 5)?.max(1), arg(2, 10)?, arg(3, 0)?);
+    let spec = std::env::args().nth(2).unwrap_or_else(|| "10".into());
+    let (objects, first) = spec.split_once('@').unwrap_or((&spec, "0"));
+    let number = |s: &str| s.parse::<usize>().map_err(|e| anyhow::anyhow!("objects {spec}: {e}"));
+    let (objects, first) = (number(objects)?, number(first)?);
+    let (frames, shift) = (arg(1, 5)?.max(1), arg(3, 0)?);
     let cold = std::env::args().nth(4).is_some_and(|a| a == "cold");
     let t = std::time::Instant::now();
     let renderer = Renderer::new(&CellConfig::default())?;
@@ -33,7 +38,7 @@ fn main() -> anyhow::Result<()> {
     let (mut total, mut stages, mut sum, mut carried) = (Vec::new(), Vec::new(), 0u64, [0; 4]);
     for k in 0..frames {
         let mut scene = bench.clone();
-        scene.objects = (0..objects.min(all)).map(|i| bench.objects[(k * shift + i) % all].clone()).collect();
+        scene.objects = (0..objects.min(all)).map(|i| bench.objects[(first + k * shift + i) % all].clone()).collect();
         if cold {
             renderer.forget_carried();
         }

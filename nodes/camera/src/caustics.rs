@@ -201,6 +201,10 @@ impl Caustics {
 
     /// Irradiance at p (normal n) from the light bent by glass and metal, lux.
     pub fn irradiance(&self, p: Vector, n: Vector) -> [f32; 3] {
+        // No photon at all (no glass or metal in the light): the sums below are +0.
+        if self.count == 0 {
+            return [0.0; 3];
+        }
         let mut e = [0.0f32; 3];
         if p.z.abs() < ON_TABLE_M && n.z > 0.5 {
             let (a, b) = (self.soft_table.at(p.x, p.y), self.sharp_table.at(p.x, p.y));

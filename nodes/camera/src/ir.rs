@@ -149,7 +149,9 @@ pub struct Fixed {
     pub t: f32,
     pub albedo: [f32; 3],
     pub ir_albedo: f32,
-    pub shadowed: bool,
+    /// The projector's direct irradiance there where the cell's fixed parts and the arm
+    /// do not shade it from the projector (0 where they do, or where it faces away).
+    pub direct: f32,
     /// The ambient and direct colour light there, where nothing but the cell's fixed
     /// parts and the arm could shade it ([`crate::shade::Shader::fixed_colour`]).
     pub light: Option<crate::shade::Lit>,
@@ -201,21 +203,23 @@ impl<'a> IrScene<'a> {
         Self { photons: PhotonMap::build(photons, optics.photon_sigma_m), projector, optics }
     }
 
-    /// Irradiance reaching a diffuse point from the projector, direct and bent;
-    /// `fixed_shadow`: whether the cell's fixed parts or the arm shade it from the
-    /// projector, where that is known ([`Fixed`]).
-    fn irradiance(&self, scene: &RenderScene, p: Vector, n: Vector, fixed_shadow: Option<bool>) -> f32 {
+    /// Irradiance reaching a diffuse point from the projector, direct and bent.
+    fn irradiance(&self, scene: &RenderScene, p: Vector, n: Vector) -> f32 {
+        let direct = self.direct(p, n, |o, q| scene.blocked(o, q));
+        direct + self.photons.irradiance(p, n)
+    }
+
+    /// The projector's direct irradiance at p (normal n) unless `shaded` (from p nudged
+    /// off the surface to the projector).
+    fn direct(&self, p: Vector, n: Vector, shaded: impl Fn(Vector, Vector) -> bool) -> f32 {
         let to = self.projector.pos - p;
         let r2 = to.length_squared();
         let cos = n.dot(to) / r2.sqrt();
-        let o = p + n * NUDGE;
-        let shadowed = |q: Vector| match fixed_shadow {
-            Some(f) => f || scene.blocked_by_objects(o, q),
-            None => scene.blocked(o, q),
-        };
-        let direct =
-            if cos > 0.0 && !shadowed(self.projector.pos) { self.projector.pattern_at(p) * cos / r2 } else { 0.0 };
-        direct + self.photons.irradiance(p, n)
+        if cos > 0.0 && !shaded(p + n * NUDGE, self.projector.pos) {
+            self.projector.pattern_at(p) * cos / r2
+        } else {
+            0.0
+        }
     }
 
     /// The projector's light sent straight to the viewer by a specular surface.
@@ -249,9 +253,13 @@ impl<'a> IrScene<'a> {
         }
     }
 
+    /// [`Self::irradiance`] with the projector's direct light that the cell's fixed parts
+    /// and the arm let through kept ([`Fixed::direct`]): only the objects are tested.
     fn lit_fixed(&self, scene: &RenderScene, h: &Hit, f: &Fixed) -> f32 {
-        self.optics.power
-            * (f.ir_albedo / std::f32::consts::PI * self.irradiance(scene, h.point, h.normal, Some(f.shadowed)))
+        let (p, n) = (h.point, h.normal);
+        let direct =
+            if f.direct > 0.0 && !scene.blocked_by_objects(p + n * NUDGE, self.projector.pos) { f.direct } else { 0.0 };
+        self.optics.power * (f.ir_albedo / std::f32::consts::PI * (direct + self.photons.irradiance(p, n)))
     }
 
     /// What a first hit on the cell's fixed parts or the arm (a diffuse surface) keeps
@@ -264,7 +272,7 @@ impl<'a> IrScene<'a> {
             t: h.t,
             albedo: colour,
             ir_albedo: ir_albedo(scene.albedo(h)),
-            shadowed: scene.blocked_by_fixed(h.point + h.normal * NUDGE, self.projector.pos),
+            direct: self.direct(h.point, h.normal, |o, q| scene.blocked_by_fixed(o, q)),
             light: None,
         }
     }
@@ -319,7 +327,7 @@ impl<'a> IrScene<'a> {
             }
             _ => {
                 let rho = ir_albedo(scene.albedo(h));
-                rho / std::f32::consts::PI * self.irradiance(scene, h.point, n, None)
+                rho / std::f32::consts::PI * self.irradiance(scene, h.point, n)
             }
         }
     }

@@ -134,7 +134,7 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
     let ((si, sii), (ci, cii)) = rayon::join(|| box_stats(ir, w, h, k), || box_stats(ir, w, h, p.centre));
     let (ru0, rw) = (reference.u0, reference.width);
     let (refimg, nmu_r, inv_r) = (&reference.img, &reference.n_mean, &reference.inv_sd);
-    let istat: Vec<(f32, f32)> = si.iter().zip(&sii).map(|(a, b)| mean_sd(*a, *b, n)).collect();
+    let istat: Vec<(f32, f32)> = si.par_iter().zip(&sii).map(|(a, b)| mean_sd(*a, *b, n)).collect();
     let nd = (p.d_max - p.d_min + 1) as usize;
     let (mu_i, inv_i) = split(&istat, n);
     const BAND: usize = 40;

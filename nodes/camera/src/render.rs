@@ -41,7 +41,7 @@ pub struct Render {
     /// Wall-clock seconds of the stages: projector photons, the per-pixel pass (colour
     /// and IR together, they share their camera rays), IR noise and matching, and the
     /// colour side alone (the lights' photons, shading and the colour camera; part of the
-    /// first two).
+    /// first two, and the colour camera runs beside the third).
     pub timings: [f64; 4],
     /// Noise-free depth of the first surface along each ray (m, 0 = nothing).
     pub truth_depth: Vec<f32>,
@@ -232,11 +232,14 @@ impl Renderer {
             Shader::new(&scene, &lights, self.lighting.ceiling_height_m as f32, camera, carried)
         });
         let t1 = std::time::Instant::now();
+        // The optical frame from the world (for the true depths), once a frame.
+        let optical = self.model.pose.inverse();
         let row = |y: usize, mut slots: Option<&mut [Fixed]>| -> Vec<Pixel> {
             (0..w)
                 .map(|x| {
                     let slot = slots.as_deref_mut().map(|s| &mut s[x]);
-                    self.pixel(&scene, &ir_scene, shader.as_ref(), x as f64, y as f64, slot, (seed, y * w + x))
+                    let at = (x as f64, y as f64, &optical);
+                    self.pixel(&scene, &ir_scene, shader.as_ref(), at, slot, (seed, y * w + x))
                 })
                 .collect()
         };
@@ -273,18 +276,32 @@ impl Renderer {
                 pixels,
             };
         }
-        let rgb = if colour {
-            crate::rgb::expose(&self.camera, &linear, w, h, lights.white_balance, seed)
-        } else {
-            vec![0; 3 * n]
-        };
-        let colour_s = (t1 - tc).as_secs_f64() + te.elapsed().as_secs_f64();
-        let t2 = std::time::Instant::now();
-        let ir = self.ir_noise(&radiance, seed);
-        let irf: Vec<f32> = ir.iter().map(|v| *v as f32).collect();
-        let matched = match_ir(&irf, w, h, &self.sensor.reference, &self.sensor.match_params());
-        let depth = matched.disparity.iter().map(|d| self.sensor.depth(&self.model, *d)).collect();
-        let timings = [(tc - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), t2.elapsed().as_secs_f64(), colour_s];
+        let tp = std::time::Instant::now();
+        // The colour camera's exposure beside the IR side's noise and matching (each
+        // parallel within; the matcher's serial steps then leave no core idle).
+        let since = |t: std::time::Instant| t.elapsed().as_secs_f64();
+        let ((rgb, expose_s), (ir, matched, depth, ir_s)) = rayon::join(
+            || {
+                let t = std::time::Instant::now();
+                let rgb = if colour {
+                    crate::rgb::expose(&self.camera, &linear, w, h, lights.white_balance, seed)
+                } else {
+                    vec![0; 3 * n]
+                };
+                (rgb, since(t))
+            },
+            || {
+                let t = std::time::Instant::now();
+                let ir = self.ir_noise(&radiance, seed);
+                let irf: Vec<f32> = ir.par_iter().map(|v| *v as f32).collect();
+                let matched = match_ir(&irf, w, h, &self.sensor.reference, &self.sensor.match_params());
+                let depth: Vec<f32> =
+                    matched.disparity.par_iter().map(|d| self.sensor.depth(&self.model, *d)).collect();
+                (ir, matched, depth, since(t))
+            },
+        );
+        let colour_s = (t1 - tc).as_secs_f64() + (tp - te).as_secs_f64() + expose_s;
+        let timings = [(tc - t0).as_secs_f64(), (tp - t1).as_secs_f64(), ir_s, colour_s];
         Ok(Render {
             width: w as u32,
             height: h as u32,
@@ -307,14 +324,12 @@ impl Renderer {
         })
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn pixel(
         &self,
         scene: &RenderScene,
         ir: &IrScene,
         shader: Option<&Shader>,
-        u: f64,
-        v: f64,
+        (u, v, optical): (f64, f64, &nalgebra::Isometry3<f64>),
         slot: Option<&mut Fixed>,
         (seed, index): (u64, usize),
     ) -> Pixel {
@@ -357,7 +372,8 @@ impl Renderer {
         let (truth, code) = match &hit {
             Some(h) => {
                 let p = nalgebra::Point3::new(h.point.x as f64, h.point.y as f64, h.point.z as f64);
-                (self.model.depth_of(&p) as f32, h.surface.code())
+                // CameraModel::depth_of, with the frame's inverse pose.
+                ((optical * p).z as f32, h.surface.code())
             }
             None => (0.0, 0),
         };

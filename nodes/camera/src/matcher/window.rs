@@ -68,7 +68,10 @@ pub(super) fn mean_sd(s: f32, ss: f32, n: f32) -> (f32, f32) {
 /// Per window: its mean and 1 / (sqrt(n) sigma) (0, 0 where it has no contrast or leaves
 /// the image), so that NCC = (sum - n mu_I mu_R) inv_I inv_R costs two multiplications.
 pub(super) fn split(st: &[(f32, f32)], n: f32) -> (Vec<f32>, Vec<f32>) {
-    st.iter().map(|(m, sd)| if m.is_nan() || *sd <= 1e-6 { (0.0, 0.0) } else { (*m, 1.0 / (n.sqrt() * sd)) }).unzip()
+    use rayon::prelude::*;
+    st.par_iter()
+        .map(|(m, sd)| if m.is_nan() || *sd <= 1e-6 { (0.0, 0.0) } else { (*m, 1.0 / (n.sqrt() * sd)) })
+        .unzip()
 }
 
 #[cfg(test)]

@@ -22,6 +22,9 @@ pub struct Lit {
     e: [f32; 3],
     grid: u16,
     tile: u32,
+    /// The lights in front of the point (bit k: light k), by the test `still_lit` would
+    /// make: their places are the same whenever the light is taken.
+    facing: u32,
 }
 
 /// The panels' visibility from the plane grids' nodes that nothing but the cell's fixed
@@ -101,9 +104,13 @@ impl Shader<'_> {
             Some(lit) => lit.e,
             None => {
                 let (e, fixed, plane) = self.lit(p, n, 0, h.item);
-                *light = fixed.then(|| match plane {
-                    Some(g) => Lit { e, grid: g.id, tile: g.tile(g.cell(p).0) as u32 },
-                    None => Lit { e, grid: u16::MAX, tile: 0 },
+                *light = (fixed && self.lights.points.len() <= 32).then(|| {
+                    let facing = self.lights.points.iter().enumerate().fold(0u32, |m, (k, l)| {
+                        let to = l.position - p;
+                        m | u32::from(n.dot(to) / to.length_squared().sqrt() > 0.0) << k
+                    });
+                    let (grid, tile) = plane.map_or((u16::MAX, 0), |g| (g.id, g.tile(g.cell(p).0) as u32));
+                    Lit { e, grid, tile, facing }
                 });
                 e
             }
@@ -112,16 +119,15 @@ impl Shader<'_> {
     }
 
     /// Whether nothing but the cell's fixed parts and the arm can shade p (normal n) from
-    /// any light in front of it this frame, as when `lit` was measured: on a plane grid
-    /// its tile is clear of objects for each panel ([`Self::tile_clear`]); elsewhere, and
-    /// for a point light, no object's bounding sphere meets its cone to the light (the
-    /// cone its blockers come from) or its segment to it.
+    /// any light in front of it this frame (`lit.facing`), as when `lit` was measured: on
+    /// a plane grid its tile is clear of objects for each panel ([`Self::tile_clear`]);
+    /// elsewhere, and for a point light, no object's bounding sphere meets its cone to the
+    /// light (the cone its blockers come from) or its segment to it.
     fn still_lit(&self, p: Vector, n: Vector, lit: &Lit) -> bool {
         let origin = p + n * NUDGE;
         let grid = self.shadows.get(lit.grid as usize);
         self.lights.points.iter().enumerate().all(|(k, l)| {
-            let to = l.position - p;
-            if n.dot(to) / to.length_squared().sqrt() <= 0.0 {
+            if lit.facing & (1 << k) == 0 {
                 return true;
             }
             match grid {
