@@ -234,35 +234,37 @@ impl Renderer {
         let t1 = std::time::Instant::now();
         // The optical frame from the world (for the true depths), once a frame.
         let optical = self.model.pose.inverse();
-        let row = |y: usize, mut slots: Option<&mut [Fixed]>| -> Vec<Pixel> {
-            (0..w)
-                .map(|x| {
-                    let slot = slots.as_deref_mut().map(|s| &mut s[x]);
-                    let at = (x as f64, y as f64, &optical);
-                    self.pixel(&scene, &ir_scene, shader.as_ref(), at, slot, (seed, y * w + x))
-                })
-                .collect()
-        };
-        let rows: Vec<Vec<Pixel>> = if colour {
-            pixels.par_chunks_mut(w).enumerate().map(|(y, slots)| row(y, Some(slots))).collect()
-        } else {
-            (0..h).into_par_iter().map(|y| row(y, None)).collect()
-        };
         let n = w * h;
-        let mut linear = Vec::with_capacity(n);
-        let mut radiance = Vec::with_capacity(n);
-        let mut truth = Vec::with_capacity(n);
-        let mut mask = Vec::with_capacity(n);
-        let (mut carried_pixels, mut carried_light, mut carried_hits) = (0, 0, 0);
-        for (c, e, t, m, kept) in rows.into_iter().flatten() {
-            carried_pixels += usize::from(kept[0]);
-            carried_light += usize::from(kept[1]);
-            carried_hits += usize::from(kept[2]);
-            linear.push(c);
-            radiance.push(e);
-            truth.push(t);
-            mask.push(m);
-        }
+        let (mut linear, mut radiance) = (vec![[0.0f32; 3]; n], vec![0.0f32; n]);
+        let (mut truth, mut mask) = (vec![0.0f32; n], vec![0u16; n]);
+        // Each row writes its pixels in place and counts what they took from the last
+        // frame (its first hit's terms, its light, its hit itself).
+        type Out<'a> = (((&'a mut [[f32; 3]], &'a mut [f32]), &'a mut [f32]), &'a mut [u16]);
+        let row = |y: usize, mut slots: Option<&mut [Fixed]>, (((lin, rad), tru), msk): Out| -> [usize; 3] {
+            let mut taken = [0; 3];
+            for x in 0..w {
+                let slot = slots.as_deref_mut().map(|s| &mut s[x]);
+                let at = (x as f64, y as f64, &optical);
+                let (c, e, t, m, kept) = self.pixel(&scene, &ir_scene, shader.as_ref(), at, slot, (seed, y * w + x));
+                (lin[x], rad[x], tru[x], msk[x]) = (c, e, t, m);
+                for (n, k) in taken.iter_mut().zip(kept) {
+                    *n += usize::from(k);
+                }
+            }
+            taken
+        };
+        let outs = linear
+            .par_chunks_mut(w)
+            .zip(radiance.par_chunks_mut(w))
+            .zip(truth.par_chunks_mut(w))
+            .zip(mask.par_chunks_mut(w));
+        let taken: Vec<[usize; 3]> = if colour {
+            outs.zip(pixels.par_chunks_mut(w)).enumerate().map(|(y, (out, slots))| row(y, Some(slots), out)).collect()
+        } else {
+            outs.enumerate().map(|(y, out)| row(y, None, out)).collect()
+        };
+        let [carried_pixels, carried_light, carried_hits] =
+            taken.iter().fold([0; 3], |a, t| [a[0] + t[0], a[1] + t[1], a[2] + t[2]]);
         let te = std::time::Instant::now();
         let carried_nodes = shader.as_ref().map_or(0, Shader::reused);
         if let (Some(s), Some(key)) = (&shader, key) {
