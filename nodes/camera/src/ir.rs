@@ -178,11 +178,8 @@ impl Fixed {
         let v = |i: usize| {
             Vector::new(f32::from_bits(self.at[i]), f32::from_bits(self.at[i + 1]), f32::from_bits(self.at[i + 2]))
         };
-        let (surface, item) = match self.at[7] {
-            0 => (Surface::Table, None),
-            1 => (Surface::Wall, None),
-            _ => (Surface::Robot, Some(scene.arm_item(self.at[6]))),
-        };
+        let surface = Surface::fixed_of_code(self.at[7] as u16)?;
+        let item = (surface == Surface::Robot).then(|| scene.arm_item(self.at[6]));
         Some(Hit { t: self.t, point: v(0), normal: v(3), surface, item })
     }
 }

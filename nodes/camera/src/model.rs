@@ -56,11 +56,6 @@ impl CameraModel {
         (Point3::from(self.pose.translation.vector), self.pose.rotation * d)
     }
 
-    /// Depth along the optical axis of a world point.
-    pub fn depth_of(&self, p: &Point3<f64>) -> f64 {
-        (self.pose.inverse() * p).z
-    }
-
     /// Pixel coordinates and depth of a world point, if in front of the camera.
     pub fn project(&self, p: &Point3<f64>) -> Option<(f64, f64, f64)> {
         let c = self.pose.inverse() * p;

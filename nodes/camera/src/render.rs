@@ -207,12 +207,13 @@ impl Renderer {
             key
         });
         let (w, h) = (self.model.intrinsics.width as usize, self.model.intrinsics.height as usize);
+        let camera = camera_key(&self.model);
         let (carried, mut pixels) = match &key {
             Some(key) => {
                 let mut c = self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
                 let same = c.key == *key;
                 let pixels = std::mem::take(&mut c.pixels);
-                let rays = c.camera == camera_key(&self.model);
+                let rays = c.camera == camera;
                 let mut pixels = if same && rays && c.table == Some(lights.table) && pixels.len() == w * h {
                     pixels
                 } else {
@@ -269,14 +270,8 @@ impl Renderer {
         let carried_nodes = shader.as_ref().map_or(0, Shader::reused);
         if let (Some(s), Some(key)) = (&shader, key) {
             let grids = s.carry();
-            *self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Carry {
-                key,
-                camera: camera_key(&self.model),
-                table: Some(lights.table),
-                shading: shading(&lights),
-                grids,
-                pixels,
-            };
+            *self.carry.lock().unwrap_or_else(std::sync::PoisonError::into_inner) =
+                Carry { key, camera, table: Some(lights.table), shading: shading(&lights), grids, pixels };
         }
         let tp = std::time::Instant::now();
         // The colour camera's exposure beside the IR side's noise and matching (each
@@ -374,7 +369,7 @@ impl Renderer {
         let (truth, code) = match &hit {
             Some(h) => {
                 let p = nalgebra::Point3::new(h.point.x as f64, h.point.y as f64, h.point.z as f64);
-                // CameraModel::depth_of, with the frame's inverse pose.
+                // The depth along the optical axis.
                 ((optical * p).z as f32, h.surface.code())
             }
             None => (0.0, 0),

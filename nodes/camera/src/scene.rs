@@ -58,6 +58,17 @@ impl Surface {
             Surface::Object(i) => 10 + i as u16,
         }
     }
+
+    /// The surface of a code of the cell's fixed parts or the arm ([`Self::code`] 0, 1
+    /// or 2; None for an object's).
+    pub fn fixed_of_code(code: u16) -> Option<Surface> {
+        match code {
+            0 => Some(Surface::Table),
+            1 => Some(Surface::Wall),
+            2 => Some(Surface::Robot),
+            _ => None,
+        }
+    }
 }
 
 /// What a ray is cast against.

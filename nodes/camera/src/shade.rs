@@ -165,6 +165,18 @@ impl PlaneShadow {
     }
 }
 
+/// The light at a point ([`Shader::lit`]): ambient and every light with its shadow (no
+/// caustics), whether no object stood among any light's blockers (then the same light falls
+/// there in any frame of the same lights and arm pose where that holds), the plane grid its
+/// panels' visibility was read from, and the lights it faces (bit k: light k, for the
+/// first 32).
+struct Light<'a> {
+    e: [f32; 3],
+    fixed: bool,
+    plane: Option<&'a PlaneShadow>,
+    facing: u32,
+}
+
 /// The colour side of one render.
 #[derive(Debug)]
 pub struct Shader<'a> {
@@ -343,16 +355,13 @@ impl<'a> Shader<'a> {
     /// one (their image is bent and blurred anyway; a glass pixel reaches ten or more).
     /// `own`: the item p lies on (None: the table or a wall).
     fn irradiance_at(&self, p: Vector, n: Vector, depth: u32, own: Option<usize>) -> [f32; 3] {
-        let (e, _, _) = self.lit(p, n, depth, own);
         let c = self.caustics.irradiance(p, n);
-        add(e, c, 1.0)
+        add(self.lit(p, n, depth, own).e, c, 1.0)
     }
 
-    /// [`Self::irradiance_at`] less the caustics: ambient and every light with its
-    /// shadow, and whether no object stood among any light's blockers (then the same
-    /// light falls there in any frame of the same lights and arm pose where that holds).
-    fn lit(&self, p: Vector, n: Vector, depth: u32, own: Option<usize>) -> ([f32; 3], bool, Option<&PlaneShadow>) {
-        let mut fixed = true;
+    /// [`Self::irradiance_at`] less the caustics ([`Light`]).
+    fn lit(&self, p: Vector, n: Vector, depth: u32, own: Option<usize>) -> Light<'_> {
+        let (mut fixed, mut facing) = (true, 0u32);
         let amb = self.lights.ambient_lux * (0.75 + 0.25 * n.z.max(-1.0));
         let mut e = self.lights.ambient_rgb.map(|c| c * amb);
         let origin = p + n * NUDGE;
@@ -363,6 +372,9 @@ impl<'a> Shader<'a> {
             let cos = n.dot(to) / d2.sqrt();
             if cos <= 0.0 {
                 continue;
+            }
+            if k < 32 {
+                facing |= 1 << k;
             }
             let direct = l.intensity * cos / d2;
             let seen = if l.size == 0.0 {
@@ -380,7 +392,7 @@ impl<'a> Shader<'a> {
             };
             e = add(e, l.rgb, direct * seen);
         }
-        (e, fixed, plane)
+        Light { e, fixed, plane, facing }
     }
 
     /// The share of a panel's light that reaches `origin`, each grid point weighted by

@@ -6,7 +6,7 @@
 
 use parry3d::math::Vector;
 
-use super::{PlaneShadow, Shader, add, mul};
+use super::{Light, PlaneShadow, Shader, add, mul};
 use crate::optics::NUDGE;
 use crate::scene::Hit;
 
@@ -22,8 +22,8 @@ pub struct Lit {
     e: [f32; 3],
     grid: u16,
     tile: u32,
-    /// The lights in front of the point (bit k: light k), by the test `still_lit` would
-    /// make: their places are the same whenever the light is taken.
+    /// The lights in front of the point ([`super::Light::facing`]): their places are the
+    /// same whenever the light is taken.
     facing: u32,
 }
 
@@ -103,12 +103,8 @@ impl Shader<'_> {
         let e = match kept {
             Some(lit) => lit.e,
             None => {
-                let (e, fixed, plane) = self.lit(p, n, 0, h.item);
+                let Light { e, fixed, plane, facing } = self.lit(p, n, 0, h.item);
                 *light = (fixed && self.lights.points.len() <= 32).then(|| {
-                    let facing = self.lights.points.iter().enumerate().fold(0u32, |m, (k, l)| {
-                        let to = l.position - p;
-                        m | u32::from(n.dot(to) / to.length_squared().sqrt() > 0.0) << k
-                    });
                     let (grid, tile) = plane.map_or((u16::MAX, 0), |g| (g.id, g.tile(g.cell(p).0) as u32));
                     Lit { e, grid, tile, facing }
                 });
