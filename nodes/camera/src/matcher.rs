@@ -149,10 +149,9 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
             let ne = (e1 - e0) as usize;
             let ra = e0 - r;
             // The window sums of I(x) R(x - d) at one score row: down the window's rows
-            // (`vsum`, slid one row at a time), then along the row (`hbox`: k shifted
-            // adds), so every inner loop runs on SIMD lanes.
+            // (`vsum`, slid one row at a time), then along the row ([`window_scores`]),
+            // so every inner loop runs on SIMD lanes.
             let mut vsum = vec![0f32; w];
-            let mut hbox = vec![0f32; w];
             // The scores at d, d - 1 and d - 2 in turn (index d mod 3), and with
             // shiftable windows the rows the peak search takes from them likewise: the
             // search reads the last two where they were written.
@@ -199,22 +198,16 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
                     if beyond || yy < r || yy >= h as i32 - r {
                         out.fill(f32::NEG_INFINITY);
                     } else {
-                        // hbox[i]: the window centred on column i + r.
-                        hbox[..inner].copy_from_slice(&vsum[..inner]);
-                        for j in 1..k {
-                            for (o, v) in hbox[..inner].iter_mut().zip(&vsum[j..j + inner]) {
-                                *o += v;
-                            }
-                        }
                         let y = yy as usize;
                         let (mi, ii) = (&mu_i[y * w..(y + 1) * w], &inv_i[y * w..(y + 1) * w]);
                         let (nm, ir_) =
                             (&nmu_r[y * rw + off..y * rw + off + w], &inv_r[y * rw + off..y * rw + off + w]);
-                        let terms =
-                            hbox[..inner].iter().zip(&nm[xa..xb]).zip(&mi[xa..xb]).zip(&ii[xa..xb]).zip(&ir_[xa..xb]);
-                        for (o, ((((c, m), a), fi), fr)) in out[xa..xb].iter_mut().zip(terms) {
-                            *o = (c - m * a) * fi * fr;
-                        }
+                        window_scores(
+                            &vsum[..inner + k - 1],
+                            k,
+                            [&nm[xa..xb], &mi[xa..xb], &ii[xa..xb], &ir_[xa..xb]],
+                            &mut out[xa..xb],
+                        );
                     }
                     // Slide the window down a row: row ra + e leaves, ra + e + k enters.
                     if !beyond && e + 1 < ne {
@@ -345,9 +338,64 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
     Matched { disparity, score, verdict }
 }
 
+/// One row's scores at one disparity: out[i] = (c - nmu_R mu_I) inv_I inv_R with c the
+/// window sum vsum[i] + vsum[i + 1] + ... + vsum[i + k - 1], added in that order (as k
+/// shifted passes over the row add them), eight outputs at a time on SIMD lanes kept in
+/// registers through the k adds and the factors, the rest one by one in the same order:
+/// the same bits. `terms`: nmu_R, mu_I, inv_I and inv_R of the outputs' columns.
+fn window_scores(vsum: &[f32], k: usize, terms: [&[f32]; 4], out: &mut [f32]) {
+    use wide::f32x8;
+    let n = out.len();
+    let [nm, mi, ii, ir] = terms;
+    assert!(vsum.len() + 1 >= n + k && [nm, mi, ii, ir].iter().all(|t| t.len() == n), "rows of one length");
+    let load = |s: &[f32], i: usize| f32x8::from(&s[i..i + 8]);
+    let lanes = n - n % 8;
+    for i in (0..lanes).step_by(8) {
+        let mut c = load(vsum, i);
+        for j in 1..k {
+            c += load(vsum, i + j);
+        }
+        let v = (c - load(nm, i) * load(mi, i)) * load(ii, i) * load(ir, i);
+        out[i..i + 8].copy_from_slice(&v.to_array());
+    }
+    for i in lanes..n {
+        let mut c = vsum[i];
+        for v in &vsum[i + 1..i + k] {
+            c += v;
+        }
+        out[i] = (c - nm[i] * mi[i]) * ii[i] * ir[i];
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The fused window scores are the k shifted passes' bit for bit (the passes as they
+    /// were first written), on random rows of every length modulo the lanes and windows
+    /// of 1 to 11.
+    #[test]
+    fn the_fused_window_scores_are_the_shifted_passes_bit_for_bit() {
+        let mut r = glint_shared::rng::Rng::new(5);
+        let mut u = |a: f64, b: f64| r.uniform(a, b) as f32;
+        for k in [1usize, 3, 5, 9, 11] {
+            for n in [1usize, 7, 8, 9, 16, 17, 631] {
+                let vsum: Vec<f32> = (0..n + k - 1).map(|_| u(-4e5, 4e5)).collect();
+                let t: Vec<Vec<f32>> = (0..4).map(|_| (0..n).map(|_| u(-300.0, 300.0)).collect()).collect();
+                let mut hbox = vsum[..n].to_vec();
+                for j in 1..k {
+                    for (o, v) in hbox.iter_mut().zip(&vsum[j..j + n]) {
+                        *o += v;
+                    }
+                }
+                let want: Vec<u32> =
+                    (0..n).map(|i| ((hbox[i] - t[0][i] * t[1][i]) * t[2][i] * t[3][i]).to_bits()).collect();
+                let mut out = vec![0f32; n];
+                window_scores(&vsum, k, [&t[0], &t[1], &t[2], &t[3]], &mut out);
+                assert_eq!(out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), want, "window {k}, {n} outputs");
+            }
+        }
+    }
 
     fn params() -> MatchParams {
         MatchParams {
