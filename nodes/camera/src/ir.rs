@@ -454,7 +454,7 @@ fn trace_photons(scene: &RenderScene, proj: &Projector, optics: &IrOptics, seed:
 /// Gamma(shape, scale), additive Gaussian read noise, 10-bit quantisation and clipping.
 pub fn noisy(value: f32, gamma_shape: f64, gamma_scale: f64, add_mean: f64, add_sigma: f64, rng: &mut Rng) -> u16 {
     let g = gamma(gamma_shape, rng) * gamma_scale;
-    let x = value as f64 * g + add_mean + add_sigma * rng.normal();
+    let x = value as f64 * g + add_mean + add_sigma * rng.gaussian();
     // x.round().clamp(0.0, 1023.0) as u16, without the library call (NaN gives 0).
     crate::floors::round_u32_f64(x).min(1023) as u16
 }
@@ -472,7 +472,7 @@ fn gamma_by<const SQUEEZED: bool>(shape: f64, rng: &mut Rng) -> f64 {
     let d = shape - 1.0 / 3.0;
     let c = 1.0 / (9.0 * d).sqrt();
     loop {
-        let x = rng.normal();
+        let x = rng.gaussian();
         let v = (1.0 + c * x).powi(3);
         if v <= 0.0 {
             continue;
@@ -502,8 +502,9 @@ mod tests {
 
     /// The squeeze takes no draw another value than the test with the logs alone: the
     /// same values, bit for bit, over a million draws at each of shapes from 1 (the
-    /// smallest `gamma` takes) to 100 and the speckle's 4.54; and it takes 91.6% of the
-    /// draws of a seed (1 - 0.0331 E[x^4] clipped at zero).
+    /// smallest `gamma` takes) to 100 and the speckle's 4.54; and it takes 91.8% of the
+    /// draws of a seed (1 - 0.0331 E[x^4] clipped at zero is 91.72% by quadrature; the
+    /// 100,000 draws' binomial spread is 0.09%).
     #[test]
     fn the_gamma_squeeze_changes_no_draw() {
         assert_eq!(SQUEEZE, 0.0331);
@@ -516,11 +517,11 @@ mod tests {
         let mut rng = Rng::new(9);
         let squeezed = (0..100_000)
             .filter(|_| {
-                let x = rng.normal();
+                let x = rng.gaussian();
                 rng.unit() < 1.0 - SQUEEZE * x.powi(4)
             })
             .count();
-        assert_eq!(squeezed, 91_572);
+        assert_eq!(squeezed, 91_849);
     }
 
     #[test]

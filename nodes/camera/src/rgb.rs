@@ -148,7 +148,7 @@ pub fn expose(
             let i = y * w + x;
             let mut rng = Rng::fork(seed ^ 0x5EED_C010, i as u64);
             let e = planes[bayer(x, y)][i] * well;
-            *v = (e + (e + read * read).sqrt() * rng.normal() as f32) / well;
+            *v = (e + (e + read * read).sqrt() * rng.gaussian() as f32) / well;
         }
     });
     // sRGB encoding through a table: 4096 linear steps are finer than 8-bit output.
