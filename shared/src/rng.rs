@@ -125,7 +125,7 @@ impl Rng {
 /// The ziggurat's layers: 256 of equal area under exp(-x^2 / 2), the widest reaching
 /// r; r and the area v are Marsaglia and Tsang's for 256 layers (the layers then close at
 /// x = 0, tested).
-const ZIGGURAT_R: f64 = 3.654_152_885_361_008_8;
+const ZIGGURAT_R: f64 = 3.654_152_885_361_009;
 const ZIGGURAT_V: f64 = 4.928_673_233_99e-3;
 const LAYERS: usize = 256;
 
