@@ -252,6 +252,24 @@ mod tests {
         assert_ne!(Rng::new(1).gaussian(), Rng::new(2).gaussian());
     }
 
+    /// Neighbouring streams (the sensors fork one per pixel, index by index) give
+    /// uncorrelated normals: the first values of streams i and i + 1, and of i and i + 640
+    /// (the next image row), over 400,000 pairs, correlate by less than 0.008 (four times
+    /// the standard error 1 / sqrt(n)).
+    #[test]
+    fn neighbouring_streams_give_uncorrelated_normals() {
+        let n = 400_000u64;
+        for step in [1u64, 640] {
+            let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+            for i in 0..n {
+                let (x, y) = (Rng::fork(99, i).gaussian(), Rng::fork(99, i + step).gaussian());
+                (sxy, sxx, syy) = (sxy + x * y, sxx + x * x, syy + y * y);
+            }
+            let r = sxy / (sxx * syy).sqrt();
+            assert!(r.abs() < 4.0 / (n as f64).sqrt(), "streams {step} apart correlate by {r}");
+        }
+    }
+
     #[test]
     fn forks_differ() {
         assert_ne!(Rng::fork(1, 0).next_u64(), Rng::fork(1, 1).next_u64());

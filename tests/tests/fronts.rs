@@ -2,7 +2,9 @@
 //! engine: for the same seeds they give the outcomes the commands gave before the engine
 //! (`tests/golden/`, recorded with the binary of 4db9d3e, whose `run` and `eval` each had
 //! their own attempt loop): the same objects, the same outcome or reason, the same
-//! simulated time.
+//! simulated time. A change meant to move the outcomes (the sensors' noise draws, issue
+//! 21) re-records the camera-dependent ones with `scripts/record_goldens.py` and says so in
+//! their headers; the truth's run is still the first record.
 
 use std::process::Command;
 
