@@ -89,8 +89,8 @@ impl Rng {
         let z = ziggurat();
         loop {
             let bits = self.next_u64();
-            let i = (bits & 0xFF) as usize;
-            let sign = if bits & 0x100 == 0 { 1.0 } else { -1.0 };
+            let i = bits as usize & (LAYERS - 1);
+            let sign = if bits & LAYERS as u64 == 0 { 1.0 } else { -1.0 };
             let x = ((bits >> 11) as f64 * (1.0 / (1u64 << 53) as f64)) * z.x[i];
             if x < z.x[i + 1] {
                 return sign * x;
@@ -128,6 +128,8 @@ impl Rng {
 const ZIGGURAT_R: f64 = 3.654_152_885_361_009;
 const ZIGGURAT_V: f64 = 4.928_673_233_99e-3;
 const LAYERS: usize = 256;
+// The layer and the sign take the draw's low bits, the abscissa its top 53: disjoint.
+const _: () = assert!(LAYERS.is_power_of_two() && 2 * LAYERS <= 1 << 11);
 
 /// x[i]: layer i's right edge (x[0] the base layer's width v / f(r), counting its tail;
 /// x[1] = r; x[256] = 0); f[i] = exp(-x[i]^2 / 2), the height of layer i's bottom.
