@@ -54,11 +54,12 @@ struct TableImage {
 
 impl TableImage {
     fn new(photons: &[Photon<[f32; 3]>], sigma: f32) -> Self {
-        Self::build(photons, sigma, true)
+        Self::build(photons, sigma, true, true)
     }
 
-    /// `skip`: leave the tiles with no light near zero (the same image, faster).
-    fn build(photons: &[Photon<[f32; 3]>], sigma: f32, skip: bool) -> Self {
+    /// `skip`: leave the tiles with no light near zero; `fast`: blur the runs of cells
+    /// near light a tap at a time (each the same image, faster; `fast` implies `skip`).
+    fn build(photons: &[Photon<[f32; 3]>], sigma: f32, skip: bool, fast: bool) -> Self {
         if photons.is_empty() {
             return Self::default();
         }
@@ -116,19 +117,58 @@ impl TableImage {
             };
             let mut out = vec![[0.0f32; 3]; cols * rows];
             out.par_chunks_mut(cols).enumerate().for_each(|(r, row)| {
-                for (c, o) in row.iter_mut().enumerate() {
-                    if skip && !near_light(r / TILE, c / TILE) {
-                        continue;
-                    }
-                    for (j, kv) in kernel.iter().enumerate() {
-                        let off = j as isize - taps;
-                        let (cc, rr) =
-                            if along_x { (c as isize + off, r as isize) } else { (c as isize, r as isize + off) };
-                        if cc < 0 || rr < 0 || cc >= cols as isize || rr >= rows as isize {
+                if !fast {
+                    for (c, o) in row.iter_mut().enumerate() {
+                        if skip && !near_light(r / TILE, c / TILE) {
                             continue;
                         }
-                        for (ok, v) in o.iter_mut().zip(src[rr as usize * cols + cc as usize]) {
-                            *ok += kv * v;
+                        for (j, kv) in kernel.iter().enumerate() {
+                            let off = j as isize - taps;
+                            let (cc, rr) =
+                                if along_x { (c as isize + off, r as isize) } else { (c as isize, r as isize + off) };
+                            if cc < 0 || rr < 0 || cc >= cols as isize || rr >= rows as isize {
+                                continue;
+                            }
+                            for (ok, v) in o.iter_mut().zip(src[rr as usize * cols + cc as usize]) {
+                                *ok += kv * v;
+                            }
+                        }
+                    }
+                    return;
+                }
+                // The runs of columns near light, each blurred a tap at a time over the
+                // run's cells that tap reaches: every cell adds the same products in the
+                // same order (taps in order, those off the grid left out), on lanes.
+                let mut tc = 0;
+                while tc < tile_cols {
+                    if !near_light(r / TILE, tc) {
+                        tc += 1;
+                        continue;
+                    }
+                    let start = tc;
+                    while tc < tile_cols && near_light(r / TILE, tc) {
+                        tc += 1;
+                    }
+                    let (c0, c1) = (start * TILE, (tc * TILE).min(cols));
+                    let out = row.as_flattened_mut();
+                    for (j, &kv) in kernel.iter().enumerate() {
+                        let off = j as isize - taps;
+                        let (lo, hi, from) = if along_x {
+                            // Cells c whose tap c + off lies on the row.
+                            let lo = (c0 as isize).max(-off) as usize;
+                            let hi = (c1 as isize).min(cols as isize - off).max(lo as isize) as usize;
+                            (lo, hi, (r * cols) as isize + off)
+                        } else {
+                            let rr = r as isize + off;
+                            if rr < 0 || rr >= rows as isize {
+                                continue;
+                            }
+                            (c0, c1, rr * cols as isize)
+                        };
+                        let src =
+                            &src.as_flattened()[3 * (from + lo as isize) as usize..3 * (from + hi as isize) as usize];
+                        for (o, v) in out[3 * lo..3 * hi].iter_mut().zip(src) {
+                            *o += kv * v;
                         }
                     }
                 }
@@ -353,29 +393,34 @@ pub fn beer(tint: f32, path_m: f32) -> f32 {
 mod tests {
     use super::*;
 
-    /// Skipping the dark tiles gives the image bit for bit (photons in a few far-apart
-    /// clusters and one at a tile's corner, so most tiles are dark and some are lit only
-    /// through a neighbour).
+    /// Skipping the dark tiles, and blurring the runs of cells near light a tap at a
+    /// time, give the image bit for bit (photons in a few far-apart clusters and one at a
+    /// tile's corner, so most tiles are dark and some are lit only through a neighbour;
+    /// the outermost photons lie a kernel's reach from the grid's edges, so the taps off
+    /// the grid are left out there), for the lamp's kernel and the panels'.
     #[test]
-    fn dark_tiles_skipped_give_the_same_image() {
-        let res = LAMP_SIGMA_M / 2.0;
-        let mut photons = Vec::new();
-        for (k, (x, y)) in [(-0.4f32, -0.3f32), (0.35, 0.1), (0.0, 0.42), (0.0, 0.0)].into_iter().enumerate() {
-            for j in 0..20 {
-                let p = Vector::new(x + j as f32 * 0.0007, y - (j % 5) as f32 * 0.0009, 0.0);
-                photons.push(Photon { p, n: Vector::Z, flux: [1.0 + k as f32, 0.5, 0.25 * j as f32] });
+    fn dark_tiles_skipped_and_the_runs_blurred_on_lanes_give_the_same_image() {
+        for sigma in [LAMP_SIGMA_M, PANEL_SIGMA_M] {
+            let res = sigma / 2.0;
+            let mut photons = Vec::new();
+            for (k, (x, y)) in [(-0.4f32, -0.3f32), (0.35, 0.1), (0.0, 0.42), (0.0, 0.0)].into_iter().enumerate() {
+                for j in 0..20 {
+                    let p = Vector::new(x + j as f32 * 0.0007, y - (j % 5) as f32 * 0.0009, 0.0);
+                    photons.push(Photon { p, n: Vector::Z, flux: [1.0 + k as f32, 0.5, 0.25 * j as f32] });
+                }
             }
+            photons.push(Photon { p: Vector::new(0.2 + TILE as f32 * res, -0.2, 0.0), n: Vector::Z, flux: [3.0; 3] });
+            let [fast, skipped, full] =
+                [(true, true), (true, false), (false, false)].map(|(s, f)| TableImage::build(&photons, sigma, s, f));
+            assert!(
+                fast.cols * fast.rows > 100 * TILE * TILE,
+                "{} x {} cells: too few tiles to skip",
+                fast.cols,
+                fast.rows
+            );
+            let bits = |im: &TableImage| im.e.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert!(bits(&fast) == bits(&full) && bits(&skipped) == bits(&full), "the images differ (sigma {sigma})");
+            assert!(fast.e.iter().filter(|v| v[0] > 0.0).count() > 1000, "no light in the image");
         }
-        photons.push(Photon { p: Vector::new(0.2 + TILE as f32 * res, -0.2, 0.0), n: Vector::Z, flux: [3.0; 3] });
-        let (fast, full) =
-            (TableImage::build(&photons, LAMP_SIGMA_M, true), TableImage::build(&photons, LAMP_SIGMA_M, false));
-        assert!(
-            fast.cols * fast.rows > 100 * TILE * TILE,
-            "{} x {} cells: too few tiles to skip",
-            fast.cols,
-            fast.rows
-        );
-        assert!(fast.e == full.e, "the images differ");
-        assert!(fast.e.iter().filter(|v| v[0] > 0.0).count() > 1000, "no light in the image");
     }
 }
