@@ -159,7 +159,20 @@ pub async fn reproduce(
                     recordings: &[],
                     max_failures: crate::figures::gallery::GALLERY_MAX,
                 };
-                crate::runner::claims::write_all(&dbs, &out.join("report"), &pics)?;
+                let mut md = crate::runner::claims::write_all(&dbs, &out.join("report"), &pics)?;
+                let runs: Vec<(&str, PathBuf)> = EXPERIMENTS.iter().copied().zip(dbs.iter().cloned()).collect();
+                let shipped = experiments_dir.join("shipped");
+                if let Some(section) =
+                    crate::runner::compare::against_shipped(&shipped, &runs, crate::runner::compare::ALPHA)?
+                {
+                    for line in section.lines().filter(|l| l.starts_with("### ") || l.contains("differ beyond chance"))
+                    {
+                        println!("  {}", line.trim_start_matches("### "));
+                    }
+                    md.push('\n');
+                    md.push_str(&section);
+                    std::fs::write(out.join("report/report.md"), &md).context("writing report.md")?;
+                }
             }
             name => {
                 let mut c = rcfg.clone();

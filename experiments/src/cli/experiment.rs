@@ -18,6 +18,21 @@ pub enum ExperimentCmd {
     /// Success rates through a cell started in this process.
     #[command(subcommand)]
     Eval(Eval),
+    /// Two runs side by side, cell by cell: whether their success rates differ beyond
+    /// chance (Fisher's exact test per cell, Holm-corrected over the cells). Exits 1 when
+    /// any cell differs.
+    Compare(CompareArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// A run: an experiment name, a database path, or the CSV table its report wrote.
+    pub a: String,
+    /// The other run, the same way.
+    pub b: String,
+    /// The family-wise error rate: the chance of calling any cell different when none is.
+    #[arg(long, default_value_t = crate::runner::compare::ALPHA)]
+    pub alpha: f64,
 }
 
 #[derive(Debug, Args)]
@@ -146,6 +161,7 @@ pub async fn run(cfg: &mut CellConfig, cmd: ExperimentCmd, router_given: bool) -
             );
             true
         }
+        ExperimentCmd::Compare(CompareArgs { a, b, alpha }) => crate::runner::compare::run(&a, &b, alpha)?,
         ExperimentCmd::Eval(Eval::Isolated {
             method,
             policy,

@@ -16,6 +16,7 @@
 pub mod attempt;
 pub mod cells;
 pub mod claims;
+pub mod compare;
 pub mod eval;
 pub mod page;
 pub mod paper;
