@@ -6,6 +6,7 @@
 //! closest approach to the axis, so thin walls keep their millimetres.
 
 use parry3d::math::{Pose, Vector};
+use wide::f64x4;
 
 use glint_shared::scene::ShapeError;
 use glint_shared::shapes::revolved_outline;
@@ -40,6 +41,15 @@ impl Piece {
     }
 }
 
+/// The [`Reach`]es of four pieces on SIMD lanes (the cull's comparisons four at a time;
+/// lanes past the last piece are masked off by index).
+#[derive(Debug, Clone, Copy)]
+struct ReachLanes {
+    z0: f64x4,
+    z1: f64x4,
+    r2: f64x4,
+}
+
 /// A crossing in a body's frame: the distance along the ray and the normal, not
 /// normalised.
 type Crossing = Option<(f64, [f64; 3])>;
@@ -48,8 +58,8 @@ type Crossing = Option<(f64, [f64; 3])>;
 #[derive(Debug, Clone)]
 pub struct Revolved {
     pieces: Vec<Piece>,
-    /// Each piece's [`Reach`], in the same order.
-    reach: Vec<Reach>,
+    /// Each piece's [`Reach`], in the same order, four to a group of lanes.
+    reach: Vec<ReachLanes>,
     r_max: f64,
     /// The square of the bounding cylinder's radius with its margin (r_max^2 (1 + 1e-9)
     /// + 1e-12), and the height margin (1e-9 + 1e-9 (z_hi - z_lo)): each cast's bounds.
@@ -95,7 +105,19 @@ impl Revolved {
             |a: [f64; 2], b: [f64; 2], c: [f64; 2]| (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
         let n = ring.len();
         let convex = !open_top && (0..n).all(|i| turn(ring[i], ring[(i + 1) % n], ring[(i + 2) % n]) >= -1e-12);
-        let reach = pieces.iter().map(Piece::reach).collect();
+        let reach = pieces
+            .chunks(4)
+            .map(|c| {
+                let lane = |f: fn(&Reach) -> f64| {
+                    let mut a = [0.0; 4];
+                    for (v, p) in a.iter_mut().zip(c) {
+                        *v = f(&p.reach());
+                    }
+                    f64x4::from(a)
+                };
+                ReachLanes { z0: lane(|r| r.z0), z1: lane(|r| r.z1), r2: lane(|r| r.r2) }
+            })
+            .collect();
         let (r_lim2, margin) = (r_max * r_max * (1.0 + 1e-9) + 1e-12, 1e-9 + 1e-9 * (hi - lo));
         Ok(Self { pieces, reach, r_max, r_lim2, margin, convex, off_axis, z_lo: lo, z_hi: hi })
     }
@@ -183,17 +205,16 @@ impl Revolved {
         let mut normal = None;
         // Pieces the ray cannot reach are passed over: those wholly nearer the axis than
         // the ray ever comes, and those above or below the heights it crosses inside the
-        // bounding cylinder (with margins far beyond the roots' rounding).
+        // bounding cylinder (with margins far beyond the roots' rounding); the tests on
+        // lanes, four pieces at a time, the pieces left visited in order.
         let (z_min, z_max) = (za.min(zb) - margin, za.max(zb) + margin);
         let c2_floor = c2 * (1.0 - 1e-9) - 1e-12;
-        for (piece, reach) in self.pieces.iter().zip(&self.reach) {
-            if cull && (reach.r2 < c2_floor || reach.z1 < z_min || reach.z0 > z_max) {
-                continue;
-            }
+        // Meets one piece; true when the search is over (ANY and a crossing found).
+        let mut visit = |piece: &Piece| -> bool {
             match *piece {
                 Piece::Annulus { z, r_in2, r_out2 } => {
                     if d[2].abs() < 1e-12 {
-                        continue;
+                        return false;
                     }
                     let t = (z - p[2]) / d[2];
                     if t > t_lo && t < best {
@@ -203,7 +224,7 @@ impl Revolved {
                             best = t;
                             normal = Some([0.0, 0.0, 1.0]);
                             if ANY {
-                                break;
+                                return true;
                             }
                         }
                     }
@@ -227,8 +248,28 @@ impl Revolved {
                         normal = Some([x, y, -(r0 + k * (z - z0)) * k]);
                     }
                     if ANY && normal.is_some() {
-                        break;
+                        return true;
                     }
+                }
+            }
+            false
+        };
+        if cull {
+            let (c2_floor, z_min, z_max) = (f64x4::splat(c2_floor), f64x4::splat(z_min), f64x4::splat(z_max));
+            'groups: for (g, l) in self.reach.iter().enumerate() {
+                let out = l.r2.simd_lt(c2_floor) | l.z1.simd_lt(z_min) | l.z0.simd_gt(z_max);
+                let mut bits = !out.to_bitmask() & ((1u32 << (self.pieces.len() - 4 * g).min(4)) - 1);
+                while bits != 0 {
+                    if visit(&self.pieces[4 * g + bits.trailing_zeros() as usize]) {
+                        break 'groups;
+                    }
+                    bits &= bits - 1;
+                }
+            }
+        } else {
+            for piece in &self.pieces {
+                if visit(piece) {
+                    break;
                 }
             }
         }
