@@ -162,12 +162,10 @@ pub async fn reproduce(
                 let mut md = crate::runner::claims::write_all(&dbs, &out.join("report"), &pics)?;
                 let runs: Vec<(&str, PathBuf)> = EXPERIMENTS.iter().copied().zip(dbs.iter().cloned()).collect();
                 let shipped = experiments_dir.join("shipped");
-                if let Some(section) =
-                    crate::runner::compare::against_shipped(&shipped, &runs, crate::runner::compare::ALPHA)?
-                {
-                    for line in section.lines().filter(|l| l.starts_with("### ") || l.contains("differ beyond chance"))
-                    {
-                        println!("  {}", line.trim_start_matches("### "));
+                let alpha = crate::runner::compare::ALPHA;
+                if let Some((section, lines)) = crate::runner::compare::against_shipped(&shipped, &runs, alpha)? {
+                    for line in lines {
+                        println!("  {line} (Fisher's exact test, Holm, alpha {alpha})");
                     }
                     md.push('\n');
                     md.push_str(&section);

@@ -227,13 +227,13 @@ pub fn markdown(rows: &[Row], missing: &[String], alpha: f64, names: (&str, &str
 /// The section of `glint reproduce`'s report that sets each experiment's run (`runs`:
 /// name and database) against the shipped models' run of the same file, where `shipped`
 /// holds its table (`<name>.csv`, the report's CSV of that run): per experiment the
-/// comparison and its summary line (None when no table is there).
+/// comparison, and a line each saying how many cells differ (None when no table is there).
 pub fn against_shipped(
     shipped: &Path,
     runs: &[(&str, std::path::PathBuf)],
     alpha: f64,
-) -> anyhow::Result<Option<String>> {
-    let mut s = String::new();
+) -> anyhow::Result<Option<(String, Vec<String>)>> {
+    let (mut s, mut lines) = (String::new(), Vec::new());
     for (name, db) in runs {
         let table = shipped.join(format!("{name}.csv"));
         if !table.exists() {
@@ -242,15 +242,21 @@ pub fn against_shipped(
         let theirs = counts_of(&table.to_string_lossy())?;
         let ours = counts_of(&db.to_string_lossy())?;
         let (rows, missing) = compare(&ours, &theirs);
+        let differ = rows.iter().filter(|r| r.differs(alpha)).count();
+        lines.push(format!(
+            "{name} against the shipped models' run: {differ} of {} cells differ beyond chance",
+            rows.len()
+        ));
         let _ = write!(s, "### {name}\n\n{}\n", markdown(&rows, &missing, alpha, ("this run", "shipped")));
     }
     Ok((!s.is_empty()).then(|| {
-        format!(
+        let section = format!(
             "## Against the shipped models' runs\n\nEach experiment's cells against the same file run with the \
              shipped models (`{}`): successes of attempts, Fisher's exact test per cell, Holm-corrected over the \
              experiment's cells.\n\n{s}",
             shipped.display()
-        )
+        );
+        (section, lines)
     }))
 }
 
@@ -385,7 +391,11 @@ mod tests {
         let shipped = super::super::report::csv(&cells(&e, &rows(68))).expect("csv");
         std::fs::write(dir.join("shipped/isolated.csv"), format!("# the shipped run\n{shipped}")).expect("write");
         let runs = [("isolated", db.clone()), ("clutter", dir.join("clutter.sqlite"))];
-        let md = against_shipped(&dir.join("shipped"), &runs, ALPHA).expect("compares").expect("a section");
+        let (md, lines) = against_shipped(&dir.join("shipped"), &runs, ALPHA).expect("compares").expect("a section");
+        assert_eq!(
+            lines,
+            vec!["isolated against the shipped models' run: 1 of 1 cells differ beyond chance".to_string()]
+        );
         assert!(md.contains("### isolated") && !md.contains("### clutter"), "{md}");
         assert!(md.contains("| rgb-st | standard | test-opaque | 49/75 (0.65) | 68/75 (0.91) |"), "{md}");
         assert!(md.contains("1 of 1 cells differ beyond chance"), "{md}");
