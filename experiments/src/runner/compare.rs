@@ -336,6 +336,9 @@ mod tests {
         assert!(!rows[0].differs(ALPHA) && rows[1].differs(ALPHA), "{rows:?}");
         assert!((rows[1].p_holm - 2.0 * rows[1].p).abs() < 1e-15);
         assert_eq!(missing, vec!["x / standard / s (only in the first)".to_string()]);
+        // One cell alone, p 0.0135: beyond chance at the default family-wise 0.05, not at 0.01.
+        let (one, _) = compare(&a[..1], &[cell("rgb-st", "test-opaque", 68, 75)]);
+        assert!(one[0].differs(ALPHA) && !one[0].differs(0.01), "{one:?}");
         let md = markdown(&rows, &missing, ALPHA, ("a", "b"));
         assert!(md.contains("| adaptive | standard | test-opaque | 49/75 (0.65) | 68/75 (0.91) | -0.25 |"), "{md}");
         assert!(md.contains("1 of 2 cells differ beyond chance"), "{md}");
