@@ -6,10 +6,11 @@
 //!
 //! What this is for: a reproduction's table against the one it reproduces. A band of one
 //! trial std around the other run's mean (what `agrees` asks of the paper's figures, whose
-//! counts are not published) leaves about a third of the cells outside by chance alone
-//! when the two runs are draws of the same rates, since the std of one run's mean is not
-//! the spread of a difference of two; the test asks the question with its error rate
-//! stated. Attempts of one clutter trial depend on each other (the objects left), so
+//! counts are not published) leaves about one cell in seven outside by chance alone when
+//! the two runs are draws of the same rates (14% in a simulation of 5 trials of 15
+//! attempts at rates 0.1 to 0.9), so a table of 15 cells has two outside on average and
+//! no count of them tells a real difference from chance; the test asks the question with
+//! its error rate stated. Attempts of one clutter trial depend on each other (the objects left), so
 //! there the test is approximate.
 
 use std::fmt::Write as _;
