@@ -64,20 +64,15 @@ def main():
     if len(sys.argv) != 3:
         sys.exit(__doc__)
     bin_, reason = sys.argv[1], sys.argv[2]
-    runs = {
-        "run-fc-gqcnn-glass.txt": ["run", "--attempts", "8", "--seed", "3", "--set", "test-transparent"],
-        "run-rgbd-m-three.txt": ["run", "--attempts", "4", "--seed", "7", "--objects", "3", "--set",
-                                 "test-specular", "--method", "rgbd-m"],
-        "run-truth-glass.txt": ["run", "--attempts", "6", "--seed", "1", "--method", "truth", "--set",
-                                "test-transparent"],
-    }
-    for name, args in runs.items():
-        record(name, [without_wall(l) for l in stdout(bin_, args).splitlines() if l.startswith("trial")], reason)
-    eval_args = ["eval", "isolated", "--per-object", "1", "--seed", "5000", "--set", "test-transparent",
-                 "--set", "test-specular"]
-    keep = ("  transparent-", "  specular-", "test-")
-    record("eval-isolated.txt",
-           [without_wall(l) for l in stdout(bin_, eval_args, may_fail=True).splitlines() if l.startswith(keep)], reason)
+    # Each file's case is its `#> ` header line (the test reads the same): the command's
+    # arguments and the prefixes of the stdout lines kept. grasp.txt holds its cases a line each.
+    for path in sorted(GOLDEN.glob("*.txt")):
+        case = next((json.loads(l[3:]) for l in header_lines(path) if l.startswith("#> ")), None)
+        if case is None:
+            continue
+        args, keep = case["args"], tuple(case["keep"])
+        text = stdout(bin_, args, may_fail=args[0] == "eval")
+        record(path.name, [without_wall(l) for l in text.splitlines() if l.startswith(keep)], reason)
 
     # `cell grasp` on a running cell, each case of grasp.txt.
     router, cell = f"tcp/127.0.0.1:{free_port()}", "record-goldens"

@@ -4,7 +4,9 @@
 //! their own attempt loop): the same objects, the same outcome or reason, the same
 //! simulated time. A change meant to move the outcomes (the sensors' noise draws, issue
 //! 21) re-records the camera-dependent ones with `scripts/record_goldens.py` and says so in
-//! their headers; the truth's run is still the first record.
+//! their headers; the truth's run is still the first record. Each file names its own case
+//! (the `#> ` line: the arguments and the lines kept), which the test and the script both
+//! read, so a case cannot be added to one and not the other.
 
 use std::process::Command;
 
@@ -13,7 +15,25 @@ const BIN: &str = env!("CARGO_BIN_EXE_glint-cell");
 fn golden(name: &str) -> Vec<String> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("golden").join(name);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    text.lines().filter(|l| !l.starts_with('#')).map(str::to_string).collect()
+    text.lines().map(str::to_string).collect()
+}
+
+/// Runs the case of golden file `name` and compares its lines with the file's. The case is
+/// the file's `#> ` header line, which `scripts/record_goldens.py` reads too: a JSON object
+/// of the command's arguments (`args`) and the prefixes of the stdout lines compared
+/// (`keep`).
+fn check(name: &str) {
+    let all = golden(name);
+    let head = all.iter().find_map(|l| l.strip_prefix("#> ")).unwrap_or_else(|| panic!("{name}: no `#> ` case"));
+    let case: serde_json::Value = serde_json::from_str(head).unwrap_or_else(|e| panic!("{name}: the case {head}: {e}"));
+    let strings = |key: &str| -> Vec<String> {
+        let v = case[key].as_array().unwrap_or_else(|| panic!("{name}: the case has no list {key:?}"));
+        v.iter().map(|s| s.as_str().unwrap_or_else(|| panic!("{name}: {key}: {s} is no string")).to_string()).collect()
+    };
+    let (args, keep) = (strings("args"), strings("keep"));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let want: Vec<String> = all.into_iter().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(lines(&args, |l| keep.iter().any(|k| l.starts_with(k.as_str()))), want, "{name}");
 }
 
 /// The command's stdout lines that `keep` selects, wall times taken out.
@@ -40,40 +60,22 @@ fn without_wall(l: &str) -> String {
 // One test per case: they run side by side (most of each is a cell starting and waiting).
 #[test]
 fn run_gives_the_outcomes_it_gave_before_the_engine_fc_gqcnn_on_glass() {
-    let args = ["run", "--attempts", "8", "--seed", "3", "--set", "test-transparent"];
-    assert_eq!(lines(&args, |l| l.starts_with("trial")), golden("run-fc-gqcnn-glass.txt"));
+    check("run-fc-gqcnn-glass.txt");
 }
 
 #[test]
 fn run_gives_the_outcomes_it_gave_before_the_engine_rgbd_m_on_three_metal_objects() {
-    let args =
-        ["run", "--attempts", "4", "--seed", "7", "--objects", "3", "--set", "test-specular", "--method", "rgbd-m"];
-    assert_eq!(lines(&args, |l| l.starts_with("trial")), golden("run-rgbd-m-three.txt"));
+    check("run-rgbd-m-three.txt");
 }
 
 #[test]
 fn run_gives_the_outcomes_it_gave_before_the_engine_truth_on_glass() {
-    let args = ["run", "--attempts", "6", "--seed", "1", "--method", "truth", "--set", "test-transparent"];
-    assert_eq!(lines(&args, |l| l.starts_with("trial")), golden("run-truth-glass.txt"));
+    check("run-truth-glass.txt");
 }
 
 #[test]
 fn eval_isolated_gives_the_outcomes_it_gave_before_the_engine() {
-    let args = [
-        "eval",
-        "isolated",
-        "--per-object",
-        "1",
-        "--seed",
-        "5000",
-        "--set",
-        "test-transparent",
-        "--set",
-        "test-specular",
-    ];
-    let got =
-        lines(&args, |l| l.starts_with("  transparent-") || l.starts_with("  specular-") || l.starts_with("test-"));
-    assert_eq!(got, golden("eval-isolated.txt"));
+    check("eval-isolated.txt");
 }
 
 /// `glint cell grasp` on a running cell gives, for the same seeds, the outcome `glint grasp`
@@ -86,7 +88,7 @@ fn grasp_gives_the_outcomes_it_gave_before_the_engine() {
     let (router, cell) = (endpoint(), "fronts-grasp");
     let _cell = glint_tests::Procs(vec![glint(BIN, &["--router", &router, "--cell", cell, "cell", "up"])]);
     wait_live(BIN, &glint_tests::cell_toml(), &router, cell);
-    for line in golden("grasp.txt") {
+    for line in golden("grasp.txt").into_iter().filter(|l| !l.starts_with('#')) {
         let (args, want) = line.split_once('\t').expect("args, a tab, the outcome");
         let mut cmd = vec!["--router", router.as_str(), "--cell", cell, "cell", "grasp"];
         cmd.extend(args.split(' '));
