@@ -54,12 +54,12 @@ struct TableImage {
 
 impl TableImage {
     fn new(photons: &[Photon<[f32; 3]>], sigma: f32) -> Self {
-        Self::build(photons, sigma, true, true)
+        Self::build(photons, sigma, Blur::Runs)
     }
 
-    /// `skip`: leave the tiles with no light near zero; `fast`: blur the runs of cells
-    /// near light a tap at a time (each the same image, faster; `fast` implies `skip`).
-    fn build(photons: &[Photon<[f32; 3]>], sigma: f32, skip: bool, fast: bool) -> Self {
+    /// The image of `photons` blurred by a Gaussian of `sigma`, the way `how` says (the
+    /// same image every way).
+    fn build(photons: &[Photon<[f32; 3]>], sigma: f32, how: Blur) -> Self {
         if photons.is_empty() {
             return Self::default();
         }
@@ -95,87 +95,7 @@ impl TableImage {
         let kernel: Vec<f32> = (-taps..=taps).map(|i| (-(i * i) as f32 / (2.0 * s * s)).exp()).collect();
         let sum: f32 = kernel.iter().sum();
         let kernel: Vec<f32> = kernel.iter().map(|v| v / sum).collect();
-        // Photons cover a small part of the grid (a lamp's reflections spread over the
-        // table; the grid spans them all): a tile whose neighbourhood holds no light is
-        // left zero, what summing its zeros would give.
-        let reach_tiles = (taps as usize).div_ceil(TILE);
-        let (tile_rows, tile_cols) = (rows.div_ceil(TILE), cols.div_ceil(TILE));
-        let blur = |src: &[[f32; 3]], along_x: bool| -> Vec<[f32; 3]> {
-            let lit: Vec<bool> = (0..tile_rows * tile_cols)
-                .into_par_iter()
-                .map(|t| {
-                    let (tr, tc) = (t / tile_cols, t % tile_cols);
-                    (tr * TILE..((tr + 1) * TILE).min(rows)).any(|r| {
-                        src[r * cols + tc * TILE..r * cols + ((tc + 1) * TILE).min(cols)].iter().any(|v| *v != [0.0; 3])
-                    })
-                })
-                .collect();
-            let near_light = |tr: usize, tc: usize| {
-                let (lo, hi) = if along_x { (tc, tile_cols) } else { (tr, tile_rows) };
-                (lo.saturating_sub(reach_tiles)..(lo + reach_tiles + 1).min(hi))
-                    .any(|k| if along_x { lit[tr * tile_cols + k] } else { lit[k * tile_cols + tc] })
-            };
-            let mut out = vec![[0.0f32; 3]; cols * rows];
-            out.par_chunks_mut(cols).enumerate().for_each(|(r, row)| {
-                if !fast {
-                    for (c, o) in row.iter_mut().enumerate() {
-                        if skip && !near_light(r / TILE, c / TILE) {
-                            continue;
-                        }
-                        for (j, kv) in kernel.iter().enumerate() {
-                            let off = j as isize - taps;
-                            let (cc, rr) =
-                                if along_x { (c as isize + off, r as isize) } else { (c as isize, r as isize + off) };
-                            if cc < 0 || rr < 0 || cc >= cols as isize || rr >= rows as isize {
-                                continue;
-                            }
-                            for (ok, v) in o.iter_mut().zip(src[rr as usize * cols + cc as usize]) {
-                                *ok += kv * v;
-                            }
-                        }
-                    }
-                    return;
-                }
-                // The runs of columns near light, each blurred a tap at a time over the
-                // run's cells that tap reaches: every cell adds the same products in the
-                // same order (taps in order, those off the grid left out), on lanes.
-                let mut tc = 0;
-                while tc < tile_cols {
-                    if !near_light(r / TILE, tc) {
-                        tc += 1;
-                        continue;
-                    }
-                    let start = tc;
-                    while tc < tile_cols && near_light(r / TILE, tc) {
-                        tc += 1;
-                    }
-                    let (c0, c1) = (start * TILE, (tc * TILE).min(cols));
-                    let out = row.as_flattened_mut();
-                    for (j, &kv) in kernel.iter().enumerate() {
-                        let off = j as isize - taps;
-                        let (lo, hi, from) = if along_x {
-                            // Cells c whose tap c + off lies on the row.
-                            let lo = (c0 as isize).max(-off) as usize;
-                            let hi = (c1 as isize).min(cols as isize - off).max(lo as isize) as usize;
-                            (lo, hi, (r * cols) as isize + off)
-                        } else {
-                            let rr = r as isize + off;
-                            if rr < 0 || rr >= rows as isize {
-                                continue;
-                            }
-                            (c0, c1, rr * cols as isize)
-                        };
-                        let src =
-                            &src.as_flattened()[3 * (from + lo as isize) as usize..3 * (from + hi as isize) as usize];
-                        for (o, v) in out[3 * lo..3 * hi].iter_mut().zip(src) {
-                            *o += kv * v;
-                        }
-                    }
-                }
-            });
-            out
-        };
-        let e = blur(&blur(&e, true), false);
+        let e = blur(&blur(&e, cols, rows, &kernel, true, how), cols, rows, &kernel, false, how);
         Self { x0, y0, res, cols, rows, e }
     }
 
@@ -193,6 +113,103 @@ impl TableImage {
         let (a, b, cc, d) = (v(r, c), v(r, c + 1), v(r + 1, c), v(r + 1, c + 1));
         [0, 1, 2].map(|k| (a[k] * (1.0 - fx) + b[k] * fx) * (1.0 - fy) + (cc[k] * (1.0 - fx) + d[k] * fx) * fy)
     }
+}
+
+/// How a table image is blurred (the same image every way).
+#[derive(Debug, Clone, Copy)]
+enum Blur {
+    /// A tap at a time over each row's runs of cells near light.
+    Runs,
+    /// Cell by cell, every tap tested against the grid's edges, and with `skip` the cells
+    /// far from any light left zero: the definitions the runs are held to.
+    #[cfg(test)]
+    Cells { skip: bool },
+}
+
+/// One pass of the separable blur of a `cols` x `rows` image, along x or along y.
+fn blur(src: &[[f32; 3]], cols: usize, rows: usize, kernel: &[f32], along_x: bool, how: Blur) -> Vec<[f32; 3]> {
+    let taps = (kernel.len() / 2) as isize;
+    // Photons cover a small part of the grid (a lamp's reflections spread over the
+    // table; the grid spans them all): a tile whose neighbourhood holds no light is
+    // left zero, what summing its zeros would give.
+    let reach_tiles = (taps as usize).div_ceil(TILE);
+    let (tile_rows, tile_cols) = (rows.div_ceil(TILE), cols.div_ceil(TILE));
+    let lit: Vec<bool> = (0..tile_rows * tile_cols)
+        .into_par_iter()
+        .map(|t| {
+            let (tr, tc) = (t / tile_cols, t % tile_cols);
+            (tr * TILE..((tr + 1) * TILE).min(rows)).any(|r| {
+                src[r * cols + tc * TILE..r * cols + ((tc + 1) * TILE).min(cols)].iter().any(|v| *v != [0.0; 3])
+            })
+        })
+        .collect();
+    let near_light = |tr: usize, tc: usize| {
+        let (lo, hi) = if along_x { (tc, tile_cols) } else { (tr, tile_rows) };
+        (lo.saturating_sub(reach_tiles)..(lo + reach_tiles + 1).min(hi))
+            .any(|k| if along_x { lit[tr * tile_cols + k] } else { lit[k * tile_cols + tc] })
+    };
+    let mut out = vec![[0.0f32; 3]; cols * rows];
+    out.par_chunks_mut(cols).enumerate().for_each(|(r, row)| {
+        match how {
+            Blur::Runs => {}
+            #[cfg(test)]
+            Blur::Cells { skip } => {
+                for (c, o) in row.iter_mut().enumerate() {
+                    if skip && !near_light(r / TILE, c / TILE) {
+                        continue;
+                    }
+                    for (j, kv) in kernel.iter().enumerate() {
+                        let off = j as isize - taps;
+                        let (cc, rr) =
+                            if along_x { (c as isize + off, r as isize) } else { (c as isize, r as isize + off) };
+                        if cc < 0 || rr < 0 || cc >= cols as isize || rr >= rows as isize {
+                            continue;
+                        }
+                        for (ok, v) in o.iter_mut().zip(src[rr as usize * cols + cc as usize]) {
+                            *ok += kv * v;
+                        }
+                    }
+                }
+                return;
+            }
+        }
+        // The runs of columns near light, each blurred a tap at a time over the
+        // run's cells that tap reaches: every cell adds the same products in the
+        // same order (taps in order, those off the grid left out), on lanes.
+        let mut tc = 0;
+        while tc < tile_cols {
+            if !near_light(r / TILE, tc) {
+                tc += 1;
+                continue;
+            }
+            let start = tc;
+            while tc < tile_cols && near_light(r / TILE, tc) {
+                tc += 1;
+            }
+            let (c0, c1) = (start * TILE, (tc * TILE).min(cols));
+            let out = row.as_flattened_mut();
+            for (j, &kv) in kernel.iter().enumerate() {
+                let off = j as isize - taps;
+                let (lo, hi, from) = if along_x {
+                    // Cells c whose tap c + off lies on the row.
+                    let lo = (c0 as isize).max(-off).min(c1 as isize) as usize;
+                    let hi = (c1 as isize).min(cols as isize - off).max(lo as isize) as usize;
+                    (lo, hi, (r * cols) as isize + off)
+                } else {
+                    let rr = r as isize + off;
+                    if rr < 0 || rr >= rows as isize {
+                        continue;
+                    }
+                    (c0, c1, rr * cols as isize)
+                };
+                let src = &src.as_flattened()[3 * (from + lo as isize) as usize..3 * (from + hi as isize) as usize];
+                for (o, v) in out[3 * lo..3 * hi].iter_mut().zip(src) {
+                    *o += kv * v;
+                }
+            }
+        }
+    });
+    out
 }
 
 /// Side of the tiles a table image's blur skips where no light is near (cells).
@@ -410,8 +427,8 @@ mod tests {
                 }
             }
             photons.push(Photon { p: Vector::new(0.2 + TILE as f32 * res, -0.2, 0.0), n: Vector::Z, flux: [3.0; 3] });
-            let [fast, skipped, full] =
-                [(true, true), (true, false), (false, false)].map(|(s, f)| TableImage::build(&photons, sigma, s, f));
+            let [fast, skipped, full] = [Blur::Runs, Blur::Cells { skip: true }, Blur::Cells { skip: false }]
+                .map(|how| TableImage::build(&photons, sigma, how));
             assert!(
                 fast.cols * fast.rows > 100 * TILE * TILE,
                 "{} x {} cells: too few tiles to skip",
