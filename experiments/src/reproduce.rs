@@ -159,18 +159,14 @@ pub async fn reproduce(
                     recordings: &[],
                     max_failures: crate::figures::gallery::GALLERY_MAX,
                 };
-                let mut md = crate::runner::claims::write_all(&dbs, &out.join("report"), &pics)?;
                 let runs: Vec<(&str, PathBuf)> = EXPERIMENTS.iter().copied().zip(dbs.iter().cloned()).collect();
-                let shipped = experiments_dir.join("shipped");
                 let alpha = crate::runner::compare::ALPHA;
-                if let Some((section, lines)) = crate::runner::compare::against_shipped(&shipped, &runs, alpha)? {
-                    for line in lines {
-                        println!("  {line} (Fisher's exact test, Holm, alpha {alpha})");
-                    }
-                    md.push('\n');
-                    md.push_str(&section);
-                    std::fs::write(out.join("report/report.md"), &md).context("writing report.md")?;
+                let against = crate::runner::compare::against_shipped(&experiments_dir.join("shipped"), &runs, alpha)?;
+                for line in against.iter().flat_map(|(_, lines)| lines) {
+                    println!("  {line} (Fisher's exact test, Holm, alpha {alpha})");
                 }
+                let more = against.as_ref().map(|(section, _)| section.as_str());
+                crate::runner::claims::write_all(&dbs, &out.join("report"), &pics, more)?;
             }
             name => {
                 let mut c = rcfg.clone();

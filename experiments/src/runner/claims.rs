@@ -60,9 +60,10 @@ pub fn claims(isolated: &[Cell], lighting: &[Cell]) -> Vec<(String, bool, String
     out
 }
 
-/// The whole report of `glint reproduce`: every experiment's tables, then the claims, as
-/// `report.md` and `report.html` (with every experiment's gallery of attempts).
-pub fn write_all(dbs: &[PathBuf], out: &Path, pics: &Pictures) -> anyhow::Result<String> {
+/// The whole report of `glint reproduce`: every experiment's tables, then the claims and
+/// `more` (Markdown, e.g. the runs against the shipped ones), as `report.md` and
+/// `report.html` (with every experiment's gallery of attempts).
+pub fn write_all(dbs: &[PathBuf], out: &Path, pics: &Pictures, more: Option<&str>) -> anyhow::Result<String> {
     let title = "Glint: the paper's experiments in simulation";
     let mut md = format!("# {title}\n\n");
     let (mut iso, mut light) = (Vec::new(), Vec::new());
@@ -83,6 +84,10 @@ pub fn write_all(dbs: &[PathBuf], out: &Path, pics: &Pictures) -> anyhow::Result
     let mut tail = String::from("## The paper's claims, checked\n\n");
     for (claim, holds, figures) in claims(&iso, &light) {
         let _ = writeln!(tail, "- {} {claim}: {figures}", if holds { "HOLDS:" } else { "DOES NOT HOLD:" });
+    }
+    if let Some(more) = more {
+        tail.push('\n');
+        tail.push_str(more);
     }
     md.push_str(&tail);
     std::fs::write(out.join("report.md"), &md).context("writing report.md")?;
@@ -173,14 +178,18 @@ mod tests {
             }
         }
         let pics = Pictures { cfg: &cfg, recordings: &[], max_failures: 1 };
-        let md = write_all(&[db], &dir, &pics).expect("report");
+        let more = "## Against the shipped models' runs\n\nnone here\n";
+        let md = write_all(&[db], &dir, &pics, Some(more)).expect("report");
         assert!(md.starts_with("# Glint: the paper's experiments in simulation\n\n## isolated\n"), "{md}");
+        // The section handed in ends the report, after the claims.
+        assert!(md.ends_with(more) && md.find("## The paper's claims") < md.find(more), "{md}");
         let html = std::fs::read_to_string(dir.join("report.html")).expect("page");
         assert!(
             html.contains("<h1>Glint: the paper&#39;s experiments in simulation</h1>\n<h2>isolated</h2>"),
             "{html}"
         );
         assert!(html.contains("<h2>The paper&#39;s claims, checked</h2>"));
+        assert!(html.contains("<h2>Against the shipped models&#39; runs</h2>"), "{html}");
         // One failure (the gallery's limit) and the success, both rendered again; the
         // failure left out is said.
         assert_eq!(html.matches("<figure class=\"card failed\"").count(), 1);
