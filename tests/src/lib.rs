@@ -133,12 +133,40 @@ pub mod runner {
 
     use glint_experiments::runner::store::{AttemptRow, Store};
 
-    /// A fresh temporary folder for one test.
-    pub fn temp_dir(what: &str) -> PathBuf {
+    /// A test's temporary folder: removed when dropped, kept (and its path printed) when
+    /// the test is failing, so that its logs and databases can be read.
+    #[derive(Debug)]
+    pub struct TempDir(PathBuf);
+
+    impl std::ops::Deref for TempDir {
+        type Target = Path;
+        fn deref(&self) -> &Path {
+            &self.0
+        }
+    }
+
+    impl AsRef<Path> for TempDir {
+        fn as_ref(&self) -> &Path {
+            &self.0
+        }
+    }
+
+    impl Drop for TempDir {
+        fn drop(&mut self) {
+            if std::thread::panicking() {
+                eprintln!("kept the failing test's folder {}", self.0.display());
+            } else {
+                let _ = std::fs::remove_dir_all(&self.0);
+            }
+        }
+    }
+
+    /// A fresh temporary folder for one test (`glint-<what>-<pid>` in the system's).
+    pub fn temp_dir(what: &str) -> TempDir {
         let d = std::env::temp_dir().join(format!("glint-{what}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).expect("temp dir");
-        d
+        TempDir(d)
     }
 
     /// `bin --config cell.toml <args>`, quiet.
@@ -248,5 +276,29 @@ pub mod runner {
     /// A free loopback endpoint.
     pub fn endpoint() -> String {
         format!("tcp/127.0.0.1:{}", glint_experiments::cell::free_loopback_port().expect("port"))
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use super::temp_dir;
+
+        #[test]
+        fn a_passing_tests_folder_goes_and_a_failing_ones_stays() {
+            let d = temp_dir("tempdir-passing");
+            std::fs::write(d.join("f"), b"x").expect("write");
+            let path = d.to_path_buf();
+            drop(d);
+            assert!(!path.exists(), "{} removed", path.display());
+
+            let d = temp_dir("tempdir-failing");
+            let failing = d.to_path_buf();
+            let unwound = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
+                let _d = d;
+                panic!("the test fails");
+            }));
+            assert!(unwound.is_err());
+            assert!(failing.is_dir(), "{} kept", failing.display());
+            std::fs::remove_dir_all(&failing).expect("clean up");
+        }
     }
 }

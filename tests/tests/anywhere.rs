@@ -95,5 +95,4 @@ fn a_copied_binary_with_a_cell_folder_records_the_checkouts_rows() {
     let (want, got) = (outcomes(&here), outcomes(&cell.join("rows.sqlite")));
     assert!(want.len() >= 2, "2 objects take at least 2 attempts: {}", want.len());
     assert_eq!(got, want, "the copy's rows differ from the checkout's");
-    let _ = std::fs::remove_dir_all(&d);
 }

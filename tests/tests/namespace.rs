@@ -149,5 +149,4 @@ fn an_experiment_spread_over_a_cell_in_another_network_namespace_gets_the_rows_o
     assert_eq!(outcomes(&two), want, "the same rows as on one cell, each attempt once");
     drop(procs);
     drop(host2);
-    let _ = std::fs::remove_dir_all(&d);
 }

@@ -42,5 +42,4 @@ fn client_commands_say_in_one_line_that_no_router_answers() {
         assert_eq!(line.matches(&router).count(), 1, "{args:?} names the endpoint once: {line}");
         assert!(!line.contains(".rs:") && !line.contains("Single("), "{args:?}: no Zenoh internals: {line}");
     }
-    let _ = std::fs::remove_dir_all(&d);
 }

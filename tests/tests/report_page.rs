@@ -204,5 +204,4 @@ fn the_page_shows_every_failure_pictured_alike_from_the_recording_and_from_the_s
     eprintln!("browser: {text}{}", String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "report.html failed in headless Chromium: {text}");
     assert!(std::fs::metadata(&shot).map(|m| m.len() > 10_000).unwrap_or(false), "a screenshot was taken");
-    let _ = std::fs::remove_dir_all(&d);
 }

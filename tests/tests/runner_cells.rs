@@ -75,7 +75,6 @@ fn cells_in_other_processes_and_behind_another_router_share_an_experiment_and_a_
     eprintln!("incidents: {incidents:?}");
     assert!(incidents.iter().any(|(c, _, _)| c == "cell-c"), "{incidents:?}");
     drop(procs);
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 /// 3 trials of 2 objects; a silent node is waited for up to 60 s.
@@ -139,5 +138,4 @@ fn a_node_that_stops_answering_is_an_incident_and_the_attempt_runs_again_when_it
     assert!(!incidents.is_empty(), "the outage was seen");
     assert!(incidents.iter().all(|(c, step, _)| c == "nodes" && step == "propose"), "{incidents:?}");
     drop(procs);
-    let _ = std::fs::remove_dir_all(&d);
 }

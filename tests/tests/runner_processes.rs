@@ -96,7 +96,6 @@ fn a_runner_killed_three_times_resumes_to_the_rows_of_an_uninterrupted_run_and_t
     let cells: std::collections::BTreeSet<String> = rows(&two).into_iter().map(|r| r.cell).collect();
     assert_eq!(cells.len(), 2, "both cells ran trials: {cells:?}");
     assert_eq!(outcomes(&two), want, "two cells give the rows of one");
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]
@@ -125,5 +124,4 @@ fn a_step_that_never_answers_in_time_stops_the_run_after_five_incidents_with_the
     let (s, _) = glint_experiments::runner::store::Store::open_read(&db).expect("db");
     assert_eq!(s.count().expect("count"), 0, "nothing recorded as an outcome");
     assert_eq!(s.incidents().expect("incidents").len(), glint_experiments::runner::work::MAX_INCIDENTS);
-    let _ = std::fs::remove_dir_all(&d);
 }
