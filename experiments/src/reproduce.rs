@@ -61,8 +61,9 @@ fn fresh_port(cfg: &mut CellConfig) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The students as shipped (`models/*/*.json` say so): lr 1e-3, stopped by the
-/// validation loss (two epochs without improvement), both trained side by side.
+/// The students as shipped (`models/*/*.json` say so): lr 1e-3, at most 40 epochs, stopped
+/// when the validation AP has not improved for `StudentConfig::patience` (3) epochs, the
+/// best epoch kept; both trained side by side.
 fn train_students(out: &Path, device: TrainDevice) -> anyhow::Result<()> {
     let data = out.join("data/pairs");
     let run = |name: &'static str, channels: usize| {
