@@ -11,6 +11,17 @@ use anyhow::Context;
 use glint_perception::device::TrainDevice;
 use glint_shared::config::CellConfig;
 
+/// The seed the shipped teacher and students were trained with (`models/*/*.json`).
+pub const TRAIN_SEED: u64 = 7;
+
+/// How the reproduction trains its networks.
+#[derive(Debug, Clone, Copy)]
+pub struct Training {
+    pub device: TrainDevice,
+    /// The teacher's and both students' seed (weights' initialisation, batches, crops).
+    pub seed: u64,
+}
+
 /// The experiment files the report covers, in the order they run.
 pub const EXPERIMENTS: [&str; 4] = ["isolated", "clutter", "clutter-nocrop", "lighting"];
 
@@ -61,22 +72,40 @@ fn fresh_port(cfg: &mut CellConfig) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The teacher's training as shipped (`models/teacher/teacher.json`), with `how`'s seed.
+fn teacher_config(how: Training) -> glint_perception::train::TrainConfig {
+    glint_perception::train::TrainConfig {
+        seed: how.seed,
+        epochs: 6,
+        batch: 64,
+        learning_rate: 1e-3,
+        device: how.device,
+        ..Default::default()
+    }
+}
+
+/// A student's training as shipped (`models/rgb-st/rgb-st.json`, `models/rgbd-st/rgbd-st.json`),
+/// with `how`'s seed.
+fn student_config(channels: usize, how: Training) -> glint_perception::student::StudentConfig {
+    glint_perception::student::StudentConfig {
+        seed: how.seed,
+        epochs: 40,
+        learning_rate: 1e-3,
+        device: how.device,
+        ..glint_perception::student::StudentConfig::new(channels)
+    }
+}
+
 /// The students as shipped (`models/*/*.json` say so): lr 1e-3, at most 40 epochs, stopped
 /// when the validation AP has not improved for `StudentConfig::patience` (3) epochs, the
 /// best epoch kept; both trained side by side.
-fn train_students(out: &Path, device: TrainDevice) -> anyhow::Result<()> {
+fn train_students(out: &Path, how: Training) -> anyhow::Result<()> {
     let data = out.join("data/pairs");
     let run = |name: &'static str, channels: usize| {
         let data = data.clone();
         let dir = out.join("models").join(name);
         std::thread::spawn(move || -> anyhow::Result<bool> {
-            let sc = glint_perception::student::StudentConfig {
-                epochs: 40,
-                learning_rate: 1e-3,
-                device,
-                ..glint_perception::student::StudentConfig::new(channels)
-            };
-            crate::data::pairs::train(&data, &dir, name, &sc)
+            crate::data::pairs::train(&data, &dir, name, &student_config(channels, how))
         })
     };
     let (a, b) = (run("rgb-st", 3), run("rgbd-st", 4));
@@ -90,7 +119,7 @@ pub async fn reproduce(
     cfg: &CellConfig,
     out: &Path,
     reuse: bool,
-    device: TrainDevice,
+    how: Training,
     experiments_dir: &Path,
 ) -> anyhow::Result<bool> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -129,14 +158,7 @@ pub async fn reproduce(
                 crate::data::teacher::teacher_data(cfg, &a)?;
             }
             "train teacher" => {
-                let tc = glint_perception::train::TrainConfig {
-                    seed: 7,
-                    epochs: 6,
-                    batch: 64,
-                    learning_rate: 1e-3,
-                    device,
-                    ..Default::default()
-                };
+                let tc = teacher_config(how);
                 crate::data::teacher::train_teacher(&out.join("data/teacher"), &out.join("models/teacher"), &tc)?;
             }
             "capture pairs" => {
@@ -151,7 +173,7 @@ pub async fn reproduce(
                 };
                 crate::data::pairs::capture_pairs(&c, &a).await?;
             }
-            "train students" => train_students(out, device)?,
+            "train students" => train_students(out, how)?,
             "report" => {
                 let dbs: Vec<PathBuf> =
                     EXPERIMENTS.iter().map(|n| out.join("results").join(format!("{n}.sqlite"))).collect();
@@ -204,4 +226,34 @@ pub fn experiments_dir() -> anyhow::Result<PathBuf> {
             )
         },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every key of a shipped model's recorded training config, against `ours` serialised.
+    fn same_as_shipped(json: &str, ours: serde_json::Value) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(json);
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let shipped: serde_json::Value = serde_json::from_str(&text).expect("provenance JSON");
+        let shipped = shipped["train_config"].as_object().expect("train_config");
+        assert!(shipped.len() >= 5, "{json}: {shipped:?}");
+        for (key, value) in shipped {
+            assert_eq!(&ours[key], value, "{json}: {key}");
+        }
+    }
+
+    #[test]
+    fn the_reproduction_trains_as_the_shipped_models_were_trained() {
+        let how = Training { device: TrainDevice::Cpu, seed: TRAIN_SEED };
+        same_as_shipped("models/teacher/teacher.json", serde_json::to_value(teacher_config(how)).unwrap());
+        same_as_shipped("models/rgb-st/rgb-st.json", serde_json::to_value(student_config(3, how)).unwrap());
+        same_as_shipped("models/rgbd-st/rgbd-st.json", serde_json::to_value(student_config(4, how)).unwrap());
+        // Another seed changes the seed and nothing else.
+        let other = Training { seed: 8, ..how };
+        assert_eq!(teacher_config(other).seed, 8);
+        assert_eq!(student_config(3, other).seed, 8);
+        assert_eq!(student_config(4, other).epochs, student_config(4, how).epochs);
+    }
 }

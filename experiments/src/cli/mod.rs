@@ -79,10 +79,14 @@ pub enum Command {
         /// Keep the steps whose output is already in the folder.
         #[arg(long)]
         reuse: bool,
-        /// Where the teacher and the students train: cpu (the shipped models' steps, bit
-        /// for bit) or wgpu (burn's steps on a GPU; a build with `--features wgpu`).
+        /// Where the teacher and the students train: cpu (Glint's own steps, the same bits
+        /// whatever the thread count) or wgpu (burn's steps on a GPU; a build with `--features wgpu`).
         #[arg(long, default_value = "cpu")]
         device: glint_perception::device::TrainDevice,
+        /// Seed of the teacher's and both students' training (the shipped models': 7); the
+        /// data keep theirs. Another seed shows how far the figures move with training alone.
+        #[arg(long, default_value_t = crate::reproduce::TRAIN_SEED)]
+        train_seed: u64,
     },
     /// Print figures and check them against what the issues require.
     #[command(subcommand)]
@@ -209,8 +213,9 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Data(d) => data::run(&cfg, d).await?,
         Command::Train(t) => data::train(t)?,
         Command::Experiment(e) => experiment::run(&mut cfg, e, router_given).await?,
-        Command::Reproduce { out, reuse, device } => {
-            crate::reproduce::reproduce(&cfg, &out, reuse, device, &crate::reproduce::experiments_dir()?).await?
+        Command::Reproduce { out, reuse, device, train_seed } => {
+            let how = crate::reproduce::Training { device, seed: train_seed };
+            crate::reproduce::reproduce(&cfg, &out, reuse, how, &crate::reproduce::experiments_dir()?).await?
         }
         Command::Check(c) => check::run(&cfg, c)?,
         Command::Record(a) => {
