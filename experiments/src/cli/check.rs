@@ -29,8 +29,9 @@ pub enum Check {
     },
     /// The depth teacher: average precision on fresh held-out scenes, real frames.
     Teacher {
-        #[arg(long, default_value = "models/teacher/weights.cbor")]
-        weights: String,
+        /// The teacher's weights (default: the config's `perception.teacher_weights`).
+        #[arg(long)]
+        weights: Option<String>,
         #[arg(long, default_value_t = 60)]
         scenes: usize,
         #[arg(long, default_value_t = 2)]
@@ -74,12 +75,17 @@ pub enum Check {
     },
 }
 
+/// The teacher `check teacher` checks: `--weights`, else the one the config's cell runs.
+fn teacher_weights(cfg: &CellConfig, given: Option<String>) -> std::path::PathBuf {
+    glint_shared::paths::resolve(given.as_deref().unwrap_or(&cfg.perception.teacher_weights))
+}
+
 pub fn run(cfg: &CellConfig, cmd: Check) -> anyhow::Result<bool> {
     match cmd {
         Check::Kinematics { nx, ny, angles } => crate::checks::kinematics(cfg, nx, ny, angles),
         Check::Labels { grasps, threads, seed, verbose } => crate::checks::labels(cfg, grasps, threads, seed, verbose),
         Check::Teacher { weights, scenes, threads } => {
-            crate::checks::teacher::check_teacher(cfg, &glint_shared::paths::resolve(&weights), scenes, threads)
+            crate::checks::teacher::check_teacher(cfg, &teacher_weights(cfg, weights), scenes, threads)
         }
         Check::Students => crate::checks::students::check_students(cfg, &crate::checks::real::real_frames_dir()),
         Check::Sensor { scenes, seed } => crate::checks::sensor::sensor(cfg, scenes, seed),
@@ -88,5 +94,23 @@ pub fn run(cfg: &CellConfig, cmd: Check) -> anyhow::Result<bool> {
         Check::Grasps { attempts, threads, seed, verbose } => {
             crate::checks::grasps(cfg, attempts, threads, seed, verbose)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::*;
+
+    #[test]
+    fn check_teacher_checks_the_configs_teacher_unless_told_another() {
+        let cli = crate::cli::Cli::try_parse_from(["glint", "check", "teacher"]).expect("parses");
+        let crate::cli::Command::Check(Check::Teacher { weights, .. }) = cli.command else { panic!("check teacher") };
+        assert_eq!(weights, None);
+        let mut cfg = CellConfig::default();
+        cfg.perception.teacher_weights = "/elsewhere/teacher.cbor".into();
+        assert_eq!(teacher_weights(&cfg, weights), std::path::PathBuf::from("/elsewhere/teacher.cbor"));
+        assert_eq!(teacher_weights(&cfg, Some("/given.cbor".into())), std::path::PathBuf::from("/given.cbor"));
     }
 }
