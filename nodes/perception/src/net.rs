@@ -193,10 +193,50 @@ impl Weights {
     }
 }
 
+/// [`soft_bce_with_logits`]'s weighted sum (not yet divided by the mask's sum) on plain
+/// values, in f64 and in order: the held-out and validation losses, which must be the same
+/// bits at every run (burn's f32 sum was not).
+pub fn masked_bce_sum(logits: &[f32], target: &[f32], mask: &[f32]) -> f64 {
+    logits
+        .iter()
+        .zip(target)
+        .zip(mask)
+        .map(|((&x, &t), &m)| {
+            let (x, t, m) = (f64::from(x), f64::from(t), f64::from(m));
+            m * (x.max(0.0) - x * t + (-x.abs()).exp().ln_1p())
+        })
+        .sum()
+}
+
 /// Binary cross-entropy with soft targets on logits, numerically stable:
 /// `max(x, 0) - x t + ln(1 + e^-|x|)`, weighted by `mask` and averaged over the mask's sum.
 pub fn soft_bce_with_logits<const D: usize>(logits: Tensor<D>, target: Tensor<D>, mask: Tensor<D>) -> Tensor<1> {
     let per = logits.clone().clamp_min(0.0) - logits.clone() * target + (logits.abs().neg().exp() + 1.0).log();
     let denom = mask.clone().sum().clamp_min(1e-6);
     (per * mask).sum() / denom
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::device;
+
+    #[test]
+    fn the_plain_masked_loss_is_burns_masked_mean_times_the_masks_sum() {
+        let mut rng = glint_shared::rng::Rng::new(3);
+        let n = 4 * ANGLES;
+        let logits: Vec<f32> = (0..n).map(|_| rng.uniform(-3.0, 3.0) as f32).collect();
+        let target: Vec<f32> = (0..n).map(|_| rng.uniform(0.0, 1.0) as f32).collect();
+        let mask: Vec<f32> = (0..n).map(|i| if i % 3 == 0 { 0.0 } else { 1.0 }).collect();
+        let d = device();
+        let t = |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [4, ANGLES]), &d);
+        let burn = soft_bce_with_logits(t(&logits), t(&target), t(&mask)).into_scalar::<f32>() as f64;
+        let msum: f64 = mask.iter().map(|&m| f64::from(m)).sum();
+        let plain = masked_bce_sum(&logits, &target, &mask);
+        assert!((plain / msum - burn).abs() < 1e-6 * burn, "plain {} burn {burn}", plain / msum);
+        // A masked-out element adds nothing, whatever its logit.
+        let mut far = logits.clone();
+        far[0] = 1e3;
+        assert_eq!(masked_bce_sum(&far, &target, &mask), plain);
+    }
 }

@@ -12,7 +12,7 @@ use glint_shared::rng::Rng;
 use crate::PerceptionError;
 use crate::backprop::Example;
 use crate::device::{Stepper, TrainDevice};
-use crate::net::{ANGLES, GraspNet, Weights, out_len, soft_bce_with_logits};
+use crate::net::{ANGLES, GraspNet, Weights, masked_bce_sum, out_len};
 use crate::pairs::{Augment, PairImage, PairSet, crop, object_cells};
 use crate::policy::HEIGHT_STD;
 use crate::train::Metrics;
@@ -113,11 +113,13 @@ pub fn evaluate(
     for chunk in plan.chunks(32) {
         let crops: Vec<_> =
             chunk.iter().map(|(i, a)| crop(&set.val[*i], &set.grid, a, cfg.side, cfg.channels)).collect();
-        let (x, t, m) = tensors(&crops, cfg, device);
+        let (x, _, _) = tensors(&crops, cfg, device);
         let logits = net.forward(x);
-        let msum: f64 = crops.iter().map(|c| c.mask.iter().sum::<f32>() as f64).sum();
-        loss += soft_bce_with_logits(logits.clone(), t, m).into_scalar::<f32>() as f64 * msum;
-        weight += msum;
+        let z: Vec<f32> = logits.clone().into_data().try_to_vec::<f32>().unwrap_or_default();
+        let (t, m): (Vec<f32>, Vec<f32>) =
+            crops.iter().flat_map(|c| c.target.iter().copied().zip(c.mask.iter().copied())).unzip();
+        loss += masked_bce_sum(&z, &t, &m);
+        weight += m.iter().map(|&v| f64::from(v)).sum::<f64>();
         let p: Vec<f32> = sigmoid(logits).into_data().try_to_vec::<f32>().unwrap_or_default();
         let all = crops.iter().flat_map(|c| c.target.iter().zip(&c.mask));
         for (pp, (t, m)) in p.iter().zip(all) {

@@ -10,7 +10,7 @@ use crate::PerceptionError;
 use crate::backprop::Example;
 use crate::dataset::{Dataset, is_robust};
 use crate::device::{Stepper, TrainDevice};
-use crate::net::{ANGLES, CROP, GraspNet, Weights, soft_bce_with_logits};
+use crate::net::{ANGLES, CROP, GraspNet, Weights, masked_bce_sum};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TrainConfig {
@@ -95,30 +95,16 @@ fn batch_values(ds: &Dataset, ids: &[usize], mean: f32, sd: f32) -> [Vec<f32>; 3
     [x, t, m]
 }
 
-fn batch_tensors(
-    ds: &Dataset,
-    ids: &[usize],
-    mean: f32,
-    sd: f32,
-    device: &Device,
-) -> (Tensor<4>, Tensor<2>, Tensor<2>) {
-    let n = ids.len();
-    let [x, t, m] = batch_values(ds, ids, mean, sd);
-    (
-        Tensor::from_data(TensorData::new(x, [n, 1, CROP, CROP]), device),
-        Tensor::from_data(TensorData::new(t, [n, ANGLES]), device),
-        Tensor::from_data(TensorData::new(m, [n, ANGLES]), device),
-    )
-}
-
 /// Evaluates `net` (on a plain, non-autodiff device) on samples `idx`.
 pub fn evaluate(net: &GraspNet, ds: &Dataset, idx: &[usize], mean: f32, sd: f32, device: &Device) -> Metrics {
     let mut scored = Vec::with_capacity(idx.len());
     let mut loss = 0.0;
     for chunk in idx.chunks(256) {
-        let (x, t, m) = batch_tensors(ds, chunk, mean, sd, device);
+        let [x, t, m] = batch_values(ds, chunk, mean, sd);
+        let x = Tensor::from_data(TensorData::new(x, [chunk.len(), 1, CROP, CROP]), device);
         let logits = net.forward(x).reshape([chunk.len(), ANGLES]);
-        loss += soft_bce_with_logits(logits.clone(), t, m).into_scalar::<f32>() as f64 * chunk.len() as f64;
+        let z: Vec<f32> = logits.clone().into_data().try_to_vec::<f32>().unwrap_or_default();
+        loss += masked_bce_sum(&z, &t, &m);
         let p: Vec<f32> = burn::tensor::activation::sigmoid(logits).into_data().try_to_vec::<f32>().unwrap_or_default();
         for (j, &i) in chunk.iter().enumerate() {
             let s = &ds.samples[i];
