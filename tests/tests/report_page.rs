@@ -28,7 +28,7 @@ protocol = \"clutter\"
 methods = [\"fc-gqcnn\"]
 sets = [\"test-transparent\", \"test-opaque\"]
 trials = 1
-seed = 2
+seed = 3
 [policy]
 name = \"random-crop\"
 crop_side_m = 0.2
