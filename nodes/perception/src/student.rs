@@ -12,7 +12,7 @@ use glint_shared::rng::Rng;
 use crate::PerceptionError;
 use crate::backprop::Example;
 use crate::device::{Stepper, TrainDevice};
-use crate::net::{ANGLES, GraspNet, Weights, masked_bce_sum, out_len};
+use crate::net::{GraspNet, Weights, masked_bce_sum};
 use crate::pairs::{Augment, PairImage, PairSet, crop, object_cells};
 use crate::policy::HEIGHT_STD;
 use crate::train::Metrics;
@@ -73,16 +73,10 @@ pub struct StudentProgress {
     pub validation: Option<Metrics>,
 }
 
-fn tensors(crops: &[crate::pairs::Crop], cfg: &StudentConfig, device: &Device) -> (Tensor<4>, Tensor<4>, Tensor<4>) {
-    let (n, s, o) = (crops.len(), cfg.side, out_len(cfg.side));
-    let x: Vec<f32> = crops.iter().flat_map(|c| c.input.iter().copied()).collect();
-    let t: Vec<f32> = crops.iter().flat_map(|c| c.target.iter().copied()).collect();
-    let m: Vec<f32> = crops.iter().flat_map(|c| c.mask.iter().copied()).collect();
-    (
-        Tensor::from_data(TensorData::new(x, [n, cfg.channels, s, s]), device),
-        Tensor::from_data(TensorData::new(t, [n, ANGLES, o, o]), device),
-        Tensor::from_data(TensorData::new(m, [n, ANGLES, o, o]), device),
-    )
+/// A batch of crops as flat values: inputs, targets and masks.
+fn values(crops: &[crate::pairs::Crop]) -> [Vec<f32>; 3] {
+    let flat = |f: fn(&crate::pairs::Crop) -> &[f32]| crops.iter().flat_map(|c| f(c).iter().copied()).collect();
+    [flat(|c| &c.input), flat(|c| &c.target), flat(|c| &c.mask)]
 }
 
 /// The validation crops: for each validation image, crops at seeded positions and
@@ -113,16 +107,14 @@ pub fn evaluate(
     for chunk in plan.chunks(32) {
         let crops: Vec<_> =
             chunk.iter().map(|(i, a)| crop(&set.val[*i], &set.grid, a, cfg.side, cfg.channels)).collect();
-        let (x, _, _) = tensors(&crops, cfg, device);
+        let [x, t, m] = values(&crops);
+        let x = Tensor::from_data(TensorData::new(x, [crops.len(), cfg.channels, cfg.side, cfg.side]), device);
         let logits = net.forward(x);
         let z: Vec<f32> = logits.clone().into_data().try_to_vec::<f32>().unwrap_or_default();
-        let (t, m): (Vec<f32>, Vec<f32>) =
-            crops.iter().flat_map(|c| c.target.iter().copied().zip(c.mask.iter().copied())).unzip();
         loss += masked_bce_sum(&z, &t, &m);
         weight += m.iter().map(|&v| f64::from(v)).sum::<f64>();
         let p: Vec<f32> = sigmoid(logits).into_data().try_to_vec::<f32>().unwrap_or_default();
-        let all = crops.iter().flat_map(|c| c.target.iter().zip(&c.mask));
-        for (pp, (t, m)) in p.iter().zip(all) {
+        for (pp, (t, m)) in p.iter().zip(t.iter().zip(&m)) {
             if *m > 0.0 {
                 scored.push((*pp, *t >= GOOD));
             }
@@ -219,7 +211,7 @@ pub fn train_student(
 mod tests {
     use super::*;
     use crate::heightmap::Grid;
-    use crate::net::out_len;
+    use crate::net::{ANGLES, out_len};
 
     fn tiny_set() -> PairSet {
         let grid = Grid { x0: -0.1, y0: -0.1, res: 0.003, cols: 66, rows: 66 };
