@@ -83,7 +83,7 @@ fn wgpu_device() -> Result<(burn::tensor::Device, String), PerceptionError> {
         (sum, probe.identity().map_or_else(|| "an unnamed wgpu adapter".into(), |i| i.name))
     });
     match opened {
-        Ok((s, name)) if s == 3.0 => Ok((device, name)),
+        Ok((3.0, name)) => Ok((device, name)),
         Ok((s, _)) => Err(PerceptionError::Device(format!("the wgpu adapter summed 1 + 2 to {s}"))),
         Err(_) => Err(PerceptionError::Device(
             "no wgpu adapter could be opened (no GPU driver, or no Vulkan/Metal/DirectX 12 on this machine)".into(),
