@@ -38,10 +38,66 @@ fn gaussian_taps(sigma: f32) -> Vec<f32> {
     k.iter().map(|v| v / sum).collect()
 }
 
+/// The lens-blurred image as the mosaic samples it: at each pixel its own channel
+/// ([`bayer`]) of the separable Gaussian blur of the clipped linear image (edges
+/// clamped), each sum the taps' products added in tap order from zero: what [`blur`]
+/// gives on that channel's plane there, bit for bit (a test holds them together). Only
+/// what the mosaic reads is summed: the horizontal pass of every row once for each row
+/// parity, its columns alternating between the two channels that parity samples (red and
+/// green on even rows, green and blue on odd), and the vertical pass once per pixel, for
+/// its own channel: two planes' horizontal sums and one plane's vertical sums, where the
+/// three blurred planes took three of each.
+fn blurred_mosaic(linear: &[[f32; 3]], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+    let n = w * h;
+    if sigma <= 0.0 {
+        return (0..n).map(|i| linear[i][bayer(i % w, i / w)].max(0.0)).collect();
+    }
+    let k = gaussian_taps(sigma);
+    let r = k.len() / 2;
+    let clamp = |i: isize, n: usize| i.clamp(0, n as isize - 1) as usize;
+    let across: Vec<Vec<f32>> = (0..2)
+        .into_par_iter()
+        .map(|parity| {
+            let mut a = vec![0.0f32; n];
+            a.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+                let src = &linear[y * w..(y + 1) * w];
+                for (x, o) in row.iter_mut().enumerate() {
+                    let c = bayer(x, parity);
+                    let mut acc = 0.0;
+                    if x >= r && x + r < w {
+                        for (kv, v) in k.iter().zip(&src[x - r..=x + r]) {
+                            acc += kv * v[c].max(0.0);
+                        }
+                    } else {
+                        for (j, kv) in k.iter().enumerate() {
+                            acc += kv * src[clamp(x as isize + j as isize - r as isize, w)][c].max(0.0);
+                        }
+                    }
+                    *o = acc;
+                }
+            });
+            a
+        })
+        .collect();
+    let mut out = vec![0.0f32; n];
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let a = &across[y & 1];
+        for (j, kv) in k.iter().enumerate() {
+            let yy = clamp(y as isize + j as isize - r as isize, h);
+            for (o, v) in row.iter_mut().zip(&a[yy * w..(yy + 1) * w]) {
+                *o += kv * v;
+            }
+        }
+    });
+    out
+}
+
+#[cfg(test)]
 /// A separable Gaussian blur of one channel plane (edges clamped). Each output is the
 /// taps' products added in tap order from zero: the rows' interiors run without the
 /// clamps and the vertical pass a row at a time (SIMD lanes), the same sums as
-/// [`blur_reference`], bit for bit (a test holds them together).
+/// [`blur_reference`], bit for bit (a test holds them together). The three planes
+/// blurred so are what [`blurred_mosaic`] is held to.
 fn blur(plane: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
     if sigma <= 0.0 {
         return plane.to_vec();
@@ -138,32 +194,64 @@ pub fn expose(
     let well = cam.full_well_e as f32;
     let read = cam.read_noise_e as f32;
     // The mosaic: each pixel's own channel, blurred by the lens, with its noise.
-    let planes: Vec<Vec<f32>> = (0..3)
-        .into_par_iter()
-        .map(|k| blur(&linear.iter().map(|c| c[k].max(0.0)).collect::<Vec<_>>(), w, h, cam.lens_blur_px as f32))
-        .collect();
-    let mut raw = vec![0.0f32; n];
+    let mut raw = blurred_mosaic(linear, w, h, cam.lens_blur_px as f32);
     raw.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, v) in row.iter_mut().enumerate() {
             let i = y * w + x;
             let mut rng = Rng::fork(seed ^ 0x5EED_C010, i as u64);
-            let e = planes[bayer(x, y)][i] * well;
+            let e = *v * well;
             *v = (e + (e + read * read).sqrt() * rng.gaussian() as f32) / well;
         }
     });
     // sRGB encoding through a table: 4096 linear steps are finer than 8-bit output.
     let lut: Vec<u8> = (0..4096).map(|i| (srgb(i as f32 / 4095.0) * 255.0).round() as u8).collect();
     let mut out = vec![0u8; 3 * n];
-    out.par_chunks_mut(3 * w).enumerate().for_each(|(y, row)| {
-        for x in 0..w {
-            for k in 0..3 {
-                let v = demosaic_fast(&raw, w, h, x, y, k);
-                let g = (v * white_balance[k] * gain).clamp(0.0, 1.0);
-                row[3 * x + k] = lut[crate::floors::round_u32(g * 4095.0) as usize];
+    out.par_chunks_mut(3 * w).enumerate().for_each_init(
+        || vec![[0.0f32; 3]; w],
+        |px, (y, row)| {
+            demosaic_row(&raw, w, h, y, px);
+            for (x, p) in px.iter().enumerate() {
+                for k in 0..3 {
+                    let g = (p[k] * white_balance[k] * gain).clamp(0.0, 1.0);
+                    row[3 * x + k] = lut[crate::floors::round_u32(g * 4095.0) as usize];
+                }
             }
-        }
-    });
+        },
+    );
     out
+}
+
+/// Row y's three channels at every pixel, as [`demosaic`] gives them: the first and
+/// last rows and columns by [`demosaic_fast`], the interior by its Bayer site's rule on
+/// the same samples added in the same order (so the same bits), with no test per
+/// channel.
+fn demosaic_row(raw: &[f32], w: usize, h: usize, y: usize, out: &mut [[f32; 3]]) {
+    let all = |x: usize| [0, 1, 2].map(|k| demosaic_fast(raw, w, h, x, y, k));
+    if y == 0 || y + 1 >= h || w < 3 {
+        for (x, o) in out.iter_mut().enumerate() {
+            *o = all(x);
+        }
+        return;
+    }
+    let (above, here, below) = (&raw[(y - 1) * w..y * w], &raw[y * w..(y + 1) * w], &raw[(y + 1) * w..(y + 2) * w]);
+    out[0] = all(0);
+    out[w - 1] = all(w - 1);
+    for x in 1..w - 1 {
+        let (up, down, left, right) = (above[x], below[x], here[x - 1], here[x + 1]);
+        let own = here[x];
+        // Green at a red or blue site (its four edge neighbours), red at blue and blue at
+        // red (the four corners), red or blue at a green site (the pair on its row or on
+        // its column).
+        let edge = || (((0.0 + up) + left) + right + down) / 4.0;
+        let corners = || (((0.0 + above[x - 1]) + above[x + 1]) + below[x - 1] + below[x + 1]) / 4.0;
+        let (row, column) = (((0.0 + left) + right) / 2.0, ((0.0 + up) + down) / 2.0);
+        out[x] = match (x & 1, y & 1) {
+            (0, 0) => [own, edge(), corners()],
+            (1, 1) => [corners(), edge(), own],
+            (1, 0) => [row, own, column],
+            _ => [column, own, row],
+        };
+    }
 }
 
 /// [`demosaic`] with the interior's neighbours named: the same samples added in the
@@ -240,18 +328,33 @@ mod tests {
     #[test]
     fn the_fast_blur_and_demosaicing_are_their_definitions_bit_for_bit() {
         let mut r = Rng::new(9);
-        for (w, h) in [(17, 12), (32, 9), (2, 2)] {
+        for (w, h) in [(17, 12), (32, 9), (2, 2), (3, 3), (1, 4)] {
             let plane: Vec<f32> = (0..w * h).map(|_| r.unit() as f32).collect();
             for sigma in [0.3, 1.4] {
                 let (a, b) = (blur(&plane, w, h, sigma), blur_reference(&plane, w, h, sigma));
                 assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "blur {w}x{h} sigma {sigma}");
             }
+            let mut rows = vec![[0.0f32; 3]; w];
             for y in 0..h {
-                for x in 0..w {
-                    for k in 0..3 {
+                demosaic_row(&plane, w, h, y, &mut rows);
+                for (x, row) in rows.iter().enumerate() {
+                    for (k, v) in row.iter().enumerate() {
                         let (a, b) = (demosaic_fast(&plane, w, h, x, y, k), demosaic(&plane, w, h, x, y, k));
                         assert_eq!(a.to_bits(), b.to_bits(), "channel {k} at ({x}, {y}) of {w}x{h}");
+                        assert_eq!(v.to_bits(), b.to_bits(), "row pass: channel {k} at ({x}, {y}) of {w}x{h}");
                     }
+                }
+            }
+            // The mosaic's blurred samples: each pixel's own channel of the blurred
+            // planes, bit for bit, with negative light clipped first.
+            let img: Vec<[f32; 3]> = (0..w * h).map(|_| [0; 3].map(|_| r.uniform(-0.1, 1.0) as f32)).collect();
+            for sigma in [0.0, 0.3, 1.4] {
+                let planes: Vec<Vec<f32>> =
+                    (0..3).map(|k| blur(&img.iter().map(|c| c[k].max(0.0)).collect::<Vec<_>>(), w, h, sigma)).collect();
+                let m = blurred_mosaic(&img, w, h, sigma);
+                for (i, v) in m.iter().enumerate() {
+                    let want = planes[bayer(i % w, i / w)][i];
+                    assert_eq!(v.to_bits(), want.to_bits(), "mosaic at {i} of {w}x{h}, sigma {sigma}");
                 }
             }
         }
