@@ -26,7 +26,8 @@ pub struct Training {
 pub const EXPERIMENTS: [&str; 4] = ["isolated", "clutter", "clutter-nocrop", "lighting"];
 
 /// A step, with the time it took on this project's 2-core machine (seconds; the
-/// reproduction of 2026-12-24 with 2d5b7cf's release build, 1931 s in all), which the progress line turns into an
+/// reproduction of 2026-12-24 with 0eb3077's release build, 1827 s in all, the one that
+/// trained the shipped models), which the progress line turns into an
 /// estimate of the time left.
 struct Step {
     name: &'static str,
@@ -38,22 +39,22 @@ struct Step {
 fn steps() -> Vec<Step> {
     let exists = |rel: &'static str| -> Box<dyn Fn(&Path) -> bool> { Box::new(move |d: &Path| d.join(rel).exists()) };
     let mut v = vec![
-        Step { name: "teacher data", expected_s: 151.0, done: exists("data/teacher/manifest.json") },
-        Step { name: "train teacher", expected_s: 117.0, done: exists("models/teacher/teacher.json") },
-        Step { name: "capture pairs", expected_s: 84.0, done: exists("data/pairs/manifest.json") },
+        Step { name: "teacher data", expected_s: 132.0, done: exists("data/teacher/manifest.json") },
+        Step { name: "train teacher", expected_s: 114.0, done: exists("models/teacher/teacher.json") },
+        Step { name: "capture pairs", expected_s: 78.0, done: exists("data/pairs/manifest.json") },
         Step {
             name: "train students",
-            expected_s: 705.0,
+            expected_s: 667.0,
             done: Box::new(|d: &Path| {
                 d.join("models/rgb-st/rgb-st.json").exists() && d.join("models/rgbd-st/rgbd-st.json").exists()
             }),
         },
     ];
     // Experiments resume from their databases, so they are never skipped as a whole.
-    for (name, s) in EXPERIMENTS.iter().zip([269.0, 132.0, 138.0, 184.0]) {
+    for (name, s) in EXPERIMENTS.iter().zip([262.0, 128.0, 134.0, 165.0]) {
         v.push(Step { name, expected_s: s, done: Box::new(|_: &Path| false) });
     }
-    v.push(Step { name: "report", expected_s: 151.0, done: Box::new(|_: &Path| false) });
+    v.push(Step { name: "report", expected_s: 147.0, done: Box::new(|_: &Path| false) });
     v
 }
 
