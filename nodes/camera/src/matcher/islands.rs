@@ -15,9 +15,9 @@ pub(super) fn remove_islands(disp: &mut [f32], w: usize, h: usize, min: usize) {
         return;
     }
     let n = w * h;
-    // parent[i] == i for a root; the root of a region is its first pixel in raster
-    // order (each union points the later root at the earlier).
-    let mut parent: Vec<u32> = (0..n as u32).collect();
+    // parent[i]: a pixel of i's region met before i in raster order, or i itself for the
+    // region's first; a union points the later root at the earlier.
+    let mut parent: Vec<u32> = vec![0; n];
     let find = |parent: &mut [u32], mut i: u32| -> u32 {
         while parent[i as usize] != i {
             let up = parent[parent[i as usize] as usize];
@@ -27,38 +27,42 @@ pub(super) fn remove_islands(disp: &mut [f32], w: usize, h: usize, min: usize) {
         i
     };
     let joined = |a: f32, b: f32| a > 0.0 && b > 0.0 && (a - b).abs() <= 1.0;
+    // A pixel not joined to any (NaN among them) is a region of its own.
+    let kept = |d: f32| d > 0.0 || d.is_nan();
     for y in 0..h {
         for x in 0..w {
             let i = y * w + x;
             let d = disp[i];
-            if d <= 0.0 {
+            if !kept(d) {
                 continue;
             }
-            if x > 0 && joined(d, disp[i - 1]) {
-                let (a, b) = (find(&mut parent, (i - 1) as u32), find(&mut parent, i as u32));
-                let (lo, hi) = (a.min(b), a.max(b));
-                parent[hi as usize] = lo;
-            }
-            if y > 0 && joined(d, disp[i - w]) {
-                let (a, b) = (find(&mut parent, (i - w) as u32), find(&mut parent, i as u32));
-                let (lo, hi) = (a.min(b), a.max(b));
-                parent[hi as usize] = lo;
-            }
+            let left = x > 0 && joined(d, disp[i - 1]);
+            let up = y > 0 && joined(d, disp[i - w]);
+            parent[i] = match (left, up) {
+                (false, false) => i as u32,
+                (true, false) => parent[i - 1],
+                (false, true) => parent[i - w],
+                (true, true) => {
+                    let (a, b) = (find(&mut parent, (i - 1) as u32), find(&mut parent, (i - w) as u32));
+                    let (lo, hi) = (a.min(b), a.max(b));
+                    parent[hi as usize] = lo;
+                    lo
+                }
+            };
         }
     }
-    // A pixel not joined to any (NaN among them) is a region of its own.
-    let kept = |d: f32| d > 0.0 || d.is_nan();
+    // Each pixel's root in place of its parent (a root precedes its pixels, so it is
+    // final when they are reached), and each region's size at its root.
     let mut size = vec![0u32; n];
-    let mut root = vec![0u32; n];
     for i in 0..n {
         if kept(disp[i]) {
-            let r = find(&mut parent, i as u32);
-            root[i] = r;
+            let r = parent[parent[i] as usize];
+            parent[i] = r;
             size[r as usize] += 1;
         }
     }
     for i in 0..n {
-        if kept(disp[i]) && (size[root[i] as usize] as usize) < min {
+        if kept(disp[i]) && (size[parent[i] as usize] as usize) < min {
             disp[i] = 0.0;
         }
     }
