@@ -452,25 +452,44 @@ fn trace_photons(scene: &RenderScene, proj: &Projector, optics: &IrOptics, seed:
 
 /// Sensor noise on one IR pixel (Landau et al. 2016): multiplicative speckle
 /// Gamma(shape, scale), additive Gaussian read noise, 10-bit quantisation and clipping.
-pub fn noisy(value: f32, gamma_shape: f64, gamma_scale: f64, add_mean: f64, add_sigma: f64, rng: &mut Rng) -> u16 {
-    let g = gamma(gamma_shape, rng) * gamma_scale;
+/// `speckle`: the speckle's Gamma(shape) ([`Gamma::new`], made once for a frame).
+#[inline]
+pub fn noisy(value: f32, speckle: &Gamma, gamma_scale: f64, add_mean: f64, add_sigma: f64, rng: &mut Rng) -> u16 {
+    let g = speckle.draw(rng) * gamma_scale;
     let x = value as f64 * g + add_mean + add_sigma * rng.gaussian();
     // x.round().clamp(0.0, 1023.0) as u16, without the library call (NaN gives 0).
     crate::floors::round_u32_f64(x).min(1023) as u16
 }
 
-/// Gamma(shape >= 1, scale 1) by Marsaglia and Tsang, with their squeeze: a u below
-/// 1 - 0.0331 x^4 (a lower bound of the acceptance ratio, so such a u passes the test
-/// with the logs too) is taken without the two logs, as nine in ten are; the same draws and the
-/// same value (tested against the test alone).
-fn gamma(shape: f64, rng: &mut Rng) -> f64 {
-    gamma_by::<true>(shape, rng)
+/// Gamma(shape >= 1, scale 1) by Marsaglia and Tsang: their constants d = shape - 1/3
+/// and c = 1 / sqrt(9 d), worked out once for every draw of a shape (a square root and a
+/// division per pixel before).
+#[derive(Debug, Clone, Copy)]
+pub struct Gamma {
+    d: f64,
+    c: f64,
 }
 
-/// [`gamma`], with the squeeze or (for the test that it changes nothing) without.
-fn gamma_by<const SQUEEZED: bool>(shape: f64, rng: &mut Rng) -> f64 {
-    let d = shape - 1.0 / 3.0;
-    let c = 1.0 / (9.0 * d).sqrt();
+impl Gamma {
+    pub fn new(shape: f64) -> Self {
+        let d = shape - 1.0 / 3.0;
+        Self { d, c: 1.0 / (9.0 * d).sqrt() }
+    }
+
+    /// One draw, with Marsaglia and Tsang's squeeze: a u below 1 - 0.0331 x^4 (a lower
+    /// bound of the acceptance ratio, so such a u passes the test with the logs too) is
+    /// taken without the two logs, as nine in ten are; the same draws and the same value
+    /// (tested against the test alone).
+    #[inline]
+    pub fn draw(&self, rng: &mut Rng) -> f64 {
+        marsaglia_tsang::<true>(self.d, self.c, rng)
+    }
+}
+
+/// Marsaglia and Tsang's rejection loop for constants d and c, with the squeeze or (for
+/// the test that it changes nothing) without.
+#[inline]
+fn marsaglia_tsang<const SQUEEZED: bool>(d: f64, c: f64, rng: &mut Rng) -> f64 {
     loop {
         let x = rng.gaussian();
         let v = (1.0 + c * x).powi(3);
@@ -510,8 +529,10 @@ mod tests {
         assert_eq!(SQUEEZE, 0.0331);
         for (k, shape) in [1.0, 1.3, 2.0, 4.54, 10.0, 100.0].into_iter().enumerate() {
             let (mut a, mut b) = (Rng::new(k as u64), Rng::new(k as u64));
+            let g = Gamma::new(shape);
             for _ in 0..1_000_000 {
-                assert_eq!(gamma(shape, &mut a).to_bits(), gamma_by::<false>(shape, &mut b).to_bits(), "shape {shape}");
+                let plain = marsaglia_tsang::<false>(g.d, g.c, &mut b);
+                assert_eq!(g.draw(&mut a).to_bits(), plain.to_bits(), "shape {shape}");
             }
         }
         let mut rng = Rng::new(9);
@@ -527,7 +548,8 @@ mod tests {
     #[test]
     fn gamma_speckle_has_the_published_mean_and_spread() {
         let mut rng = Rng::new(1);
-        let xs: Vec<f64> = (0..20000).map(|_| gamma(4.54, &mut rng) * 0.196).collect();
+        let g = Gamma::new(4.54);
+        let xs: Vec<f64> = (0..20000).map(|_| g.draw(&mut rng) * 0.196).collect();
         let m = xs.iter().sum::<f64>() / xs.len() as f64;
         let sd = (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / xs.len() as f64).sqrt();
         assert!((m - 4.54 * 0.196).abs() < 0.01, "mean {m}");

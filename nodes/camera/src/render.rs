@@ -15,7 +15,7 @@ use glint_shared::rng::Rng;
 use glint_shared::robot::Sawyer;
 
 use crate::CameraError;
-use crate::ir::{Fixed, IrScene, noisy};
+use crate::ir::{Fixed, Gamma, IrScene, noisy};
 use crate::light::Lights;
 use crate::matcher::match_ir;
 use crate::model::CameraModel;
@@ -382,12 +382,13 @@ impl Renderer {
     /// IR sensor noise on every pixel, each from its own stream of the frame seed.
     fn ir_noise(&self, radiance: &[f32], seed: u64) -> Vec<u16> {
         let p = &self.sensor.params;
+        let speckle = Gamma::new(p.speckle_shape);
         radiance
             .par_iter()
             .enumerate()
             .map(|(i, e)| {
                 let mut rng = Rng::fork(seed ^ 0x1B5E_450B, i as u64);
-                noisy(*e, p.speckle_shape, p.speckle_scale, p.read_mean, p.read_sigma, &mut rng)
+                noisy(*e, &speckle, p.speckle_scale, p.read_mean, p.read_sigma, &mut rng)
             })
             .collect()
     }
