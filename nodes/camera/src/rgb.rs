@@ -205,20 +205,53 @@ pub fn expose(
     });
     // sRGB encoding through a table: 4096 linear steps are finer than 8-bit output.
     let lut: Vec<u8> = (0..4096).map(|i| (srgb(i as f32 / 4095.0) * 255.0).round() as u8).collect();
+    // Each channel value's white balance, along a row's interleaved channels.
+    let balance: Vec<f32> = (0..3 * w).map(|j| white_balance[j % 3]).collect();
     let mut out = vec![0u8; 3 * n];
     out.par_chunks_mut(3 * w).enumerate().for_each_init(
         || vec![[0.0f32; 3]; w],
         |px, (y, row)| {
             demosaic_row(&raw, w, h, y, px);
-            for (x, p) in px.iter().enumerate() {
-                for k in 0..3 {
-                    let g = (p[k] * white_balance[k] * gain).clamp(0.0, 1.0);
-                    row[3 * x + k] = lut[crate::floors::round_u32(g * 4095.0) as usize];
-                }
-            }
+            encode_row(px.as_flattened(), &balance, gain, &lut, row);
         },
     );
     out
+}
+
+/// One channel value's code: `lut[round(clamp(v wb gain, 0, 1) 4095)]` (NaN gives
+/// `lut[0]`).
+fn encode(v: f32, wb: f32, gain: f32, lut: &[u8]) -> u8 {
+    let g = (v * wb * gain).clamp(0.0, 1.0);
+    lut[crate::floors::round_u32(g * 4095.0) as usize]
+}
+
+/// [`encode`] along a row's channel values `v` (white balances `wb`), eight at a time
+/// on SIMD lanes: the same two products, the clamp's two comparisons in its order (NaN
+/// passes both), the truncation and the half test of [`crate::floors::round_u32`] (NaN
+/// taken as 0, as its cast takes it); the table read and the rest one by one. The same
+/// codes (a test on random, negative, saturated, NaN and half-way values).
+fn encode_row(v: &[f32], wb: &[f32], gain: f32, lut: &[u8], out: &mut [u8]) {
+    use wide::f32x8;
+    let n = v.len();
+    assert!(wb.len() == n && out.len() == n, "rows of one length");
+    let lanes = n - n % 8;
+    let (zero, one, steps, half, gain8) =
+        (f32x8::ZERO, f32x8::ONE, f32x8::splat(4095.0), f32x8::splat(0.5), f32x8::splat(gain));
+    for i in (0..lanes).step_by(8) {
+        let g = f32x8::from(&v[i..i + 8]) * f32x8::from(&wb[i..i + 8]) * gain8;
+        let g = g.simd_lt(zero).select(zero, g);
+        let g = g.simd_gt(one).select(one, g);
+        let x = g * steps;
+        let x = x.is_nan().select(zero, x);
+        let t = x.trunc_int();
+        let up = (x - t.round_float()).simd_ge(half).to_bitmask();
+        for (k, (o, t)) in out[i..i + 8].iter_mut().zip(t.to_array()).enumerate() {
+            *o = lut[t as usize + ((up >> k) & 1) as usize];
+        }
+    }
+    for i in lanes..n {
+        out[i] = encode(v[i], wb[i], gain, lut);
+    }
 }
 
 /// Row y's three channels at every pixel, as [`demosaic`] gives them: the first and
@@ -355,6 +388,34 @@ mod tests {
                 for (i, v) in m.iter().enumerate() {
                     let want = planes[bayer(i % w, i / w)][i];
                     assert_eq!(v.to_bits(), want.to_bits(), "mosaic at {i} of {w}x{h}, sigma {sigma}");
+                }
+            }
+        }
+    }
+
+    /// The row's codes on lanes are the scalar rule's, value for value: random values
+    /// around and beyond [0, 1], negative zero, NaN, and values whose steps land on and
+    /// beside a half, on rows of every length modulo the lanes.
+    #[test]
+    fn the_row_encoding_on_lanes_is_the_scalar_rule() {
+        let lut: Vec<u8> = (0..4096).map(|i| (i % 251) as u8).collect();
+        let mut r = Rng::new(12);
+        for n in [0usize, 1, 7, 8, 9, 24, 1921] {
+            let v: Vec<f32> = (0..n)
+                .map(|i| match i % 7 {
+                    0 => f32::NAN,
+                    1 => -0.0,
+                    2 => ((r.below(4095) as f32) + 0.5) / 4095.0,
+                    3 => r.uniform(-0.5, 2.0) as f32,
+                    _ => r.unit() as f32,
+                })
+                .collect();
+            let wb: Vec<f32> = (0..n).map(|i| [1.0, 0.93, 1.41][i % 3]).collect();
+            for gain in [1.0f32, 0.37, 3.0] {
+                let mut out = vec![0u8; n];
+                encode_row(&v, &wb, gain, &lut, &mut out);
+                for i in 0..n {
+                    assert_eq!(out[i], encode(v[i], wb[i], gain, &lut), "value {} at {i} of {n}, gain {gain}", v[i]);
                 }
             }
         }
