@@ -36,6 +36,14 @@ pub fn round_u32(x: f32) -> u32 {
     if x - t as f32 >= 0.5 { t.saturating_add(1) } else { t }
 }
 
+/// `x.round()`, bit for bit: [`round_u32`] where x is positive and below 2^31 (there the
+/// rounded value is an integer an f32 holds exactly), the library's `roundf` elsewhere
+/// (zeros, negatives, NaN, the rest: rare where it is called).
+#[inline]
+pub fn round_f32(x: f32) -> f32 {
+    if x > 0.0 && x < 2_147_483_648.0 { round_u32(x) as f32 } else { x.round() }
+}
+
 /// [`round_u32`] of an f64: `x.round() as u32`, bit for bit, without the library's
 /// `round` (the same argument below 2^52).
 #[inline]
@@ -134,6 +142,7 @@ mod tests {
             assert_eq!(round_u32_f64(x), x.round() as u32, "round of {x:e}");
             let y = x as f32;
             assert_eq!(round_u32(y), y.round() as u32, "round of {y:e} (f32)");
+            assert_eq!(round_f32(y).to_bits(), y.round().to_bits(), "round of {y:e} (as f32)");
         }
     }
 }

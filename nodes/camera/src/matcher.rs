@@ -315,7 +315,7 @@ pub fn match_ir(ir: &[f32], w: usize, h: usize, reference: &Reference, p: &Match
                     let den = a - 2.0 * s1 + c;
                     let delta = if den < 0.0 { (0.5 * (a - c) / den).clamp(-0.5, 0.5) } else { 0.0 };
                     let dv = (p.d_min + b as i32) as f32 + delta;
-                    disp[li] = (dv / p.step_px).round() * p.step_px;
+                    disp[li] = crate::floors::round_f32(dv / p.step_px) * p.step_px;
                 }
             }
             (disp, best_s, verdict)
