@@ -11,6 +11,7 @@ pub struct Rng {
     s: [u64; 4],
 }
 
+#[inline]
 fn splitmix64(state: &mut u64) -> u64 {
     *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
     let mut z = *state;
@@ -21,6 +22,7 @@ fn splitmix64(state: &mut u64) -> u64 {
 
 impl Rng {
     /// A generator whose whole stream is fixed by `seed`.
+    #[inline]
     pub fn new(seed: u64) -> Self {
         let mut st = seed;
         let s = [splitmix64(&mut st), splitmix64(&mut st), splitmix64(&mut st), splitmix64(&mut st)];
@@ -28,11 +30,13 @@ impl Rng {
     }
 
     /// An independent generator for a named sub-stream (e.g. one per object, per trial).
+    #[inline]
     pub fn fork(seed: u64, stream: u64) -> Self {
         let mut st = seed ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03);
         Self::new(splitmix64(&mut st))
     }
 
+    #[inline]
     pub fn next_u64(&mut self) -> u64 {
         let s = &mut self.s;
         let result = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
@@ -47,11 +51,13 @@ impl Rng {
     }
 
     /// Uniform in [0, 1) with 53 bits of precision.
+    #[inline]
     pub fn unit(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
     /// Uniform in [lo, hi).
+    #[inline]
     pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.unit()
     }
@@ -85,6 +91,7 @@ impl Rng {
     /// [`Self::normal`]'s logarithm, square root and cosine. For the sensors' per-pixel
     /// noise, where a frame draws a million normals; another stream than `normal`'s for
     /// the same seed.
+    #[inline]
     pub fn gaussian(&mut self) -> f64 {
         let z = ziggurat();
         loop {
