@@ -33,10 +33,16 @@ pub(super) fn track_peaks(scores: [&[f32]; 3], t: Tracks, prev_index: f32) {
         if !peak.any() {
             continue;
         }
+        // A peak no higher than the second best changes nothing (the second best is never
+        // above the best, so it is not a new best, and the larger of the two is the second
+        // best): eight such lanes skip the stores.
+        let sd = load(t.second, i);
+        if !(peak & s1.simd_gt(sd)).any() {
+            continue;
+        }
         let bv = load(t.best_v, i);
         let top = peak & s1.simd_gt(bv);
         let beaten = top.select(bv, s1);
-        let sd = load(t.second, i);
         store(t.second, i, peak.select(sd.max(beaten), sd));
         if top.any() {
             store(t.best_i, i, top.select(idx, load(t.best_i, i)));
@@ -55,5 +61,53 @@ pub(super) fn track_peaks(scores: [&[f32]; 3], t: Tracks, prev_index: f32) {
                 t.second[i] = t.second[i].max(s1);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lanes (with their skips: no peak, no peak above the second best) keep what the
+    /// one-by-one rule keeps, at every pixel: the best peak's score, index and
+    /// neighbours and the second best, bit for bit, over sweeps of scores on an
+    /// eighth-step grid (ties and plateaus) with unscored stretches (-inf).
+    #[test]
+    fn the_lanes_track_the_peaks_the_one_by_one_rule_tracks() {
+        let mut r = glint_shared::rng::Rng::new(17);
+        let n = 37;
+        let sweeps = 80;
+        let scores: Vec<Vec<f32>> = (0..sweeps)
+            .map(|_| {
+                (0..n)
+                    .map(|_| if r.below(9) == 0 { f32::NEG_INFINITY } else { (r.below(17) as f32 - 8.0) / 8.0 })
+                    .collect()
+            })
+            .collect();
+        let fresh = || vec![f32::NEG_INFINITY; n];
+        let (mut bv, mut bi, mut ba, mut bc, mut sd) = (fresh(), vec![0f32; n], fresh(), fresh(), fresh());
+        let (mut rv, mut ri, mut ra, mut rc, mut rs) = (fresh(), vec![0f32; n], fresh(), fresh(), fresh());
+        for d in 2..sweeps {
+            let [c, s1, s2] = [&scores[d], &scores[d - 1], &scores[d - 2]];
+            let tracks = Tracks { best_v: &mut bv, best_i: &mut bi, best_a: &mut ba, best_c: &mut bc, second: &mut sd };
+            track_peaks([c, s1, s2], tracks, d as f32 - 1.0);
+            for i in 0..n {
+                if s1[i] > s2[i] && s1[i] >= c[i] {
+                    if s1[i] > rv[i] {
+                        rs[i] = rs[i].max(rv[i]);
+                        (rv[i], ri[i], ra[i], rc[i]) = (s1[i], d as f32 - 1.0, s2[i], c[i]);
+                    } else {
+                        rs[i] = rs[i].max(s1[i]);
+                    }
+                }
+            }
+        }
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (name, a, b) in
+            [("best", &bv, &rv), ("index", &bi, &ri), ("left", &ba, &ra), ("right", &bc, &rc), ("second", &sd, &rs)]
+        {
+            assert_eq!(bits(a), bits(b), "{name}");
+        }
+        assert!(sd.iter().filter(|v| v.is_finite()).count() > n / 2, "most pixels must have a second peak");
     }
 }
