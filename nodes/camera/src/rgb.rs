@@ -40,8 +40,8 @@ fn gaussian_taps(sigma: f32) -> Vec<f32> {
 
 /// The lens-blurred image as the mosaic samples it: at each pixel its own channel
 /// ([`bayer`]) of the separable Gaussian blur of the clipped linear image (edges
-/// clamped), each sum the taps' products added in tap order from zero: what [`blur`]
-/// gives on that channel's plane there, bit for bit (a test holds them together). Only
+/// clamped), each sum the taps' products added in tap order from zero: what
+/// [`blur_reference`] gives on that channel's plane there, bit for bit (a test holds them together). Only
 /// what the mosaic reads is summed: the horizontal pass of every row once for each row
 /// parity, its columns alternating between the two channels that parity samples (red and
 /// green on even rows, green and blue on odd), and the vertical pass once per pixel, for
@@ -92,49 +92,9 @@ fn blurred_mosaic(linear: &[[f32; 3]], w: usize, h: usize, sigma: f32) -> Vec<f3
     out
 }
 
-#[cfg(test)]
-/// A separable Gaussian blur of one channel plane (edges clamped). Each output is the
-/// taps' products added in tap order from zero: the rows' interiors run without the
-/// clamps and the vertical pass a row at a time (SIMD lanes), the same sums as
-/// [`blur_reference`], bit for bit (a test holds them together). The three planes
-/// blurred so are what [`blurred_mosaic`] is held to.
-fn blur(plane: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
-    if sigma <= 0.0 {
-        return plane.to_vec();
-    }
-    let k = gaussian_taps(sigma);
-    let r = k.len() / 2;
-    let clamp = |i: isize, n: usize| i.clamp(0, n as isize - 1) as usize;
-    let mut across = vec![0.0f32; w * h];
-    across.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let src = &plane[y * w..(y + 1) * w];
-        for (x, o) in row.iter_mut().enumerate() {
-            let mut acc = 0.0;
-            if x >= r && x + r < w {
-                for (kv, v) in k.iter().zip(&src[x - r..=x + r]) {
-                    acc += kv * v;
-                }
-            } else {
-                for (j, kv) in k.iter().enumerate() {
-                    acc += kv * src[clamp(x as isize + j as isize - r as isize, w)];
-                }
-            }
-            *o = acc;
-        }
-    });
-    let mut out = vec![0.0f32; w * h];
-    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        for (j, kv) in k.iter().enumerate() {
-            let yy = clamp(y as isize + j as isize - r as isize, h);
-            for (o, v) in row.iter_mut().zip(&across[yy * w..(yy + 1) * w]) {
-                *o += kv * v;
-            }
-        }
-    });
-    out
-}
-
-/// [`blur`] pixel by pixel, every tap clamped: the definition the fast one is held to.
+/// A separable Gaussian blur of one channel plane (edges clamped), pixel by pixel, every
+/// tap clamped, each sum the taps' products added in tap order from zero: the definition
+/// [`blurred_mosaic`] is held to.
 #[cfg(test)]
 fn blur_reference(plane: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
     if sigma <= 0.0 {
@@ -356,17 +316,13 @@ mod tests {
         assert!((2.2..4.0).contains(&ratio), "std {s_lo} -> {s_hi}");
     }
 
-    /// The fast blur and demosaicing give their definitions' bits, on a plane of random
-    /// values with odd and even sizes (every border and Bayer site) and two blurs.
+    /// The mosaic's blur and the demosaicing give their definitions' bits, on random
+    /// values with odd and even sizes (every border and Bayer site) and three blurs.
     #[test]
-    fn the_fast_blur_and_demosaicing_are_their_definitions_bit_for_bit() {
+    fn the_mosaics_blur_and_the_demosaicing_are_their_definitions_bit_for_bit() {
         let mut r = Rng::new(9);
         for (w, h) in [(17, 12), (32, 9), (2, 2), (3, 3), (1, 4)] {
             let plane: Vec<f32> = (0..w * h).map(|_| r.unit() as f32).collect();
-            for sigma in [0.3, 1.4] {
-                let (a, b) = (blur(&plane, w, h, sigma), blur_reference(&plane, w, h, sigma));
-                assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "blur {w}x{h} sigma {sigma}");
-            }
             let mut rows = vec![[0.0f32; 3]; w];
             for y in 0..h {
                 demosaic_row(&plane, w, h, y, &mut rows);
@@ -382,8 +338,9 @@ mod tests {
             // planes, bit for bit, with negative light clipped first.
             let img: Vec<[f32; 3]> = (0..w * h).map(|_| [0; 3].map(|_| r.uniform(-0.1, 1.0) as f32)).collect();
             for sigma in [0.0, 0.3, 1.4] {
-                let planes: Vec<Vec<f32>> =
-                    (0..3).map(|k| blur(&img.iter().map(|c| c[k].max(0.0)).collect::<Vec<_>>(), w, h, sigma)).collect();
+                let planes: Vec<Vec<f32>> = (0..3)
+                    .map(|k| blur_reference(&img.iter().map(|c| c[k].max(0.0)).collect::<Vec<_>>(), w, h, sigma))
+                    .collect();
                 let m = blurred_mosaic(&img, w, h, sigma);
                 for (i, v) in m.iter().enumerate() {
                     let want = planes[bayer(i % w, i / w)][i];
