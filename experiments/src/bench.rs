@@ -6,7 +6,10 @@
 //!
 //! Each process first runs one untimed round (thread pools, caches, page faults), then its
 //! timed rounds. A stage's figure is wall time in milliseconds on all the cores the process
-//! has: `frame` the whole RGB-D frame, a first one (nothing carried from a frame before);
+//! has: `frame` the whole RGB-D frame, a first one (nothing carried from a frame before),
+//! and `frame.cpu` the CPU time the process spent on it over all its threads (the work a
+//! frame is, whatever the cores: wall time on more cores is about this over their number,
+//! as far as the frame's parallel share goes; on unix);
 //! `frame.next` the same frame right after one of other objects (the bench scene mirrored)
 //! under the same arm, as a cell's next capture is (what the cell and the arm alone decide
 //! is carried over: `glint_camera::Render::carried_nodes`); `frame.ir` the depth side's photon trace and
@@ -138,9 +141,12 @@ impl Bench {
         let mut r = Round::new();
         let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
         self.renderer.forget_carried();
-        let t = Instant::now();
+        let (t, cpu) = (Instant::now(), cpu_ms());
         self.renderer.render(&self.scene, "standard", 1, None)?;
         let frame = ms(t);
+        if let (Some(a), Some(b)) = (cpu, cpu_ms()) {
+            r.insert("frame.cpu".into(), b - a);
+        }
         self.renderer.render(&self.other, "standard", 2, None)?;
         let t = Instant::now();
         self.renderer.render(&self.scene, "standard", 1, None)?;
@@ -177,6 +183,20 @@ impl Bench {
             }
         }
         Ok(r)
+    }
+}
+
+/// The CPU time this process has used so far, over all its threads, ms (None where the
+/// platform has no process CPU clock).
+fn cpu_ms() -> Option<f64> {
+    #[cfg(unix)]
+    {
+        let t = rustix::time::clock_gettime(rustix::time::ClockId::ProcessCPUTime);
+        Some(t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 * 1e-6)
+    }
+    #[cfg(not(unix))]
+    {
+        None
     }
 }
 
@@ -328,6 +348,35 @@ pub async fn bench(cfg: &CellConfig, a: &BenchArgs, config: Option<&PathBuf>) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The process CPU clock counts the work of every thread: two threads that each run
+    /// until their own thread's CPU clock has moved 50 ms add at least 100 ms to it, however
+    /// loaded the machine (a clock of the calling thread alone would add 50, wall time
+    /// anything).
+    #[cfg(unix)]
+    #[test]
+    fn the_cpu_clock_counts_every_threads_work() {
+        use rustix::time::{ClockId, clock_gettime};
+        let thread_ms = || {
+            let t = clock_gettime(ClockId::ThreadCPUTime);
+            t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 * 1e-6
+        };
+        let spin = || {
+            let (start, mut x) = (thread_ms(), 0u64);
+            while thread_ms() - start < 50.0 {
+                x = std::hint::black_box(x.wrapping_add(1));
+            }
+            x
+        };
+        let a = cpu_ms().expect("a process CPU clock");
+        std::thread::scope(|s| {
+            let h = s.spawn(spin);
+            spin();
+            h.join().expect("spinner");
+        });
+        let cpu = cpu_ms().expect("a process CPU clock") - a;
+        assert!(cpu >= 100.0, "{cpu:.1} ms of CPU for two threads' 50 ms each");
+    }
 
     #[test]
     fn a_stages_median_is_the_middle_round_or_the_mean_of_the_two_middle_ones() {
