@@ -191,13 +191,19 @@ impl Bench {
 fn cpu_ms() -> Option<f64> {
     #[cfg(unix)]
     {
-        let t = rustix::time::clock_gettime(rustix::time::ClockId::ProcessCPUTime);
-        Some(t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 * 1e-6)
+        Some(clock_ms(rustix::time::ClockId::ProcessCPUTime))
     }
     #[cfg(not(unix))]
     {
         None
     }
+}
+
+/// A clock's reading, ms.
+#[cfg(unix)]
+fn clock_ms(id: rustix::time::ClockId) -> f64 {
+    let t = rustix::time::clock_gettime(id);
+    t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 * 1e-6
 }
 
 /// The median of each stage over rounds.
@@ -356,11 +362,7 @@ mod tests {
     #[cfg(unix)]
     #[test]
     fn the_cpu_clock_counts_every_threads_work() {
-        use rustix::time::{ClockId, clock_gettime};
-        let thread_ms = || {
-            let t = clock_gettime(ClockId::ThreadCPUTime);
-            t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 * 1e-6
-        };
+        let thread_ms = || clock_ms(rustix::time::ClockId::ThreadCPUTime);
         let spin = || {
             let (start, mut x) = (thread_ms(), 0u64);
             while thread_ms() - start < 50.0 {
